@@ -1,0 +1,39 @@
+# digmap: a map server for construction sites (semantic maps from daily drone DEMs).
+cmake_minimum_required(VERSION 3.25)
+# C is enabled on purpose: PCL's CMake config pulls VTK, whose MPI target needs C.
+project(digmap VERSION 0.1.0 LANGUAGES C CXX)
+
+option(DIGMAP_BUILD_TESTS "Build the tests" ON)
+option(DIGMAP_BUILD_BENCHMARKS "Build the benchmarks" ON)
+option(DIGMAP_WERROR "Treat warnings as errors (CI sets this)" OFF)
+
+if(NOT CMAKE_BUILD_TYPE AND NOT CMAKE_CONFIGURATION_TYPES)
+  set(CMAKE_BUILD_TYPE RelWithDebInfo CACHE STRING "Build type" FORCE)
+endif()
+set(CMAKE_EXPORT_COMPILE_COMMANDS ON)
+
+list(APPEND CMAKE_MODULE_PATH ${PROJECT_SOURCE_DIR}/cmake)
+include(DigmapHelpers)
+
+find_package(absl REQUIRED)
+find_package(Threads REQUIRED)
+# Imported targets are directory-scoped: find everything here, once.
+find_package(Protobuf REQUIRED)
+find_package(gRPC CONFIG REQUIRED)
+find_package(spdlog REQUIRED)
+
+if(DIGMAP_BUILD_TESTS)
+  enable_testing()
+  find_package(GTest REQUIRED)
+endif()
+if(DIGMAP_BUILD_BENCHMARKS)
+  find_package(benchmark REQUIRED)
+endif()
+
+add_subdirectory(core)
+add_subdirectory(proto)
+add_subdirectory(server)
+add_subdirectory(clients)
+if(DIGMAP_BUILD_TESTS)
+  add_subdirectory(tests)
+endif()

@@ -1,0 +1,3 @@
+digmap_library(common
+  SOURCES object_class.cc
+  DEPS absl::status absl::statusor absl::strings)

@@ -1,0 +1,37 @@
+#!/usr/bin/env bash
+# Installs digmap's build and test dependencies from Debian 12 packages, idempotently:
+# runs `apt-get update` once (only if something is missing) and installs exactly what is missing.
+# Usage: scripts/install-deps.sh [--runtime]   (--runtime: only what digmapd needs to run)
+set -euo pipefail
+
+build_pkgs=(
+  build-essential cmake ninja-build pkg-config git ca-certificates
+  libgrpc++-dev protobuf-compiler-grpc libprotobuf-dev protobuf-compiler
+  libabsl-dev libpcl-dev libeigen3-dev libopencv-dev libopencv-contrib-dev
+  libsqlite3-dev libspdlog-dev libfmt-dev libgdal-dev gdal-bin
+  libgtest-dev libgmock-dev libbenchmark-dev
+  python3-grpcio python3-protobuf python3-numpy python3-skimage python3-pil
+)
+runtime_pkgs=(
+  libgrpc++1.51 libprotobuf32 libopencv-core406 libopencv-imgproc406 libopencv-ml406
+  libopencv-imgcodecs406 libopencv-ximgproc406 libgdal32 libsqlite3-0 libspdlog1.10
+  libpcl-io1.13 libpcl-common1.13 libpcl-filters1.13 libpcl-segmentation1.13 ca-certificates
+)
+
+pkgs=("${build_pkgs[@]}")
+[[ "${1:-}" == "--runtime" ]] && pkgs=("${runtime_pkgs[@]}")
+
+missing=()
+for p in "${pkgs[@]}"; do
+  dpkg-query -W -f='${Status}' "$p" 2>/dev/null | grep -q "install ok installed" || missing+=("$p")
+done
+if ((${#missing[@]} == 0)); then
+  echo "install-deps: all ${#pkgs[@]} packages present"
+  exit 0
+fi
+echo "install-deps: installing ${#missing[@]} missing packages: ${missing[*]}"
+SUDO=""
+[[ $(id -u) -ne 0 ]] && SUDO="sudo"
+export DEBIAN_FRONTEND=noninteractive
+$SUDO apt-get update -qq
+$SUDO apt-get install -y -qq --no-install-recommends "${missing[@]}"

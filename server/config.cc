@@ -1,0 +1,149 @@
+// Parsing of digmapd's config file and flags.
+#include "server/config.h"
+
+#include <charconv>
+#include <fstream>
+#include "absl/strings/string_view.h"
+
+#include "absl/strings/ascii.h"
+#include "absl/strings/str_cat.h"
+#include "absl/strings/str_replace.h"
+#include "absl/strings/strip.h"
+
+namespace digmap::server {
+namespace {
+
+absl::StatusOr<std::int64_t> ParseInt(absl::string_view key, absl::string_view value) {
+  std::int64_t v = 0;
+  const auto* end = value.data() + value.size();
+  auto [ptr, ec] = std::from_chars(value.data(), end, v);
+  if (ec != std::errc() || ptr != end) {
+    return absl::InvalidArgumentError(absl::StrCat(key, ": not an integer: '", value, "'"));
+  }
+  return v;
+}
+
+}  // namespace
+
+absl::Status ServerConfig::Validate() const {
+  if (listen_address.empty()) return absl::InvalidArgumentError("listen_address is empty");
+  if (listen_address.find(':') == std::string::npos) {
+    return absl::InvalidArgumentError(
+        absl::StrCat("listen_address must be host:port, got '", listen_address, "'"));
+  }
+  if (data_dir.empty()) return absl::InvalidArgumentError("data_dir is empty");
+  static constexpr const char* kLevels[] = {"trace", "debug", "info", "warn",
+                                                 "error", "critical", "off"};
+  bool level_ok = false;
+  for (auto l : kLevels) level_ok |= (l == log_level);
+  if (!level_ok) return absl::InvalidArgumentError(absl::StrCat("unknown log_level '", log_level, "'"));
+  if (workers < 1 || workers > 64) return absl::InvalidArgumentError("workers must be in [1, 64]");
+  if (shutdown_grace_ms < 0 || shutdown_grace_ms > 600000) {
+    return absl::InvalidArgumentError("shutdown_grace_ms must be in [0, 600000]");
+  }
+  if (max_message_bytes < (1 << 20) || max_message_bytes > (std::int64_t{1} << 31) - 1) {
+    return absl::InvalidArgumentError("max_message_bytes must be in [1 MiB, 2 GiB)");
+  }
+  return absl::OkStatus();
+}
+
+absl::Status ApplySetting(ServerConfig& config, absl::string_view raw_key, absl::string_view value) {
+  const std::string key = absl::StrReplaceAll(raw_key, {{"-", "_"}});
+  if (key == "listen_address" || key == "listen") {
+    config.listen_address = std::string(value);
+  } else if (key == "data_dir") {
+    config.data_dir = std::string(value);
+  } else if (key == "log_level") {
+    config.log_level = absl::AsciiStrToLower(value);
+  } else if (key == "port_file") {
+    config.port_file = std::string(value);
+  } else if (key == "workers") {
+    auto v = ParseInt(key, value);
+    if (!v.ok()) return v.status();
+    config.workers = static_cast<int>(*v);
+  } else if (key == "shutdown_grace_ms") {
+    auto v = ParseInt(key, value);
+    if (!v.ok()) return v.status();
+    config.shutdown_grace_ms = static_cast<int>(*v);
+  } else if (key == "max_message_bytes") {
+    auto v = ParseInt(key, value);
+    if (!v.ok()) return v.status();
+    config.max_message_bytes = *v;
+  } else {
+    return absl::InvalidArgumentError(absl::StrCat("unknown setting '", raw_key, "'"));
+  }
+  return absl::OkStatus();
+}
+
+absl::StatusOr<ServerConfig> LoadConfigFile(const std::string& path, ServerConfig base) {
+  std::ifstream in(path);
+  if (!in) return absl::NotFoundError(absl::StrCat("cannot open config file '", path, "'"));
+  std::string line;
+  int line_no = 0;
+  while (std::getline(in, line)) {
+    ++line_no;
+    absl::string_view s = line;
+    if (auto hash = s.find('#'); hash != absl::string_view::npos) s = s.substr(0, hash);
+    s = absl::StripAsciiWhitespace(s);
+    if (s.empty()) continue;
+    const auto eq = s.find('=');
+    if (eq == absl::string_view::npos) {
+      return absl::InvalidArgumentError(
+          absl::StrCat(path, ":", line_no, ": expected 'key = value'"));
+    }
+    const auto key = absl::StripAsciiWhitespace(s.substr(0, eq));
+    auto value = absl::StripAsciiWhitespace(s.substr(eq + 1));
+    if (value.size() >= 2 && value.front() == '"' && value.back() == '"') {
+      value = value.substr(1, value.size() - 2);
+    }
+    if (auto st = ApplySetting(base, key, value); !st.ok()) {
+      return absl::InvalidArgumentError(absl::StrCat(path, ":", line_no, ": ", st.message()));
+    }
+  }
+  return base;
+}
+
+std::string UsageText() {
+  return "usage: digmapd [--config FILE] [--listen HOST:PORT] [--data-dir DIR]\n"
+         "               [--log-level LEVEL] [--workers N] [--max-message-bytes N]\n"
+         "               [--shutdown-grace-ms N] [--port-file FILE]\n"
+         "Flags override the config file. SIGINT/SIGTERM shut down gracefully.\n";
+}
+
+absl::StatusOr<ServerConfig> ParseCommandLine(const std::vector<std::string>& args) {
+  // First pass: find --config so the file is the base and flags override it.
+  ServerConfig config;
+  std::vector<std::pair<std::string, std::string>> settings;
+  for (std::size_t i = 0; i < args.size(); ++i) {
+    absl::string_view a = args[i];
+    if (a == "--help" || a == "-h") return absl::CancelledError(UsageText());
+    if (!absl::ConsumePrefix(&a, "--")) {
+      return absl::InvalidArgumentError(absl::StrCat("unexpected argument '", a, "'"));
+    }
+    std::string key, value;
+    if (auto eq = a.find('='); eq != absl::string_view::npos) {
+      key = std::string(a.substr(0, eq));
+      value = std::string(a.substr(eq + 1));
+    } else {
+      if (i + 1 >= args.size()) {
+        return absl::InvalidArgumentError(absl::StrCat("flag --", a, " needs a value"));
+      }
+      key = std::string(a);
+      value = args[++i];
+    }
+    if (key == "config") {
+      auto loaded = LoadConfigFile(value, config);
+      if (!loaded.ok()) return loaded.status();
+      config = *loaded;
+    } else {
+      settings.emplace_back(key, value);
+    }
+  }
+  for (const auto& [k, v] : settings) {
+    if (auto st = ApplySetting(config, k, v); !st.ok()) return st;
+  }
+  if (auto st = config.Validate(); !st.ok()) return st;
+  return config;
+}
+
+}  // namespace digmap::server

@@ -1,0 +1,43 @@
+// digmapd configuration: defaults, a "key = value" config file, and command-line flags.
+#pragma once
+
+#include <cstdint>
+#include <string>
+#include <vector>
+
+#include "absl/status/statusor.h"
+#include "absl/strings/string_view.h"
+
+namespace digmap::server {
+
+struct ServerConfig {
+  std::string listen_address = "127.0.0.1:50051";  // host:port; port 0 picks a free one
+  std::string data_dir = "./digmap-data";           // SQLite store and logs
+  std::string log_level = "info";                   // trace|debug|info|warn|error|off
+  int workers = 1;                                  // ingest worker threads
+  std::int64_t max_message_bytes = 64 << 20;        // largest gRPC message accepted
+  // How long Shutdown waits for in-flight calls before cancelling them. Note: gRPC 1.51's
+  // sync server also waits this long when a client that made a call keeps its channel open.
+  int shutdown_grace_ms = 2000;
+  std::string port_file;  // if set, the bound port is written here once serving
+
+  // INVALID_ARGUMENT naming the bad key.
+  [[nodiscard]] absl::Status Validate() const;
+};
+
+// Applies one "key = value" setting (keys as the fields above, dashes or underscores).
+[[nodiscard]] absl::Status ApplySetting(ServerConfig& config, absl::string_view key,
+                                        absl::string_view value);
+
+// Reads a config file: one "key = value" per line, '#' starts a comment, blank lines ignored.
+// Errors name the file and line.
+[[nodiscard]] absl::StatusOr<ServerConfig> LoadConfigFile(const std::string& path,
+                                                          ServerConfig base = {});
+
+// Parses flags "--key=value" / "--key value"; "--config FILE" is read first, so flags win
+// over the file. "--help" yields a status with the usage text (code CANCELLED).
+[[nodiscard]] absl::StatusOr<ServerConfig> ParseCommandLine(const std::vector<std::string>& args);
+
+[[nodiscard]] std::string UsageText();
+
+}  // namespace digmap::server

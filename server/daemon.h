@@ -1,0 +1,56 @@
+// The digmapd lifecycle: configure -> serve -> shutdown, with health and reflection.
+#pragma once
+
+#include <chrono>
+#include <memory>
+#include <mutex>
+
+#include "absl/base/thread_annotations.h"
+#include "absl/status/status.h"
+#include "server/config.h"
+
+namespace grpc {
+class Server;
+}
+
+namespace digmap::server {
+
+// Owns the gRPC server and the services. States: kNew -> (Configure) kConfigured ->
+// (Start) kServing -> (Shutdown) kStopped. Thread-safe: Shutdown may be called from any
+// thread (a signal thread) while another thread is in Wait().
+class Daemon {
+ public:
+  explicit Daemon(ServerConfig config);
+  ~Daemon();
+  Daemon(const Daemon&) = delete;
+  Daemon& operator=(const Daemon&) = delete;
+
+  // Prepares the data dir (creates it, checks it is writable). FAILED_PRECONDITION when not.
+  [[nodiscard]] absl::Status Configure();
+
+  // Binds and starts serving. Health is NOT_SERVING until the data dir is checked, then
+  // SERVING. UNAVAILABLE when the address cannot be bound.
+  [[nodiscard]] absl::Status Start();
+
+  // The port actually bound (after Start); useful with port 0.
+  [[nodiscard]] int bound_port() const { return bound_port_; }
+
+  // Blocks until Shutdown has completed.
+  void Wait();
+
+  // Marks health NOT_SERVING, stops accepting calls, waits up to `grace` for in-flight
+  // calls, then cancels the rest. Idempotent.
+  void Shutdown(std::chrono::milliseconds grace = std::chrono::milliseconds(5000));
+
+ private:
+  class Services;
+
+  ServerConfig config_;
+  std::unique_ptr<Services> services_;
+  std::unique_ptr<grpc::Server> server_;
+  int bound_port_ = 0;
+  std::mutex mu_;
+  bool shut_down_ ABSL_GUARDED_BY(mu_) = false;
+};
+
+}  // namespace digmap::server

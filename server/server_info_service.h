@@ -1,0 +1,24 @@
+// digmap.v1.ServerInfo: version, uptime and store location.
+#pragma once
+
+#include <chrono>
+#include <string>
+
+#include "digmap/v1/server.grpc.pb.h"
+
+namespace digmap::server {
+
+class ServerInfoService final : public digmap::v1::ServerInfo::Service {
+ public:
+  explicit ServerInfoService(std::string data_dir);
+
+  grpc::Status GetServerInfo(grpc::ServerContext* context,
+                             const digmap::v1::GetServerInfoRequest* request,
+                             digmap::v1::GetServerInfoResponse* response) override;
+
+ private:
+  std::string data_dir_;
+  std::chrono::steady_clock::time_point started_;
+};
+
+}  // namespace digmap::server

@@ -1,0 +1,3 @@
+# tests/: mirrors the source tree.
+add_subdirectory(core)
+add_subdirectory(server)

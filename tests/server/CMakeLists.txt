@@ -1,0 +1,9 @@
+digmap_test(server_config_test SOURCES config_test.cc DEPS digmap::server)
+digmap_test(daemon_test SOURCES daemon_test.cc DEPS digmap::server)
+add_dependencies(daemon_test digmapd)
+target_compile_definitions(daemon_test PRIVATE DIGMAPD_PATH="$<TARGET_FILE:digmapd>")
+# The Python client talks to the real daemon (Debian's python3-grpcio, /usr/bin/python3).
+add_test(NAME python_health_test
+  COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/python_health_test.py
+          --digmapd $<TARGET_FILE:digmapd> --proto-root ${PROJECT_SOURCE_DIR}/proto)
+set_tests_properties(python_health_test PROPERTIES TIMEOUT 120)

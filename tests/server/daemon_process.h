@@ -1,0 +1,141 @@
+// Test helper: runs the real digmapd as a child process on a free loopback port.
+#pragma once
+
+#include <fcntl.h>
+#include <signal.h>
+#include <spawn.h>
+#include <sys/wait.h>
+#include <unistd.h>
+
+#include <chrono>
+#include <filesystem>
+#include <fstream>
+#include <memory>
+#include <sstream>
+#include <string>
+#include <thread>
+#include <vector>
+
+#include <grpcpp/grpcpp.h>
+
+#include <grpcpp/health_check_service_interface.h>
+#include "grpc/health/v1/health.grpc.pb.h"
+
+extern char** environ;
+
+namespace digmap::server {
+
+// Starts digmapd with --listen 127.0.0.1:0 and a fresh data dir, reads the bound port from
+// --port-file. Kills the child on destruction if it still runs.
+class DaemonProcess {
+ public:
+  explicit DaemonProcess(std::string binary, std::vector<std::string> extra_args = {},
+                         std::string data_dir = "")
+      : binary_(std::move(binary)), extra_(std::move(extra_args)) {
+    char tmpl[] = "/tmp/digmapd_test_XXXXXX";
+    work_dir_ = mkdtemp(tmpl);
+    data_dir_ = data_dir.empty() ? work_dir_ + "/data" : data_dir;
+  }
+  ~DaemonProcess() {
+    if (pid_ > 0) {
+      kill(pid_, SIGKILL);
+      waitpid(pid_, nullptr, 0);
+    }
+    std::error_code ec;
+    std::filesystem::remove_all(work_dir_, ec);
+  }
+
+  // Spawns and waits (up to 20 s) until the port file appears. False if the child died.
+  bool Start() {
+    Spawn();
+    const auto port_file = work_dir_ + "/port";
+    for (int i = 0; i < 400; ++i) {
+      std::ifstream in(port_file);
+      int port = 0;
+      if (in >> port && port > 0) {
+        port_ = port;
+        return true;
+      }
+      int status = 0;
+      if (waitpid(pid_, &status, WNOHANG) == pid_) {
+        pid_ = -1;
+        return false;
+      }
+      std::this_thread::sleep_for(std::chrono::milliseconds(50));
+    }
+    return false;
+  }
+
+  // Spawns and waits for exit; returns the exit code (or 128 + signal).
+  int RunToExit() {
+    Spawn();
+    return Reap();
+  }
+
+  // Sends `sig` and returns the exit code.
+  int Stop(int sig) {
+    kill(pid_, sig);
+    return Reap();
+  }
+
+  [[nodiscard]] std::string address() const { return "127.0.0.1:" + std::to_string(port_); }
+  [[nodiscard]] const std::string& data_dir() const { return data_dir_; }
+  [[nodiscard]] std::string log() const {
+    std::ifstream in(work_dir_ + "/log");
+    std::stringstream s;
+    s << in.rdbuf();
+    return s.str();
+  }
+
+ private:
+  void Spawn() {
+    std::vector<std::string> args = {binary_,      "--listen",   "127.0.0.1:0",
+                                     "--data-dir", data_dir_,    "--port-file",
+                                     work_dir_ + "/port", "--log-level", "debug"};
+    args.insert(args.end(), extra_.begin(), extra_.end());
+    std::vector<char*> argv;
+    for (auto& a : args) argv.push_back(a.data());
+    argv.push_back(nullptr);
+    posix_spawn_file_actions_t fa;
+    posix_spawn_file_actions_init(&fa);
+    const std::string log_path = work_dir_ + "/log";
+    posix_spawn_file_actions_addopen(&fa, 1, log_path.c_str(), O_WRONLY | O_CREAT | O_APPEND, 0644);
+    posix_spawn_file_actions_adddup2(&fa, 1, 2);
+    posix_spawn(&pid_, binary_.c_str(), &fa, nullptr, argv.data(), environ);
+    posix_spawn_file_actions_destroy(&fa);
+  }
+  int Reap() {
+    int status = 0;
+    for (int i = 0; i < 400; ++i) {
+      if (waitpid(pid_, &status, WNOHANG) == pid_) {
+        pid_ = -1;
+        return WIFEXITED(status) ? WEXITSTATUS(status) : 128 + WTERMSIG(status);
+      }
+      std::this_thread::sleep_for(std::chrono::milliseconds(50));
+    }
+    return -1;  // still running after 20 s
+  }
+
+  std::string binary_;
+  std::vector<std::string> extra_;
+  std::string work_dir_;
+  std::string data_dir_;
+  pid_t pid_ = -1;
+  int port_ = 0;
+};
+
+// grpc.health.v1 Check; returns the status name ("SERVING") or the RPC error text.
+inline std::string HealthCheck(const std::shared_ptr<grpc::Channel>& channel,
+                               const std::string& service) {
+  auto stub = grpc::health::v1::Health::NewStub(channel);
+  grpc::ClientContext ctx;
+  ctx.set_deadline(std::chrono::system_clock::now() + std::chrono::seconds(5));
+  grpc::health::v1::HealthCheckRequest req;
+  req.set_service(service);
+  grpc::health::v1::HealthCheckResponse resp;
+  auto st = stub->Check(&ctx, req, &resp);
+  if (!st.ok()) return "error: " + st.error_message();
+  return grpc::health::v1::HealthCheckResponse::ServingStatus_Name(resp.status());
+}
+
+}  // namespace digmap::server
