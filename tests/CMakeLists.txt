@@ -1,3 +1,11 @@
-# tests/: mirrors the source tree.
+# tests/: mirrors the source tree; tests/bench/<module>/ holds the benchmarks.
 add_subdirectory(core)
 add_subdirectory(server)
+foreach(dir clients bench)
+  file(GLOB subdirs LIST_DIRECTORIES true ${CMAKE_CURRENT_SOURCE_DIR}/${dir}/*)
+  foreach(sub ${subdirs})
+    if(EXISTS ${sub}/CMakeLists.txt)
+      add_subdirectory(${sub})
+    endif()
+  endforeach()
+endforeach()
