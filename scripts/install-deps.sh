@@ -14,7 +14,7 @@ build_pkgs=(
 )
 runtime_pkgs=(
   libgrpc++1.51 libprotobuf32 libopencv-core406 libopencv-imgproc406 libopencv-ml406
-  libopencv-imgcodecs406 libopencv-ximgproc406 libgdal32 libsqlite3-0 libspdlog1.10
+  libopencv-imgcodecs406 libopencv-contrib406 libgdal32 libsqlite3-0 libspdlog1.10
   libpcl-io1.13 libpcl-common1.13 libpcl-filters1.13 libpcl-segmentation1.13 ca-certificates
 )
 
