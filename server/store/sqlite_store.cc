@@ -1,0 +1,695 @@
+// SQLite store: schema, migrations, and the Store operations.
+#include "server/store/sqlite_store.h"
+
+#include <sqlite3.h>
+
+#include <algorithm>
+#include <atomic>
+#include <chrono>
+#include <cstring>
+#include <mutex>
+
+#include "absl/base/thread_annotations.h"
+#include "absl/strings/str_cat.h"
+#include "core/common/status_macros.h"
+#include "server/store/tile_codec.h"
+
+namespace digmap::server {
+namespace {
+
+// Migration i brings the schema from version i to i + 1.
+constexpr const char* kMigrations[] = {
+    R"sql(
+CREATE TABLE sites(
+  id INTEGER PRIMARY KEY,
+  name TEXT NOT NULL UNIQUE,
+  crs TEXT NOT NULL,
+  origin_x REAL NOT NULL, origin_y REAL NOT NULL, cell_size REAL NOT NULL,
+  rows INTEGER NOT NULL, cols INTEGER NOT NULL,
+  entrance_x REAL NOT NULL, entrance_y REAL NOT NULL, entrance_yaw REAL NOT NULL,
+  created_unix INTEGER NOT NULL);
+CREATE TABLE vehicles(
+  site_id INTEGER NOT NULL REFERENCES sites(id) ON DELETE CASCADE,
+  name TEXT NOT NULL, object_class INTEGER NOT NULL,
+  length_m REAL NOT NULL, width_m REAL NOT NULL, margin_m REAL NOT NULL,
+  max_slope_deg REAL NOT NULL,
+  PRIMARY KEY(site_id, name));
+CREATE TABLE flights(
+  id INTEGER PRIMARY KEY,
+  site_id INTEGER NOT NULL REFERENCES sites(id) ON DELETE CASCADE,
+  capture_time TEXT NOT NULL, content_hash TEXT NOT NULL, format TEXT NOT NULL,
+  state INTEGER NOT NULL, num_detections INTEGER NOT NULL, created_unix INTEGER NOT NULL,
+  error TEXT NOT NULL DEFAULT '',
+  UNIQUE(site_id, content_hash));
+CREATE TABLE tiles(
+  flight_id INTEGER NOT NULL REFERENCES flights(id) ON DELETE CASCADE,
+  layer TEXT NOT NULL, tile_row INTEGER NOT NULL, tile_col INTEGER NOT NULL,
+  data BLOB NOT NULL,
+  PRIMARY KEY(flight_id, layer, tile_row, tile_col)) WITHOUT ROWID;
+CREATE TABLE detections(
+  flight_id INTEGER NOT NULL REFERENCES flights(id) ON DELETE CASCADE,
+  id INTEGER NOT NULL, object_class INTEGER NOT NULL, confidence REAL NOT NULL,
+  probabilities BLOB NOT NULL, cells BLOB NOT NULL,
+  box_x REAL NOT NULL, box_y REAL NOT NULL, box_length REAL NOT NULL, box_width REAL NOT NULL,
+  box_yaw REAL NOT NULL, max_height REAL NOT NULL,
+  PRIMARY KEY(flight_id, id)) WITHOUT ROWID;
+CREATE TABLE labels(
+  flight_id INTEGER NOT NULL, detection_id INTEGER NOT NULL, object_class INTEGER NOT NULL,
+  PRIMARY KEY(flight_id, detection_id),
+  FOREIGN KEY(flight_id, detection_id) REFERENCES detections(flight_id, id) ON DELETE CASCADE);
+CREATE TABLE models(
+  id INTEGER PRIMARY KEY, site_id INTEGER NOT NULL, description TEXT NOT NULL,
+  bytes BLOB NOT NULL, created_unix INTEGER NOT NULL);
+CREATE INDEX flights_by_site ON flights(site_id, capture_time, id);
+)sql",
+};
+static_assert(std::size(kMigrations) == kSchemaVersion);
+
+std::int64_t NowUnix() {
+  return std::chrono::duration_cast<std::chrono::seconds>(
+             std::chrono::system_clock::now().time_since_epoch())
+      .count();
+}
+
+struct DbCloser {
+  void operator()(sqlite3* db) const { sqlite3_close_v2(db); }
+};
+using DbPtr = std::unique_ptr<sqlite3, DbCloser>;
+
+absl::Status SqlError(sqlite3* db, int rc, const std::string& what) {
+  const std::string msg = absl::StrCat(what, ": ", db ? sqlite3_errmsg(db) : sqlite3_errstr(rc));
+  switch (rc & 0xff) {
+    case SQLITE_CORRUPT:
+    case SQLITE_NOTADB:
+      return absl::DataLossError(msg);
+    case SQLITE_CONSTRAINT:
+      return absl::AlreadyExistsError(msg);
+    case SQLITE_BUSY:
+    case SQLITE_LOCKED:
+    case SQLITE_CANTOPEN:
+    case SQLITE_IOERR:
+    case SQLITE_FULL:
+      return absl::UnavailableError(msg);
+    default:
+      return absl::InternalError(msg);
+  }
+}
+
+// A prepared statement with typed binds and column reads.
+class Stmt {
+ public:
+  Stmt(sqlite3* db, const char* sql) : db_(db) {
+    rc_ = sqlite3_prepare_v2(db, sql, -1, &stmt_, nullptr);
+  }
+  ~Stmt() { sqlite3_finalize(stmt_); }
+  Stmt(const Stmt&) = delete;
+  Stmt& operator=(const Stmt&) = delete;
+
+  [[nodiscard]] absl::Status status(const char* what) const {
+    return rc_ == SQLITE_OK ? absl::OkStatus() : SqlError(db_, rc_, what);
+  }
+  Stmt& Bind(int i, std::int64_t v) { return Track(sqlite3_bind_int64(stmt_, i, v)); }
+  Stmt& Bind(int i, int v) { return Track(sqlite3_bind_int64(stmt_, i, v)); }
+  Stmt& Bind(int i, double v) { return Track(sqlite3_bind_double(stmt_, i, v)); }
+  Stmt& Bind(int i, const std::string& v) {
+    return Track(sqlite3_bind_text(stmt_, i, v.data(), static_cast<int>(v.size()), SQLITE_TRANSIENT));
+  }
+  Stmt& BindBlob(int i, const void* data, std::size_t n) {
+    return Track(sqlite3_bind_blob64(stmt_, i, n ? data : "", n, SQLITE_TRANSIENT));
+  }
+  // SQLITE_ROW -> true, SQLITE_DONE -> false; errors in `status`.
+  [[nodiscard]] bool Step(absl::Status& status) {
+    if (rc_ != SQLITE_OK) {
+      status = SqlError(db_, rc_, "bind/prepare");
+      return false;
+    }
+    const int rc = sqlite3_step(stmt_);
+    if (rc == SQLITE_ROW) return true;
+    if (rc != SQLITE_DONE) status = SqlError(db_, rc, "step");
+    return false;
+  }
+  // Runs to completion; for statements without rows.
+  [[nodiscard]] absl::Status Run() {
+    absl::Status st;
+    while (Step(st)) {
+    }
+    return st;
+  }
+  void Reset() {
+    sqlite3_reset(stmt_);
+    sqlite3_clear_bindings(stmt_);
+  }
+  [[nodiscard]] std::int64_t Int(int c) const { return sqlite3_column_int64(stmt_, c); }
+  [[nodiscard]] double Real(int c) const { return sqlite3_column_double(stmt_, c); }
+  [[nodiscard]] std::string Text(int c) const {
+    const auto* p = sqlite3_column_text(stmt_, c);
+    return p ? std::string(reinterpret_cast<const char*>(p), sqlite3_column_bytes(stmt_, c)) : "";
+  }
+  [[nodiscard]] std::vector<std::uint8_t> Blob(int c) const {
+    const auto* p = static_cast<const std::uint8_t*>(sqlite3_column_blob(stmt_, c));
+    return p ? std::vector<std::uint8_t>(p, p + sqlite3_column_bytes(stmt_, c))
+             : std::vector<std::uint8_t>{};
+  }
+
+ private:
+  Stmt& Track(int rc) {
+    if (rc != SQLITE_OK && rc_ == SQLITE_OK) rc_ = rc;
+    return *this;
+  }
+  sqlite3* db_;
+  sqlite3_stmt* stmt_ = nullptr;
+  int rc_ = SQLITE_OK;
+};
+
+absl::Status Exec(sqlite3* db, const char* sql) {
+  char* err = nullptr;
+  const int rc = sqlite3_exec(db, sql, nullptr, nullptr, &err);
+  if (rc == SQLITE_OK) return absl::OkStatus();
+  const std::string msg = err ? err : sqlite3_errstr(rc);
+  sqlite3_free(err);
+  return SqlError(nullptr, rc, msg);
+}
+
+// Rolls back unless committed.
+class Transaction {
+ public:
+  explicit Transaction(sqlite3* db) : db_(db) { begin_ = Exec(db_, "BEGIN IMMEDIATE"); }
+  ~Transaction() {
+    if (begin_.ok() && !done_) (void)Exec(db_, "ROLLBACK");
+  }
+  [[nodiscard]] const absl::Status& begin_status() const { return begin_; }
+  [[nodiscard]] absl::Status Commit() {
+    done_ = true;
+    auto st = Exec(db_, "COMMIT");
+    if (!st.ok()) (void)Exec(db_, "ROLLBACK");
+    return st;
+  }
+
+ private:
+  sqlite3* db_;
+  absl::Status begin_;
+  bool done_ = false;
+};
+
+absl::StatusOr<DbPtr> OpenConnection(const std::string& path, bool writer, int busy_timeout_ms) {
+  sqlite3* raw = nullptr;
+  const int flags = writer ? (SQLITE_OPEN_READWRITE | SQLITE_OPEN_CREATE | SQLITE_OPEN_NOMUTEX)
+                           : (SQLITE_OPEN_READONLY | SQLITE_OPEN_NOMUTEX);
+  const int rc = sqlite3_open_v2(path.c_str(), &raw, flags, nullptr);
+  DbPtr db(raw);
+  if (rc != SQLITE_OK) return SqlError(raw, rc, absl::StrCat("cannot open store '", path, "'"));
+  sqlite3_busy_timeout(db.get(), busy_timeout_ms);
+  sqlite3_extended_result_codes(db.get(), 1);
+  DIGMAP_RETURN_IF_ERROR(Exec(db.get(), "PRAGMA foreign_keys = ON"));
+  if (writer) {
+    DIGMAP_RETURN_IF_ERROR(Exec(db.get(), "PRAGMA journal_mode = WAL"));
+    DIGMAP_RETURN_IF_ERROR(Exec(db.get(), "PRAGMA synchronous = FULL"));
+  }
+  return db;
+}
+
+SiteRecord ReadSite(const Stmt& s) {
+  SiteRecord r;
+  r.id = s.Int(0);
+  r.name = s.Text(1);
+  r.grid.crs = s.Text(2);
+  r.grid.origin_x = s.Real(3);
+  r.grid.origin_y = s.Real(4);
+  r.grid.cell_size = s.Real(5);
+  r.grid.rows = static_cast<int>(s.Int(6));
+  r.grid.cols = static_cast<int>(s.Int(7));
+  r.entrance = {s.Real(8), s.Real(9)};
+  r.entrance_yaw = s.Real(10);
+  r.created_unix = s.Int(11);
+  return r;
+}
+constexpr const char* kSiteColumns =
+    "id, name, crs, origin_x, origin_y, cell_size, rows, cols, entrance_x, entrance_y, "
+    "entrance_yaw, created_unix";
+
+FlightRecord ReadFlight(const Stmt& s) {
+  FlightRecord f;
+  f.id = s.Int(0);
+  f.site_id = s.Int(1);
+  f.capture_time = s.Text(2);
+  f.content_hash = s.Text(3);
+  f.format = s.Text(4);
+  f.state = static_cast<FlightState>(s.Int(5));
+  f.num_detections = s.Int(6);
+  f.created_unix = s.Int(7);
+  f.error = s.Text(8);
+  return f;
+}
+constexpr const char* kFlightColumns =
+    "id, site_id, capture_time, content_hash, format, state, num_detections, created_unix, error";
+
+class SqliteStore final : public Store {
+ public:
+  SqliteStore(std::string path, DbPtr writer, std::vector<DbPtr> readers)
+      : path_(std::move(path)), writer_(std::move(writer)), readers_(std::move(readers)) {
+    reader_mus_ = std::make_unique<std::mutex[]>(readers_.size());
+  }
+
+  absl::StatusOr<SiteRecord> CreateSite(SiteRecord site) override {
+    DIGMAP_RETURN_IF_ERROR(site.grid.Validate());
+    if (site.name.empty()) return absl::InvalidArgumentError("site name is empty");
+    std::lock_guard lock(write_mu_);
+    Transaction tx(writer_.get());
+    DIGMAP_RETURN_IF_ERROR(tx.begin_status());
+    site.created_unix = NowUnix();
+    {
+      Stmt s(writer_.get(),
+             "INSERT INTO sites(name, crs, origin_x, origin_y, cell_size, rows, cols, entrance_x, "
+             "entrance_y, entrance_yaw, created_unix) VALUES(?,?,?,?,?,?,?,?,?,?,?)");
+      s.Bind(1, site.name).Bind(2, site.grid.crs).Bind(3, site.grid.origin_x);
+      s.Bind(4, site.grid.origin_y).Bind(5, site.grid.cell_size).Bind(6, site.grid.rows);
+      s.Bind(7, site.grid.cols).Bind(8, site.entrance.x).Bind(9, site.entrance.y);
+      s.Bind(10, site.entrance_yaw).Bind(11, site.created_unix);
+      auto st = s.Run();
+      if (absl::IsAlreadyExists(st)) {
+        return absl::AlreadyExistsError(absl::StrCat("a site named '", site.name, "' exists"));
+      }
+      DIGMAP_RETURN_IF_ERROR(st);
+    }
+    site.id = sqlite3_last_insert_rowid(writer_.get());
+    Stmt v(writer_.get(),
+           "INSERT INTO vehicles(site_id, name, object_class, length_m, width_m, margin_m, "
+           "max_slope_deg) VALUES(?,?,?,?,?,?,?)");
+    for (const auto& p : site.vehicles) {
+      v.Reset();
+      v.Bind(1, site.id).Bind(2, p.name).Bind(3, ToIndex(p.object_class)).Bind(4, p.length_m);
+      v.Bind(5, p.width_m).Bind(6, p.margin_m).Bind(7, p.max_slope_deg);
+      auto st = v.Run();
+      if (absl::IsAlreadyExists(st)) {
+        return absl::InvalidArgumentError(absl::StrCat("vehicle profile '", p.name, "' twice"));
+      }
+      DIGMAP_RETURN_IF_ERROR(st);
+    }
+    DIGMAP_RETURN_IF_ERROR(tx.Commit());
+    return site;
+  }
+
+  absl::StatusOr<SiteRecord> GetSite(std::int64_t site_id) override {
+    return WithReader([&](sqlite3* db) -> absl::StatusOr<SiteRecord> {
+      Stmt s(db, absl::StrCat("SELECT ", kSiteColumns, " FROM sites WHERE id = ?").c_str());
+      s.Bind(1, site_id);
+      absl::Status st;
+      if (!s.Step(st)) {
+        DIGMAP_RETURN_IF_ERROR(st);
+        return absl::NotFoundError(absl::StrCat("no site with id ", site_id));
+      }
+      SiteRecord r = ReadSite(s);
+      DIGMAP_RETURN_IF_ERROR(LoadVehicles(db, r));
+      return r;
+    });
+  }
+
+  absl::StatusOr<std::vector<SiteRecord>> ListSites() override {
+    return WithReader([&](sqlite3* db) -> absl::StatusOr<std::vector<SiteRecord>> {
+      Stmt s(db, absl::StrCat("SELECT ", kSiteColumns, " FROM sites ORDER BY id").c_str());
+      std::vector<SiteRecord> out;
+      absl::Status st;
+      while (s.Step(st)) out.push_back(ReadSite(s));
+      DIGMAP_RETURN_IF_ERROR(st);
+      for (auto& r : out) DIGMAP_RETURN_IF_ERROR(LoadVehicles(db, r));
+      return out;
+    });
+  }
+
+  absl::Status DeleteSite(std::int64_t site_id) override {
+    std::lock_guard lock(write_mu_);
+    Transaction tx(writer_.get());
+    DIGMAP_RETURN_IF_ERROR(tx.begin_status());
+    {
+      Stmt m(writer_.get(), "DELETE FROM models WHERE site_id = ?");
+      m.Bind(1, site_id);
+      DIGMAP_RETURN_IF_ERROR(m.Run());
+    }
+    Stmt s(writer_.get(), "DELETE FROM sites WHERE id = ?");
+    s.Bind(1, site_id);
+    DIGMAP_RETURN_IF_ERROR(s.Run());
+    if (sqlite3_changes(writer_.get()) == 0) {
+      return absl::NotFoundError(absl::StrCat("no site with id ", site_id));
+    }
+    return tx.Commit();
+  }
+
+  absl::StatusOr<std::optional<FlightRecord>> FindFlightByHash(
+      std::int64_t site_id, const std::string& content_hash) override {
+    return WithReader([&](sqlite3* db) -> absl::StatusOr<std::optional<FlightRecord>> {
+      Stmt s(db, absl::StrCat("SELECT ", kFlightColumns,
+                              " FROM flights WHERE site_id = ? AND content_hash = ?")
+                     .c_str());
+      s.Bind(1, site_id).Bind(2, content_hash);
+      absl::Status st;
+      if (s.Step(st)) return std::optional<FlightRecord>(ReadFlight(s));
+      DIGMAP_RETURN_IF_ERROR(st);
+      return std::optional<FlightRecord>();
+    });
+  }
+
+  absl::StatusOr<FlightRecord> CommitFlight(const FlightData& flight) override {
+    FlightRecord rec = flight.record;
+    rec.num_detections = static_cast<std::int64_t>(flight.detections.size());
+    rec.created_unix = NowUnix();
+    // Encode tiles outside the lock: compression is the expensive part.
+    struct EncodedTile {
+      std::string layer;
+      int row, col;
+      std::vector<std::uint8_t> data;
+    };
+    std::vector<EncodedTile> tiles;
+    const SiteGrid& g = flight.layers.grid();
+    for (const auto& name : flight.layers.LayerNames()) {
+      const Layer& l = flight.layers.at(name);
+      for (int tr = 0; tr * kTileSize < g.rows; ++tr)
+        for (int tc = 0; tc * kTileSize < g.cols; ++tc) tiles.push_back({name, tr, tc, EncodeTile(l, tr, tc)});
+    }
+    std::lock_guard lock(write_mu_);
+    Transaction tx(writer_.get());
+    DIGMAP_RETURN_IF_ERROR(tx.begin_status());
+    {
+      Stmt s(writer_.get(),
+             "INSERT INTO flights(site_id, capture_time, content_hash, format, state, "
+             "num_detections, created_unix, error) VALUES(?,?,?,?,?,?,?,?)");
+      s.Bind(1, rec.site_id).Bind(2, rec.capture_time).Bind(3, rec.content_hash);
+      s.Bind(4, rec.format).Bind(5, static_cast<int>(rec.state)).Bind(6, rec.num_detections);
+      s.Bind(7, rec.created_unix).Bind(8, rec.error);
+      auto st = s.Run();
+      if (absl::IsAlreadyExists(st)) {
+        // Either a repeated hash or an unknown site (foreign key).
+        return absl::AlreadyExistsError(absl::StrCat(
+            "flight with content hash ", rec.content_hash, " already stored for site ",
+            rec.site_id, " (or the site does not exist): ", st.message()));
+      }
+      DIGMAP_RETURN_IF_ERROR(st);
+    }
+    rec.id = sqlite3_last_insert_rowid(writer_.get());
+    {
+      Stmt t(writer_.get(),
+             "INSERT INTO tiles(flight_id, layer, tile_row, tile_col, data) VALUES(?,?,?,?,?)");
+      for (const auto& tile : tiles) {
+        t.Reset();
+        t.Bind(1, rec.id).Bind(2, tile.layer).Bind(3, tile.row).Bind(4, tile.col);
+        t.BindBlob(5, tile.data.data(), tile.data.size());
+        DIGMAP_RETURN_IF_ERROR(t.Run());
+      }
+    }
+    {
+      Stmt d(writer_.get(),
+             "INSERT INTO detections(flight_id, id, object_class, confidence, probabilities, "
+             "cells, box_x, box_y, box_length, box_width, box_yaw, max_height) "
+             "VALUES(?,?,?,?,?,?,?,?,?,?,?,?)");
+      for (const auto& det : flight.detections) {
+        d.Reset();
+        d.Bind(1, rec.id).Bind(2, det.id).Bind(3, ToIndex(det.object_class));
+        d.Bind(4, static_cast<double>(det.confidence));
+        d.BindBlob(5, det.probabilities.data(), sizeof(det.probabilities));
+        d.BindBlob(6, det.footprint.cells.data(), det.footprint.cells.size() * sizeof(CellIndex));
+        d.Bind(7, det.box.center.x).Bind(8, det.box.center.y).Bind(9, det.box.length);
+        d.Bind(10, det.box.width).Bind(11, det.box.yaw).Bind(12, static_cast<double>(det.max_height));
+        auto st = d.Run();
+        if (absl::IsAlreadyExists(st)) {
+          return absl::InvalidArgumentError(absl::StrCat("duplicate detection id ", det.id));
+        }
+        DIGMAP_RETURN_IF_ERROR(st);
+      }
+    }
+    DIGMAP_RETURN_IF_ERROR(tx.Commit());
+    return rec;
+  }
+
+  absl::StatusOr<FlightRecord> GetFlight(std::int64_t flight_id) override {
+    return WithReader([&](sqlite3* db) -> absl::StatusOr<FlightRecord> {
+      Stmt s(db, absl::StrCat("SELECT ", kFlightColumns, " FROM flights WHERE id = ?").c_str());
+      s.Bind(1, flight_id);
+      absl::Status st;
+      if (s.Step(st)) return ReadFlight(s);
+      DIGMAP_RETURN_IF_ERROR(st);
+      return absl::NotFoundError(absl::StrCat("no flight with id ", flight_id));
+    });
+  }
+
+  absl::StatusOr<std::vector<FlightRecord>> ListFlights(std::int64_t site_id) override {
+    return WithReader([&](sqlite3* db) -> absl::StatusOr<std::vector<FlightRecord>> {
+      Stmt s(db, absl::StrCat("SELECT ", kFlightColumns,
+                              " FROM flights WHERE site_id = ? ORDER BY capture_time, id")
+                     .c_str());
+      s.Bind(1, site_id);
+      std::vector<FlightRecord> out;
+      absl::Status st;
+      while (s.Step(st)) out.push_back(ReadFlight(s));
+      DIGMAP_RETURN_IF_ERROR(st);
+      return out;
+    });
+  }
+
+  absl::StatusOr<LayeredRaster> LoadLayers(std::int64_t flight_id,
+                                           const std::vector<std::string>& names) override {
+    auto flight = GetFlight(flight_id);
+    if (!flight.ok()) return flight.status();
+    auto site = GetSite(flight->site_id);
+    if (!site.ok()) return site.status();
+    return WithReader([&](sqlite3* db) -> absl::StatusOr<LayeredRaster> {
+      LayeredRaster out(site->grid);
+      Stmt s(db, "SELECT layer, tile_row, tile_col, data FROM tiles WHERE flight_id = ?");
+      s.Bind(1, flight_id);
+      absl::Status st;
+      while (s.Step(st)) {
+        const std::string layer = s.Text(0);
+        if (!names.empty() && std::find(names.begin(), names.end(), layer) == names.end()) continue;
+        if (!out.Has(layer)) out.Add(layer);
+        DIGMAP_RETURN_IF_ERROR(DecodeTile(s.Blob(3), static_cast<int>(s.Int(1)),
+                                              static_cast<int>(s.Int(2)), out.at(layer)));
+      }
+      DIGMAP_RETURN_IF_ERROR(st);
+      for (const auto& n : names) {
+        if (!out.Has(n)) {
+          return absl::NotFoundError(absl::StrCat("flight ", flight_id, " has no layer '", n, "'"));
+        }
+      }
+      return out;
+    });
+  }
+
+  absl::StatusOr<std::vector<Detection>> LoadDetections(std::int64_t flight_id) override {
+    auto flight = GetFlight(flight_id);
+    if (!flight.ok()) return flight.status();
+    return WithReader([&](sqlite3* db) -> absl::StatusOr<std::vector<Detection>> {
+      Stmt s(db,
+             "SELECT id, object_class, confidence, probabilities, cells, box_x, box_y, "
+             "box_length, box_width, box_yaw, max_height FROM detections WHERE flight_id = ? "
+             "ORDER BY id");
+      s.Bind(1, flight_id);
+      std::vector<Detection> out;
+      absl::Status st;
+      while (s.Step(st)) {
+        Detection d;
+        d.id = s.Int(0);
+        auto cls = ObjectClassFromInt(static_cast<int>(s.Int(1)));
+        if (!cls) return absl::DataLossError(absl::StrCat("detection ", d.id, ": bad class"));
+        d.object_class = *cls;
+        d.confidence = static_cast<float>(s.Real(2));
+        const auto probs = s.Blob(3);
+        const auto cells = s.Blob(4);
+        if (probs.size() != sizeof(d.probabilities) || cells.size() % sizeof(CellIndex) != 0) {
+          return absl::DataLossError(absl::StrCat("detection ", d.id, ": corrupt blobs"));
+        }
+        std::memcpy(d.probabilities.data(), probs.data(), probs.size());
+        d.footprint.cells.resize(cells.size() / sizeof(CellIndex));
+        if (!cells.empty()) std::memcpy(d.footprint.cells.data(), cells.data(), cells.size());
+        d.box = {{s.Real(5), s.Real(6)}, s.Real(7), s.Real(8), s.Real(9)};
+        d.max_height = static_cast<float>(s.Real(10));
+        out.push_back(std::move(d));
+      }
+      DIGMAP_RETURN_IF_ERROR(st);
+      return out;
+    });
+  }
+
+  absl::Status DeleteFlight(std::int64_t flight_id) override {
+    std::lock_guard lock(write_mu_);
+    Transaction tx(writer_.get());
+    DIGMAP_RETURN_IF_ERROR(tx.begin_status());
+    Stmt s(writer_.get(), "DELETE FROM flights WHERE id = ?");
+    s.Bind(1, flight_id);
+    DIGMAP_RETURN_IF_ERROR(s.Run());
+    if (sqlite3_changes(writer_.get()) == 0) {
+      return absl::NotFoundError(absl::StrCat("no flight with id ", flight_id));
+    }
+    return tx.Commit();
+  }
+
+  absl::Status SetLabels(std::int64_t flight_id,
+                         const std::vector<std::pair<std::int64_t, ObjectClass>>& labels) override {
+    std::lock_guard lock(write_mu_);
+    Transaction tx(writer_.get());
+    DIGMAP_RETURN_IF_ERROR(tx.begin_status());
+    Stmt exists(writer_.get(), "SELECT 1 FROM detections WHERE flight_id = ? AND id = ?");
+    Stmt put(writer_.get(),
+             "INSERT OR REPLACE INTO labels(flight_id, detection_id, object_class) VALUES(?,?,?)");
+    for (const auto& [det_id, cls] : labels) {
+      exists.Reset();
+      exists.Bind(1, flight_id).Bind(2, det_id);
+      absl::Status st;
+      if (!exists.Step(st)) {
+        DIGMAP_RETURN_IF_ERROR(st);
+        return absl::NotFoundError(
+            absl::StrCat("flight ", flight_id, " has no detection ", det_id));
+      }
+      put.Reset();
+      put.Bind(1, flight_id).Bind(2, det_id).Bind(3, ToIndex(cls));
+      DIGMAP_RETURN_IF_ERROR(put.Run());
+    }
+    return tx.Commit();
+  }
+
+  absl::StatusOr<std::vector<std::pair<std::int64_t, ObjectClass>>> GetLabels(
+      std::int64_t flight_id) override {
+    using Labels = std::vector<std::pair<std::int64_t, ObjectClass>>;
+    return WithReader([&](sqlite3* db) -> absl::StatusOr<Labels> {
+      Stmt s(db, "SELECT detection_id, object_class FROM labels WHERE flight_id = ? ORDER BY 1");
+      s.Bind(1, flight_id);
+      Labels out;
+      absl::Status st;
+      while (s.Step(st)) {
+        auto cls = ObjectClassFromInt(static_cast<int>(s.Int(1)));
+        if (!cls) return absl::DataLossError("bad label class");
+        out.emplace_back(s.Int(0), *cls);
+      }
+      DIGMAP_RETURN_IF_ERROR(st);
+      return out;
+    });
+  }
+
+  absl::StatusOr<ModelRecord> SaveModel(ModelRecord model) override {
+    std::lock_guard lock(write_mu_);
+    model.created_unix = NowUnix();
+    Stmt s(writer_.get(),
+           "INSERT INTO models(site_id, description, bytes, created_unix) VALUES(?,?,?,?)");
+    s.Bind(1, model.site_id).Bind(2, model.description);
+    s.BindBlob(3, model.bytes.data(), model.bytes.size()).Bind(4, model.created_unix);
+    DIGMAP_RETURN_IF_ERROR(s.Run());
+    model.id = sqlite3_last_insert_rowid(writer_.get());
+    return model;
+  }
+
+  absl::StatusOr<ModelRecord> LoadActiveModel(std::int64_t site_id) override {
+    return WithReader([&](sqlite3* db) -> absl::StatusOr<ModelRecord> {
+      // Site model first (site_id = ? sorts before 0 via the CASE), newest first.
+      Stmt s(db,
+             "SELECT id, site_id, description, bytes, created_unix FROM models "
+             "WHERE site_id = ? OR site_id = 0 "
+             "ORDER BY CASE WHEN site_id = 0 THEN 1 ELSE 0 END, id DESC LIMIT 1");
+      s.Bind(1, site_id);
+      absl::Status st;
+      if (!s.Step(st)) {
+        DIGMAP_RETURN_IF_ERROR(st);
+        return absl::NotFoundError(absl::StrCat("no model for site ", site_id));
+      }
+      return ModelRecord{s.Int(0), s.Int(1), s.Text(2), s.Blob(3), s.Int(4)};
+    });
+  }
+
+  absl::Status Check() override {
+    std::lock_guard lock(write_mu_);
+    Stmt s(writer_.get(), "PRAGMA quick_check");
+    absl::Status st;
+    if (!s.Step(st)) return st.ok() ? absl::DataLossError("quick_check returned nothing") : st;
+    const std::string result = s.Text(0);
+    if (result != "ok") return absl::DataLossError(absl::StrCat("store integrity: ", result));
+    return absl::OkStatus();
+  }
+
+ private:
+  absl::Status LoadVehicles(sqlite3* db, SiteRecord& r) {
+    Stmt v(db,
+           "SELECT name, object_class, length_m, width_m, margin_m, max_slope_deg FROM vehicles "
+           "WHERE site_id = ? ORDER BY name");
+    v.Bind(1, r.id);
+    absl::Status st;
+    while (v.Step(st)) {
+      auto cls = ObjectClassFromInt(static_cast<int>(v.Int(1)));
+      if (!cls) return absl::DataLossError("bad vehicle class");
+      r.vehicles.push_back({v.Text(0), *cls, v.Real(2), v.Real(3), v.Real(4), v.Real(5)});
+    }
+    return st;
+  }
+
+  // Runs `fn` on a reader connection (the writer when there are none, e.g. ":memory:").
+  template <typename Fn>
+  auto WithReader(Fn&& fn) -> decltype(fn(static_cast<sqlite3*>(nullptr))) {
+    if (readers_.empty()) {
+      std::lock_guard lock(write_mu_);
+      return fn(writer_.get());
+    }
+    const std::size_t n = readers_.size();
+    const std::size_t start = next_reader_.fetch_add(1) % n;
+    for (std::size_t k = 0; k < n; ++k) {
+      const std::size_t i = (start + k) % n;
+      std::unique_lock lock(reader_mus_[i], std::try_to_lock);
+      if (lock.owns_lock()) return fn(readers_[i].get());
+    }
+    std::lock_guard lock(reader_mus_[start]);
+    return fn(readers_[start].get());
+  }
+
+  std::string path_;
+  std::mutex write_mu_;
+  DbPtr writer_ ABSL_GUARDED_BY(write_mu_);
+  std::vector<DbPtr> readers_;
+  std::unique_ptr<std::mutex[]> reader_mus_;
+  std::atomic<std::size_t> next_reader_{0};
+};
+
+}  // namespace
+
+absl::StatusOr<std::unique_ptr<Store>> OpenSqliteStore(const std::string& path,
+                                                       const SqliteStoreOptions& options) {
+  auto writer = OpenConnection(path, /*writer=*/true, options.busy_timeout_ms);
+  if (!writer.ok()) return writer.status();
+  sqlite3* db = writer->get();
+  // Version check and migrations in one transaction.
+  {
+    Transaction tx(db);
+    DIGMAP_RETURN_IF_ERROR(tx.begin_status());
+    DIGMAP_RETURN_IF_ERROR(Exec(db, "CREATE TABLE IF NOT EXISTS schema_version(version INTEGER NOT NULL)"));
+    int version = 0;
+    {
+      Stmt s(db, "SELECT version FROM schema_version");
+      absl::Status st;
+      if (s.Step(st)) version = static_cast<int>(s.Int(0));
+      DIGMAP_RETURN_IF_ERROR(st);
+    }
+    if (version > kSchemaVersion) {
+      return absl::FailedPreconditionError(
+          absl::StrCat("store '", path, "' has schema version ", version,
+                       ", newer than this build's ", kSchemaVersion));
+    }
+    for (int v = version; v < kSchemaVersion; ++v) {
+      auto st = Exec(db, kMigrations[v]);
+      if (!st.ok()) {
+        return absl::Status(st.code(), absl::StrCat("migration to schema version ", v + 1,
+                                                    " failed: ", st.message()));
+      }
+    }
+    DIGMAP_RETURN_IF_ERROR(Exec(db, "DELETE FROM schema_version"));
+    Stmt s(db, "INSERT INTO schema_version(version) VALUES(?)");
+    s.Bind(1, kSchemaVersion);
+    DIGMAP_RETURN_IF_ERROR(s.Run());
+    DIGMAP_RETURN_IF_ERROR(tx.Commit());
+  }
+  std::vector<DbPtr> readers;
+  if (path != ":memory:" && path.rfind("file::memory:", 0) != 0) {
+    for (int i = 0; i < options.reader_connections; ++i) {
+      auto r = OpenConnection(path, /*writer=*/false, options.busy_timeout_ms);
+      if (!r.ok()) return r.status();
+      readers.push_back(std::move(*r));
+    }
+  }
+  auto store = std::make_unique<SqliteStore>(path, std::move(*writer), std::move(readers));
+  if (auto st = store->Check(); !st.ok()) return st;
+  return store;
+}
+
+}  // namespace digmap::server

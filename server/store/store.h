@@ -1,0 +1,116 @@
+// The persistence interface of digmapd: sites, flights (raw layers as tiles), detections,
+// labels and models. Implementations: SQLite (sqlite_store.h). Thread-safe.
+#pragma once
+
+#include <cstdint>
+#include <memory>
+#include <optional>
+#include <string>
+#include <utility>
+#include <vector>
+
+#include "absl/status/status.h"
+#include "absl/status/statusor.h"
+#include "core/common/object_class.h"
+#include "core/grid/raster.h"
+#include "core/grid/site_grid.h"
+#include "core/objects/detection.h"
+
+namespace digmap::server {
+
+// A vehicle type known to a site: used for parking footprints and path inflation.
+struct VehicleProfile {
+  std::string name;                               // "dump_truck_10t"
+  ObjectClass object_class = ObjectClass::kDumpTruck;
+  double length_m = 8.0;
+  double width_m = 2.5;
+  double margin_m = 0.5;
+  double max_slope_deg = 15.0;
+};
+
+struct SiteRecord {
+  std::int64_t id = 0;  // assigned by the store
+  std::string name;     // unique
+  SiteGrid grid;
+  WorldPoint entrance;
+  double entrance_yaw = 0.0;  // [rad]
+  std::vector<VehicleProfile> vehicles;
+  std::int64_t created_unix = 0;
+};
+
+enum class FlightState : int { kProcessing = 0, kReady = 1, kFailed = 2 };
+
+struct FlightRecord {
+  std::int64_t id = 0;  // assigned by the store
+  std::int64_t site_id = 0;
+  std::string capture_time;  // ISO 8601 as given by the operator
+  std::string content_hash;  // hex SHA-256 of the uploaded bytes (idempotency key)
+  std::string format;        // "geotiff", "pcd", "ply", "las"
+  FlightState state = FlightState::kReady;
+  std::int64_t num_detections = 0;
+  std::int64_t created_unix = 0;
+  std::string error;  // for kFailed
+};
+
+// A flight with everything the pipeline produced, committed in one transaction.
+struct FlightData {
+  FlightRecord record;
+  LayeredRaster layers;  // raw DEM layers + ground + height above ground (on the site grid)
+  std::vector<Detection> detections;
+};
+
+// A trained classifier.
+struct ModelRecord {
+  std::int64_t id = 0;
+  std::int64_t site_id = 0;  // 0 = the global default model
+  std::string description;
+  std::vector<std::uint8_t> bytes;
+  std::int64_t created_unix = 0;
+};
+
+class Store {
+ public:
+  virtual ~Store() = default;
+
+  // ALREADY_EXISTS when the name is taken; INVALID_ARGUMENT for a bad grid.
+  [[nodiscard]] virtual absl::StatusOr<SiteRecord> CreateSite(SiteRecord site) = 0;
+  // NOT_FOUND for an unknown id.
+  [[nodiscard]] virtual absl::StatusOr<SiteRecord> GetSite(std::int64_t site_id) = 0;
+  [[nodiscard]] virtual absl::StatusOr<std::vector<SiteRecord>> ListSites() = 0;
+  // Deletes the site and all of its flights, detections and models. NOT_FOUND if unknown.
+  [[nodiscard]] virtual absl::Status DeleteSite(std::int64_t site_id) = 0;
+
+  // The flight of `site_id` with this content hash, if any (idempotent uploads).
+  [[nodiscard]] virtual absl::StatusOr<std::optional<FlightRecord>> FindFlightByHash(
+      std::int64_t site_id, const std::string& content_hash) = 0;
+  // Stores the flight, its layers (as compressed tiles) and detections atomically: when this
+  // returns OK all of it is durable; on any error or crash none of it is visible.
+  // Returns the record with its id. ALREADY_EXISTS for a repeated content hash.
+  [[nodiscard]] virtual absl::StatusOr<FlightRecord> CommitFlight(const FlightData& flight) = 0;
+  [[nodiscard]] virtual absl::StatusOr<FlightRecord> GetFlight(std::int64_t flight_id) = 0;
+  // Flights of a site ordered by capture time, then id.
+  [[nodiscard]] virtual absl::StatusOr<std::vector<FlightRecord>> ListFlights(
+      std::int64_t site_id) = 0;
+  // Named layers of a flight (all when `names` is empty). NOT_FOUND for unknown flight/layer.
+  [[nodiscard]] virtual absl::StatusOr<LayeredRaster> LoadLayers(
+      std::int64_t flight_id, const std::vector<std::string>& names = {}) = 0;
+  [[nodiscard]] virtual absl::StatusOr<std::vector<Detection>> LoadDetections(
+      std::int64_t flight_id) = 0;
+  [[nodiscard]] virtual absl::Status DeleteFlight(std::int64_t flight_id) = 0;
+
+  // Operator labels: the true class of detections of a flight. NOT_FOUND for unknown ids
+  // (then nothing is written).
+  [[nodiscard]] virtual absl::Status SetLabels(
+      std::int64_t flight_id, const std::vector<std::pair<std::int64_t, ObjectClass>>& labels) = 0;
+  [[nodiscard]] virtual absl::StatusOr<std::vector<std::pair<std::int64_t, ObjectClass>>> GetLabels(
+      std::int64_t flight_id) = 0;
+
+  [[nodiscard]] virtual absl::StatusOr<ModelRecord> SaveModel(ModelRecord model) = 0;
+  // The newest model of the site, else the newest global one; NOT_FOUND when none.
+  [[nodiscard]] virtual absl::StatusOr<ModelRecord> LoadActiveModel(std::int64_t site_id) = 0;
+
+  // Runs the store's integrity check. DATA_LOSS when it fails.
+  [[nodiscard]] virtual absl::Status Check() = 0;
+};
+
+}  // namespace digmap::server

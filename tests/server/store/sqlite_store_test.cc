@@ -1,0 +1,303 @@
+// Tests for the SQLite store: CRUD, round trips, atomicity under a real crash, corruption.
+#include "server/store/sqlite_store.h"
+
+#include <signal.h>
+#include <sys/wait.h>
+#include <unistd.h>
+
+#include <filesystem>
+#include <fstream>
+#include <random>
+#include <thread>
+
+#include <gtest/gtest.h>
+
+#include "server/store/tile_codec.h"
+
+namespace digmap::server {
+namespace {
+
+class TempDir {
+ public:
+  TempDir() {
+    char tmpl[] = "/tmp/digmap_store_test_XXXXXX";
+    path_ = mkdtemp(tmpl);
+  }
+  ~TempDir() { std::filesystem::remove_all(path_); }
+  [[nodiscard]] std::string file(const std::string& name) const { return path_ + "/" + name; }
+
+ private:
+  std::string path_;
+};
+
+SiteRecord TestSite(const std::string& name = "sanbongi", int rows = 300, int cols = 520) {
+  SiteRecord s;
+  s.name = name;
+  s.grid = {"EPSG:6677", 381000.0, 3951000.0, 0.25, rows, cols};
+  s.entrance = {381001.0, 3951010.0};
+  s.entrance_yaw = 0.5;
+  s.vehicles = {{"dump_truck", ObjectClass::kDumpTruck, 8.0, 2.5, 0.5, 15.0},
+                {"car", ObjectClass::kPersonalVehicle, 4.5, 1.8, 0.3, 20.0}};
+  return s;
+}
+
+FlightData TestFlight(const SiteRecord& site, const std::string& hash, std::uint32_t seed = 1) {
+  FlightData f;
+  f.record.site_id = site.id;
+  f.record.capture_time = "2026-04-01T10:00:00Z";
+  f.record.content_hash = hash;
+  f.record.format = "geotiff";
+  f.layers = LayeredRaster(site.grid);
+  std::mt19937 rng(seed);
+  std::normal_distribution<float> noise(0.0f, 0.03f);
+  Layer& e = f.layers.Add("elevation");
+  for (int r = 0; r < site.grid.rows; ++r)
+    for (int c = 0; c < site.grid.cols; ++c)
+      e.at(r, c) = (r * 7 + c) % 97 == 0 ? kMissing : 12.0f + 0.01f * r + noise(rng);
+  f.layers.Add("ground", 11.5f);
+  for (int i = 1; i <= 3; ++i) {
+    Detection d;
+    d.id = i;
+    d.object_class = static_cast<ObjectClass>(i);
+    d.confidence = 0.5f + 0.1f * i;
+    d.probabilities.fill(0.0f);
+    d.probabilities[i] = d.confidence;
+    d.footprint.cells = {{i, i}, {i, i + 1}, {i + 1, i}};
+    d.box = {{381002.0 + i, 3951003.0}, 8.0, 2.5, 0.25 * i};
+    d.max_height = 3.0f;
+    f.detections.push_back(d);
+  }
+  return f;
+}
+
+TEST(TileCodecTest, RoundTripIsBitExactIncludingEdgesAndNaN) {
+  Layer l(300, 520);
+  for (int r = 0; r < 300; ++r)
+    for (int c = 0; c < 520; ++c) l.at(r, c) = (r + c) % 5 ? 0.001f * r * c : kMissing;
+  Layer back(300, 520, 0.0f);
+  for (int tr = 0; tr < 2; ++tr)
+    for (int tc = 0; tc < 3; ++tc) ASSERT_TRUE(DecodeTile(EncodeTile(l, tr, tc), tr, tc, back).ok());
+  EXPECT_TRUE(l == back);
+}
+
+TEST(TileCodecTest, CorruptTileIsDataLoss) {
+  Layer l(10, 10, 1.0f);
+  auto bytes = EncodeTile(l, 0, 0);
+  bytes[bytes.size() / 2] ^= 0xff;
+  bytes.resize(bytes.size() - 3);
+  Layer back(10, 10);
+  EXPECT_EQ(DecodeTile(bytes, 0, 0, back).code(), absl::StatusCode::kDataLoss);
+  Layer wrong(20, 20);
+  EXPECT_EQ(DecodeTile(EncodeTile(l, 0, 0), 0, 0, wrong).code(), absl::StatusCode::kDataLoss);
+}
+
+TEST(SqliteStoreTest, SitesCrud) {
+  TempDir dir;
+  auto store = OpenSqliteStore(dir.file("digmap.db"));
+  ASSERT_TRUE(store.ok()) << store.status();
+  auto site = (*store)->CreateSite(TestSite());
+  ASSERT_TRUE(site.ok()) << site.status();
+  EXPECT_GT(site->id, 0);
+  EXPECT_EQ((*store)->CreateSite(TestSite()).status().code(), absl::StatusCode::kAlreadyExists);
+  auto bad = TestSite("bad");
+  bad.grid.cell_size = -1;
+  EXPECT_EQ((*store)->CreateSite(bad).status().code(), absl::StatusCode::kInvalidArgument);
+
+  auto got = (*store)->GetSite(site->id);
+  ASSERT_TRUE(got.ok());
+  EXPECT_EQ(got->grid, site->grid);
+  EXPECT_DOUBLE_EQ(got->entrance.x, 381001.0);
+  ASSERT_EQ(got->vehicles.size(), 2u);
+  EXPECT_EQ(got->vehicles[0].name, "car");  // ordered by name
+  EXPECT_EQ(got->vehicles[1].object_class, ObjectClass::kDumpTruck);
+
+  EXPECT_EQ((*store)->GetSite(999).status().code(), absl::StatusCode::kNotFound);
+  ASSERT_TRUE((*store)->CreateSite(TestSite("kami")).ok());
+  EXPECT_EQ((*store)->ListSites()->size(), 2u);
+  EXPECT_TRUE((*store)->DeleteSite(site->id).ok());
+  EXPECT_EQ((*store)->DeleteSite(site->id).code(), absl::StatusCode::kNotFound);
+  EXPECT_EQ((*store)->ListSites()->size(), 1u);
+}
+
+TEST(SqliteStoreTest, FlightRoundTripAndIdempotencyKey) {
+  TempDir dir;
+  auto store = *OpenSqliteStore(dir.file("digmap.db"));
+  auto site = *store->CreateSite(TestSite());
+  const FlightData flight = TestFlight(site, "abc123");
+  auto rec = store->CommitFlight(flight);
+  ASSERT_TRUE(rec.ok()) << rec.status();
+  EXPECT_EQ(rec->num_detections, 3);
+
+  auto again = store->CommitFlight(flight);
+  EXPECT_EQ(again.status().code(), absl::StatusCode::kAlreadyExists);
+  auto found = store->FindFlightByHash(site.id, "abc123");
+  ASSERT_TRUE(found.ok() && found->has_value());
+  EXPECT_EQ((*found)->id, rec->id);
+  EXPECT_FALSE(store->FindFlightByHash(site.id, "other")->has_value());
+
+  auto layers = store->LoadLayers(rec->id);
+  ASSERT_TRUE(layers.ok()) << layers.status();
+  EXPECT_TRUE(layers->at("elevation") == flight.layers.at("elevation"));
+  EXPECT_TRUE(layers->at("ground") == flight.layers.at("ground"));
+  auto only = store->LoadLayers(rec->id, {"ground"});
+  ASSERT_TRUE(only.ok());
+  EXPECT_EQ(only->LayerNames(), std::vector<std::string>{"ground"});
+  EXPECT_EQ(store->LoadLayers(rec->id, {"nope"}).status().code(), absl::StatusCode::kNotFound);
+
+  auto dets = store->LoadDetections(rec->id);
+  ASSERT_TRUE(dets.ok());
+  ASSERT_EQ(dets->size(), 3u);
+  EXPECT_EQ((*dets)[1].object_class, flight.detections[1].object_class);
+  EXPECT_EQ((*dets)[1].footprint.cells, flight.detections[1].footprint.cells);
+  EXPECT_DOUBLE_EQ((*dets)[2].box.center.x, flight.detections[2].box.center.x);
+  EXPECT_EQ((*dets)[2].probabilities, flight.detections[2].probabilities);
+}
+
+TEST(SqliteStoreTest, FlightForUnknownSiteIsRejectedAndNothingStored) {
+  TempDir dir;
+  auto store = *OpenSqliteStore(dir.file("digmap.db"));
+  auto site = *store->CreateSite(TestSite());
+  SiteRecord ghost = site;
+  ghost.id = 42;
+  EXPECT_FALSE(store->CommitFlight(TestFlight(ghost, "h")).ok());
+  EXPECT_TRUE(store->ListFlights(42)->empty());
+}
+
+TEST(SqliteStoreTest, DuplicateDetectionIdRollsBackWholeFlight) {
+  TempDir dir;
+  auto store = *OpenSqliteStore(dir.file("digmap.db"));
+  auto site = *store->CreateSite(TestSite());
+  FlightData f = TestFlight(site, "dup");
+  f.detections[2].id = f.detections[0].id;
+  EXPECT_EQ(store->CommitFlight(f).status().code(), absl::StatusCode::kInvalidArgument);
+  EXPECT_TRUE(store->ListFlights(site.id)->empty());
+  EXPECT_FALSE(store->FindFlightByHash(site.id, "dup")->has_value());
+}
+
+TEST(SqliteStoreTest, LabelsRejectUnknownDetectionsAtomically) {
+  TempDir dir;
+  auto store = *OpenSqliteStore(dir.file("digmap.db"));
+  auto site = *store->CreateSite(TestSite());
+  auto rec = *store->CommitFlight(TestFlight(site, "h"));
+  EXPECT_EQ(store->SetLabels(rec.id, {{1, ObjectClass::kNoise}, {99, ObjectClass::kBackhoe}}).code(),
+            absl::StatusCode::kNotFound);
+  EXPECT_TRUE(store->GetLabels(rec.id)->empty());
+  ASSERT_TRUE(store->SetLabels(rec.id, {{2, ObjectClass::kNoise}, {1, ObjectClass::kSediment}}).ok());
+  auto labels = *store->GetLabels(rec.id);
+  ASSERT_EQ(labels.size(), 2u);
+  EXPECT_EQ(labels[0].first, 1);
+  EXPECT_EQ(labels[0].second, ObjectClass::kSediment);
+}
+
+TEST(SqliteStoreTest, DeletesCascade) {
+  TempDir dir;
+  auto store = *OpenSqliteStore(dir.file("digmap.db"));
+  auto site = *store->CreateSite(TestSite());
+  auto a = *store->CommitFlight(TestFlight(site, "a"));
+  auto b = *store->CommitFlight(TestFlight(site, "b"));
+  ASSERT_TRUE(store->SetLabels(a.id, {{1, ObjectClass::kNoise}}).ok());
+  ASSERT_TRUE(store->DeleteFlight(a.id).ok());
+  EXPECT_EQ(store->GetFlight(a.id).status().code(), absl::StatusCode::kNotFound);
+  EXPECT_EQ(store->DeleteFlight(a.id).code(), absl::StatusCode::kNotFound);
+  EXPECT_TRUE(store->GetFlight(b.id).ok());
+  ASSERT_TRUE(store->DeleteSite(site.id).ok());
+  EXPECT_EQ(store->GetFlight(b.id).status().code(), absl::StatusCode::kNotFound);
+  EXPECT_EQ(store->LoadDetections(b.id).status().code(), absl::StatusCode::kNotFound);
+}
+
+TEST(SqliteStoreTest, ModelsPreferSiteThenGlobal) {
+  TempDir dir;
+  auto store = *OpenSqliteStore(dir.file("digmap.db"));
+  EXPECT_EQ(store->LoadActiveModel(1).status().code(), absl::StatusCode::kNotFound);
+  ASSERT_TRUE(store->SaveModel({0, 0, "default", {1, 2, 3}, 0}).ok());
+  EXPECT_EQ(store->LoadActiveModel(1)->description, "default");
+  ASSERT_TRUE(store->SaveModel({0, 1, "site-1", {4}, 0}).ok());
+  ASSERT_TRUE(store->SaveModel({0, 0, "default-v2", {5}, 0}).ok());
+  EXPECT_EQ(store->LoadActiveModel(1)->description, "site-1");
+  EXPECT_EQ(store->LoadActiveModel(2)->description, "default-v2");
+  EXPECT_EQ(store->LoadActiveModel(2)->bytes, std::vector<std::uint8_t>{5});
+}
+
+TEST(SqliteStoreTest, PersistsAcrossReopen) {
+  TempDir dir;
+  std::int64_t flight_id = 0;
+  {
+    auto store = *OpenSqliteStore(dir.file("digmap.db"));
+    auto site = *store->CreateSite(TestSite());
+    flight_id = store->CommitFlight(TestFlight(site, "persist"))->id;
+  }
+  auto store = *OpenSqliteStore(dir.file("digmap.db"));
+  EXPECT_EQ(store->ListSites()->size(), 1u);
+  EXPECT_EQ(store->LoadDetections(flight_id)->size(), 3u);
+  EXPECT_TRUE(store->Check().ok());
+}
+
+TEST(SqliteStoreTest, GarbageFileIsDataLoss) {
+  TempDir dir;
+  std::ofstream(dir.file("bad.db")) << std::string(8192, 'x');
+  auto store = OpenSqliteStore(dir.file("bad.db"));
+  ASSERT_FALSE(store.ok());
+  EXPECT_EQ(store.status().code(), absl::StatusCode::kDataLoss) << store.status();
+}
+
+TEST(SqliteStoreTest, NewerSchemaIsRefused) {
+  TempDir dir;
+  { ASSERT_TRUE(OpenSqliteStore(dir.file("digmap.db")).ok()); }
+  // Bump the version with the sqlite3 CLI while no store is open.
+  std::string cmd = "sqlite3 " + dir.file("digmap.db") + " 'UPDATE schema_version SET version = 99'";
+  if (std::system("command -v sqlite3 >/dev/null") != 0) GTEST_SKIP() << "sqlite3 CLI missing";
+  ASSERT_EQ(std::system(cmd.c_str()), 0);
+  auto store = OpenSqliteStore(dir.file("digmap.db"));
+  EXPECT_EQ(store.status().code(), absl::StatusCode::kFailedPrecondition) << store.status();
+}
+
+// A child process commits large flights and is SIGKILLed at a random moment; after each
+// crash the store must open cleanly and hold only complete flights.
+TEST(SqliteStoreTest, CrashDuringCommitLeavesAllOrNothing) {
+  TempDir dir;
+  const std::string path = dir.file("crash.db");
+  std::int64_t site_id = 0;
+  {
+    auto store = *OpenSqliteStore(path);
+    site_id = store->CreateSite(TestSite("crash", 1024, 1024))->id;
+  }
+  std::mt19937 rng(7);
+  std::size_t stored = 0;
+  for (int round = 0; round < 4; ++round) {
+    const pid_t pid = fork();
+    ASSERT_GE(pid, 0);
+    if (pid == 0) {
+      auto store = OpenSqliteStore(path);
+      if (!store.ok()) _exit(3);
+      auto site = (*store)->GetSite(site_id);
+      for (int i = 0;; ++i) {
+        auto rec = (*store)->CommitFlight(
+            TestFlight(*site, "r" + std::to_string(round) + "-" + std::to_string(i), i));
+        if (!rec.ok()) _exit(4);
+      }
+    }
+    std::this_thread::sleep_for(std::chrono::milliseconds(150 + rng() % 400));
+    kill(pid, SIGKILL);
+    int status = 0;
+    waitpid(pid, &status, 0);
+    ASSERT_TRUE(WIFSIGNALED(status)) << "child exited early with " << WEXITSTATUS(status);
+
+    auto store = OpenSqliteStore(path);
+    ASSERT_TRUE(store.ok()) << store.status();
+    auto flights = (*store)->ListFlights(site_id);
+    ASSERT_TRUE(flights.ok()) << flights.status();
+    for (const FlightRecord& f : flights.value()) {
+      auto layers = (*store)->LoadLayers(f.id);
+      ASSERT_TRUE(layers.ok()) << layers.status();
+      EXPECT_EQ(layers->LayerNames().size(), 2u);
+      EXPECT_EQ((*store)->LoadDetections(f.id)->size(), 3u);
+    }
+    stored = flights->size();
+  }
+  // The children made progress (so the kills hit a store under load), and each flight is
+  // 8 MiB of tiles, so most kills land inside a commit.
+  EXPECT_GT(stored, 0u);
+}
+
+}  // namespace
+}  // namespace digmap::server
