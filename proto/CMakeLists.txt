@@ -3,6 +3,12 @@
 set(DIGMAP_PROTOS
   digmap/v1/common.proto
   digmap/v1/server.proto
+  digmap/v1/site.proto
+  digmap/v1/flight.proto
+  digmap/v1/detection.proto
+  digmap/v1/semantic_map.proto
+  digmap/v1/query.proto
+  digmap/v1/reloc.proto
   grpc/health/v1/health.proto)
 
 set(gen_dir ${CMAKE_CURRENT_BINARY_DIR}/gen)
