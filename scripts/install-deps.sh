@@ -8,7 +8,7 @@ build_pkgs=(
   build-essential cmake ninja-build pkg-config git ca-certificates
   libgrpc++-dev protobuf-compiler-grpc libprotobuf-dev protobuf-compiler
   libabsl-dev libpcl-dev libeigen3-dev libopencv-dev libopencv-contrib-dev
-  libsqlite3-dev libspdlog-dev libfmt-dev libgdal-dev gdal-bin
+  libsqlite3-dev sqlite3 zlib1g-dev libssl-dev libspdlog-dev libfmt-dev libgdal-dev gdal-bin
   libgtest-dev libgmock-dev libbenchmark-dev
   python3-grpcio python3-protobuf python3-numpy python3-skimage python3-pil
 )

@@ -1,6 +1,7 @@
 // Polygon and oriented-box helpers.
 #include "core/grid/geometry.h"
 
+#include <algorithm>
 #include <cmath>
 
 namespace digmap {
@@ -29,6 +30,30 @@ bool PolygonContains(const Polygon& polygon, WorldPoint p) {
     }
   }
   return inside;
+}
+
+Polygon ConvexHull(std::vector<WorldPoint> points) {
+  std::sort(points.begin(), points.end(),
+            [](const WorldPoint& a, const WorldPoint& b) { return a.x < b.x || (a.x == b.x && a.y < b.y); });
+  points.erase(std::unique(points.begin(), points.end()), points.end());
+  if (points.size() < 3) return points;
+  const WorldPoint o = points.front();
+  auto cross = [&](const WorldPoint& a, const WorldPoint& b, const WorldPoint& c) {
+    return ((b.x - o.x) - (a.x - o.x)) * ((c.y - o.y) - (a.y - o.y)) -
+           ((b.y - o.y) - (a.y - o.y)) * ((c.x - o.x) - (a.x - o.x));
+  };
+  Polygon hull(2 * points.size());
+  std::size_t k = 0;
+  for (const auto& p : points) {  // lower hull
+    while (k >= 2 && cross(hull[k - 2], hull[k - 1], p) <= 0) --k;
+    hull[k++] = p;
+  }
+  for (std::size_t i = points.size() - 1, t = k + 1; i-- > 0;) {  // upper hull
+    while (k >= t && cross(hull[k - 2], hull[k - 1], points[i]) <= 0) --k;
+    hull[k++] = points[i];
+  }
+  hull.resize(k - 1);
+  return hull;
 }
 
 std::array<WorldPoint, 4> OrientedBox::Corners() const {

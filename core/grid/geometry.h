@@ -19,6 +19,10 @@ using Polygon = std::vector<WorldPoint>;
 // Even-odd point-in-polygon test.
 [[nodiscard]] bool PolygonContains(const Polygon& polygon, WorldPoint p);
 
+// Convex hull (counter-clockwise, no collinear points) of `points`; fewer than 3 distinct
+// points give those points. Computed relative to the first point for precision.
+[[nodiscard]] Polygon ConvexHull(std::vector<WorldPoint> points);
+
 // A rectangle of `length` x `width` [m] centred at `center`, its length axis at `yaw` [rad]
 // counter-clockwise from world +x (east).
 struct OrientedBox {

@@ -23,6 +23,15 @@ TEST(GeometryTest, PolygonContains) {
   EXPECT_FALSE(PolygonContains(tri, {3, 3}));
 }
 
+TEST(GeometryTest, ConvexHullDropsInteriorAndCollinearPoints) {
+  const Polygon hull = ConvexHull({{381000, 3951000}, {381004, 3951000}, {381002, 3951000},
+                                   {381004, 3951003}, {381000, 3951003}, {381001, 3951001},
+                                   {381004, 3951000}});
+  ASSERT_EQ(hull.size(), 4u);
+  EXPECT_DOUBLE_EQ(SignedArea(hull), 12.0);  // counter-clockwise
+  EXPECT_EQ(ConvexHull({{1, 1}, {1, 1}}).size(), 1u);
+}
+
 TEST(GeometryTest, BoxCornersAndContains) {
   const OrientedBox box{{10.0, 20.0}, 4.0, 2.0, std::numbers::pi / 2};
   const auto c = box.Corners();
