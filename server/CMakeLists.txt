@@ -8,7 +8,7 @@ digmap_library(store
   PRIVATE_DEPS SQLite::SQLite3 ZLIB::ZLIB absl::strings)
 
 digmap_library(server
-  SOURCES config.cc daemon.cc server_info_service.cc
+  SOURCES config.cc convert.cc daemon.cc server_info_service.cc site_registry.cc site_service.cc
   DEPS digmap::proto digmap::common digmap::store gRPC::grpc++ gRPC::grpc++_reflection
        spdlog::spdlog absl::status absl::statusor absl::strings)
 

@@ -41,6 +41,8 @@ absl::Status ServerConfig::Validate() const {
   if (shutdown_grace_ms < 0 || shutdown_grace_ms > 600000) {
     return absl::InvalidArgumentError("shutdown_grace_ms must be in [0, 600000]");
   }
+  if (max_upload_bytes < 1024) return absl::InvalidArgumentError("max_upload_bytes must be >= 1024");
+  if (max_site_cells < 1) return absl::InvalidArgumentError("max_site_cells must be >= 1");
   if (max_message_bytes < (1 << 20) || max_message_bytes > (std::int64_t{1} << 31) - 1) {
     return absl::InvalidArgumentError("max_message_bytes must be in [1 MiB, 2 GiB)");
   }
@@ -65,6 +67,10 @@ absl::Status ApplySetting(ServerConfig& config, absl::string_view raw_key, absl:
     auto v = ParseInt(key, value);
     if (!v.ok()) return v.status();
     config.shutdown_grace_ms = static_cast<int>(*v);
+  } else if (key == "max_upload_bytes" || key == "max_site_cells") {
+    auto v = ParseInt(key, value);
+    if (!v.ok()) return v.status();
+    (key == "max_upload_bytes" ? config.max_upload_bytes : config.max_site_cells) = *v;
   } else if (key == "max_message_bytes") {
     auto v = ParseInt(key, value);
     if (!v.ok()) return v.status();
@@ -106,7 +112,8 @@ absl::StatusOr<ServerConfig> LoadConfigFile(const std::string& path, ServerConfi
 std::string UsageText() {
   return "usage: digmapd [--config FILE] [--listen HOST:PORT] [--data-dir DIR]\n"
          "               [--log-level LEVEL] [--workers N] [--max-message-bytes N]\n"
-         "               [--shutdown-grace-ms N] [--port-file FILE]\n"
+         "               [--shutdown-grace-ms N] [--max-upload-bytes N]\n"
+         "               [--max-site-cells N] [--port-file FILE]\n"
          "Flags override the config file. SIGINT/SIGTERM shut down gracefully.\n";
 }
 

@@ -16,6 +16,8 @@ struct ServerConfig {
   std::string log_level = "info";                   // trace|debug|info|warn|error|off
   int workers = 1;                                  // ingest worker threads
   std::int64_t max_message_bytes = 64 << 20;        // largest gRPC message accepted
+  std::int64_t max_upload_bytes = std::int64_t{2} << 30;  // largest flight upload
+  std::int64_t max_site_cells = std::int64_t{1} << 26;    // largest site grid (64M cells)
   // How long Shutdown waits for in-flight calls before cancelling them. Note: gRPC 1.51's
   // sync server also waits this long when a client that made a call keeps its channel open.
   int shutdown_grace_ms = 2000;

@@ -11,13 +11,22 @@
 
 #include "absl/strings/str_cat.h"
 #include "server/server_info_service.h"
+#include "server/site_registry.h"
+#include "server/site_service.h"
+#include "server/store/sqlite_store.h"
 
 namespace digmap::server {
 
 class Daemon::Services {
  public:
-  explicit Services(const ServerConfig& config) : server_info(config.data_dir) {}
+  Services(const ServerConfig& config, std::unique_ptr<Store> store_in)
+      : store(std::move(store_in)),
+        server_info(config.data_dir),
+        sites(*store, registry, SiteLimits{config.max_site_cells}) {}
+  std::unique_ptr<Store> store;
+  SiteRegistry registry;
   ServerInfoService server_info;
+  SiteService sites;
 };
 
 Daemon::Daemon(ServerConfig config) : config_(std::move(config)) {}
@@ -41,7 +50,16 @@ absl::Status Daemon::Configure() {
     }
   }
   std::filesystem::remove(probe, ec);
-  services_ = std::make_unique<Services>(config_);
+  const std::string db_path = (std::filesystem::path(config_.data_dir) / "digmap.db").string();
+  auto store = OpenSqliteStore(db_path);
+  if (!store.ok()) {
+    return absl::Status(store.status().code(),
+                        absl::StrCat("store '", db_path, "': ", store.status().message()));
+  }
+  auto services = std::make_unique<Services>(config_, std::move(*store));
+  if (auto st = services->registry.LoadAll(*services->store); !st.ok()) return st;
+  spdlog::info("store '{}' open and checked: {} sites", db_path, services->registry.All().size());
+  services_ = std::move(services);
   return absl::OkStatus();
 }
 
@@ -54,6 +72,7 @@ absl::Status Daemon::Start() {
   builder.SetMaxReceiveMessageSize(static_cast<int>(config_.max_message_bytes));
   builder.SetMaxSendMessageSize(static_cast<int>(config_.max_message_bytes));
   builder.RegisterService(&services_->server_info);
+  builder.RegisterService(&services_->sites);
   server_ = builder.BuildAndStart();
   if (!server_ || bound_port_ == 0) {
     server_.reset();
@@ -62,7 +81,7 @@ absl::Status Daemon::Start() {
   // The data dir was checked by Configure(); once the services are registered we serve.
   auto* health = server_->GetHealthCheckService();
   health->SetServingStatus(false);  // NOT_SERVING until the store is open and checked
-  // Configure() checked the data dir; the store (server issue) will gate this too.
+  // Configure() opened, migrated and checked the store and loaded every site.
   health->SetServingStatus(true);
   if (!config_.port_file.empty()) {
     std::ofstream(config_.port_file) << bound_port_ << "\n";

@@ -4,6 +4,7 @@
 #include <gtest/gtest.h>
 
 #include "digmap/v1/server.grpc.pb.h"
+#include "digmap/v1/site.grpc.pb.h"
 #include "tests/server/daemon_process.h"
 
 namespace digmap::server {
@@ -29,6 +30,58 @@ TEST(DaemonTest, ServesHealthAndInfoThenStopsOnSigterm) {
   EXPECT_EQ(d.Stop(SIGTERM), 0) << d.log();
   EXPECT_LT(std::chrono::steady_clock::now() - t0, std::chrono::seconds(8));
   EXPECT_NE(d.log().find("digmapd stopped"), std::string::npos) << d.log();
+}
+
+TEST(DaemonTest, SitesSurviveAKill9AndRestart) {
+  char tmpl[] = "/tmp/digmapd_restart_XXXXXX";
+  const std::string data_dir = std::string(mkdtemp(tmpl)) + "/data";
+  std::int64_t site_id = 0;
+  {
+    DaemonProcess d(DIGMAPD_PATH, {}, data_dir);
+    ASSERT_TRUE(d.Start()) << d.log();
+    auto stub = digmap::v1::SiteService::NewStub(
+        grpc::CreateChannel(d.address(), grpc::InsecureChannelCredentials()));
+    digmap::v1::CreateSiteRequest req;
+    req.set_name("restart-me");
+    auto* g = req.mutable_grid();
+    g->set_crs("EPSG:6677");
+    g->set_origin_x(381000.125);
+    g->set_origin_y(3951000.375);
+    g->set_cell_size(0.25);
+    g->set_rows(100);
+    g->set_cols(200);
+    grpc::ClientContext ctx;
+    digmap::v1::Site site;
+    ASSERT_TRUE(stub->CreateSite(&ctx, req, &site).ok());
+    site_id = site.id();
+    EXPECT_EQ(d.Stop(SIGKILL), 128 + SIGKILL);
+  }
+  DaemonProcess d(DIGMAPD_PATH, {}, data_dir);
+  ASSERT_TRUE(d.Start()) << d.log();
+  auto channel = grpc::CreateChannel(d.address(), grpc::InsecureChannelCredentials());
+  EXPECT_EQ(HealthCheck(channel, ""), "SERVING");
+  auto stub = digmap::v1::SiteService::NewStub(channel);
+  grpc::ClientContext ctx;
+  digmap::v1::GetSiteRequest get;
+  get.set_site_id(site_id);
+  digmap::v1::Site site;
+  ASSERT_TRUE(stub->GetSite(&ctx, get, &site).ok());
+  EXPECT_EQ(site.name(), "restart-me");
+  EXPECT_DOUBLE_EQ(site.grid().origin_x(), 381000.125);  // float64 end to end
+  EXPECT_DOUBLE_EQ(site.grid().origin_y(), 3951000.375);
+  EXPECT_EQ(d.Stop(SIGTERM), 0) << d.log();
+  std::filesystem::remove_all(std::filesystem::path(data_dir).parent_path());
+}
+
+TEST(DaemonTest, RefusesACorruptStore) {
+  char tmpl[] = "/tmp/digmapd_corrupt_XXXXXX";
+  const std::string root = mkdtemp(tmpl);
+  std::filesystem::create_directories(root + "/data");
+  std::ofstream(root + "/data/digmap.db") << std::string(10000, 'z');
+  DaemonProcess d(DIGMAPD_PATH, {}, root + "/data");
+  EXPECT_EQ(d.RunToExit(), 1);
+  EXPECT_NE(d.log().find("store"), std::string::npos) << d.log();
+  std::filesystem::remove_all(root);
 }
 
 TEST(DaemonTest, StopsCleanlyOnSigint) {
