@@ -1,0 +1,90 @@
+// IngestQueue and ProgressHub.
+#include "server/ingest_queue.h"
+
+namespace digmap::server {
+
+void ProgressHub::Publish(ProgressEvent event) {
+  std::lock_guard lock(mu_);
+  events_.emplace_back(next_seq_++, std::move(event));
+  if (events_.size() > kHistory) events_.pop_front();
+  cv_.notify_all();
+}
+
+std::uint64_t ProgressHub::Latest() const {
+  std::lock_guard lock(mu_);
+  return next_seq_ - 1;
+}
+
+std::vector<ProgressEvent> ProgressHub::WaitForEvents(std::int64_t site_id, std::uint64_t* cursor,
+                                                      std::chrono::milliseconds timeout) {
+  std::unique_lock lock(mu_);
+  cv_.wait_for(lock, timeout, [&] { return next_seq_ - 1 > *cursor; });
+  std::vector<ProgressEvent> out;
+  for (const auto& [seq, ev] : events_) {
+    if (seq > *cursor && ev.site_id == site_id) out.push_back(ev);
+  }
+  *cursor = next_seq_ - 1;
+  return out;
+}
+
+IngestQueue::IngestQueue(int workers) {
+  for (int i = 0; i < workers; ++i) workers_.emplace_back([this] { Run(); });
+}
+
+IngestQueue::~IngestQueue() { Stop(); }
+
+std::future<absl::Status> IngestQueue::Submit(std::function<absl::Status()> job) {
+  Job j{std::move(job), {}};
+  auto future = j.done.get_future();
+  {
+    std::lock_guard lock(mu_);
+    if (stopping_) {
+      j.done.set_value(absl::UnavailableError("server is shutting down"));
+      return future;
+    }
+    jobs_.push_back(std::move(j));
+  }
+  cv_.notify_one();
+  return future;
+}
+
+void IngestQueue::Stop() {
+  std::deque<Job> dropped;
+  {
+    std::lock_guard lock(mu_);
+    if (stopping_ && workers_.empty()) return;
+    stopping_ = true;
+    dropped.swap(jobs_);
+  }
+  cv_.notify_all();
+  for (auto& t : workers_) {
+    if (t.joinable()) t.join();
+  }
+  workers_.clear();
+  // Queued jobs never ran: their waiters get a status instead of a broken promise.
+  for (auto& job : dropped) {
+    job.done.set_value(absl::CancelledError("server shut down before the upload was processed"));
+  }
+}
+
+void IngestQueue::Run() {
+  while (true) {
+    Job job;
+    {
+      std::unique_lock lock(mu_);
+      cv_.wait(lock, [&] { return stopping_ || !jobs_.empty(); });
+      if (stopping_ || jobs_.empty()) return;
+      job = std::move(jobs_.front());
+      jobs_.pop_front();
+    }
+    absl::Status st;
+    try {
+      st = job.run();
+    } catch (const std::exception& e) {
+      st = absl::InternalError(std::string("ingest failed: ") + e.what());
+    }
+    job.done.set_value(std::move(st));
+  }
+}
+
+}  // namespace digmap::server

@@ -1,0 +1,76 @@
+// A fixed pool of worker threads that runs flight ingests off the RPC threads, with progress
+// reporting to watchers. Thread-safe.
+#pragma once
+
+#include <condition_variable>
+#include <cstdint>
+#include <deque>
+#include <functional>
+#include <future>
+#include <map>
+#include <mutex>
+#include <string>
+#include <thread>
+#include <vector>
+
+#include "absl/base/thread_annotations.h"
+#include "absl/status/status.h"
+
+namespace digmap::server {
+
+// One progress event of a running upload.
+struct ProgressEvent {
+  std::int64_t site_id = 0;
+  std::string upload_id;
+  int stage = 0;          // v1::Stage value
+  double fraction = 0.0;  // [0, 1]
+  std::string message;
+  std::int64_t flight_id = 0;
+};
+
+// Receives every progress event of every site; Watch() lets RPC handlers wait for them.
+class ProgressHub {
+ public:
+  void Publish(ProgressEvent event);
+  // Blocks until an event newer than `*cursor` exists for `site_id` or `timeout` passes;
+  // returns the new events and advances the cursor.
+  [[nodiscard]] std::vector<ProgressEvent> WaitForEvents(std::int64_t site_id, std::uint64_t* cursor,
+                                                         std::chrono::milliseconds timeout);
+  // The sequence number of the newest event (a cursor that skips the history).
+  [[nodiscard]] std::uint64_t Latest() const;
+
+ private:
+  static constexpr std::size_t kHistory = 1024;
+  mutable std::mutex mu_;
+  std::condition_variable cv_;
+  std::deque<std::pair<std::uint64_t, ProgressEvent>> events_ ABSL_GUARDED_BY(mu_);
+  std::uint64_t next_seq_ ABSL_GUARDED_BY(mu_) = 1;
+};
+
+class IngestQueue {
+ public:
+  explicit IngestQueue(int workers);
+  ~IngestQueue();  // finishes running jobs, drops queued ones (their futures get CANCELLED)
+  IngestQueue(const IngestQueue&) = delete;
+  IngestQueue& operator=(const IngestQueue&) = delete;
+
+  // Queues `job`; the future holds its status. UNAVAILABLE after Stop().
+  [[nodiscard]] std::future<absl::Status> Submit(std::function<absl::Status()> job);
+  // Stops accepting jobs and joins the workers after the running jobs end.
+  void Stop();
+
+ private:
+  void Run();
+
+  std::mutex mu_;
+  std::condition_variable cv_;
+  struct Job {
+    std::function<absl::Status()> run;
+    std::promise<absl::Status> done;
+  };
+  std::deque<Job> jobs_ ABSL_GUARDED_BY(mu_);
+  bool stopping_ ABSL_GUARDED_BY(mu_) = false;
+  std::vector<std::thread> workers_;
+};
+
+}  // namespace digmap::server
