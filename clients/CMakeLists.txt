@@ -1,6 +1,6 @@
 # clients/: the CLI, the site simulator and the Python client.
-foreach(client sim cli eval)
-  if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/${client}/CMakeLists.txt)
+foreach(client cli sim eval)
+  if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/${client}/CMakeLists.txt AND NOT client IN_LIST DIGMAP_SKIP_MODULES)
     add_subdirectory(${client})
   endif()
 endforeach()

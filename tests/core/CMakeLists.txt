@@ -1,4 +1,7 @@
 foreach(module ${DIGMAP_CORE_MODULES})
+  if(module IN_LIST DIGMAP_SKIP_MODULES)
+    continue()
+  endif()
   if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/${module}/CMakeLists.txt)
     add_subdirectory(${module})
   endif()
