@@ -77,3 +77,38 @@ TEST(RenderTest, ClassColorsAreDistinct) {
 
 }  // namespace
 }  // namespace digmap::render
+
+#include "core/render/site_image.h"
+
+namespace digmap::render {
+namespace {
+
+TEST(SiteImageTest, DrawsRegionsAndShrinksToBudget) {
+  SiteGrid g;
+  g.origin_x = 381000.0;
+  g.origin_y = 3951000.0;
+  g.cell_size = 0.25;
+  g.rows = 400;
+  g.cols = 600;
+  Layer elevation(g.rows, g.cols, 10.0f);
+  SiteImage in;
+  in.grid = &g;
+  in.elevation = &elevation;
+  in.legend = false;
+  const OrientedBox area{{381075.0, 3951050.0}, 40.0, 20.0, 0.0};
+  in.regions.push_back({ObjectClass::kDumpTruck, area.ToPolygon()});
+  const cv::Mat full = RenderSiteImage(in);
+  ASSERT_EQ(full.rows, 400);
+  ASSERT_EQ(full.cols, 600);
+  const cv::Point2d inside = ToPixel(g, area.center);
+  const cv::Vec3b px = full.at<cv::Vec3b>(static_cast<int>(inside.y), static_cast<int>(inside.x));
+  EXPECT_GT(px[2], px[1] + 40) << "dump-truck red should tint the hillshade";  // BGR
+  const cv::Vec3b outside = full.at<cv::Vec3b>(10, 10);
+  EXPECT_EQ(outside[0], outside[2]) << "grey outside regions";
+  const cv::Mat small = RenderSiteImage(in, 60000);
+  EXPECT_LE(static_cast<std::int64_t>(small.total()), 60000);
+  EXPECT_GT(static_cast<std::int64_t>(small.total()), 50000);
+}
+
+}  // namespace
+}  // namespace digmap::render
