@@ -62,6 +62,12 @@ CREATE TABLE models(
   bytes BLOB NOT NULL, created_unix INTEGER NOT NULL);
 CREATE INDEX flights_by_site ON flights(site_id, capture_time, id);
 )sql",
+    // 2: imported sparse node maps.
+    R"sql(
+CREATE TABLE sparse_maps(
+  site_id INTEGER PRIMARY KEY REFERENCES sites(id) ON DELETE CASCADE,
+  map_text TEXT NOT NULL, created_unix INTEGER NOT NULL);
+)sql",
 };
 static_assert(std::size(kMigrations) == kSchemaVersion);
 
@@ -588,6 +594,27 @@ class SqliteStore final : public Store {
         return absl::NotFoundError(absl::StrCat("no model for site ", site_id));
       }
       return ModelRecord{s.Int(0), s.Int(1), s.Text(2), s.Blob(3), s.Int(4)};
+    });
+  }
+
+  absl::Status SaveSparseMap(std::int64_t site_id, const std::string& text) override {
+    std::lock_guard lock(write_mu_);
+    Stmt s(writer_.get(),
+           "INSERT OR REPLACE INTO sparse_maps(site_id, map_text, created_unix) VALUES(?,?,?)");
+    s.Bind(1, site_id).Bind(2, text).Bind(3, NowUnix());
+    auto st = s.Run();
+    if (absl::IsAlreadyExists(st)) return absl::NotFoundError(absl::StrCat("no site with id ", site_id));
+    return st;
+  }
+
+  absl::StatusOr<std::optional<std::string>> LoadSparseMap(std::int64_t site_id) override {
+    return WithReader([&](sqlite3* db) -> absl::StatusOr<std::optional<std::string>> {
+      Stmt s(db, "SELECT map_text FROM sparse_maps WHERE site_id = ?");
+      s.Bind(1, site_id);
+      absl::Status st;
+      if (s.Step(st)) return std::optional<std::string>(s.Text(0));
+      DIGMAP_RETURN_IF_ERROR(st);
+      return std::optional<std::string>();
     });
   }
 

@@ -109,6 +109,12 @@ class Store {
   // The newest model of the site, else the newest global one; NOT_FOUND when none.
   [[nodiscard]] virtual absl::StatusOr<ModelRecord> LoadActiveModel(std::int64_t site_id) = 0;
 
+  // The sparse node map imported for a site (the paper's text format), replacing the one
+  // derived from its semantic regions; nullopt when none was imported.
+  [[nodiscard]] virtual absl::Status SaveSparseMap(std::int64_t site_id, const std::string& text) = 0;
+  [[nodiscard]] virtual absl::StatusOr<std::optional<std::string>> LoadSparseMap(
+      std::int64_t site_id) = 0;
+
   // Runs the store's integrity check. DATA_LOSS when it fails.
   [[nodiscard]] virtual absl::Status Check() = 0;
 };

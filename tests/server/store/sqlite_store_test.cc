@@ -276,7 +276,15 @@ TEST(SqliteStoreTest, CrashDuringCommitLeavesAllOrNothing) {
         if (!rec.ok()) _exit(4);
       }
     }
-    std::this_thread::sleep_for(std::chrono::milliseconds(150 + rng() % 400));
+    // Wait until the child has committed one more flight (progress), then kill it at a random
+    // moment of a later commit.
+    {
+      auto watcher = *OpenSqliteStore(path);
+      for (int i = 0; i < 1500 && watcher->ListFlights(site_id)->size() <= stored; ++i) {
+        std::this_thread::sleep_for(std::chrono::milliseconds(20));
+      }
+    }
+    std::this_thread::sleep_for(std::chrono::milliseconds(rng() % 300));
     kill(pid, SIGKILL);
     int status = 0;
     waitpid(pid, &status, 0);
@@ -294,9 +302,52 @@ TEST(SqliteStoreTest, CrashDuringCommitLeavesAllOrNothing) {
     }
     stored = flights->size();
   }
-  // The children made progress (so the kills hit a store under load), and each flight is
-  // 8 MiB of tiles, so most kills land inside a commit.
-  EXPECT_GT(stored, 0u);
+  // Every round made progress, so the kills hit a store under load; each flight is 8 MiB of
+  // tiles, so most kills land inside a commit.
+  EXPECT_GE(stored, 4u);
+}
+
+}  // namespace
+}  // namespace digmap::server
+
+namespace digmap::server {
+namespace {
+
+TEST(SqliteStoreTest, SparseMapsPerSite) {
+  char tmpl[] = "/tmp/digmap_store_sparse_XXXXXX";
+  const std::string dir = mkdtemp(tmpl);
+  auto store = *OpenSqliteStore(dir + "/digmap.db");
+  auto site = *store->CreateSite(TestSite());
+  EXPECT_FALSE(store->LoadSparseMap(site.id)->has_value());
+  ASSERT_TRUE(store->SaveSparseMap(site.id, "backhoe, 1, 2: 0\n").ok());
+  ASSERT_TRUE(store->SaveSparseMap(site.id, "pole, 3, 4: 0\n").ok());
+  EXPECT_EQ(**store->LoadSparseMap(site.id), "pole, 3, 4: 0\n");
+  EXPECT_EQ(store->SaveSparseMap(999, "x").code(), absl::StatusCode::kNotFound);
+  ASSERT_TRUE(store->DeleteSite(site.id).ok());
+  EXPECT_FALSE(store->LoadSparseMap(site.id)->has_value());
+  std::filesystem::remove_all(dir);
+}
+
+// A store written by schema version 1 (before sparse maps) is migrated on open.
+TEST(SqliteStoreTest, MigratesVersion1Store) {
+  if (std::system("command -v sqlite3 >/dev/null") != 0) GTEST_SKIP() << "sqlite3 CLI missing";
+  char tmpl[] = "/tmp/digmap_store_v1_XXXXXX";
+  const std::string dir = mkdtemp(tmpl);
+  const std::string db = dir + "/digmap.db";
+  std::int64_t site_id = 0;
+  {
+    auto store = *OpenSqliteStore(db);
+    site_id = store->CreateSite(TestSite())->id;
+  }
+  // Turn it back into a version-1 store: drop what migration 2 added.
+  const std::string cmd = "sqlite3 " + db +
+                          " 'DROP TABLE sparse_maps; UPDATE schema_version SET version = 1'";
+  ASSERT_EQ(std::system(cmd.c_str()), 0);
+  auto store = OpenSqliteStore(db);
+  ASSERT_TRUE(store.ok()) << store.status();
+  EXPECT_EQ((*store)->GetSite(site_id)->name, "sanbongi");
+  EXPECT_TRUE((*store)->SaveSparseMap(site_id, "pole, 0, 0: 0\n").ok());
+  std::filesystem::remove_all(dir);
 }
 
 }  // namespace
