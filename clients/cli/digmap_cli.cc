@@ -264,7 +264,7 @@ int Usage() {
       "usage: digmap [--server HOST:PORT] [--json] [--timeout S] COMMAND ...\n"
       "  health | info\n"
       "  site create --name N --origin X,Y (--size-m W,H | --rows R --cols C) [--cell 0.25]\n"
-      "              [--crs EPSG:6677] [--entrance X,Y,YAW]\n"
+      "              [--crs EPSG:6691] [--entrance X,Y,YAW]\n"
       "  site list | site get ID | site delete ID\n"
       "  upload --site ID --file F [--time ISO] [--format geotiff|pcd|ply|las] [--ortho F]\n"
       "  flights --site ID | flight get ID | flight delete ID\n"
@@ -326,7 +326,7 @@ int Run(int argc, char** argv) {
       v1::CreateSiteRequest req;
       req.set_name(a.Need("name"));
       auto* g = req.mutable_grid();
-      g->set_crs(a.Get("crs", "EPSG:6677"));
+      g->set_crs(a.Get("crs", "EPSG:6691"));
       const auto [ox, oy] = ParsePair(a.Need("origin"));
       g->set_origin_x(ox);
       g->set_origin_y(oy);

@@ -32,7 +32,7 @@ struct CellIndex {
 struct SiteGrid {
   static constexpr int kMaxCellsPerSide = 1 << 17;  // 131072 cells; 32 km at 0.25 m
 
-  std::string crs = "EPSG:6677";  // EPSG code ("EPSG:6677") or WKT
+  std::string crs = "EPSG:6691";  // EPSG code ("EPSG:6691") or WKT
   double origin_x = 0.0;          // world x of the lower-left (south-west) corner [m]
   double origin_y = 0.0;          // world y of the lower-left (south-west) corner [m]
   double cell_size = 0.25;        // [m]

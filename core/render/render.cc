@@ -88,9 +88,19 @@ void DrawPolygon(cv::Mat& image, const SiteGrid& grid, const Polygon& polygon, R
     if (alpha >= 1.0) {
       cv::fillPoly(image, pts, Bgr(color), cv::LINE_AA, kShift);
     } else {
-      cv::Mat overlay = image.clone();
-      cv::fillPoly(overlay, pts, Bgr(color), cv::LINE_AA, kShift);
-      cv::addWeighted(overlay, alpha, image, 1.0 - alpha, 0.0, image);
+      // Blend only inside the polygon's bounding box: whole-image blends made large
+      // previews quadratic in the number of polygons.
+      const cv::Rect box = cv::boundingRect(pts[0]);
+      const cv::Rect px(box.x >> kShift, box.y >> kShift, (box.width >> kShift) + 2,
+                        (box.height >> kShift) + 2);
+      const cv::Rect roi = px & cv::Rect(0, 0, image.cols, image.rows);
+      if (roi.empty()) return;
+      cv::Mat view = image(roi);
+      cv::Mat overlay = view.clone();
+      std::vector<std::vector<cv::Point>> local = pts;
+      for (auto& p : local[0]) p -= cv::Point(roi.x << kShift, roi.y << kShift);
+      cv::fillPoly(overlay, local, Bgr(color), cv::LINE_AA, kShift);
+      cv::addWeighted(overlay, alpha, view, 1.0 - alpha, 0.0, view);
     }
   } else {
     cv::polylines(image, pts, true, Bgr(color), thickness, cv::LINE_AA, kShift);

@@ -11,7 +11,7 @@ namespace {
 
 SiteGrid RealisticGrid() {
   SiteGrid g;
-  g.crs = "EPSG:6677";
+  g.crs = "EPSG:6691";
   g.origin_x = 381000.0;
   g.origin_y = 3951000.0;
   g.cell_size = 0.25;

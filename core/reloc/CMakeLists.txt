@@ -1,0 +1,4 @@
+# Sparse semantic node maps and relocalization by circle intersections (pure: Eigen-free).
+digmap_library(reloc
+  SOURCES semantic_map.cc map_file.cc node_index.cc tracker.cc session_manager.cc
+  DEPS digmap::grid absl::status absl::statusor absl::strings absl::synchronization)

@@ -1,0 +1,549 @@
+// Relocalization tracker: pair search, circle intersections, scored candidates.
+#include "core/reloc/tracker.h"
+
+#include <algorithm>
+#include <cmath>
+#include <limits>
+
+#include "absl/strings/str_cat.h"
+
+namespace digmap::reloc {
+namespace {
+
+constexpr double kPi = 3.14159265358979323846;
+constexpr std::int64_t kEmptyKey = std::numeric_limits<std::int64_t>::min();
+
+inline double Hypot(double x, double y) { return std::sqrt(x * x + y * y); }
+
+double Wrap(double a) {
+  if (a >= -kPi && a < kPi) return a;
+  a = std::fmod(a + kPi, 2.0 * kPi);
+  if (a < 0) a += 2.0 * kPi;
+  return a - kPi;
+}
+
+std::int64_t CellKey(double x, double y, double inv_cell) {
+  const auto cx = static_cast<std::int64_t>(std::floor(x * inv_cell));
+  const auto cy = static_cast<std::int64_t>(std::floor(y * inv_cell));
+  return (cx << 32) ^ (cy & 0xffffffffLL);
+}
+
+std::size_t HashSlot(std::int64_t key, std::size_t mask) {
+  return static_cast<std::size_t>((static_cast<std::uint64_t>(key) * 0x9E3779B97F4A7C15ULL) >> 17) &
+         mask;
+}
+
+// The point near `p` within `band` of both circles, by alternating projections onto the two
+// annuli (a few rounds: p is already close when it is a repeat).
+WorldPoint NearestInBands(WorldPoint p, WorldPoint c1, double r1, WorldPoint c2, double r2,
+                          double band) {
+  auto project = [band](WorldPoint x, WorldPoint c, double r) {
+    const double dx = x.x - c.x, dy = x.y - c.y;
+    const double d = Hypot(dx, dy);
+    if (d < 1e-12) return x;
+    const double target = std::clamp(d, std::max(0.0, r - band), r + band);
+    return WorldPoint{c.x + dx * target / d, c.y + dy * target / d};
+  };
+  for (int i = 0; i < 8; ++i) p = project(project(p, c1, r1), c2, r2);
+  return p;
+}
+
+}  // namespace
+
+CircleIntersection IntersectCircles(WorldPoint c1, double r1, WorldPoint c2, double r2,
+                                    double slack_m) {
+  CircleIntersection out;
+  const double dx = c2.x - c1.x, dy = c2.y - c1.y;
+  const double d = Hypot(dx, dy);
+  if (!(d > 1e-12)) return out;
+  const double ux = dx / d, uy = dy / d;
+  auto along = [&](double s) { return WorldPoint{c1.x + ux * s, c1.y + uy * s}; };
+  if (d > r1 + r2) {
+    const double miss = d - (r1 + r2);
+    if (miss > slack_m) return out;
+    out.count = 1;
+    out.points[0] = out.points[1] = along(r1 + 0.5 * miss);
+    return out;
+  }
+  if (d < std::abs(r1 - r2)) {
+    const double miss = std::abs(r1 - r2) - d;
+    if (miss > slack_m) return out;
+    out.count = 1;
+    out.points[0] = out.points[1] =
+        r1 > r2 ? along(0.5 * (r1 + d + r2)) : along(0.5 * (d - r2 - r1));
+    return out;
+  }
+  const double a = (r1 * r1 - r2 * r2 + d * d) / (2.0 * d);
+  const double h = std::sqrt(std::max(0.0, r1 * r1 - a * a));
+  const WorldPoint base = along(a);
+  out.points[0] = {base.x - uy * h, base.y + ux * h};
+  out.points[1] = {base.x + uy * h, base.y - ux * h};
+  out.count = h > 1e-9 ? 2 : 1;
+  return out;
+}
+
+HeadingArc LeftRightHeadingArc(WorldPoint p, WorldPoint left, WorldPoint right) {
+  const double a = std::atan2(left.y - p.y, left.x - p.x);
+  const double b = std::atan2(right.y - p.y, right.x - p.x);
+  const double c1 = a - 0.5 * kPi;  // headings with `left` on the left: c1 +- pi/2
+  const double c2 = b + 0.5 * kPi;  // headings with `right` on the right: c2 +- pi/2
+  const double delta = Wrap(c2 - c1);
+  return {Wrap(c1 + 0.5 * delta), 0.5 * (kPi - std::abs(delta))};
+}
+
+absl::Status TrackerParams::Validate() const {
+  if (initial_score < 0 || repeat_bonus < 0 || decay < 0) {
+    return absl::InvalidArgumentError("scores must be >= 0");
+  }
+  auto pos = [](double v) { return std::isfinite(v) && v > 0.0; };
+  auto nonneg = [](double v) { return std::isfinite(v) && v >= 0.0; };
+  if (!pos(merge_distance_m)) return absl::InvalidArgumentError("merge_distance_m must be > 0");
+  if (!nonneg(range_slack_m)) return absl::InvalidArgumentError("range_slack_m must be >= 0");
+  if (!nonneg(range_gate_m)) return absl::InvalidArgumentError("range_gate_m must be >= 0");
+  if (!nonneg(repeat_band_m)) return absl::InvalidArgumentError("repeat_band_m must be >= 0");
+  if (!nonneg(max_match_distance_m)) {
+    return absl::InvalidArgumentError("max_match_distance_m must be >= 0");
+  }
+  if (!pos(min_heading_sigma_rad)) {
+    return absl::InvalidArgumentError("min_heading_sigma_rad must be > 0");
+  }
+  if (!pos(heading_gate_sigmas))
+    return absl::InvalidArgumentError("heading_gate_sigmas must be > 0");
+  if (!pos(position_sigma_m)) return absl::InvalidArgumentError("position_sigma_m must be > 0");
+  if (!nonneg(heading_prior_weight)) {
+    return absl::InvalidArgumentError("heading_prior_weight must be >= 0");
+  }
+  if (!(heading_memory >= 0.0 && heading_memory < 1.0)) {
+    return absl::InvalidArgumentError("heading_memory must be in [0, 1)");
+  }
+  if (!nonneg(heading_margin_rad))
+    return absl::InvalidArgumentError("heading_margin_rad must be >= 0");
+  if (max_candidates < 1) return absl::InvalidArgumentError("max_candidates must be >= 1");
+  return absl::OkStatus();
+}
+
+absl::StatusOr<RelocTracker> RelocTracker::Create(std::shared_ptr<const RelocMap> map,
+                                                  const TrackerParams& params) {
+  if (map == nullptr) return absl::InvalidArgumentError("null map");
+  if (absl::Status st = params.Validate(); !st.ok()) return st;
+  return RelocTracker(std::move(map), params);
+}
+
+void RelocTracker::Reset() {
+  tracks_.clear();
+  step_ = 0;
+}
+
+absl::Status RelocTracker::Move(const Odometry& o) {
+  if (!std::isfinite(o.forward_m) || !std::isfinite(o.left_m) || !std::isfinite(o.dyaw_rad)) {
+    return absl::InvalidArgumentError("odometry is not finite");
+  }
+  for (Track& t : tracks_) {
+    const double c = std::cos(t.heading), s = std::sin(t.heading);
+    t.x += c * o.forward_m - s * o.left_m;
+    t.y += s * o.forward_m + c * o.left_m;
+    const double co = std::cos(t.oyaw), so = std::sin(t.oyaw);
+    t.ox += co * o.forward_m - so * o.left_m;
+    t.oy += so * o.forward_m + co * o.left_m;
+    t.oyaw += o.dyaw_rad;
+    t.heading = Wrap(t.theta0 + t.oyaw);
+  }
+  return absl::OkStatus();
+}
+
+Candidate RelocTracker::ToCandidate(const Track& t) const {
+  return {{t.x, t.y}, t.heading, t.sigma, t.score, t.confirmations, t.age};
+}
+
+std::vector<Candidate> RelocTracker::candidates() const {
+  std::vector<Candidate> out;
+  out.reserve(tracks_.size());
+  for (const Track& t : tracks_) out.push_back(ToCandidate(t));
+  return out;
+}
+
+void RelocTracker::BuildHash(double cell) {
+  hash_cell_ = cell;
+  hash_inv_cell_ = 1.0 / cell;
+  std::size_t cap = 64;
+  while (cap < 2 * (tracks_.size() + 16)) cap <<= 1;
+  hash_keys_.assign(cap, kEmptyKey);
+  hash_heads_.assign(cap, -1);
+  hash_mask_ = cap - 1;
+  hash_used_ = 0;
+  for (int k = 0; k < static_cast<int>(tracks_.size()); ++k) HashInsert(k);
+}
+
+void RelocTracker::HashInsert(int k) {
+  if (2 * (hash_used_ + 1) > hash_keys_.size()) {
+    // Grow: rebuild with all tracks (k included, as it is already in tracks_).
+    std::size_t cap = hash_keys_.size() * 2;
+    hash_keys_.assign(cap, kEmptyKey);
+    hash_heads_.assign(cap, -1);
+    hash_mask_ = cap - 1;
+    hash_used_ = 0;
+    for (int i = 0; i < static_cast<int>(tracks_.size()); ++i) HashInsertNoGrow(i);
+    return;
+  }
+  HashInsertNoGrow(k);
+}
+
+void RelocTracker::HashInsertNoGrow(int k) {
+  Track& t = tracks_[k];
+  const std::int64_t key = CellKey(t.x, t.y, hash_inv_cell_);
+  std::size_t slot = HashSlot(key, hash_mask_);
+  while (hash_keys_[slot] != kEmptyKey && hash_keys_[slot] != key) slot = (slot + 1) & hash_mask_;
+  if (hash_keys_[slot] == kEmptyKey) {
+    hash_keys_[slot] = key;
+    ++hash_used_;
+  }
+  t.next = hash_heads_[slot];
+  hash_heads_[slot] = k;
+}
+
+RelocTracker::Match RelocTracker::FindMatch(WorldPoint q, WorldPoint pl, double rl, WorldPoint pr,
+                                            double rr) const {
+  const TrackerParams& p = params_;
+  int best = -1;
+  const double merge2 = p.merge_distance_m * p.merge_distance_m;
+  double best_d2 = std::max(merge2, p.max_match_distance_m * p.max_match_distance_m);
+  double best_delta = 0.0;
+  // Cells are twice the search radius: the disc around q touches at most 2 x 2 of them.
+  const double rad = 0.5 * hash_cell_;
+  const auto cx0 = static_cast<std::int64_t>(std::floor((q.x - rad) * hash_inv_cell_));
+  const auto cx1 = static_cast<std::int64_t>(std::floor((q.x + rad) * hash_inv_cell_));
+  const auto cy0 = static_cast<std::int64_t>(std::floor((q.y - rad) * hash_inv_cell_));
+  const auto cy1 = static_cast<std::int64_t>(std::floor((q.y + rad) * hash_inv_cell_));
+  for (std::int64_t cy = cy0; cy <= cy1; ++cy) {
+    for (std::int64_t cx = cx0; cx <= cx1; ++cx) {
+      const std::int64_t key = (cx << 32) ^ (cy & 0xffffffffLL);
+      std::size_t slot = HashSlot(key, hash_mask_);
+      while (hash_keys_[slot] != kEmptyKey && hash_keys_[slot] != key) {
+        slot = (slot + 1) & hash_mask_;
+      }
+      if (hash_keys_[slot] == kEmptyKey) continue;
+      for (int k = hash_heads_[slot]; k >= 0; k = tracks_[k].next) {
+        const Track& t = tracks_[k];
+        if (t.pair_stamp == pair_stamp_) continue;  // one repeat per pair and candidate
+        double px = t.x, py = t.y, delta = 0.0;
+        const double dox = t.ox - t.lox, doy = t.oy - t.loy;
+        const double travel2 = dox * dox + doy * doy;
+        {
+          // Any turn keeps the prediction on the circle of radius |travel| around the last
+          // repeat: reject cheaply when q is too far from that circle.
+          const double ql2 = (q.x - t.lx) * (q.x - t.lx) + (q.y - t.ly) * (q.y - t.ly);
+          const double gap = std::sqrt(ql2) - std::sqrt(travel2);
+          if (gap * gap > best_d2) continue;
+        }
+        if (travel2 > 1e-12) {
+          // The travel since the last repeat may turn by up to the heading gate.
+          // The turn that would put the prediction on q, shrunk by how much a travel this
+          // short can say against the heading's uncertainty, and gated.
+          const double lim = std::min(kPi, p.heading_gate_sigmas * t.sigma);
+          const double raw =
+              Wrap(std::atan2(q.y - t.ly, q.x - t.lx) - std::atan2(doy, dox) - t.theta0);
+          const double so = std::atan2(p.position_sigma_m, std::sqrt(travel2));
+          delta = std::clamp(raw * t.sigma * t.sigma / (t.sigma * t.sigma + so * so), -lim, lim);
+          const double c = std::cos(t.theta0 + delta), s = std::sin(t.theta0 + delta);
+          px = t.lx + c * dox - s * doy;
+          py = t.ly + s * dox + c * doy;
+        }
+        const double d2 = (px - q.x) * (px - q.x) + (py - q.y) * (py - q.y);
+        if (d2 > best_d2 || (d2 == best_d2 && best >= 0 && k > best)) continue;
+        if (d2 > merge2) {
+          // Beyond the paper's distance: still a repeat when the prediction explains both
+          // observed distances (glancing circles put their points far along the circles).
+          const double el = std::abs(Hypot(px - pl.x, py - pl.y) - rl);
+          const double er = std::abs(Hypot(px - pr.x, py - pr.y) - rr);
+          if (el > p.range_gate_m || er > p.range_gate_m) continue;
+        }
+        // Left/right consistency at the candidate's own predicted position, as far as its
+        // heading is known.
+        const HeadingArc arc = LeftRightHeadingArc({px, py}, pl, pr);
+        if (std::abs(Wrap(t.heading + delta - arc.center)) >
+            arc.half_width + p.heading_margin_rad + p.heading_gate_sigmas * t.sigma) {
+          continue;
+        }
+        best = k;
+        best_d2 = d2;
+        best_delta = delta;
+      }
+    }
+  }
+  return {best, best_d2, best_delta};
+}
+
+void RelocTracker::Apply(WorldPoint q, WorldPoint pl, double rl, WorldPoint pr, double rr,
+                         const Match& m, StepResult& result) {
+  const TrackerParams& p = params_;
+  if (m.track >= 0) {
+    Track& t = tracks_[m.track];
+    const double dox = t.ox - t.lox, doy = t.oy - t.loy;
+    // Prediction with the gated heading correction, and the observed point nearest to it.
+    double c = std::cos(t.theta0 + m.delta), s = std::sin(t.theta0 + m.delta);
+    WorldPoint pred{t.lx + c * dox - s * doy, t.ly + s * dox + c * doy};
+    WorldPoint qe = q;
+    if (p.repeat_band_m > 0.0) qe = NearestInBands(pred, pl, rl, pr, rr, p.repeat_band_m);
+    if (p.heading_memory > 0.0) {
+      // Heading: rotation fit of the odometry track onto the observed points (EWMA sums).
+      // The pair's own point, weighted by how sharply its circles cross (sin^2 of the angle
+      // between the two ranges at it): glancing circles say little about the position.
+      const double bx = q.x - t.bx0, by = q.y - t.by0;
+      const double l1 = Hypot(q.x - pl.x, q.y - pl.y), l2 = Hypot(q.x - pr.x, q.y - pr.y);
+      double w = 1.0;
+      if (l1 > 1e-9 && l2 > 1e-9) {
+        const double sg = ((q.x - pl.x) * (q.y - pr.y) - (q.y - pl.y) * (q.x - pr.x)) / (l1 * l2);
+        w = std::max(0.1, sg * sg);
+      }
+      const double lam = p.heading_memory;
+      t.sw = lam * t.sw + w;
+      t.sax = lam * t.sax + w * t.ox;
+      t.say = lam * t.say + w * t.oy;
+      t.sbx = lam * t.sbx + w * bx;
+      t.sby = lam * t.sby + w * by;
+      t.sdot = lam * t.sdot + w * (t.ox * bx + t.oy * by);
+      t.scross = lam * t.scross + w * (t.ox * by - t.oy * bx);
+      t.saa = lam * t.saa + w * (t.ox * t.ox + t.oy * t.oy);
+      const double dot_c = t.sdot - (t.sax * t.sbx + t.say * t.sby) / t.sw;
+      const double cross_c = t.scross - (t.sax * t.sby - t.say * t.sbx) / t.sw;
+      const double spread = std::max(0.0, t.saa - (t.sax * t.sax + t.say * t.say) / t.sw);
+      t.theta0 = std::atan2(cross_c + t.prior_k * std::sin(t.prior_theta),
+                            dot_c + t.prior_k * std::cos(t.prior_theta));
+      t.sigma =
+          std::max(p.min_heading_sigma_rad, p.position_sigma_m / std::sqrt(t.prior_k + spread));
+      c = std::cos(t.theta0);
+      s = std::sin(t.theta0);
+      pred = {t.lx + c * dox - s * doy, t.ly + s * dox + c * doy};
+    } else {
+      t.theta0 += m.delta;
+    }
+    t.x = 0.5 * (pred.x + qe.x);
+    t.y = 0.5 * (pred.y + qe.y);
+    t.heading = Wrap(t.theta0 + t.oyaw);
+    t.lx = t.x;
+    t.ly = t.y;
+    t.lox = t.ox;
+    t.loy = t.oy;
+    t.score += p.repeat_bonus;
+    ++t.confirmations;
+    t.pair_stamp = pair_stamp_;
+    ++result.repeats;
+    return;
+  }
+  if (!spawn_allowed_) return;
+  // A new candidate needs a heading with the left node on its left and the right on its right.
+  const HeadingArc arc = LeftRightHeadingArc(q, pl, pr);
+  if (arc.half_width <= 1e-9) return;
+  if (static_cast<int>(tracks_.size()) >= p.max_candidates) {
+    result.truncated = true;
+    return;
+  }
+  Track t{};
+  t.x = t.lx = t.bx0 = q.x;
+  t.y = t.ly = t.by0 = q.y;
+  t.heading = t.theta0 = t.prior_theta = arc.center;
+  const double prior_sigma = std::max(p.min_heading_sigma_rad, arc.half_width / std::sqrt(3.0));
+  t.sigma = prior_sigma;
+  t.prior_k = p.heading_prior_weight * (p.position_sigma_m / prior_sigma) *
+              (p.position_sigma_m / prior_sigma);
+  t.sw = 1.0;  // the first observed point: odometry (0, 0) at world offset (0, 0)
+  t.score = p.initial_score;
+  t.next = -1;
+  t.pair_stamp = pair_stamp_;
+  tracks_.push_back(t);
+  HashInsert(static_cast<int>(tracks_.size()) - 1);
+  ++result.new_candidates;
+}
+
+void RelocTracker::ObserveBoth(CategoryId cl, double rl, CategoryId cr, double rr,
+                               StepResult& result) {
+  const TrackerParams& p = params_;
+  const auto& nodes = map_->nodes();
+  // Hash the moved candidates with cells as large as the widest search: the merge distance
+  // plus the largest heading correction a candidate can get (its travel times its gate).
+  double max_corr = 0.0;
+  for (const Track& t : tracks_) {
+    const double lim = std::min(kPi, p.heading_gate_sigmas * t.sigma);
+    max_corr = std::max(max_corr, Hypot(t.ox - t.lox, t.oy - t.loy) * lim);
+  }
+  BuildHash(2.0 * (std::max(1.5 * p.merge_distance_m, p.max_match_distance_m) + max_corr));
+
+  pairs_.clear();
+  const double lo = std::max(0.0, std::abs(rl - rr) - p.range_slack_m);
+  const double hi = rl + rr + p.range_slack_m;
+  const std::vector<int>& left_nodes = map_->NodesOf(cl);
+  if (p.pair_search == PairSearch::kIndexed && !spawn_allowed_) {
+    // Tracking: positions that repeat no candidate are dropped, so only pairs with both
+    // nodes at about the observed distances from some candidate matter (any matching
+    // position is within the match distance of the prediction, which is within the
+    // heading gate's turn of the candidate). Cost: per candidate, not per node.
+    const double reach = std::max(p.merge_distance_m, p.max_match_distance_m);
+    const double lo2 = lo * lo, hi2 = hi * hi;
+    for (const Track& t : tracks_) {
+      const double lim = std::min(kPi, p.heading_gate_sigmas * t.sigma);
+      const double slack = reach + Hypot(t.ox - t.lox, t.oy - t.loy) * lim;
+      near_left_.clear();
+      near_right_.clear();
+      result.pairs_checked +=
+          map_->ForEachInAnnulus(cl, t.x, t.y, rl - slack, rl + slack,
+                                 [&](int i, double, double, double) { near_left_.push_back(i); });
+      result.pairs_checked +=
+          map_->ForEachInAnnulus(cr, t.x, t.y, rr - slack, rr + slack,
+                                 [&](int j, double, double, double) { near_right_.push_back(j); });
+      for (int i : near_left_) {
+        for (int j : near_right_) {
+          if (i == j) continue;
+          const double dx = nodes[j].position.x - nodes[i].position.x;
+          const double dy = nodes[j].position.y - nodes[i].position.y;
+          const double d2 = dx * dx + dy * dy;
+          if (d2 <= hi2 && d2 >= lo2) pairs_.emplace_back(i, j);
+        }
+      }
+    }
+    std::sort(pairs_.begin(), pairs_.end());
+    pairs_.erase(std::unique(pairs_.begin(), pairs_.end()), pairs_.end());
+  } else if (p.pair_search == PairSearch::kIndexed) {
+    for (int i : left_nodes) {
+      const WorldPoint pi = nodes[i].position;
+      result.pairs_checked +=
+          map_->ForEachInAnnulus(cr, pi.x, pi.y, lo, hi, [&](int j, double, double, double) {
+            if (j != i) pairs_.emplace_back(i, j);
+          });
+    }
+    std::sort(pairs_.begin(), pairs_.end());
+  } else {
+    const std::vector<int>& right_nodes = map_->NodesOf(cr);
+    const double lo2 = lo * lo, hi2 = hi * hi;
+    for (int i : left_nodes) {
+      const WorldPoint pi = nodes[i].position;
+      for (int j : right_nodes) {
+        ++result.pairs_checked;
+        if (j == i) continue;
+        const double dx = nodes[j].position.x - pi.x, dy = nodes[j].position.y - pi.y;
+        const double d2 = dx * dx + dy * dy;
+        if (d2 > hi2 || d2 < lo2) continue;
+        pairs_.emplace_back(i, j);
+      }
+    }
+  }
+  result.pairs_kept = static_cast<std::int64_t>(pairs_.size());
+  for (const auto& [i, j] : pairs_) {
+    const WorldPoint pl = nodes[i].position, pr = nodes[j].position;
+    const CircleIntersection ci = IntersectCircles(pl, rl, pr, rr, p.range_slack_m);
+    ++pair_stamp_;
+    Match matches[2];
+    for (int k = 0; k < ci.count; ++k) matches[k] = FindMatch(ci.points[k], pl, rl, pr, rr);
+    // The point nearer to its match goes first; the other may not repeat the same candidate.
+    int order[2] = {0, 1};
+    if (ci.count == 2 && matches[1].track >= 0 &&
+        (matches[0].track < 0 || matches[1].d2 < matches[0].d2)) {
+      order[0] = 1;
+      order[1] = 0;
+    }
+    for (int n = 0; n < ci.count; ++n) {
+      const int k = order[n];
+      // The first point's candidate is now stamped: look again only if both wanted it.
+      if (n == 1 && matches[k].track >= 0 && matches[k].track == matches[order[0]].track) {
+        matches[k] = FindMatch(ci.points[k], pl, rl, pr, rr);
+      }
+      Apply(ci.points[k], pl, rl, pr, rr, matches[k], result);
+    }
+  }
+}
+
+void RelocTracker::ObserveOne(CategoryId c, double r, bool left_side, StepResult& result) {
+  const TrackerParams& p = params_;
+  const double side = left_side ? -0.5 * kPi : 0.5 * kPi;
+  for (Track& t : tracks_) {
+    // Where the candidate may be: its travel since the last repeat turned by up to the
+    // heading gate (sampled), as a two-sided repeat would allow.
+    const double dox = t.ox - t.lox, doy = t.oy - t.loy;
+    const double travel = Hypot(dox, doy);
+    const double lim = travel > 1e-9 ? std::min(kPi, p.heading_gate_sigmas * t.sigma) : 0.0;
+    const int samples = lim * travel > 0.25 ? 9 : 1;
+    bool found = false;
+    for (int k = 0; k < samples && !found; ++k) {
+      const double delta = samples == 1 ? 0.0 : -lim + 2.0 * lim * k / (samples - 1);
+      double px = t.x, py = t.y;
+      if (samples > 1) {
+        const double cc = std::cos(t.theta0 + delta), ss = std::sin(t.theta0 + delta);
+        px = t.lx + cc * dox - ss * doy;
+        py = t.ly + ss * dox + cc * doy;
+      }
+      const double heading = t.heading + delta;
+      result.pairs_checked += map_->ForEachInAnnulus(
+          c, px, py, r - p.range_gate_m, r + p.range_gate_m,
+          [&](int, double dx, double dy, double) {
+            if (found) return;
+            const double center = std::atan2(dy, dx) + side;
+            found = std::abs(Wrap(heading - center)) <= 0.5 * kPi + p.heading_margin_rad;
+          });
+    }
+    if (found) {
+      t.score += p.repeat_bonus;
+      ++t.confirmations;
+      ++result.repeats;
+    }
+  }
+}
+
+absl::StatusOr<StepResult> RelocTracker::Step(const std::optional<Odometry>& odometry,
+                                              const Observation& observation) {
+  for (const auto* side : {&observation.left, &observation.right}) {
+    if (side->has_value() && !((*side)->distance_m >= 0.0 && std::isfinite((*side)->distance_m))) {
+      return absl::InvalidArgumentError(absl::StrCat(side == &observation.left ? "left" : "right",
+                                                     " distance must be finite and >= 0"));
+    }
+  }
+  if (odometry) {
+    if (absl::Status st = Move(*odometry); !st.ok()) return st;
+  }
+  ++step_;
+  StepResult result;
+  result.step = step_;
+  const NodeMap& m = map_->map();
+  const bool has_l = observation.left.has_value(), has_r = observation.right.has_value();
+  result.observation_used = has_l || has_r;
+  if (result.observation_used) {
+    std::optional<CategoryId> cl, cr;
+    if (has_l) cl = m.FindCategory(observation.left->category);
+    if (has_r) cr = m.FindCategory(observation.right->category);
+    spawn_allowed_ = params_.spawn_every_step || tracks_.empty();
+    if (has_l && has_r) {
+      if (cl && cr)
+        ObserveBoth(*cl, observation.left->distance_m, *cr, observation.right->distance_m, result);
+    } else if (has_l) {
+      if (cl) ObserveOne(*cl, observation.left->distance_m, true, result);
+    } else if (cr) {
+      ObserveOne(*cr, observation.right->distance_m, false, result);
+    }
+    for (Track& t : tracks_) t.score -= params_.decay;
+    tracks_.erase(
+        std::remove_if(tracks_.begin(), tracks_.end(), [](const Track& t) { return t.score < 0; }),
+        tracks_.end());
+  }
+  for (Track& t : tracks_) ++t.age;
+
+  result.num_candidates = static_cast<int>(tracks_.size());
+  result.converged = tracks_.size() == 1;
+  auto better = [](const Track& a, const Track& b) {
+    if (a.score != b.score) return a.score > b.score;
+    return a.confirmations > b.confirmations;  // ties: the earlier (older) one wins
+  };
+  int best = -1, second = -1;
+  for (int k = 0; k < static_cast<int>(tracks_.size()); ++k) {
+    if (best < 0 || better(tracks_[k], tracks_[best])) {
+      second = best;
+      best = k;
+    } else if (second < 0 || better(tracks_[k], tracks_[second])) {
+      second = k;
+    }
+  }
+  if (best >= 0) {
+    result.best = ToCandidate(tracks_[best]);
+    result.margin = tracks_[best].score - (second >= 0 ? tracks_[second].score : 0);
+  }
+  return result;
+}
+
+}  // namespace digmap::reloc

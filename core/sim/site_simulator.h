@@ -1,0 +1,208 @@
+// Deterministic simulator of a construction site flown daily: DEMs plus ground truth.
+#pragma once
+
+#include <climits>
+#include <cstdint>
+#include <memory>
+#include <optional>
+#include <string>
+#include <vector>
+
+#include "absl/status/statusor.h"
+#include "core/common/object_class.h"
+#include "core/grid/geometry.h"
+#include "core/grid/layer.h"
+#include "core/grid/raster.h"
+#include "core/grid/site_grid.h"
+
+namespace digmap::sim {
+
+// What to simulate. Everything is deterministic for a given config (seed included).
+struct SimConfig {
+  std::uint64_t seed = 1;
+  std::string crs = "EPSG:6691";  // JGD2011 / UTM zone 54N (the default origin is in Tokyo)
+  double origin_x = 381000.0;     // lower-left corner [m]
+  double origin_y = 3951000.0;    // lower-left corner [m]
+  double cell_size = 0.25;        // [m]
+  double width_m = 60.0;          // east-west extent [m]
+  double height_m = 40.0;         // north-south extent [m]
+  int num_days = 2;
+  int layout = 0;                         // 0 = main layout; 1 = hold-out layout (different areas)
+  bool three_band = true;                 // max/min/mean with alternate-row format; false = 1 band
+  bool with_ortho = false;                // also render an RGB orthophoto
+  double object_density = 1.0;            // scales the number of objects per day
+  std::string first_date = "2026-04-01";  // date of day 0 (ISO); one flight per ~2 days
+
+  [[nodiscard]] absl::Status Validate() const;
+
+  static SimConfig Tiny();     // 60 x 40 m, 2 days: unit tests (well under a second)
+  static SimConfig Default();  // 200 x 150 m, 6 days: demo, pipeline tests, eval
+  static SimConfig Large();    // 1000 x 1000 m, 30 days: benchmarks
+};
+
+// One object as placed by the simulator.
+struct TruthObject {
+  std::int64_t id = 0;  // unique within the site, stable across days for static things
+  ObjectClass object_class = ObjectClass::kNoise;
+  std::string kind;              // finer type: "bulldozer", "kei_truck", "pallet_row", ...
+  OrientedBox box;               // footprint box in world coordinates
+  Polygon footprint;             // outline of the cells it covers (world coordinates)
+  std::vector<CellIndex> cells;  // cells whose max height is raised by this object
+  float height = 0.0f;           // max height above true local ground [m]
+  bool in_usual_area = true;     // false for objects deliberately placed outside their area
+                                 // (always true for noise, which has no usual area)
+};
+
+// Where a class usually is. Valid on days [first_day, last_day] (the change event moves one
+// area after day k: the old area ends at k, the new one starts at k + 1).
+struct UsualArea {
+  ObjectClass object_class = ObjectClass::kNoise;
+  Polygon polygon;
+  int first_day = 0;
+  int last_day = INT_MAX;
+};
+
+// A fixed landmark usable by relocalization (area centres, site office, toilets, poles...).
+// SiteTruth::landmarks lists the centres of the usual areas valid on the last day
+// (category = ObjectClassName of the area's class), then every "site_office", "toilet" and
+// "pole".
+struct Landmark {
+  std::string category;  // an ObjectClassName() or "site_office", "toilet", "pole", ...
+  WorldPoint position;
+};
+
+struct Pose2D {
+  WorldPoint position;
+  double yaw = 0.0;  // [rad], counter-clockwise from east
+};
+
+// The stated range of a class's max height above local ground [m]: every TruthObject of the
+// class has min <= height <= max (the simulator's shapes are built to stay inside it).
+struct HeightRange {
+  float min = 0.0f;
+  float max = 0.0f;
+};
+[[nodiscard]] HeightRange ClassHeightRange(ObjectClass c);
+
+struct SiteTruth {
+  SiteGrid grid;
+  std::vector<UsualArea> areas;
+  std::vector<Landmark> landmarks;
+  Pose2D entrance;                 // where vehicles enter, heading into the site
+  std::vector<std::string> dates;  // ISO date of each day's flight
+  int change_day = -1;             // the area change happens after this day (-1: none)
+  Layer true_terrain;              // bare-earth height without objects or noise [m]
+  // Added: the site roads (centrelines, world coordinates) and their width. The drive follows
+  // roads[0] from the entrance.
+  std::vector<std::vector<WorldPoint>> roads;
+  double road_width = 6.0;  // [m]
+};
+
+struct DayTruth {
+  int day = 0;
+  std::vector<TruthObject> objects;
+  Layer labels;  // ObjectClass index per cell (as float), NaN where no object
+  Layer ground;  // true ground of that day (terrain + ruts/mud changes) [m]
+};
+
+// Added: what an orthophoto cell shows (truth for the colour+depth pixel classifier).
+enum class Surface : std::uint8_t {
+  kSoil = 0,
+  kRoad = 1,        // gravel site road
+  kVegetation = 2,  // grass border, bushes
+  kBuilding = 3,    // site office, toilets
+  kVehicle = 4,     // backhoes, dump trucks, construction and personal vehicles
+  kMaterial = 5,    // construction material
+  kSediment = 6,    // sediment piles
+  kOther = 7,       // people, poles, fences, spikes
+};
+
+// An RGB orthophoto on the site grid, row-major, 3 bytes per cell (r, g, b).
+struct Orthophoto {
+  int rows = 0;
+  int cols = 0;
+  std::vector<std::uint8_t> rgb;
+  std::vector<std::uint8_t> surface;  // added: rows x cols Surface values
+};
+
+struct DayFlight {
+  std::string date;
+  LayeredRaster dem;  // layers "max", "min", "mean" (three_band) or "elevation" (1 band);
+                      // NaN where no return. three_band: odd rows carry only one value,
+                      // stored in all three layers (the paper's alternate-row format).
+  std::optional<Orthophoto> ortho;
+  DayTruth truth;
+};
+
+// One step of a vehicle drive along the site roads. A landmark is on the left when the
+// cross product heading x (landmark - position) is positive, on the right when negative.
+struct DriveStep {
+  Pose2D pose;                 // true pose
+  double odom_forward = 0.0;   // motion since the previous step, in the previous pose's frame
+  double odom_left = 0.0;      // [m]
+  double odom_yaw = 0.0;       // [rad]
+  int left_landmark = -1;      // index into SiteTruth::landmarks of the nearest landmark on
+  double left_distance = 0.0;  // the vehicle's left (within max range), -1 if none; [m]
+  int right_landmark = -1;     // same on the right
+  double right_distance = 0.0;
+};
+
+// The simulated site (see clients/sim/README.md for a picture in words):
+// - Layout: the site is cut into blocks of about 200 x 150 m (one block for Tiny and
+//   Default, 5 x 7 for Large). Each block has an east-west road (6 m, gravel, with ruts) and
+//   usual areas north of it (personal vehicles, material yard, construction vehicles, plus a
+//   free zone, the site office with two toilets and an embankment) and south of it (dump
+//   trucks, backhoes beside an excavation pit, sediment piles). Poles stand along the roads.
+//   Blocks other than the first are mirrored / rearranged at random; layout 1 mirrors the
+//   whole arrangement (the hold-out site). The change event: in block 0 the material yard
+//   moves into the free zone after change_day (= num_days / 2 - 1; -1 for one day).
+// - Terrain: 20-60 m elevation, a grade of up to 1.5 %, undulation of a few decimetres,
+//   pits (1.5-3 m deep, flanks 17-22 deg, deepening by 2-5 cm a day) and embankments
+//   (1-2.5 m, flanks 17-22 deg); every slope < 30 deg. Daily ground = terrain + mud (+-2.5
+//   cm, new every day) + ruts along the roads (3-9 cm, changing daily) + pit progress.
+// - Objects: composed solids (see shapes.h) with yaw; vehicles park in rows 0.5-1 m apart;
+//   about 8 % of the objects stand outside their usual area (in_usual_area = false); on
+//   atypical days (day 1 when num_days >= 3, and ~20 % of the others) 2-3 extra backhoes
+//   work in the middle of block 0. Static objects (office, toilets, poles, fences) keep
+//   their ids (< 1e6) every day; daily objects get ids (day + 1) * 1e6 + k.
+// - Sensor: 3 cm range noise; max/min/mean from five sub-samples per cell (edges mix object
+//   and ground); halo cells beside object edges (beam footprint, strip misregistration),
+//   which is what merges vehicles parked 0.5 m apart into one cluster; occlusion shadows
+//   (no return) on the far side of tall objects from the nearest east-west flight line
+//   (60 m altitude, 40 m spacing); 0.3 % scattered dropouts, puddles and a ragged 0.3-2 m
+//   band of dropouts along the site border.
+//
+// Deterministic: every result depends only on the config. Thread-safe: Day() and Drive()
+// may run concurrently (each thread keeps its own scratch buffers, reused across days).
+// Cost: Tiny ~5 ms per day, Default ~40 ms, Large ~2-4 s and ~450 MB per day.
+class SiteSimulator {
+ public:
+  // INVALID_ARGUMENT for a bad config.
+  [[nodiscard]] static absl::StatusOr<SiteSimulator> Create(const SimConfig& config);
+
+  [[nodiscard]] const SimConfig& config() const { return config_; }
+  [[nodiscard]] const SiteTruth& site() const { return site_; }
+
+  // Day `day` in [0, num_days): the DEM, optional orthophoto and its ground truth.
+  // OUT_OF_RANGE for a bad day. Deterministic: the same day twice gives equal results.
+  [[nodiscard]] absl::StatusOr<DayFlight> Day(int day) const;
+
+  // Added: Day() into `*flight`, reusing its buffers (from an earlier call with the same
+  // config) so no fresh memory is touched: about 2x faster on large sites. The result is
+  // identical to Day(day). OUT_OF_RANGE for a bad day, INVALID_ARGUMENT for null.
+  [[nodiscard]] absl::Status DayInto(int day, DayFlight* flight) const;
+
+  // A drive from the entrance along the site roads, a step every `step_m` metres, observing
+  // landmarks up to `max_range_m` to the left and right.
+  [[nodiscard]] std::vector<DriveStep> Drive(double step_m = 2.0, double max_range_m = 60.0) const;
+
+ private:
+  SiteSimulator() = default;
+  SimConfig config_;
+  SiteTruth site_;
+  // Implementation state (layout, static objects, terrain) lives here.
+  struct Layout;
+  std::shared_ptr<const Layout> layout_;
+};
+
+}  // namespace digmap::sim

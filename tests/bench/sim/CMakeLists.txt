@@ -1,0 +1,3 @@
+digmap_benchmark(sim_bench
+  SOURCES sim_bench.cc
+  DEPS digmap::sim)

@@ -1,0 +1,14 @@
+# Imported targets are directory-scoped: GDAL is found in core/, so find it again here.
+if(NOT TARGET GDAL::GDAL)
+  find_package(GDAL CONFIG REQUIRED)
+endif()
+digmap_test(export_test
+  SOURCES geotiff_writer_test.cc point_cloud_writer_test.cc truth_json_test.cc
+  DEPS digmap::export digmap::sim GDAL::GDAL)
+
+# Interoperability with the ingest module: what export writes, io reads back unchanged.
+if(TARGET digmap::io)
+  digmap_test(export_io_test
+    SOURCES export_io_test.cc
+    DEPS digmap::export digmap::io digmap::sim)
+endif()
