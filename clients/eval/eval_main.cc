@@ -1,0 +1,508 @@
+// digmap-eval: the construction-site paper's protocol (Tables II-IV, Fig. 8) on simulated
+// flights: rotating train(4)/validate(1)/test(1) over the same-layout days, plus hold-out
+// layout days never used in training. Text tables on stdout, --json for machines.
+#include <chrono>
+#include <cmath>
+#include <cstdio>
+#include <cstdlib>
+#include <fstream>
+#include <iostream>
+#include <string>
+#include <vector>
+
+#include "absl/strings/numbers.h"
+#include "absl/strings/str_cat.h"
+#include "absl/strings/str_format.h"
+#include "absl/strings/str_join.h"
+#include "clients/eval/folder_input.h"
+#include "core/classify/birdseye.h"
+#include "core/pipeline/evaluation.h"
+#include "core/pipeline/perception.h"
+#include "core/pipeline/training.h"
+#include "core/sim/site_simulator.h"
+
+namespace {
+
+using digmap::ObjectClass;
+using digmap::kNumObjectClasses;
+namespace pl = digmap::pipeline;
+namespace sim = digmap::sim;
+
+struct Options {
+  int days = 6;                 // same-layout days (the paper: 6)
+  int holdout_days = 2;         // hold-out layout days (the paper: 2)
+  std::uint64_t seed = 1;
+  int trees = 100;
+  double density = 1.0;
+  double fragment_iou = 0.5;    // TrainParams::fragment_max_iou
+  bool fragments = true;        // TrainParams::fragments_as_noise
+  bool three_band = true;
+  std::string json_path;        // "" = none, "-" = stdout
+  std::string train_default;    // write the default model here and exit
+  std::string png_dir;          // bird's-eye PNGs of the first test day's detections
+  std::string from;             // read the same-layout days from a digmap-sim folder
+  std::string holdout_from;     // read the hold-out days from a digmap-sim folder
+};
+
+void Usage() {
+  std::fprintf(stderr,
+               "usage: digmap-eval [--days N] [--holdout-days N] [--seed S] [--trees N]\n"
+               "                   [--density X] [--one-band] [--fragment-iou X] [--no-fragments]\n"
+               "                   [--json FILE|-] [--png-dir DIR]\n"
+               "                   [--from SIM_DIR] [--holdout-from SIM_DIR]\n"
+               "       digmap-eval --train-default MODEL_FILE [--seed S] [--trees N]\n"
+               "Simulates a site (SimConfig::Default(), layout 0) for --days days and the\n"
+               "hold-out layout 1 for --holdout-days days, then runs the paper's protocol:\n"
+               "per test day, train on 4 days, validate on 1 (class weights), test on 1.\n"
+               "--from / --holdout-from read folders written by digmap-sim instead (all\n"
+               "their days; truth footprints as written, see docs/evaluation.md).\n");
+}
+
+bool ParseArgs(int argc, char** argv, Options* o) {
+  for (int i = 1; i < argc; ++i) {
+    const std::string a = argv[i];
+    auto next = [&](std::string* v) {
+      if (i + 1 >= argc) return false;
+      *v = argv[++i];
+      return true;
+    };
+    std::string v;
+    if (a == "--days" && next(&v)) {
+      if (!absl::SimpleAtoi(v, &o->days)) return false;
+    } else if (a == "--holdout-days" && next(&v)) {
+      if (!absl::SimpleAtoi(v, &o->holdout_days)) return false;
+    } else if (a == "--seed" && next(&v)) {
+      if (!absl::SimpleAtoi(v, &o->seed)) return false;
+    } else if (a == "--trees" && next(&v)) {
+      if (!absl::SimpleAtoi(v, &o->trees)) return false;
+    } else if (a == "--density" && next(&v)) {
+      if (!absl::SimpleAtod(v, &o->density)) return false;
+    } else if (a == "--fragment-iou" && next(&v)) {
+      if (!absl::SimpleAtod(v, &o->fragment_iou)) return false;
+    } else if (a == "--no-fragments") {
+      o->fragments = false;
+    } else if (a == "--one-band") {
+      o->three_band = false;
+    } else if (a == "--json" && next(&v)) {
+      o->json_path = v;
+    } else if (a == "--from" && next(&v)) {
+      o->from = v;
+    } else if (a == "--holdout-from" && next(&v)) {
+      o->holdout_from = v;
+    } else if (a == "--png-dir" && next(&v)) {
+      o->png_dir = v;
+    } else if (a == "--train-default" && next(&v)) {
+      o->train_default = v;
+    } else {
+      return false;
+    }
+  }
+  return o->days >= 3 && o->holdout_days >= 0 && o->trees >= 1;
+}
+
+struct DayResult {
+  std::string name;
+  pl::FlightMetrics metrics;
+  pl::ClassCounts strict_objects;  // object level without implicit noise objects
+  // Selection accuracy over trees with a split: weighted + noise collapse (the pipeline's
+  // default), weighted, unweighted, No-SC, Max-SC.
+  std::array<double, 5> selection{};
+  int split_trees = 0;
+  double seconds_train = 0.0;
+};
+
+double Now() {
+  return std::chrono::duration<double>(std::chrono::steady_clock::now().time_since_epoch())
+      .count();
+}
+
+std::string Fmt(double v) { return std::isnan(v) ? "  -   " : absl::StrFormat("%.4f", v); }
+std::string JsonNum(double v) { return std::isnan(v) ? "null" : absl::StrFormat("%.4f", v); }
+
+// Selection accuracies of one flight under a model.
+void SelectionAccuracies(const pl::LabelledFlight& f, const pl::NodePredictions& pred,
+                         const digmap::classify::ClassWeights& weights, DayResult* r) {
+  const pl::SelectionMode modes[] = {pl::SelectionMode::kWeighted, pl::SelectionMode::kWeighted,
+                                     pl::SelectionMode::kUnweighted,
+                                     pl::SelectionMode::kNoSubclusters,
+                                     pl::SelectionMode::kMaxSubclusters};
+  std::vector<std::vector<int>> oracle(f.segmented.trees.size());
+  int split = 0;
+  for (std::size_t i = 0; i < f.segmented.trees.size(); ++i) {
+    oracle[i] = pl::OracleCut(f.segmented.trees[i], f.matches[i]);
+    std::sort(oracle[i].begin(), oracle[i].end());
+    split += !f.segmented.trees[i].nodes.empty() && !f.segmented.trees[i].nodes[0].children.empty();
+  }
+  r->split_trees = split;
+  for (int m = 0; m < 5; ++m) {
+    auto sel = pl::SelectNodes(f.segmented, pred, modes[m], weights, m == 0);
+    int correct = 0;
+    for (std::size_t i = 0; i < sel.size(); ++i) {
+      const auto& tree = f.segmented.trees[i];
+      if (tree.nodes.empty() || tree.nodes[0].children.empty()) continue;
+      std::sort(sel[i].begin(), sel[i].end());
+      correct += sel[i] == oracle[i];
+    }
+    r->selection[m] = split == 0 ? std::nan("") : static_cast<double>(correct) / split;
+  }
+}
+
+DayResult Evaluate(const std::string& name, const digmap::LayeredRaster& dem,
+                   const pl::LabelledFlight& f, const pl::PerceptionModel& model,
+                   const pl::PerceptionParams& params) {
+  DayResult r;
+  r.name = name;
+  const pl::NodePredictions pred = pl::PredictNodes(f.segmented, model.forest);
+  const auto selected = pl::SelectNodes(f.segmented, pred, pl::SelectionMode::kWeighted,
+                                       model.weights, params.collapse_noise_splits);
+  const std::vector<digmap::Detection> det =
+      pl::MakeDetections(dem, f.segmented, pred, selected, params);
+  r.metrics = pl::EvaluateDetections(f.segmented.grid, det, f.truth);
+  pl::EvalParams strict;
+  strict.implicit_noise = false;
+  r.strict_objects = pl::EvaluateDetections(f.segmented.grid, det, f.truth, strict).objects;
+  SelectionAccuracies(f, pred, model.weights, &r);
+  if (std::getenv("DIGMAP_EVAL_DEBUG") != nullptr) {
+    // Which true objects some tree node matches at all (segmentation recall per class).
+    std::array<int, kNumObjectClasses> total{}, reachable{};
+    std::vector<char> hit(f.truth.objects.size(), 0);
+    for (const auto& tm : f.matches) {
+      for (const auto& m : tm) {
+        if (m.object >= 0) hit[m.object] = 1;
+      }
+    }
+    for (std::size_t o = 0; o < f.truth.objects.size(); ++o) {
+      ++total[digmap::ToIndex(f.truth.objects[o].object_class)];
+      reachable[digmap::ToIndex(f.truth.objects[o].object_class)] += hit[o];
+    }
+    std::fprintf(stderr, "%s reachable:", name.c_str());
+    for (int k = 0; k < kNumObjectClasses; ++k) std::fprintf(stderr, " %d/%d", reachable[k], total[k]);
+    // Wrong selections: oracle vs chosen, with classes.
+    for (std::size_t i = 0; i < selected.size(); ++i) {
+      auto o = pl::OracleCut(f.segmented.trees[i], f.matches[i]);
+      auto s = selected[i];
+      std::sort(o.begin(), o.end());
+      std::sort(s.begin(), s.end());
+      if (o == s) continue;
+      std::fprintf(stderr, "\n  tree %zu (%zu nodes): oracle", i, f.segmented.trees[i].nodes.size());
+      for (int n : o) std::fprintf(stderr, " %d:%s/%.2f", n, std::string(digmap::ObjectClassName(pred[i][n].object_class)).c_str(), pred[i][n].confidence);
+      std::fprintf(stderr, " chosen");
+      for (int n : s) std::fprintf(stderr, " %d:%s/%.2f", n, std::string(digmap::ObjectClassName(pred[i][n].object_class)).c_str(), pred[i][n].confidence);
+    }
+    std::fprintf(stderr, "\n");
+  }
+  return r;
+}
+
+void PrintIouTable(const char* title, const std::vector<DayResult>& rows, bool cells) {
+  std::printf("\n%s\n%-14s", title, "test day");
+  for (ObjectClass c : digmap::kAllObjectClasses) {
+    std::printf(" %10.10s", std::string(digmap::ObjectClassName(c)).c_str());
+  }
+  std::printf(" %10s\n", "mean");
+  digmap::pipeline::ClassCounts total;
+  std::array<double, kNumObjectClasses> sum{};
+  std::array<int, kNumObjectClasses> n{};
+  double mean_sum = 0;
+  for (const DayResult& r : rows) {
+    const auto& counts = cells ? r.metrics.cells : r.metrics.objects;
+    const auto iou = counts.Iou();
+    std::printf("%-14s", r.name.c_str());
+    for (int k = 0; k < kNumObjectClasses; ++k) {
+      std::printf(" %10s", Fmt(iou[k]).c_str());
+      if (!std::isnan(iou[k])) {
+        sum[k] += iou[k];
+        ++n[k];
+      }
+    }
+    std::printf(" %10s\n", Fmt(counts.MeanIou()).c_str());
+    mean_sum += counts.MeanIou();
+    total.Add(counts);
+  }
+  std::printf("%-14s", "average");
+  for (int k = 0; k < kNumObjectClasses; ++k) {
+    std::printf(" %10s", Fmt(n[k] ? sum[k] / n[k] : std::nan("")).c_str());
+  }
+  std::printf(" %10s\n", Fmt(rows.empty() ? std::nan("") : mean_sum / rows.size()).c_str());
+}
+
+std::string JsonDay(const DayResult& r) {
+  auto iou_json = [](const pl::ClassCounts& c) {
+    std::vector<std::string> parts;
+    const auto iou = c.Iou();
+    for (int k = 0; k < kNumObjectClasses; ++k) {
+      parts.push_back(absl::StrCat("\"", std::string(digmap::ObjectClassName(
+                                             digmap::kAllObjectClasses[k])),
+                                   "\": ", JsonNum(iou[k])));
+    }
+    return absl::StrCat("{", absl::StrJoin(parts, ", "), ", \"mean\": ", JsonNum(c.MeanIou()),
+                        "}");
+  };
+  std::vector<std::string> rows;
+  for (const auto& row : r.metrics.confusion) rows.push_back(absl::StrCat("[", absl::StrJoin(row, ","), "]"));
+  return absl::StrCat("{\"day\": \"", r.name, "\", \"object_iou\": ", iou_json(r.metrics.objects),
+                      ", \"cell_iou\": ", iou_json(r.metrics.cells),
+                      ", \"selection\": {\"weighted_collapse_noise\": ", JsonNum(r.selection[0]),
+                      ", \"weighted\": ", JsonNum(r.selection[1]),
+                      ", \"unweighted\": ", JsonNum(r.selection[2]),
+                      ", \"no_sc\": ", JsonNum(r.selection[3]),
+                      ", \"max_sc\": ", JsonNum(r.selection[4]),
+                      ", \"trees_with_split\": ", r.split_trees, "}",
+                      ", \"confusion\": [", absl::StrJoin(rows, ","), "]}");
+}
+
+double MeanOf(const std::vector<DayResult>& rows, bool cells, bool strict = false) {
+  double s = 0;
+  for (const DayResult& r : rows) {
+    s += (strict ? r.strict_objects : cells ? r.metrics.cells : r.metrics.objects).MeanIou();
+  }
+  return rows.empty() ? std::nan("") : s / rows.size();
+}
+
+struct Site {
+  std::vector<digmap::LayeredRaster> dems;
+  std::vector<pl::LabelledFlight> flights;
+};
+
+absl::StatusOr<Site> SiteFromData(std::vector<digmap::LayeredRaster> dems,
+                                  const std::vector<pl::FlightTruth>& truths,
+                                  const pl::PerceptionParams& params) {
+  Site site;
+  site.dems = std::move(dems);
+  std::vector<const digmap::LayeredRaster*> ptrs;
+  for (const auto& d : site.dems) ptrs.push_back(&d);
+  absl::StatusOr<std::vector<pl::LabelledFlight>> f = pl::SegmentLabelledDays(ptrs, truths, params);
+  if (!f.ok()) return f.status();
+  site.flights = *std::move(f);
+  return site;
+}
+
+absl::StatusOr<Site> MakeSite(const sim::SimConfig& config, const pl::PerceptionParams& params) {
+  absl::StatusOr<sim::SiteSimulator> s = sim::SiteSimulator::Create(config);
+  if (!s.ok()) return s.status();
+  std::vector<digmap::LayeredRaster> dems;
+  std::vector<pl::FlightTruth> truths;
+  for (int d = 0; d < config.num_days; ++d) {
+    absl::StatusOr<sim::DayFlight> day = s->Day(d);
+    if (!day.ok()) return day.status();
+    truths.push_back(pl::TruthFromSim(*day, params.clusters.min_height_m));
+    dems.push_back(std::move(day->dem));
+  }
+  return SiteFromData(std::move(dems), truths, params);
+}
+
+absl::StatusOr<Site> ReadSite(const std::string& dir, const pl::PerceptionParams& params) {
+  absl::StatusOr<digmap::eval::FolderFlights> f = digmap::eval::ReadFolder(dir);
+  if (!f.ok()) return f.status();
+  return SiteFromData(std::move(f->dems), f->truths, params);
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  Options opt;
+  if (!ParseArgs(argc, argv, &opt)) {
+    Usage();
+    return 2;
+  }
+  pl::PerceptionParams params;
+  pl::TrainParams train;
+  train.forest.num_trees = opt.trees;
+  train.forest.seed = opt.seed;
+  train.fragment_max_iou = opt.fragment_iou;
+  train.fragments_as_noise = opt.fragments;
+
+  if (!opt.train_default.empty()) {
+    sim::SimConfig config = pl::DefaultModelSimConfig();
+    config.seed = opt.seed;
+    const double t0 = Now();
+    absl::StatusOr<pl::PerceptionModel> model = pl::TrainDefaultModel(config, params, train);
+    if (!model.ok()) {
+      std::fprintf(stderr, "training failed: %s\n", std::string(model.status().message()).c_str());
+      return 1;
+    }
+    if (absl::Status st = model->SaveFile(opt.train_default); !st.ok()) {
+      std::fprintf(stderr, "%s\n", std::string(st.message()).c_str());
+      return 1;
+    }
+    std::printf("default model (%lld samples, %d trees) written to %s in %.1f s\n",
+                static_cast<long long>(model->forest.info().num_training_samples),
+                model->forest.info().num_trees, opt.train_default.c_str(), Now() - t0);
+    return 0;
+  }
+
+  const double t_start = Now();
+  sim::SimConfig same = sim::SimConfig::Default();
+  same.seed = opt.seed;
+  same.num_days = opt.days;
+  same.object_density = opt.density;
+  same.three_band = opt.three_band;
+  sim::SimConfig hold = same;
+  hold.layout = 1;
+  hold.seed = opt.seed + 1000;
+  hold.num_days = std::max(1, opt.holdout_days);
+  absl::StatusOr<Site> site = opt.from.empty() ? MakeSite(same, params) : ReadSite(opt.from, params);
+  if (!site.ok()) {
+    std::fprintf(stderr, "same-layout site: %s\n", std::string(site.status().message()).c_str());
+    return 1;
+  }
+  if (!opt.from.empty()) opt.days = static_cast<int>(site->flights.size());
+  if (opt.days < 3) {
+    std::fprintf(stderr, "the protocol needs at least 3 days, got %d\n", opt.days);
+    return 1;
+  }
+  absl::StatusOr<Site> holdout;
+  if (!opt.holdout_from.empty()) {
+    holdout = ReadSite(opt.holdout_from, params);
+    if (holdout.ok()) opt.holdout_days = static_cast<int>(holdout->flights.size());
+  } else if (opt.holdout_days > 0) {
+    holdout = MakeSite(hold, params);
+  }
+  if (opt.holdout_days > 0 && !holdout.ok()) {
+    std::fprintf(stderr, "hold-out site: %s\n", std::string(holdout.status().message()).c_str());
+    return 1;
+  }
+  const double t_segmented = Now();
+
+  std::vector<DayResult> same_rows;
+  std::vector<std::vector<DayResult>> hold_rows(opt.holdout_days);
+  std::vector<std::array<double, 4>> val_weights_acc;
+  const int n = opt.days;
+  for (int test = 0; test < n; ++test) {
+    const int val = (test + 1) % n;
+    std::vector<const pl::LabelledFlight*> tr, va = {&site->flights[val]};
+    for (int d = 0; d < n; ++d) {
+      if (d != test && d != val) tr.push_back(&site->flights[d]);
+    }
+    const double t0 = Now();
+    absl::StatusOr<pl::PerceptionModel> model = pl::TrainModel(tr, va, train);
+    if (!model.ok()) {
+      std::fprintf(stderr, "fold %d: %s\n", test, std::string(model.status().message()).c_str());
+      return 1;
+    }
+    DayResult r = Evaluate(absl::StrCat("same ", test + 1), site->dems[test], site->flights[test],
+                           *model, params);
+    r.seconds_train = Now() - t0;
+    same_rows.push_back(r);
+    for (int h = 0; h < opt.holdout_days; ++h) {
+      hold_rows[h].push_back(Evaluate(absl::StrCat("holdout ", h + 1), holdout->dems[h],
+                                      holdout->flights[h], *model, params));
+    }
+    if (test == 0 && !opt.png_dir.empty()) {
+      const auto& f = site->flights[test];
+      absl::StatusOr<digmap::classify::DemView> view =
+          digmap::classify::DemView::Create(site->dems[test], f.segmented.ground);
+      const pl::NodePredictions pred = pl::PredictNodes(f.segmented, model->forest);
+      const auto sel = pl::SelectNodes(f.segmented, pred, pl::SelectionMode::kWeighted,
+                                       model->weights, params.collapse_noise_splits);
+      int written = 0;
+      for (std::size_t i = 0; i < sel.size() && view.ok(); ++i) {
+        for (int node : sel[i]) {
+          auto pts = digmap::classify::CollectObjectPoints(*view, f.segmented.trees[i].nodes[node].cells);
+          if (!pts.ok()) continue;
+          auto img = digmap::classify::BirdsEyeImage(*pts, {.size_px = 64});
+          if (!img.ok()) continue;
+          const std::string path = absl::StrCat(
+              opt.png_dir, "/det", written++, "_",
+              std::string(digmap::ObjectClassName(pred[i][node].object_class)), ".png");
+          (void)digmap::classify::WriteBirdsEyePng(*img, path);
+        }
+      }
+    }
+  }
+  // Hold-out: per day, the average over the folds' models.
+  std::vector<DayResult> hold_avg;
+  for (int h = 0; h < opt.holdout_days; ++h) {
+    DayResult a;
+    a.name = absl::StrCat("holdout ", h + 1);
+    // Sum counts over folds (IoU of the pooled counts) and average the selection accuracy.
+    for (const DayResult& r : hold_rows[h]) {
+      a.metrics.objects.Add(r.metrics.objects);
+      a.metrics.cells.Add(r.metrics.cells);
+      a.strict_objects.Add(r.strict_objects);
+      for (int i = 0; i <= kNumObjectClasses; ++i) {
+        for (int j = 0; j <= kNumObjectClasses; ++j) a.metrics.confusion[i][j] += r.metrics.confusion[i][j];
+      }
+      for (int m = 0; m < 5; ++m) a.selection[m] += r.selection[m] / hold_rows[h].size();
+      a.split_trees = r.split_trees;
+    }
+    hold_avg.push_back(a);
+  }
+  const double t_end = Now();
+
+  std::printf("digmap-eval: %d same-layout days (layout 0, seed %llu), %d hold-out days "
+              "(layout 1), %d trees; segmentation %.1f s, folds %.1f s\n",
+              n, static_cast<unsigned long long>(opt.seed), opt.holdout_days, opt.trees,
+              t_segmented - t_start, t_end - t_segmented);
+  PrintIouTable("Object-level IoU per class (Tables II/III)", same_rows, false);
+  if (!hold_avg.empty()) PrintIouTable("Object-level IoU, hold-out layout", hold_avg, false);
+  PrintIouTable("Cell-level IoU per class", same_rows, true);
+  if (!hold_avg.empty()) PrintIouTable("Cell-level IoU, hold-out layout", hold_avg, true);
+
+  std::printf("\nConfusion matrix, same layout, all test days (rows true, columns predicted; "
+              "none = unmatched)\n%-12s", "");
+  for (ObjectClass c : digmap::kAllObjectClasses) {
+    std::printf(" %8.8s", std::string(digmap::ObjectClassName(c)).c_str());
+  }
+  std::printf(" %8s\n", "none");
+  digmap::pipeline::ConfusionMatrix conf{};
+  for (const DayResult& r : same_rows) {
+    for (int i = 0; i <= kNumObjectClasses; ++i) {
+      for (int j = 0; j <= kNumObjectClasses; ++j) conf[i][j] += r.metrics.confusion[i][j];
+    }
+  }
+  for (int i = 0; i <= kNumObjectClasses; ++i) {
+    std::printf("%-12.12s", i < kNumObjectClasses
+                                ? std::string(digmap::ObjectClassName(digmap::kAllObjectClasses[i])).c_str()
+                                : "none");
+    for (int j = 0; j <= kNumObjectClasses; ++j) std::printf(" %8lld", static_cast<long long>(conf[i][j]));
+    std::printf("\n");
+  }
+
+  std::printf("\nSubcluster selection accuracy (Table IV; trees with >= 1 split)\n");
+  std::printf("%-14s %8s %8s %8s %8s %8s %6s\n", "test day", "w+noise", "weighted", "unit",
+              "No-SC", "Max-SC", "trees");
+  auto print_sel = [](const std::vector<DayResult>& rows, const char* avg_name) {
+    std::array<double, 5> s{};
+    for (const DayResult& r : rows) {
+      std::printf("%-14s %8s %8s %8s %8s %8s %6d\n", r.name.c_str(), Fmt(r.selection[0]).c_str(),
+                  Fmt(r.selection[1]).c_str(), Fmt(r.selection[2]).c_str(),
+                  Fmt(r.selection[3]).c_str(), Fmt(r.selection[4]).c_str(), r.split_trees);
+      for (int m = 0; m < 5; ++m) s[m] += r.selection[m] / rows.size();
+    }
+    std::printf("%-14s %8s %8s %8s %8s %8s\n", avg_name, Fmt(s[0]).c_str(), Fmt(s[1]).c_str(),
+                Fmt(s[2]).c_str(), Fmt(s[3]).c_str(), Fmt(s[4]).c_str());
+  };
+  print_sel(same_rows, "average");
+  if (!hold_avg.empty()) print_sel(hold_avg, "hold-out avg");
+  std::printf("\nMean object-level IoU: same layout %.4f (paper RF 0.657), hold-out %.4f "
+              "(paper RF 0.49)\n",
+              MeanOf(same_rows, false), MeanOf(hold_avg, false));
+  std::printf("Strict (spurious segments are false positives): same layout %.4f, hold-out "
+              "%.4f\n",
+              MeanOf(same_rows, false, true), MeanOf(hold_avg, false, true));
+
+  if (!opt.json_path.empty()) {
+    std::vector<std::string> s, h;
+    for (const DayResult& r : same_rows) s.push_back(JsonDay(r));
+    for (const DayResult& r : hold_avg) h.push_back(JsonDay(r));
+    const std::string json = absl::StrCat(
+        "{\"protocol\": \"train 4 / validate 1 / test 1, rotating\", \"days\": ", n,
+        ", \"holdout_days\": ", opt.holdout_days, ", \"trees\": ", opt.trees,
+        ", \"seed\": ", opt.seed, ", \"same_layout\": [", absl::StrJoin(s, ", "),
+        "], \"holdout\": [", absl::StrJoin(h, ", "), "], \"mean_object_iou_same\": ",
+        JsonNum(MeanOf(same_rows, false)), ", \"mean_object_iou_holdout\": ",
+        JsonNum(MeanOf(hold_avg, false)),
+        ", \"mean_object_iou_strict_same\": ", JsonNum(MeanOf(same_rows, false, true)),
+        ", \"mean_object_iou_strict_holdout\": ", JsonNum(MeanOf(hold_avg, false, true)),
+        ", \"mean_cell_iou_same\": ",
+        JsonNum(MeanOf(same_rows, true)), ", \"mean_cell_iou_holdout\": ",
+        JsonNum(MeanOf(hold_avg, true)), "}\n");
+    if (opt.json_path == "-") {
+      std::fputs(json.c_str(), stdout);
+    } else {
+      std::ofstream(opt.json_path) << json;
+    }
+  }
+  return 0;
+}

@@ -1,0 +1,365 @@
+// Multi-day ground consistency, fused ground and hole filling.
+#include <algorithm>
+#include <cmath>
+#include <limits>
+
+#include "absl/strings/str_cat.h"
+#include "core/common/status_macros.h"
+#include "core/ground/ground.h"
+#include "core/ground/union_find.h"
+
+namespace digmap::ground {
+namespace {
+
+constexpr double kMadToSigma = 1.4826;
+constexpr std::int64_t kCancelStride = 1 << 16;
+
+// Median of v[0..n) (reorders v); mean of the two middle values for even n.
+float MedianInPlace(float* v, int n) {
+  std::sort(v, v + n);  // n is the number of days: small
+  return (n % 2 == 1) ? v[n / 2] : 0.5f * (v[n / 2 - 1] + v[n / 2]);
+}
+
+float MedianOf(std::vector<float>& v) {
+  if (v.empty()) return 0.0f;
+  const std::size_t mid = v.size() / 2;
+  std::nth_element(v.begin(), v.begin() + static_cast<std::ptrdiff_t>(mid), v.end());
+  float m = v[mid];
+  if (v.size() % 2 == 0) {
+    const float lo = *std::max_element(v.begin(), v.begin() + static_cast<std::ptrdiff_t>(mid));
+    m = 0.5f * (m + lo);
+  }
+  return m;
+}
+
+bool SameSize(const Layer& a, const Layer& b) {
+  return a.rows() == b.rows() && a.cols() == b.cols();
+}
+
+// Least-squares plane z = a x + b y + c over (x, y, z) sums (x, y in cells relative to a
+// reference cell). Falls back to the mean when the points are collinear or fewer than 3.
+struct PlaneSums {
+  double n = 0, sx = 0, sy = 0, sz = 0, sxx = 0, syy = 0, sxy = 0, sxz = 0, syz = 0;
+  void Add(double x, double y, double z) {
+    n += 1;
+    sx += x;
+    sy += y;
+    sz += z;
+    sxx += x * x;
+    syy += y * y;
+    sxy += x * y;
+    sxz += x * z;
+    syz += y * z;
+  }
+  // Sets (a, b, c) with z = a x + b y + c.
+  void Solve(double* a, double* b, double* c) const {
+    *a = 0;
+    *b = 0;
+    *c = n > 0 ? sz / n : 0.0;
+    if (n < 3) return;
+    const double mx = sx / n, my = sy / n, mz = sz / n;
+    const double cxx = sxx - sx * mx, cyy = syy - sy * my, cxy = sxy - sx * my;
+    const double cxz = sxz - sx * mz, cyz = syz - sy * mz;
+    const double det = cxx * cyy - cxy * cxy;
+    if (!(det > 1e-9 * std::max(1.0, cxx * cyy))) return;
+    *a = (cxz * cyy - cyz * cxy) / det;
+    *b = (cyz * cxx - cxz * cxy) / det;
+    *c = mz - *a * mx - *b * my;
+  }
+};
+
+}  // namespace
+
+absl::StatusOr<ConsistencyStats> ApplyMultiDayConsistency(std::span<Layer* const> days,
+                                                          const GroundParams& params,
+                                                          GroundWorkspace& ws,
+                                                          const CancelToken& cancel) {
+  DIGMAP_RETURN_IF_ERROR(params.Validate());
+  ConsistencyStats stats;
+  stats.dropped_per_day.assign(days.size(), 0);
+  if (days.empty()) return stats;
+  for (const Layer* d : days) {
+    if (d == nullptr || !SameSize(*d, *days[0]))
+      return absl::InvalidArgumentError("consistency: day grounds differ in size or are null");
+  }
+  const int num_days = static_cast<int>(days.size());
+  const std::int64_t n = days[0]->size();
+  std::vector<float> vals(static_cast<std::size_t>(num_days));
+  // Per-cell median and number of valid days; returns false below the day minimum.
+  auto cell_median = [&](std::int64_t i, float* median) {
+    int k = 0;
+    for (int d = 0; d < num_days; ++d) {
+      const float v = days[d]->data()[i];
+      if (!std::isnan(v)) vals[k++] = v;
+    }
+    if (k < params.min_days_for_consistency) return false;
+    *median = MedianInPlace(vals.data(), k);
+    return true;
+  };
+  // Robust sigma from a deterministic subsample of the differences.
+  const std::int64_t stride = std::max<std::int64_t>(
+      1, (n * num_days + params.max_sigma_samples - 1) / params.max_sigma_samples);
+  ws.samples.clear();
+  for (std::int64_t i = 0; i < n; ++i) {
+    if (i % kCancelStride == 0) DIGMAP_RETURN_IF_ERROR(cancel.Check());
+    float med = 0;
+    if (!cell_median(i, &med)) continue;
+    ++stats.compared_cells;
+    if (i % stride != 0) continue;
+    for (int d = 0; d < num_days; ++d) {
+      const float v = days[d]->data()[i];
+      if (!std::isnan(v)) ws.samples.push_back(v - med);
+    }
+  }
+  if (ws.samples.empty()) {
+    stats.sigma_m = params.min_sigma_m;
+    return stats;
+  }
+  const float center = MedianOf(ws.samples);
+  for (float& v : ws.samples) v = std::fabs(v - center);
+  const double mad = MedianOf(ws.samples);
+  stats.sigma_m = std::max(params.min_sigma_m, kMadToSigma * mad);
+  const float limit = static_cast<float>(params.consistency_sigmas * stats.sigma_m);
+  for (std::int64_t i = 0; i < n; ++i) {
+    if (i % kCancelStride == 0) DIGMAP_RETURN_IF_ERROR(cancel.Check());
+    float med = 0;
+    if (!cell_median(i, &med)) continue;
+    for (int d = 0; d < num_days; ++d) {
+      float& v = days[d]->data()[i];
+      if (!std::isnan(v) && std::fabs(v - med) > limit) {
+        v = kMissing;
+        ++stats.dropped_per_day[d];
+      }
+    }
+  }
+  return stats;
+}
+
+absl::Status FuseGrounds(std::span<const Layer* const> days, Layer& fused) {
+  if (days.empty()) return absl::InvalidArgumentError("fuse: no day grounds");
+  for (const Layer* d : days) {
+    if (d == nullptr || !SameSize(*d, *days[0]))
+      return absl::InvalidArgumentError("fuse: day grounds differ in size or are null");
+  }
+  const std::int64_t n = days[0]->size();
+  if (days.size() == 1) {
+    fused.Reset(days[0]->rows(), days[0]->cols(), kMissing);
+    std::copy(days[0]->data(), days[0]->data() + n, fused.data());
+    return absl::OkStatus();
+  }
+  fused.Reset(days[0]->rows(), days[0]->cols(), kMissing);
+  float* f = fused.data();
+  // Cell-major over the few day layers: no per-cell counter buffer.
+  for (std::int64_t i = 0; i < n; ++i) {
+    float sum = 0.0f;
+    int cnt = 0;
+    for (const Layer* d : days) {
+      const float v = d->data()[i];
+      if (!std::isnan(v)) {
+        sum += v;
+        ++cnt;
+      }
+    }
+    if (cnt > 0) f[i] = sum / static_cast<float>(cnt);
+  }
+  return absl::OkStatus();
+}
+
+absl::StatusOr<HoleFillStats> FillGroundHoles(Layer& ground, double cell_size,
+                                              const GroundParams& params, GroundWorkspace& ws,
+                                              std::span<const Layer* const> measured,
+                                              const CancelToken& cancel) {
+  DIGMAP_RETURN_IF_ERROR(params.Validate());
+  if (!(cell_size > 0.0)) return absl::InvalidArgumentError("cell_size must be > 0");
+  HoleFillStats stats;
+  const int rows = ground.rows(), cols = ground.cols();
+  const std::int64_t n = ground.size();
+  if (n > std::numeric_limits<std::int32_t>::max())
+    return absl::InvalidArgumentError("grid too large for int32 cell indices");
+  for (const Layer* m : measured) {
+    if (m == nullptr || !SameSize(*m, ground))
+      return absl::InvalidArgumentError("hole filling: measured layers differ in size");
+  }
+  float* g = ground.data();
+  ws.parent.resize(static_cast<std::size_t>(n));
+  ws.mask.resize(static_cast<std::size_t>(n));
+  std::int32_t* p = ws.parent.data();
+  std::uint8_t* mask = ws.mask.data();
+  constexpr std::uint8_t kGap = 1, kRing = 2, kQueued = 4, kUnmeasured = 8, kFilled = 16;
+  constexpr std::uint8_t kUnknown = kGap | kUnmeasured;
+  std::int64_t valid = 0;
+  for (std::int64_t i = 0; i < n; ++i) {
+    std::uint8_t m = 0;
+    if (!std::isnan(g[i])) {
+      ++valid;
+    } else if (!measured.empty()) {
+      bool any = false;
+      for (const Layer* l : measured) any = any || !std::isnan(l->data()[i]);
+      if (!any) m = kUnmeasured;
+    }
+    mask[i] = m;
+  }
+  if (valid == 0)
+    return absl::FailedPreconditionError("ground has no valid cell to fill holes from");
+  // 8-connected components of the NaN cells.
+  for (int r = 0; r < rows; ++r) {
+    if (r % 64 == 0) DIGMAP_RETURN_IF_ERROR(cancel.Check());
+    const std::int64_t base = static_cast<std::int64_t>(r) * cols;
+    for (int c = 0; c < cols; ++c) {
+      const std::int32_t i = static_cast<std::int32_t>(base + c);
+      if (!std::isnan(g[i]) || mask[i] == kUnmeasured) continue;
+      mask[i] = kGap;
+      p[i] = -1;
+      if (c > 0 && (mask[i - 1] & kGap)) internal::Union(p, i, i - 1);
+      if (r > 0) {
+        const std::int32_t j = i - cols;
+        if (c > 0 && (mask[j - 1] & kGap)) internal::Union(p, i, j - 1);
+        if (mask[j] & kGap) internal::Union(p, i, j);
+        if (c + 1 < cols && (mask[j + 1] & kGap)) internal::Union(p, i, j + 1);
+      }
+    }
+  }
+  // Dense hole ids: a root's entry becomes -(id + 1); members point at their root.
+  std::vector<std::int32_t> hole_size;
+  std::vector<std::uint8_t> touches_border;
+  for (int r = 0; r < rows; ++r) {
+    const std::int64_t base = static_cast<std::int64_t>(r) * cols;
+    for (int c = 0; c < cols; ++c) {
+      const std::int64_t i = base + c;
+      if (!(mask[i] & kGap)) continue;
+      std::int32_t id;
+      if (p[i] < 0) {
+        id = static_cast<std::int32_t>(hole_size.size());
+        hole_size.push_back(0);
+        touches_border.push_back(0);
+        p[i] = -(id + 1);
+      } else {
+        const std::int32_t q = p[i];
+        if (p[q] >= 0) p[i] = p[q];
+        id = -p[p[i]] - 1;
+      }
+      ++hole_size[id];
+      if (r == 0 || c == 0 || r == rows - 1 || c == cols - 1) touches_border[id] = 1;
+    }
+  }
+  auto hole_of = [&](std::int64_t i) { return p[i] < 0 ? -p[i] - 1 : -p[p[i]] - 1; };
+  const std::size_t num_holes = hole_size.size();
+  ws.offsets.assign(num_holes + 1, 0);
+  for (std::size_t h = 0; h < num_holes; ++h) ws.offsets[h + 1] = ws.offsets[h] + hole_size[h];
+  ws.list.resize(static_cast<std::size_t>(ws.offsets[num_holes]));
+  {
+    std::vector<std::int32_t> fill(ws.offsets.begin(), ws.offsets.end() - 1);
+    for (std::int64_t i = 0; i < n; ++i) {
+      if (mask[i] & kGap) ws.list[fill[hole_of(i)]++] = static_cast<std::int32_t>(i);
+    }
+  }
+  // Enclosed holes: ring plane.
+  const int w = params.ring_width;
+  std::vector<std::int32_t> ring;
+  for (std::size_t h = 0; h < num_holes; ++h) {
+    if (touches_border[h]) continue;
+    if (params.max_hole_cells > 0 && hole_size[h] > params.max_hole_cells) continue;
+    if (h % 256 == 0) DIGMAP_RETURN_IF_ERROR(cancel.Check());
+    const std::int32_t* cells = ws.list.data() + ws.offsets[h];
+    const std::int32_t count = hole_size[h];
+    const int r0 = cells[0] / cols, c0 = cells[0] % cols;
+    PlaneSums sums;
+    ring.clear();
+    for (std::int32_t k = 0; k < count; ++k) {
+      const int r = cells[k] / cols, c = cells[k] % cols;
+      for (int dr = -w; dr <= w; ++dr) {
+        const int rr = r + dr;
+        if (rr < 0 || rr >= rows) continue;
+        for (int dc = -w; dc <= w; ++dc) {
+          const int cc = c + dc;
+          if (cc < 0 || cc >= cols) continue;
+          const std::int64_t j = static_cast<std::int64_t>(rr) * cols + cc;
+          if ((mask[j] & (kGap | kRing | kUnmeasured | kFilled)) || std::isnan(g[j])) continue;
+          mask[j] |= kRing;
+          ring.push_back(static_cast<std::int32_t>(j));
+          sums.Add(cc - c0, r0 - rr, g[j]);
+        }
+      }
+    }
+    for (std::int32_t j : ring) mask[j] &= static_cast<std::uint8_t>(~kRing);
+    double a, b, c;
+    sums.Solve(&a, &b, &c);
+    for (std::int32_t k = 0; k < count; ++k) {
+      const int r = cells[k] / cols, cc = cells[k] % cols;
+      g[cells[k]] = static_cast<float>(a * (cc - c0) + b * (r0 - r) + c);
+      mask[cells[k]] = kFilled;  // not a ring cell for later holes
+    }
+    ++stats.holes;
+    stats.hole_cells += count;
+  }
+  // Open gaps: breadth-first layers from the known cells inwards (unmeasured cells too).
+  if (params.open_gap_fill == OpenGapFill::kNearest) {
+    std::vector<std::int32_t>& frontier = ws.list;  // hole lists are no longer needed
+    frontier.clear();
+    auto has_known_neighbour = [&](std::int64_t i) {
+      const int r = static_cast<int>(i / cols), c = static_cast<int>(i % cols);
+      for (int dr = -1; dr <= 1; ++dr) {
+        for (int dc = -1; dc <= 1; ++dc) {
+          const int rr = r + dr, cc = c + dc;
+          if ((dr | dc) == 0 || rr < 0 || rr >= rows || cc < 0 || cc >= cols) continue;
+          if (!(mask[static_cast<std::int64_t>(rr) * cols + cc] & kUnknown)) return true;
+        }
+      }
+      return false;
+    };
+    for (std::int64_t i = 0; i < n; ++i) {
+      if ((mask[i] & kUnknown) && has_known_neighbour(i)) {
+        mask[i] |= kQueued;
+        frontier.push_back(static_cast<std::int32_t>(i));
+      }
+    }
+    std::vector<std::int32_t> next;
+    while (!frontier.empty()) {
+      DIGMAP_RETURN_IF_ERROR(cancel.Check());
+      ws.values.resize(frontier.size());
+      for (std::size_t k = 0; k < frontier.size(); ++k) {
+        const std::int32_t i = frontier[k];
+        const int r = i / cols, c = i % cols;
+        double sum = 0;
+        int cnt = 0;
+        for (int dr = -1; dr <= 1; ++dr) {
+          for (int dc = -1; dc <= 1; ++dc) {
+            const int rr = r + dr, cc = c + dc;
+            if ((dr | dc) == 0 || rr < 0 || rr >= rows || cc < 0 || cc >= cols) continue;
+            const std::int64_t j = static_cast<std::int64_t>(rr) * cols + cc;
+            if (!(mask[j] & kUnknown)) {
+              sum += g[j];
+              ++cnt;
+            }
+          }
+        }
+        ws.values[k] = cnt ? static_cast<float>(sum / cnt) : kMissing;
+      }
+      next.clear();
+      for (std::size_t k = 0; k < frontier.size(); ++k) {
+        g[frontier[k]] = ws.values[k];
+        mask[frontier[k]] = 0;
+      }
+      stats.open_gap_cells += static_cast<std::int64_t>(frontier.size());
+      for (std::int32_t i : frontier) {
+        const int r = i / cols, c = i % cols;
+        for (int dr = -1; dr <= 1; ++dr) {
+          for (int dc = -1; dc <= 1; ++dc) {
+            const int rr = r + dr, cc = c + dc;
+            if (rr < 0 || rr >= rows || cc < 0 || cc >= cols) continue;
+            const std::int64_t j = static_cast<std::int64_t>(rr) * cols + cc;
+            if ((mask[j] & kUnknown) && !(mask[j] & kQueued)) {
+              mask[j] |= kQueued;
+              next.push_back(static_cast<std::int32_t>(j));
+            }
+          }
+        }
+      }
+      frontier.swap(next);
+    }
+  }
+  stats.unfilled_cells = (n - valid) - stats.hole_cells - stats.open_gap_cells;
+  return stats;
+}
+
+}  // namespace digmap::ground

@@ -1,0 +1,361 @@
+// The per-flight perception chain and the model envelope.
+#include "core/pipeline/perception.h"
+
+#include <chrono>
+#include <cmath>
+#include <fstream>
+#include <numbers>
+#include <sstream>
+
+#include "absl/strings/numbers.h"
+#include "absl/strings/str_cat.h"
+#include "absl/strings/str_format.h"
+#include "absl/strings/strip.h"
+#include "absl/strings/str_split.h"
+#include "core/common/status_macros.h"
+#include "core/ground/dem_layers.h"
+
+namespace digmap::pipeline {
+namespace {
+
+constexpr char kModelMagic[] = "DIGMAP-MODEL 1";
+
+double Seconds(std::chrono::steady_clock::time_point t0) {
+  return std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+}
+
+}  // namespace
+
+absl::Status PerceptionParams::Validate() const {
+  DIGMAP_RETURN_IF_ERROR(ground.Validate());
+  DIGMAP_RETURN_IF_ERROR(clusters.Validate());
+  DIGMAP_RETURN_IF_ERROR(subclusters.Validate());
+  DIGMAP_RETURN_IF_ERROR(features.Validate());
+  if (min_detection_cells < 1) {
+    return absl::InvalidArgumentError("PerceptionParams.min_detection_cells must be >= 1");
+  }
+  return absl::OkStatus();
+}
+
+absl::StatusOr<std::string> PerceptionModel::ToBytes() const {
+  DIGMAP_ASSIGN_OR_RETURN(std::string forest_bytes, forest.ToBytes());
+  std::string out = absl::StrCat(kModelMagic, "\nweights:");
+  for (double w : weights) absl::StrAppend(&out, " ", absl::StrFormat("%.17g", w));
+  out += "\n";
+  out += forest_bytes;
+  return out;
+}
+
+absl::StatusOr<PerceptionModel> PerceptionModel::FromBytes(const std::string& bytes) {
+  const std::size_t l1 = bytes.find('\n');
+  if (l1 == std::string::npos || bytes.compare(0, l1, kModelMagic) != 0) {
+    return absl::DataLossError("not a digmap perception model (bad magic)");
+  }
+  const std::size_t l2 = bytes.find('\n', l1 + 1);
+  if (l2 == std::string::npos) return absl::DataLossError("perception model truncated");
+  absl::string_view line(bytes.data() + l1 + 1, l2 - l1 - 1);
+  if (!absl::ConsumePrefix(&line, "weights:")) {
+    return absl::DataLossError("perception model lacks its weights line");
+  }
+  std::vector<absl::string_view> parts = absl::StrSplit(line, ' ', absl::SkipEmpty());
+  if (parts.size() != static_cast<std::size_t>(kNumObjectClasses)) {
+    return absl::FailedPreconditionError(absl::StrCat(
+        "perception model has ", parts.size(), " class weights, this build has ",
+        kNumObjectClasses, " classes"));
+  }
+  classify::ClassWeights w;
+  for (int k = 0; k < kNumObjectClasses; ++k) {
+    if (!absl::SimpleAtod(parts[k], &w[k]) || !(w[k] > 0) || !std::isfinite(w[k])) {
+      return absl::DataLossError(absl::StrCat("bad class weight '", parts[k], "'"));
+    }
+  }
+  DIGMAP_ASSIGN_OR_RETURN(classify::ForestClassifier forest,
+                          classify::ForestClassifier::FromBytes(bytes.substr(l2 + 1)));
+  return PerceptionModel{std::move(forest), w};
+}
+
+absl::Status PerceptionModel::SaveFile(const std::string& path) const {
+  DIGMAP_ASSIGN_OR_RETURN(std::string bytes, ToBytes());
+  std::ofstream f(path, std::ios::binary | std::ios::trunc);
+  if (!f) return absl::InternalError(absl::StrCat("cannot open '", path, "' for writing"));
+  f.write(bytes.data(), static_cast<std::streamsize>(bytes.size()));
+  f.close();
+  if (!f) return absl::InternalError(absl::StrCat("writing '", path, "' failed"));
+  return absl::OkStatus();
+}
+
+absl::StatusOr<PerceptionModel> PerceptionModel::LoadFile(const std::string& path) {
+  std::ifstream f(path, std::ios::binary);
+  if (!f) return absl::NotFoundError(absl::StrCat("cannot open model file '", path, "'"));
+  std::stringstream ss;
+  ss << f.rdbuf();
+  absl::StatusOr<PerceptionModel> m = FromBytes(ss.str());
+  if (!m.ok()) {
+    return absl::Status(m.status().code(), absl::StrCat("'", path, "': ", m.status().message()));
+  }
+  return m;
+}
+
+absl::StatusOr<SegmentedFlight> SegmentFlight(const LayeredRaster& dem,
+                                              std::span<const Layer* const> previous,
+                                              const PerceptionParams& params,
+                                              const SegmentOptions& options,
+                                              const CancelToken& cancel) {
+  PerceptionWorkspace ws;
+  SegmentedFlight out;
+  DIGMAP_RETURN_IF_ERROR(SegmentFlight(dem, previous, params, options, ws, out, cancel));
+  return out;
+}
+
+absl::Status SegmentFlight(const LayeredRaster& dem, std::span<const Layer* const> previous,
+                           const PerceptionParams& params, const SegmentOptions& options,
+                           PerceptionWorkspace& ws, SegmentedFlight& out,
+                           const CancelToken& cancel) {
+  DIGMAP_RETURN_IF_ERROR(params.Validate());
+  DIGMAP_ASSIGN_OR_RETURN(ground::DemLayers layers, ground::ResolveDemLayers(dem));
+  const SiteGrid& grid = dem.grid();
+  for (const Layer* p : previous) {
+    if (p == nullptr || p->rows() != grid.rows || p->cols() != grid.cols) {
+      return absl::InvalidArgumentError("a previous day's ground is missing or of another size");
+    }
+  }
+  out.grid = grid;
+  out.clusters.clear();
+  out.trees.clear();
+  out.node_features.clear();
+  out.node_points.clear();
+  out.seconds_trees = out.seconds_features = 0.0;
+  auto t0 = std::chrono::steady_clock::now();
+  ground::GroundWorkspace& gws = ws.ground;
+  DIGMAP_ASSIGN_OR_RETURN(std::int64_t ground_cells,
+                          ground::ExtractDayGround(*layers.lowest, grid.cell_size, params.ground,
+                                                   gws, out.day_ground, cancel));
+  if (ground_cells == 0) {
+    return absl::FailedPreconditionError("the DEM has no flat ground region");
+  }
+  if (!previous.empty()) {
+    // The check edits every day in place: run it on copies (reused across calls).
+    std::vector<Layer>& copies = ws.day_copies;
+    copies.resize(previous.size());
+    std::vector<Layer*> ptrs;
+    for (std::size_t k = 0; k < previous.size(); ++k) {
+      copies[k] = *previous[k];
+      ptrs.push_back(&copies[k]);
+    }
+    ptrs.push_back(&out.day_ground);
+    DIGMAP_RETURN_IF_ERROR(
+        ground::ApplyMultiDayConsistency(ptrs, params.ground, gws, cancel).status());
+  }
+  std::vector<const Layer*> all(previous.begin(), previous.end());
+  all.push_back(&out.day_ground);
+  DIGMAP_RETURN_IF_ERROR(ground::FuseGrounds(all, out.fused_ground));
+  // Holes are cells measured on this flight (the previous days' DEMs are not kept).
+  const Layer* measured[] = {layers.top};
+  DIGMAP_RETURN_IF_ERROR(ground::FillGroundHoles(out.fused_ground, grid.cell_size,
+                                                 params.ground, gws, measured, cancel)
+                             .status());
+  DIGMAP_RETURN_IF_ERROR(ground::ComputeHeightAboveGround(*layers.top, out.day_ground,
+                                                          out.fused_ground,
+                                                          out.height_above_ground));
+  out.ground.Reset(grid.rows, grid.cols);
+  {
+    const float* d = out.day_ground.data();
+    const float* f = out.fused_ground.data();
+    float* g = out.ground.data();
+    for (std::int64_t i = 0; i < out.ground.size(); ++i) g[i] = IsMissing(d[i]) ? f[i] : d[i];
+  }
+  out.seconds_ground = Seconds(t0);
+  t0 = std::chrono::steady_clock::now();
+  DIGMAP_ASSIGN_OR_RETURN(out.clusters,
+                          segment::ExtractClusters(layers, out.height_above_ground,
+                                                   params.clusters, ws.clusters, cancel));
+  out.seconds_clusters = Seconds(t0);
+  DIGMAP_ASSIGN_OR_RETURN(classify::DemView view, classify::DemView::Create(dem, out.ground));
+  segment::SubclusterWorkspace& sws = ws.subclusters;
+  out.trees.reserve(out.clusters.size());
+  out.node_features.reserve(out.clusters.size());
+  for (std::size_t i = 0; i < out.clusters.size(); ++i) {
+    if (i % 256 == 0) DIGMAP_RETURN_IF_ERROR(cancel.Check());
+    t0 = std::chrono::steady_clock::now();
+    out.trees.push_back(segment::BuildSubclusterTree(out.clusters[i], params.subclusters, sws));
+    out.seconds_trees += Seconds(t0);
+    t0 = std::chrono::steady_clock::now();
+    const segment::SubclusterTree& tree = out.trees.back();
+    std::vector<classify::FeatureVector> feats(tree.nodes.size());
+    std::vector<classify::ObjectPoints> pts;
+    for (std::size_t n = 0; n < tree.nodes.size(); ++n) {
+      DIGMAP_ASSIGN_OR_RETURN(classify::ObjectPoints p,
+                              classify::CollectObjectPoints(view, tree.nodes[n].cells,
+                                                            params.features));
+      feats[n] = classify::ComputeFeatures(p);
+      if (options.keep_node_points) pts.push_back(std::move(p));
+    }
+    out.node_features.push_back(std::move(feats));
+    if (options.keep_node_points) out.node_points.push_back(std::move(pts));
+    out.seconds_features += Seconds(t0);
+  }
+  return absl::OkStatus();
+}
+
+NodePredictions PredictNodes(const SegmentedFlight& flight,
+                             const classify::ForestClassifier& forest) {
+  std::vector<classify::FeatureVector> all;
+  for (const auto& t : flight.node_features) all.insert(all.end(), t.begin(), t.end());
+  const std::vector<classify::Prediction> pred = forest.PredictBatch(all);
+  NodePredictions out(flight.node_features.size());
+  std::size_t k = 0;
+  for (std::size_t i = 0; i < out.size(); ++i) {
+    out[i].assign(pred.begin() + static_cast<std::ptrdiff_t>(k),
+                  pred.begin() + static_cast<std::ptrdiff_t>(k + flight.node_features[i].size()));
+    k += flight.node_features[i].size();
+  }
+  return out;
+}
+
+classify::ScoredTree ToScoredTree(const segment::SubclusterTree& tree,
+                                  std::span<const classify::Prediction> predictions) {
+  classify::ScoredTree t;
+  t.children.reserve(tree.nodes.size());
+  for (std::size_t n = 0; n < tree.nodes.size(); ++n) {
+    t.children.push_back(tree.nodes[n].children);
+    t.object_class.push_back(n < predictions.size() ? predictions[n].object_class
+                                                    : ObjectClass::kNoise);
+    t.confidence.push_back(n < predictions.size() ? predictions[n].confidence : 0.0f);
+  }
+  if (t.children.empty()) {
+    t.children.emplace_back();
+    t.object_class.push_back(ObjectClass::kNoise);
+    t.confidence.push_back(0.0f);
+  }
+  return t;
+}
+
+std::vector<std::vector<int>> SelectNodes(const SegmentedFlight& flight,
+                                          const NodePredictions& predictions, SelectionMode mode,
+                                          const classify::ClassWeights& weights,
+                                          bool collapse_noise) {
+  std::vector<std::vector<int>> out(flight.trees.size());
+  for (std::size_t i = 0; i < flight.trees.size(); ++i) {
+    const segment::SubclusterTree& tree = flight.trees[i];
+    if (tree.nodes.empty()) continue;
+    switch (mode) {
+      case SelectionMode::kNoSubclusters:
+        out[i] = {0};
+        break;
+      case SelectionMode::kMaxSubclusters:
+        for (std::size_t n = 0; n < tree.nodes.size(); ++n) {
+          if (tree.nodes[n].children.empty()) out[i].push_back(static_cast<int>(n));
+        }
+        break;
+      case SelectionMode::kWeighted:
+      case SelectionMode::kUnweighted:
+        out[i] = classify::SelectCut(ToScoredTree(tree, predictions[i]),
+                                     mode == SelectionMode::kWeighted
+                                         ? weights
+                                         : classify::UnitClassWeights(),
+                                     collapse_noise);
+        break;
+    }
+  }
+  return out;
+}
+
+std::vector<Detection> MakeDetections(const LayeredRaster& dem, const SegmentedFlight& flight,
+                                      const NodePredictions& predictions,
+                                      const std::vector<std::vector<int>>& selected,
+                                      const PerceptionParams& params) {
+  std::vector<Detection> out;
+  absl::StatusOr<classify::DemView> view = classify::DemView::Create(dem, flight.ground);
+  if (!view.ok()) return out;
+  const SiteGrid& grid = flight.grid;
+  const double cs = grid.cell_size;
+  for (std::size_t i = 0; i < selected.size(); ++i) {
+    for (int n : selected[i]) {
+      const segment::SubclusterNode& node = flight.trees[i].nodes[n];
+      if (static_cast<int>(node.cells.size()) < params.min_detection_cells) continue;
+      Detection d;
+      d.id = static_cast<std::int64_t>(out.size()) + 1;
+      const classify::Prediction& p = predictions[i][n];
+      d.object_class = p.object_class;
+      d.confidence = p.confidence;
+      d.probabilities = p.probabilities;
+      d.footprint.cells = node.cells;
+      absl::StatusOr<classify::ObjectPoints> pts =
+          classify::CollectObjectPoints(*view, node.cells, params.features);
+      const double yaw = pts.ok() ? pts->axis_yaw : 0.0;
+      const double ux = std::cos(yaw), uy = std::sin(yaw);
+      const WorldPoint ref = grid.CellCenter(node.cells[0]);
+      double umin = 1e300, umax = -1e300, vmin = 1e300, vmax = -1e300;
+      float hmax = 0.0f;
+      for (CellIndex c : node.cells) {
+        const WorldPoint w = grid.CellCenter(c);
+        const double dx = w.x - ref.x, dy = w.y - ref.y;
+        const double u = dx * ux + dy * uy, v = -dx * uy + dy * ux;
+        umin = std::min(umin, u);
+        umax = std::max(umax, u);
+        vmin = std::min(vmin, v);
+        vmax = std::max(vmax, v);
+        const float h = flight.height_above_ground.at(c);
+        if (!IsMissing(h)) hmax = std::max(hmax, h);
+      }
+      const double uc = 0.5 * (umin + umax), vc = 0.5 * (vmin + vmax);
+      d.box.center = {ref.x + uc * ux - vc * uy, ref.y + uc * uy + vc * ux};
+      d.box.length = umax - umin + cs;
+      d.box.width = vmax - vmin + cs;
+      d.box.yaw = yaw;
+      if (d.box.width > d.box.length) {  // the points' main axis may differ from the cells'
+        std::swap(d.box.length, d.box.width);
+        d.box.yaw = yaw + 0.5 * std::numbers::pi;
+      }
+      d.box.yaw = std::remainder(d.box.yaw, 2.0 * std::numbers::pi);
+      d.max_height = hmax;
+      out.push_back(std::move(d));
+    }
+  }
+  return out;
+}
+
+absl::StatusOr<FlightPerception> PerceiveFlight(const LayeredRaster& dem,
+                                                std::span<const Layer* const> previous,
+                                                const PerceptionModel& model,
+                                                const PerceptionParams& params,
+                                                const CancelToken& cancel) {
+  PerceptionWorkspace ws;
+  FlightPerception out;
+  DIGMAP_RETURN_IF_ERROR(PerceiveFlight(dem, previous, model, params, ws, out, cancel));
+  return out;
+}
+
+absl::Status PerceiveFlight(const LayeredRaster& dem, std::span<const Layer* const> previous,
+                            const PerceptionModel& model, const PerceptionParams& params,
+                            PerceptionWorkspace& ws, FlightPerception& out,
+                            const CancelToken& cancel) {
+  auto t0 = std::chrono::steady_clock::now();
+  DIGMAP_RETURN_IF_ERROR(SegmentFlight(dem, previous, params, {}, ws, out.segmented, cancel));
+  out.seconds_segment = Seconds(t0);
+  t0 = std::chrono::steady_clock::now();
+  DIGMAP_RETURN_IF_ERROR(cancel.Check());
+  const NodePredictions pred = PredictNodes(out.segmented, model.forest);
+  const auto selected = SelectNodes(out.segmented, pred, params.selection, model.weights,
+                                    params.collapse_noise_splits);
+  out.detections = MakeDetections(dem, out.segmented, pred, selected, params);
+  out.seconds_classify = Seconds(t0);
+  return absl::OkStatus();
+}
+
+segment::ClusterScorer MakeClusterScorer(const classify::DemView& view,
+                                         const classify::ForestClassifier& forest,
+                                         const classify::FeatureParams& params) {
+  return [&view, &forest, params](std::span<const CellIndex> cells) {
+    segment::ClusterScore score;
+    absl::StatusOr<classify::FeatureVector> f =
+        classify::ComputeObjectFeatures(view, cells, params);
+    if (!f.ok()) return score;
+    const classify::Prediction p = forest.Predict(*f);
+    score.object_class = p.object_class;
+    score.confidence = p.confidence;
+    return score;
+  };
+}
+
+}  // namespace digmap::pipeline

@@ -1,0 +1,163 @@
+// The per-flight perception chain: DEM -> ground -> clusters -> subcluster trees ->
+// classification and eq. (1) selection -> detections (DESIGN.md steps 2-5).
+#pragma once
+
+#include <span>
+#include <string>
+#include <vector>
+
+#include "absl/status/statusor.h"
+#include "core/classify/class_weights.h"
+#include "core/classify/features.h"
+#include "core/classify/forest.h"
+#include "core/common/cancel.h"
+#include "core/grid/layer.h"
+#include "core/grid/raster.h"
+#include "core/ground/ground.h"
+#include "core/objects/detection.h"
+#include "core/segment/clusters.h"
+#include "core/segment/subclusters.h"
+
+namespace digmap::pipeline {
+
+// How the competing subclusters are chosen.
+enum class SelectionMode {
+  kWeighted,         // eq. (1) with the model's class weights (the paper's method)
+  kUnweighted,       // eq. (1) with unit weights
+  kNoSubclusters,    // baseline No-SC: every cluster as it is
+  kMaxSubclusters,   // baseline Max-SC: the leaves of every tree
+};
+
+struct PerceptionParams {
+  ground::GroundParams ground;
+  segment::ClusterParams clusters;
+  segment::SubclusterParams subclusters;
+  classify::FeatureParams features;
+  SelectionMode selection = SelectionMode::kWeighted;
+  int min_detection_cells = 1;  // selected nodes with fewer cells are dropped
+  // kWeighted / kUnweighted: a noise node whose selected parts are all noise is kept whole
+  // (classify::SelectCut's collapse_noise; a digmap extension of eq. (1)).
+  bool collapse_noise_splits = true;
+
+  [[nodiscard]] absl::Status Validate() const;
+};
+
+// A trained classifier with its subcluster class weights.
+struct PerceptionModel {
+  classify::ForestClassifier forest;
+  classify::ClassWeights weights = classify::UnitClassWeights();
+
+  // Bytes: "DIGMAP-MODEL 1\nweights: w0 ... w6\n" followed by the forest's bytes
+  // (ForestClassifier::ToBytes). FromBytes refuses what the forest refuses (version, class
+  // list: FAILED_PRECONDITION) and a bad envelope (DATA_LOSS).
+  [[nodiscard]] absl::StatusOr<std::string> ToBytes() const;
+  [[nodiscard]] static absl::StatusOr<PerceptionModel> FromBytes(const std::string& bytes);
+  [[nodiscard]] absl::Status SaveFile(const std::string& path) const;
+  [[nodiscard]] static absl::StatusOr<PerceptionModel> LoadFile(const std::string& path);
+};
+
+// Model-independent part of one flight: ground, clusters, trees and per-node features.
+struct SegmentedFlight {
+  SiteGrid grid;
+  Layer day_ground;          // this day's ground after the consistency check [m] (NaN off)
+  Layer fused_ground;        // hole-filled fused ground of the previous days and this one [m]
+  Layer ground;              // day ground where it exists, else fused: heights are above it
+  Layer height_above_ground; // top surface above `ground` [m]
+  std::vector<segment::Cluster> clusters;
+  std::vector<segment::SubclusterTree> trees;  // one per cluster
+  // Per tree, per node: features and the aligned frame (for boxes).
+  std::vector<std::vector<classify::FeatureVector>> node_features;
+  std::vector<std::vector<classify::ObjectPoints>> node_points;  // only when kept (see below)
+  // Wall time of the stages [s].
+  double seconds_ground = 0.0;    // day ground, consistency, fusion, holes, height
+  double seconds_clusters = 0.0;
+  double seconds_trees = 0.0;     // subcluster trees
+  double seconds_features = 0.0;  // features of every tree node
+};
+
+struct SegmentOptions {
+  bool keep_node_points = false;  // keep ObjectPoints per node (bird's-eye images, tests)
+};
+
+// Reusable buffers of the chain (ground, clusters, subcluster trees, the consistency
+// copies). Repeated calls on grids of the same size reuse the allocations, which on these
+// machines matters: a first touch costs ~10 us per 4 KiB page. Not thread-safe.
+struct PerceptionWorkspace {
+  ground::GroundWorkspace ground;
+  segment::ClusterWorkspace clusters;
+  segment::SubclusterWorkspace subclusters;
+  std::vector<Layer> day_copies;
+};
+
+// Ground for this flight given the previous days' grounds (each the `day_ground` of an
+// earlier SegmentedFlight on the same grid; may be empty): ExtractDayGround on the DEM's
+// lowest surface, multi-day consistency over previous + this day (only this day's result
+// is kept; the previous layers are not modified), fused = mean of all days, holes filled,
+// height above ground with the day/fused preference. Then clusters, subcluster trees, and
+// features of every tree node.
+// INVALID_ARGUMENT for bad params or a previous ground of another size; FAILED_PRECONDITION
+// when the DEM has no flat ground; errors of the stages; CANCELLED / DEADLINE_EXCEEDED from
+// `cancel`. The second form writes into `out`, reusing its layers and `workspace`.
+[[nodiscard]] absl::StatusOr<SegmentedFlight> SegmentFlight(
+    const LayeredRaster& dem, std::span<const Layer* const> previous_day_grounds,
+    const PerceptionParams& params, const SegmentOptions& options = {},
+    const CancelToken& cancel = {});
+[[nodiscard]] absl::Status SegmentFlight(const LayeredRaster& dem,
+                                         std::span<const Layer* const> previous_day_grounds,
+                                         const PerceptionParams& params,
+                                         const SegmentOptions& options,
+                                         PerceptionWorkspace& workspace, SegmentedFlight& out,
+                                         const CancelToken& cancel = {});
+
+// Classifier output per node of every tree (parallel to SegmentedFlight::node_features).
+using NodePredictions = std::vector<std::vector<classify::Prediction>>;
+[[nodiscard]] NodePredictions PredictNodes(const SegmentedFlight& flight,
+                                           const classify::ForestClassifier& forest);
+
+// The tree of `flight.trees[i]` as a ScoredTree (no truth) with `predictions[i]`.
+[[nodiscard]] classify::ScoredTree ToScoredTree(const segment::SubclusterTree& tree,
+                                                std::span<const classify::Prediction> predictions);
+
+// Selected node ids per tree for `mode` (weights used by kWeighted; collapse_noise by
+// kWeighted and kUnweighted).
+[[nodiscard]] std::vector<std::vector<int>> SelectNodes(const SegmentedFlight& flight,
+                                                        const NodePredictions& predictions,
+                                                        SelectionMode mode,
+                                                        const classify::ClassWeights& weights,
+                                                        bool collapse_noise = false);
+
+// Detections of the selected nodes: ids 1..n in tree order, class/confidence/probabilities
+// from the forest, footprint = node cells, box = the bounding box of the node's cells in
+// the frame aligned on the points' main eigenvector (world coordinates, length >= width,
+// yaw in [-pi, pi]), max height above ground.
+[[nodiscard]] std::vector<Detection> MakeDetections(
+    const LayeredRaster& dem, const SegmentedFlight& flight, const NodePredictions& predictions,
+    const std::vector<std::vector<int>>& selected, const PerceptionParams& params);
+
+// The whole chain: SegmentFlight, PredictNodes, SelectNodes(params.selection), MakeDetections.
+struct FlightPerception {
+  SegmentedFlight segmented;
+  std::vector<Detection> detections;
+  double seconds_segment = 0.0;   // ground + clusters + trees + features
+  double seconds_classify = 0.0;  // forest + selection + detections
+};
+[[nodiscard]] absl::StatusOr<FlightPerception> PerceiveFlight(
+    const LayeredRaster& dem, std::span<const Layer* const> previous_day_grounds,
+    const PerceptionModel& model, const PerceptionParams& params = {},
+    const CancelToken& cancel = {});
+// Same, reusing `workspace` and the layers of `out` (for a server that keeps them).
+[[nodiscard]] absl::Status PerceiveFlight(const LayeredRaster& dem,
+                                          std::span<const Layer* const> previous_day_grounds,
+                                          const PerceptionModel& model,
+                                          const PerceptionParams& params,
+                                          PerceptionWorkspace& workspace, FlightPerception& out,
+                                          const CancelToken& cancel = {});
+
+// Adapter from the classifier to segment's scorer interface: features of the cells on
+// `view`, then the forest's most voted class and its vote share. The view and forest are
+// captured by reference and must outlive the scorer.
+[[nodiscard]] segment::ClusterScorer MakeClusterScorer(const classify::DemView& view,
+                                                       const classify::ForestClassifier& forest,
+                                                       const classify::FeatureParams& params = {});
+
+}  // namespace digmap::pipeline

@@ -1,0 +1,3 @@
+digmap_test(ground_test
+  SOURCES ground_test.cc
+  DEPS digmap::ground)

@@ -1,0 +1,5 @@
+# The tests write their own GeoTIFFs with GDAL (imported targets are directory-scoped).
+find_package(GDAL CONFIG REQUIRED)
+digmap_test(io_test
+  SOURCES dem_reader_test.cc point_cloud_test.cc
+  DEPS digmap::io GDAL::GDAL)

@@ -1,0 +1,3 @@
+digmap_test(pipeline_test
+  SOURCES pipeline_test.cc
+  DEPS digmap::pipeline digmap::sim)

@@ -1,0 +1,258 @@
+// The per-flight perception chain on a simulated site: accuracy thresholds, detections,
+// the scorer adapter and the model envelope.
+#include <cmath>
+#include <set>
+
+#include "absl/strings/str_replace.h"
+#include "core/pipeline/evaluation.h"
+#include "core/pipeline/perception.h"
+#include "core/pipeline/training.h"
+#include "core/sim/site_simulator.h"
+#include "gmock/gmock.h"
+#include "gtest/gtest.h"
+
+namespace digmap::pipeline {
+namespace {
+
+// Six simulated days of the default site (layout 0) and one hold-out day (layout 1),
+// segmented once for all tests.
+struct Fixture {
+  std::vector<LayeredRaster> dems;
+  std::vector<LabelledFlight> flights;
+  LayeredRaster holdout_dem;
+  std::vector<LabelledFlight> holdout;
+  PerceptionParams params;
+};
+
+const Fixture& GetFixture() {
+  static const Fixture* f = [] {
+    auto* fx = new Fixture;
+    auto make = [&](const sim::SimConfig& config, std::vector<LayeredRaster>& dems,
+                    std::vector<LabelledFlight>& flights) {
+      absl::StatusOr<sim::SiteSimulator> s = sim::SiteSimulator::Create(config);
+      EXPECT_TRUE(s.ok()) << s.status();
+      std::vector<FlightTruth> truths;
+      for (int d = 0; d < config.num_days; ++d) {
+        absl::StatusOr<sim::DayFlight> day = s->Day(d);
+        EXPECT_TRUE(day.ok()) << day.status();
+        truths.push_back(TruthFromSim(*day));
+        dems.push_back(std::move(day->dem));
+      }
+      std::vector<const LayeredRaster*> ptrs;
+      for (const auto& d : dems) ptrs.push_back(&d);
+      absl::StatusOr<std::vector<LabelledFlight>> lf =
+          SegmentLabelledDays(ptrs, truths, fx->params);
+      EXPECT_TRUE(lf.ok()) << lf.status();
+      flights = *std::move(lf);
+    };
+    make(sim::SimConfig::Default(), fx->dems, fx->flights);
+    sim::SimConfig hold = sim::SimConfig::Default();
+    hold.layout = 1;
+    hold.seed = 1001;
+    hold.num_days = 1;
+    std::vector<LayeredRaster> hd;
+    make(hold, hd, fx->holdout);
+    fx->holdout_dem = std::move(hd[0]);
+    return fx;
+  }();
+  return *f;
+}
+
+TrainParams FastTraining() {
+  TrainParams p;
+  p.forest.num_trees = 30;
+  return p;
+}
+
+// Model of the paper's fold for test day 6: train on days 1-4, validate on day 5.
+const PerceptionModel& FoldModel() {
+  static const PerceptionModel* m = [] {
+    const Fixture& fx = GetFixture();
+    std::vector<const LabelledFlight*> tr = {&fx.flights[0], &fx.flights[1], &fx.flights[2],
+                                             &fx.flights[3]};
+    std::vector<const LabelledFlight*> va = {&fx.flights[4]};
+    absl::StatusOr<PerceptionModel> model = TrainModel(tr, va, FastTraining());
+    EXPECT_TRUE(model.ok()) << model.status();
+    return new PerceptionModel(*std::move(model));
+  }();
+  return *m;
+}
+
+double SelectionAccuracyOf(const LabelledFlight& f, const NodePredictions& pred,
+                           SelectionMode mode, const classify::ClassWeights& w, bool collapse) {
+  const auto sel = SelectNodes(f.segmented, pred, mode, w, collapse);
+  int n = 0, ok = 0;
+  for (std::size_t i = 0; i < sel.size(); ++i) {
+    if (f.segmented.trees[i].nodes[0].children.empty()) continue;
+    auto a = sel[i];
+    auto b = OracleCut(f.segmented.trees[i], f.matches[i]);
+    std::sort(a.begin(), a.end());
+    std::sort(b.begin(), b.end());
+    ++n;
+    ok += a == b;
+  }
+  return n == 0 ? 1.0 : static_cast<double>(ok) / n;
+}
+
+TEST(PipelineTest, SegmentationFindsMostObjects) {
+  const Fixture& fx = GetFixture();
+  ASSERT_EQ(fx.flights.size(), 6u);
+  int objects = 0, reachable = 0;
+  for (const LabelledFlight& f : fx.flights) {
+    EXPECT_EQ(f.segmented.trees.size(), f.segmented.clusters.size());
+    std::vector<char> hit(f.truth.objects.size(), 0);
+    for (const auto& tm : f.matches) {
+      for (const NodeMatch& m : tm) {
+        if (m.object >= 0) hit[m.object] = 1;
+      }
+    }
+    objects += static_cast<int>(hit.size());
+    for (char h : hit) reachable += h;
+  }
+  // Some tree node matches (IoU >= 0.5) at least 85% of the visible true objects.
+  EXPECT_GT(objects, 100);
+  EXPECT_GE(reachable, 0.85 * objects) << reachable << " / " << objects;
+}
+
+TEST(PipelineTest, AccuracyOnTheSimulatedSite) {
+  const Fixture& fx = GetFixture();
+  const PerceptionModel& model = FoldModel();
+  const LabelledFlight& test = fx.flights[5];
+  const NodePredictions pred = PredictNodes(test.segmented, model.forest);
+  const auto sel = SelectNodes(test.segmented, pred, SelectionMode::kWeighted, model.weights,
+                               fx.params.collapse_noise_splits);
+  const std::vector<Detection> det = MakeDetections(fx.dems[5], test.segmented, pred, sel,
+                                                    fx.params);
+  const FlightMetrics m = EvaluateDetections(test.segmented.grid, det, test.truth);
+  EXPECT_GE(m.objects.MeanIou(), 0.72);
+  EXPECT_GE(m.cells.MeanIou(), 0.65);
+  const auto iou = m.objects.Iou();
+  EXPECT_GE(iou[ToIndex(ObjectClass::kDumpTruck)], 0.8);
+  EXPECT_GE(iou[ToIndex(ObjectClass::kBackhoe)], 0.8);
+  EXPECT_GE(iou[ToIndex(ObjectClass::kPersonalVehicle)], 0.8);
+
+  // Hold-out layout, never trained on.
+  const LabelledFlight& hold = fx.holdout[0];
+  const NodePredictions hp = PredictNodes(hold.segmented, model.forest);
+  const auto hs = SelectNodes(hold.segmented, hp, SelectionMode::kWeighted, model.weights,
+                              fx.params.collapse_noise_splits);
+  const FlightMetrics hm = EvaluateDetections(
+      hold.segmented.grid, MakeDetections(fx.holdout_dem, hold.segmented, hp, hs, fx.params),
+      hold.truth);
+  EXPECT_GE(hm.objects.MeanIou(), 0.65);
+
+  // Subcluster selection: weighted + noise collapse beats Max-SC clearly and is within
+  // reach of No-SC on one day (digmap-eval reports the averages).
+  const double weighted =
+      SelectionAccuracyOf(test, pred, SelectionMode::kWeighted, model.weights, true);
+  const double no_sc =
+      SelectionAccuracyOf(test, pred, SelectionMode::kNoSubclusters, model.weights, false);
+  const double max_sc =
+      SelectionAccuracyOf(test, pred, SelectionMode::kMaxSubclusters, model.weights, false);
+  const double unit =
+      SelectionAccuracyOf(test, pred, SelectionMode::kUnweighted, model.weights, false);
+  EXPECT_GT(weighted, max_sc + 0.5);
+  EXPECT_GE(weighted, no_sc - 0.05);
+  EXPECT_GE(weighted, unit);
+}
+
+TEST(PipelineTest, DetectionsAreWellFormed) {
+  const Fixture& fx = GetFixture();
+  absl::StatusOr<FlightPerception> p = PerceiveFlight(fx.dems[1], {}, FoldModel(), fx.params);
+  ASSERT_TRUE(p.ok()) << p.status();
+  ASSERT_GT(p->detections.size(), 20u);
+  std::set<std::int64_t> ids;
+  std::set<std::pair<int, int>> cells;
+  const SiteGrid& grid = fx.dems[1].grid();
+  for (const Detection& d : p->detections) {
+    ids.insert(d.id);
+    EXPECT_GT(d.max_height, 0.5f);
+    float sum = 0;
+    for (float v : d.probabilities) sum += v;
+    EXPECT_NEAR(sum, 1.0f, 1e-4);
+    EXPECT_FLOAT_EQ(d.confidence, d.probabilities[ToIndex(d.object_class)]);
+    ASSERT_FALSE(d.footprint.empty());
+    // The box holds every footprint cell centre and is not much larger than the footprint.
+    OrientedBox grown = d.box;
+    grown.length += 1e-6;
+    grown.width += 1e-6;
+    for (CellIndex c : d.footprint.cells) {
+      EXPECT_TRUE(grown.Contains(grid.CellCenter(c)));
+      EXPECT_TRUE(cells.insert({c.row, c.col}).second) << "cell in two detections";
+    }
+    EXPECT_GE(d.box.length * d.box.width + 1e-9, d.footprint.AreaM2(grid) * 0.999);
+    EXPECT_GE(d.box.length + 1e-9, d.box.width);
+  }
+  EXPECT_EQ(ids.size(), p->detections.size());
+  EXPECT_EQ(*ids.begin(), 1);
+}
+
+TEST(PipelineTest, ScorerAdapterAgreesWithSelectNodes) {
+  const Fixture& fx = GetFixture();
+  const LabelledFlight& f = fx.flights[2];
+  const PerceptionModel& model = FoldModel();
+  absl::StatusOr<classify::DemView> view = classify::DemView::Create(fx.dems[2], f.segmented.ground);
+  ASSERT_TRUE(view.ok());
+  const segment::ClusterScorer scorer = MakeClusterScorer(*view, model.forest);
+  const NodePredictions pred = PredictNodes(f.segmented, model.forest);
+  const auto mine = SelectNodes(f.segmented, pred, SelectionMode::kWeighted, model.weights);
+  int compared = 0;
+  for (std::size_t i = 0; i < f.segmented.trees.size(); ++i) {
+    if (f.segmented.trees[i].nodes[0].children.empty()) continue;
+    const segment::Selection s = segment::SelectSubclusters(f.segmented.trees[i], scorer,
+                                                            model.weights);
+    EXPECT_EQ(s.nodes, mine[i]) << "tree " << i;
+    for (std::size_t k = 0; k < s.nodes.size(); ++k) {
+      EXPECT_EQ(s.scores[k].object_class, pred[i][s.nodes[k]].object_class);
+      EXPECT_FLOAT_EQ(s.scores[k].confidence, pred[i][s.nodes[k]].confidence);
+    }
+    ++compared;
+  }
+  EXPECT_GT(compared, 5);
+}
+
+TEST(PipelineTest, ModelBytesRoundTripAndRefusal) {
+  const Fixture& fx = GetFixture();
+  const PerceptionModel& model = FoldModel();
+  absl::StatusOr<std::string> bytes = model.ToBytes();
+  ASSERT_TRUE(bytes.ok());
+  absl::StatusOr<PerceptionModel> back = PerceptionModel::FromBytes(*bytes);
+  ASSERT_TRUE(back.ok()) << back.status();
+  EXPECT_EQ(back->weights, model.weights);
+  const auto& feats = fx.flights[0].segmented.node_features[0];
+  EXPECT_EQ(back->forest.Predict(feats[0]).probabilities,
+            model.forest.Predict(feats[0]).probabilities);
+  EXPECT_EQ(PerceptionModel::FromBytes("DIGMAP-MODEL 1\nweights: 1 2\n").status().code(),
+            absl::StatusCode::kFailedPrecondition);
+  EXPECT_EQ(PerceptionModel::FromBytes("nope").status().code(), absl::StatusCode::kDataLoss);
+  const std::string old = absl::StrReplaceAll(
+      *bytes, {{absl::StrCat("feature_version: ", classify::kFeatureVersion), "feature_version: 0"}});
+  EXPECT_EQ(PerceptionModel::FromBytes(old).status().code(),
+            absl::StatusCode::kFailedPrecondition);
+}
+
+TEST(PipelineTest, PreviousGroundsMustMatchTheGrid) {
+  const Fixture& fx = GetFixture();
+  const Layer wrong(3, 3, 0.0f);
+  const Layer* prev[] = {&wrong};
+  EXPECT_EQ(SegmentFlight(fx.dems[0], prev, fx.params).status().code(),
+            absl::StatusCode::kInvalidArgument);
+  const CancelToken cancelled;
+  cancelled.Cancel();
+  EXPECT_EQ(SegmentFlight(fx.dems[0], {}, fx.params, {}, cancelled).status().code(),
+            absl::StatusCode::kCancelled);
+}
+
+TEST(PipelineTest, DefaultModelTrainsFromATinySite) {
+  sim::SimConfig tiny = sim::SimConfig::Tiny();
+  tiny.num_days = 3;
+  TrainParams train = FastTraining();
+  train.forest.num_trees = 10;
+  absl::StatusOr<PerceptionModel> model = TrainDefaultModel(tiny, {}, train);
+  ASSERT_TRUE(model.ok()) << model.status();
+  EXPECT_EQ(model->forest.info().num_trees, 10);
+  EXPECT_GT(model->forest.info().num_training_samples, 10);
+}
+
+}  // namespace
+}  // namespace digmap::pipeline
