@@ -1,0 +1,91 @@
+// Parking suggestion: free, reachable poses inside a vehicle class's usual area.
+#pragma once
+
+#include <optional>
+#include <string>
+#include <vector>
+
+#include "absl/status/statusor.h"
+#include "core/common/cancel.h"
+#include "core/common/object_class.h"
+#include "core/fuse/semantic_regions.h"
+#include "core/grid/geometry.h"
+#include "core/plan/costmap.h"
+
+namespace digmap::plan {
+
+struct VehicleSpec {
+  ObjectClass object_class = ObjectClass::kDumpTruck;
+  double length_m = 8.0;  // [m]
+  double width_m = 2.5;   // [m]
+  double margin_m = 0.5;  // free ground kept around the vehicle on every side [m]
+
+  [[nodiscard]] absl::Status Validate() const;
+  // Half-width, the inflation radius a Costmap for this vehicle should use [m].
+  [[nodiscard]] double half_width_m() const { return 0.5 * width_m; }
+};
+
+struct ParkingRequest {
+  VehicleSpec vehicle;
+  WorldPoint start;                   // where the vehicle is now (the server defaults it to
+                                      // the site entrance)
+  std::optional<WorldPoint> target;   // rank closer poses higher (e.g. a backhoe to load at)
+  double target_weight_per_m = 0.01;  // score penalty per metre from the target
+  int max_results = 3;
+  double lattice_step_m = 1.0;        // candidate spacing inside the region [m]
+  double min_separation_m = 0.0;      // between returned poses; 0 = the vehicle width [m]
+  // The whole vehicle+margin footprint must lie on region cells at least region_inset_m
+  // inside the region's edge (else only its centre must be a region cell). The fused field
+  // is 1 up to 2.5 m around every observed vehicle, so a region's edge lies about that far
+  // beyond where vehicles actually stood; the inset takes that halo off. [m]
+  bool footprint_inside_region = true;
+  double region_inset_m = 2.5;
+
+  [[nodiscard]] absl::Status Validate() const;
+};
+
+struct ParkingPose {
+  WorldPoint position;
+  double yaw = 0.0;            // along the region's main axis [rad]
+  OrientedBox footprint;       // vehicle + margin
+  double score = 0.0;          // mean_potential - target_weight_per_m * distance_to_target
+  float mean_potential = 0.0f; // class potential averaged over the footprint
+  double clearance_m = 0.0;    // from the pose centre to the nearest obstacle [m]
+  double distance_to_target_m = 0.0;  // 0 without a target
+  double distance_to_start_m = 0.0;   // straight line [m]
+  int region_index = 0;        // into the class's regions, largest first
+  std::string reasons;         // human-readable why
+};
+
+enum class ParkingOutcome {
+  kOk,
+  kNoRegion,         // the class has no semantic region yet
+  kStartBlocked,     // the start is outside the site or in a lethal cell
+  kNoFreePose,       // every candidate footprint hits an object or too-steep ground
+  kNoReachablePose,  // free poses exist but none is reachable from the start
+};
+
+struct ParkingResult {
+  ParkingOutcome outcome = ParkingOutcome::kOk;
+  std::vector<ParkingPose> poses;  // best first; empty unless kOk
+  std::string explanation;         // what was tried and why it failed (always filled)
+  int candidates = 0;
+  int rejected_object = 0;
+  int rejected_steep = 0;
+  int rejected_unreachable = 0;
+  int rejected_outside_region = 0;  // footprint leaves the region (footprint_inside_region)
+};
+
+[[nodiscard]] std::string_view ParkingOutcomeName(ParkingOutcome o);
+
+// Candidates on a lattice inside the class's regions (semantic.RegionsOf), yaw along each
+// region's main axis; kept when the vehicle+margin box has no object and no too-steep cell
+// and its centre is in the start's reachability component of `costmap` (built for this
+// vehicle: inflation >= half-width). Ranked by score, then separated by min_separation_m.
+// INVALID_ARGUMENT for bad requests or mismatched grids; CANCELLED / DEADLINE_EXCEEDED.
+[[nodiscard]] absl::StatusOr<ParkingResult> SuggestParking(const Costmap& costmap,
+                                                           const fuse::SemanticMap& semantic,
+                                                           const ParkingRequest& request,
+                                                           const CancelToken& cancel = {});
+
+}  // namespace digmap::plan

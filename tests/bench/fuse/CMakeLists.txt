@@ -1,0 +1,3 @@
+digmap_benchmark(fuse_bench
+  SOURCES fuse_bench.cc
+  DEPS digmap::fuse)
