@@ -9,11 +9,26 @@ digmap_library(store
   PRIVATE_DEPS SQLite::SQLite3 ZLIB::ZLIB absl::strings)
 
 digmap_library(server
-  SOURCES config.cc convert.cc daemon.cc flight_service.cc ingest_queue.cc server_info_service.cc
+  SOURCES config.cc convert.cc daemon.cc detection_service.cc flight_service.cc
+          ingest_queue.cc model_provider.cc pipeline_processor.cc query_service.cc
+          reloc_service.cc semantic_map_service.cc server_info_service.cc site_models.cc
           site_registry.cc site_service.cc
-  DEPS digmap::proto digmap::common digmap::store gRPC::grpc++ gRPC::grpc++_reflection
+  DEPS digmap::proto digmap::common digmap::store digmap::fuse digmap::plan digmap::reloc
+       digmap::render digmap::pipeline digmap::io gRPC::grpc++ gRPC::grpc++_reflection
        spdlog::spdlog absl::status absl::statusor absl::strings
   PRIVATE_DEPS OpenSSL::Crypto)
 
 digmap_executable(digmapd SOURCES main.cc DEPS digmap::server)
-install(TARGETS digmapd RUNTIME DESTINATION bin)
+digmap_executable(digmap-train-default SOURCES train_default_model.cc DEPS digmap::pipeline)
+
+# The default model, trained once at build time on the simulated site (a few seconds), so
+# a fresh daemon classifies out of the box without training on its first start.
+set(DIGMAP_DEFAULT_MODEL ${CMAKE_BINARY_DIR}/default_model.dm CACHE INTERNAL "default model")
+add_custom_command(OUTPUT ${DIGMAP_DEFAULT_MODEL}
+  COMMAND digmap-train-default ${DIGMAP_DEFAULT_MODEL}
+  DEPENDS digmap-train-default
+  COMMENT "Training the default model on the simulated site")
+add_custom_target(default_model ALL DEPENDS ${DIGMAP_DEFAULT_MODEL})
+
+install(TARGETS digmapd digmap-train-default RUNTIME DESTINATION bin)
+install(FILES ${DIGMAP_DEFAULT_MODEL} DESTINATION share/digmap)

@@ -57,6 +57,8 @@ absl::Status ApplySetting(ServerConfig& config, absl::string_view raw_key, absl:
     config.data_dir = std::string(value);
   } else if (key == "log_level") {
     config.log_level = absl::AsciiStrToLower(value);
+  } else if (key == "default_model_file") {
+    config.default_model_file = std::string(value);
   } else if (key == "port_file") {
     config.port_file = std::string(value);
   } else if (key == "workers") {
@@ -113,7 +115,8 @@ std::string UsageText() {
   return "usage: digmapd [--config FILE] [--listen HOST:PORT] [--data-dir DIR]\n"
          "               [--log-level LEVEL] [--workers N] [--max-message-bytes N]\n"
          "               [--shutdown-grace-ms N] [--max-upload-bytes N]\n"
-         "               [--max-site-cells N] [--port-file FILE]\n"
+         "               [--max-site-cells N] [--default-model-file FILE]\n"
+         "               [--port-file FILE]\n"
          "Flags override the config file. SIGINT/SIGTERM shut down gracefully.\n";
 }
 

@@ -21,6 +21,8 @@ struct ServerConfig {
   // How long Shutdown waits for in-flight calls before cancelling them. Note: gRPC 1.51's
   // sync server also waits this long when a client that made a call keeps its channel open.
   int shutdown_grace_ms = 2000;
+  // A model file written by digmap-train-default; empty = train on first start.
+  std::string default_model_file;
   std::string port_file;  // if set, the bound port is written here once serving
 
   // INVALID_ARGUMENT naming the bad key.

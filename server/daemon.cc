@@ -10,7 +10,16 @@
 #include <spdlog/spdlog.h>
 
 #include "absl/strings/str_cat.h"
+#include "server/detection_service.h"
+#include "server/flight_service.h"
+#include "server/ingest_queue.h"
+#include "server/model_provider.h"
+#include "server/pipeline_processor.h"
+#include "server/query_service.h"
+#include "server/reloc_service.h"
+#include "server/semantic_map_service.h"
 #include "server/server_info_service.h"
+#include "server/site_models.h"
 #include "server/site_registry.h"
 #include "server/site_service.h"
 #include "server/store/sqlite_store.h"
@@ -19,14 +28,36 @@ namespace digmap::server {
 
 class Daemon::Services {
  public:
-  Services(const ServerConfig& config, std::unique_ptr<Store> store_in)
+  Services(const ServerConfig& config, std::unique_ptr<Store> store_in,
+           std::unique_ptr<reloc::SessionManager> sessions)
       : store(std::move(store_in)),
+        model_provider(*store),
+        processor(*store, model_provider, PipelineOptions{}),
+        queue(config.workers),
         server_info(config.data_dir),
-        sites(*store, registry, SiteLimits{config.max_site_cells}) {}
+        sites(*store, registry, models, SiteLimits{config.max_site_cells}),
+        flights(*store, registry, models, processor, queue, progress,
+                FlightLimits{config.max_upload_bytes}),
+        detections(*store, registry, model_provider, PipelineOptions{}),
+        semantic(*store, registry, models.params()),
+        queries(registry),
+        reloc(*store, registry, models,
+              [this](std::int64_t site) -> std::mutex& { return flights.SiteMutex(site); },
+              std::move(sessions)) {}
   std::unique_ptr<Store> store;
   SiteRegistry registry;
+  SiteModels models;
+  ModelProvider model_provider;
+  PipelineProcessor processor;
+  IngestQueue queue;
+  ProgressHub progress;
   ServerInfoService server_info;
   SiteService sites;
+  FlightService flights;
+  DetectionService detections;
+  SemanticMapService semantic;
+  QueryService queries;
+  RelocalizationService reloc;
 };
 
 Daemon::Daemon(ServerConfig config) : config_(std::move(config)) {}
@@ -56,8 +87,18 @@ absl::Status Daemon::Configure() {
     return absl::Status(store.status().code(),
                         absl::StrCat("store '", db_path, "': ", store.status().message()));
   }
-  auto services = std::make_unique<Services>(config_, std::move(*store));
+  reloc::SessionParams session_params;
+  session_params.tracker.spawn_every_step = false;  // see reloc.proto
+  auto sessions = reloc::SessionManager::Create(session_params);
+  if (!sessions.ok()) return sessions.status();
+  auto services = std::make_unique<Services>(config_, std::move(*store), std::move(*sessions));
+  if (auto st = services->model_provider.Init(config_.default_model_file); !st.ok()) {
+    return absl::Status(st.code(), absl::StrCat("default model: ", st.message()));
+  }
   if (auto st = services->registry.LoadAll(*services->store); !st.ok()) return st;
+  if (auto st = services->models.LoadAll(*services->store, services->registry); !st.ok()) {
+    return absl::Status(st.code(), absl::StrCat("rebuilding the site models: ", st.message()));
+  }
   spdlog::info("store '{}' open and checked: {} sites", db_path, services->registry.All().size());
   services_ = std::move(services);
   return absl::OkStatus();
@@ -73,6 +114,11 @@ absl::Status Daemon::Start() {
   builder.SetMaxSendMessageSize(static_cast<int>(config_.max_message_bytes));
   builder.RegisterService(&services_->server_info);
   builder.RegisterService(&services_->sites);
+  builder.RegisterService(&services_->flights);
+  builder.RegisterService(&services_->detections);
+  builder.RegisterService(&services_->semantic);
+  builder.RegisterService(&services_->queries);
+  builder.RegisterService(&services_->reloc);
   server_ = builder.BuildAndStart();
   if (!server_ || bound_port_ == 0) {
     server_.reset();
@@ -103,6 +149,7 @@ void Daemon::Shutdown(std::chrono::milliseconds grace) {
   spdlog::info("digmapd shutting down (grace {} ms)", grace.count());
   server_->GetHealthCheckService()->Shutdown();
   server_->Shutdown(std::chrono::system_clock::now() + grace);
+  services_->queue.Stop();
 }
 
 }  // namespace digmap::server

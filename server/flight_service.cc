@@ -10,6 +10,7 @@
 #include <spdlog/spdlog.h>
 
 #include "absl/strings/str_cat.h"
+#include "server/call_context.h"
 #include "server/convert.h"
 #include "server/status_util.h"
 
@@ -42,37 +43,18 @@ class Sha256 {
 
 grpc::Status Error(grpc::StatusCode code, const std::string& msg) { return {code, msg}; }
 
-// CancelToken that follows the RPC: its deadline and the client's cancellation.
-CancelToken TokenFor(grpc::ServerContext* context) {
-  const auto remaining = context->deadline() - std::chrono::system_clock::now();
-  CancelToken token = remaining > std::chrono::hours(24 * 365)
-                          ? CancelToken()
-                          : CancelToken::WithTimeout(
-                                std::chrono::duration_cast<CancelToken::Clock::duration>(remaining));
-  return token;
-}
-
 }  // namespace
 
-absl::StatusOr<std::shared_ptr<const SiteSnapshot>> RefreshFlights(const SiteSnapshot& previous,
-                                                                   Store& store) {
-  auto flights = store.ListFlights(previous.site.id);
-  if (!flights.ok()) return flights.status();
-  auto snap = std::make_shared<SiteSnapshot>(previous);
-  snap->flights = std::move(*flights);
-  return snap;
-}
-
-FlightService::FlightService(Store& store, SiteRegistry& registry, FlightProcessor& processor,
-                             IngestQueue& queue, ProgressHub& progress, FlightLimits limits,
-                             SnapshotBuilder rebuild)
+FlightService::FlightService(Store& store, SiteRegistry& registry, SiteModels& models,
+                             FlightProcessor& processor, IngestQueue& queue, ProgressHub& progress,
+                             FlightLimits limits)
     : store_(store),
       registry_(registry),
+      models_(models),
       processor_(processor),
       queue_(queue),
       progress_(progress),
-      limits_(limits),
-      rebuild_(std::move(rebuild)) {}
+      limits_(limits) {}
 
 std::mutex& FlightService::SiteMutex(std::int64_t site_id) {
   std::lock_guard lock(site_mus_mu_);
@@ -96,9 +78,10 @@ grpc::Status FlightService::UploadFlight(grpc::ServerContext* context,
   }
   auto format = FormatFromProto(header.format());
   if (!format.ok()) return ToGrpc(format.status());
-  if (header.capture_time().empty() || header.capture_time().size() > 64) {
-    return Error(grpc::StatusCode::INVALID_ARGUMENT, "capture_time must be an ISO 8601 time");
+  if (header.capture_time().size() > 64) {
+    return Error(grpc::StatusCode::INVALID_ARGUMENT, "capture_time is too long");
   }
+  if (auto days = CaptureTimeDays(header.capture_time()); !days.ok()) return ToGrpc(days.status());
   if (header.total_bytes() <= 0 || header.ortho_bytes() < 0) {
     return Error(grpc::StatusCode::INVALID_ARGUMENT,
                  "total_bytes must be > 0 and ortho_bytes >= 0");
@@ -197,7 +180,7 @@ grpc::Status FlightService::UploadFlight(grpc::ServerContext* context,
     auto rec = store_.CommitFlight(*data);
     if (!rec.ok()) return rec.status();
     report(v1::STAGE_FUSING, 0.95, "fusing", rec->id);
-    auto snap = rebuild_(*current, store_);
+    auto snap = models_.FlightAdded(*current, store_, *rec, *data);
     if (!snap.ok()) {
       // The flight is durable; the snapshot is rebuilt at the next change or restart.
       spdlog::error("site {}: snapshot rebuild failed after flight {}: {}", site_id, rec->id,
@@ -252,7 +235,7 @@ grpc::Status FlightService::DeleteFlight(grpc::ServerContext* /*context*/,
   std::lock_guard site_lock(SiteMutex(rec->site_id));
   if (auto st = store_.DeleteFlight(rec->id); !st.ok()) return ToGrpc(st);
   if (auto current = registry_.Get(rec->site_id)) {
-    auto snap = rebuild_(*current, store_);
+    auto snap = models_.FlightRemoved(*current, store_, rec->id);
     if (!snap.ok()) return ToGrpc(snap.status());
     registry_.Publish(*snap);
   }

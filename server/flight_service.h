@@ -10,6 +10,7 @@
 #include "digmap/v1/flight.grpc.pb.h"
 #include "server/flight_processor.h"
 #include "server/ingest_queue.h"
+#include "server/site_models.h"
 #include "server/site_registry.h"
 #include "server/store/store.h"
 
@@ -19,20 +20,15 @@ struct FlightLimits {
   std::int64_t max_upload_bytes = std::int64_t{2} << 30;
 };
 
-// Rebuilds a site's snapshot after its flights changed (fused map etc.). Called with the
-// store's committed state; the result is published.
-using SnapshotBuilder = std::function<absl::StatusOr<std::shared_ptr<const SiteSnapshot>>(
-    const SiteSnapshot& previous, Store& store)>;
-
-// The default builder: the previous snapshot with the store's flight list.
-[[nodiscard]] absl::StatusOr<std::shared_ptr<const SiteSnapshot>> RefreshFlights(
-    const SiteSnapshot& previous, Store& store);
-
 class FlightService final : public v1::FlightService::Service {
  public:
-  FlightService(Store& store, SiteRegistry& registry, FlightProcessor& processor,
-                IngestQueue& queue, ProgressHub& progress, FlightLimits limits,
-                SnapshotBuilder rebuild = RefreshFlights);
+  FlightService(Store& store, SiteRegistry& registry, SiteModels& models,
+                FlightProcessor& processor, IngestQueue& queue, ProgressHub& progress,
+                FlightLimits limits);
+
+  // Serializes changes per site so snapshots are rebuilt in commit order. Other services
+  // that change a site's derived state take it too.
+  std::mutex& SiteMutex(std::int64_t site_id);
 
   grpc::Status UploadFlight(grpc::ServerContext* context,
                             grpc::ServerReader<v1::UploadFlightRequest>* reader,
@@ -47,16 +43,13 @@ class FlightService final : public v1::FlightService::Service {
                             grpc::ServerWriter<v1::UploadProgress>* writer) override;
 
  private:
-  // Serializes changes per site so snapshots are rebuilt in commit order.
-  std::mutex& SiteMutex(std::int64_t site_id);
-
   Store& store_;
   SiteRegistry& registry_;
+  SiteModels& models_;
   FlightProcessor& processor_;
   IngestQueue& queue_;
   ProgressHub& progress_;
   FlightLimits limits_;
-  SnapshotBuilder rebuild_;
   std::mutex site_mus_mu_;
   std::map<std::int64_t, std::unique_ptr<std::mutex>> site_mus_;
   std::atomic<std::uint64_t> next_upload_{1};

@@ -3,6 +3,17 @@
 
 namespace digmap::server {
 
+absl::StatusOr<std::shared_ptr<const plan::Costmap>> CostmapCache::GetOrBuild(
+    const std::string& key, const Builder& build) {
+  std::lock_guard lock(mu_);
+  auto it = built_.find(key);
+  if (it != built_.end()) return it->second;
+  auto made = build();
+  if (!made.ok()) return made.status();
+  built_[key] = *made;
+  return *made;
+}
+
 std::shared_ptr<const SiteSnapshot> SiteRegistry::Get(std::int64_t site_id) const {
   std::lock_guard lock(mu_);
   auto it = sites_.find(site_id);

@@ -10,14 +10,51 @@
 
 #include "absl/base/thread_annotations.h"
 #include "absl/status/status.h"
+#include "core/fuse/semantic_regions.h"
+#include "core/grid/layer.h"
+#include "core/objects/detection.h"
+#include "core/reloc/node_index.h"
 #include "server/store/store.h"
+
+namespace digmap::plan {
+class Costmap;
+}
 
 namespace digmap::server {
 
-// What queries of one site read. Never mutated after it is published.
+// What the newest flight of a site says about free space (for parking and paths).
+struct LatestFlight {
+  std::int64_t flight_id = 0;
+  Layer height_above_ground;  // [m]; object cells are >= 0.5 m
+  Layer slope_deg;            // ground inclination [deg]
+  Layer elevation;            // top surface [m], for rendering
+  std::vector<Detection> detections;
+};
+
+// Costmaps per vehicle profile, built on first use and shared by later queries of the same
+// snapshot. Thread-safe.
+class CostmapCache {
+ public:
+  using Builder = std::function<absl::StatusOr<std::shared_ptr<const plan::Costmap>>()>;
+  // The cached costmap for `key`, building it with `build` when missing (one build per key).
+  [[nodiscard]] absl::StatusOr<std::shared_ptr<const plan::Costmap>> GetOrBuild(
+      const std::string& key, const Builder& build);
+
+ private:
+  std::mutex mu_;
+  std::map<std::string, std::shared_ptr<const plan::Costmap>> built_ ABSL_GUARDED_BY(mu_);
+};
+
+// What queries of one site read. Never mutated after it is published (the costmap cache
+// only memoizes).
 struct SiteSnapshot {
   SiteRecord site;
   std::vector<FlightRecord> flights;  // ordered by capture time, then id
+  std::shared_ptr<const fuse::SemanticMap> semantic;  // null until the first flight
+  std::shared_ptr<const LatestFlight> latest;         // null until the first flight
+  std::shared_ptr<const reloc::RelocMap> sparse_map;  // null when there are no nodes
+  bool sparse_map_imported = false;
+  std::shared_ptr<CostmapCache> costmaps = std::make_shared<CostmapCache>();
 };
 
 class SiteRegistry {
@@ -29,7 +66,8 @@ class SiteRegistry {
   void Publish(std::shared_ptr<const SiteSnapshot> snapshot);
   void Remove(std::int64_t site_id);
 
-  // Rebuilds every snapshot from the store (at start-up).
+  // Rebuilds every snapshot's records from the store (sites and flights only; SiteModels
+  // adds the derived state).
   [[nodiscard]] absl::Status LoadAll(Store& store);
 
  private:

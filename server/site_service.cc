@@ -66,6 +66,7 @@ grpc::Status SiteService::CreateSite(grpc::ServerContext* /*context*/,
   if (!site.ok()) return ToGrpc(site.status());
   auto stored = store_.CreateSite(*site);
   if (!stored.ok()) return ToGrpc(stored.status());
+  if (auto st = models_.AddSite(*stored); !st.ok()) return ToGrpc(st);
   auto snap = std::make_shared<SiteSnapshot>();
   snap->site = *stored;
   registry_.Publish(snap);
@@ -100,6 +101,7 @@ grpc::Status SiteService::DeleteSite(grpc::ServerContext* /*context*/,
                                      v1::DeleteSiteResponse* /*response*/) {
   if (auto st = store_.DeleteSite(request->site_id()); !st.ok()) return ToGrpc(st);
   registry_.Remove(request->site_id());
+  models_.RemoveSite(request->site_id());
   spdlog::info("deleted site {}", request->site_id());
   return grpc::Status::OK;
 }

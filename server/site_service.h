@@ -4,6 +4,7 @@
 #include <cstdint>
 
 #include "digmap/v1/site.grpc.pb.h"
+#include "server/site_models.h"
 #include "server/site_registry.h"
 #include "server/store/store.h"
 
@@ -15,8 +16,8 @@ struct SiteLimits {
 
 class SiteService final : public v1::SiteService::Service {
  public:
-  SiteService(Store& store, SiteRegistry& registry, SiteLimits limits = {})
-      : store_(store), registry_(registry), limits_(limits) {}
+  SiteService(Store& store, SiteRegistry& registry, SiteModels& models, SiteLimits limits = {})
+      : store_(store), registry_(registry), models_(models), limits_(limits) {}
 
   grpc::Status CreateSite(grpc::ServerContext* context, const v1::CreateSiteRequest* request,
                           v1::Site* response) override;
@@ -30,6 +31,7 @@ class SiteService final : public v1::SiteService::Service {
  private:
   Store& store_;
   SiteRegistry& registry_;
+  SiteModels& models_;
   SiteLimits limits_;
 };
 

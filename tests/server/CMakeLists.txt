@@ -5,8 +5,25 @@ digmap_test(store_test SOURCES store/sqlite_store_test.cc DEPS digmap::store)
 digmap_test(daemon_test SOURCES daemon_test.cc DEPS digmap::server)
 add_dependencies(daemon_test digmapd)
 target_compile_definitions(daemon_test PRIVATE DIGMAPD_PATH="$<TARGET_FILE:digmapd>")
+digmap_test(e2e_test SOURCES e2e_test.cc DEPS digmap::proto digmap::sim digmap::export digmap::reloc
+            gRPC::grpc++)
+add_dependencies(e2e_test digmapd default_model)
+target_compile_definitions(e2e_test PRIVATE DIGMAPD_PATH="$<TARGET_FILE:digmapd>"
+                           DIGMAP_DEFAULT_MODEL="${DIGMAP_DEFAULT_MODEL}")
+target_compile_definitions(daemon_test PRIVATE DIGMAP_DEFAULT_MODEL="${DIGMAP_DEFAULT_MODEL}")
+add_dependencies(daemon_test default_model)
+
 # The Python client talks to the real daemon (Debian's python3-grpcio, /usr/bin/python3).
 add_test(NAME python_health_test
   COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/python_health_test.py
-          --digmapd $<TARGET_FILE:digmapd> --proto-root ${PROJECT_SOURCE_DIR}/proto)
+          --digmapd $<TARGET_FILE:digmapd> --proto-root ${PROJECT_SOURCE_DIR}/proto
+          --default-model ${DIGMAP_DEFAULT_MODEL})
 set_tests_properties(python_health_test PROPERTIES TIMEOUT 120)
+
+add_test(NAME python_e2e_test
+  COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/python_e2e_test.py
+          --digmapd $<TARGET_FILE:digmapd> --digmap-sim $<TARGET_FILE:digmap-sim>
+          --default-model ${DIGMAP_DEFAULT_MODEL}
+          --client-root ${PROJECT_SOURCE_DIR}/clients/python)
+set_tests_properties(python_e2e_test PROPERTIES TIMEOUT 300
+  ENVIRONMENT DIGMAP_PROTO_ROOT=${PROJECT_SOURCE_DIR}/proto)

@@ -92,6 +92,10 @@ class DaemonProcess {
     std::vector<std::string> args = {binary_,      "--listen",   "127.0.0.1:0",
                                      "--data-dir", data_dir_,    "--port-file",
                                      work_dir_ + "/port", "--log-level", "debug"};
+#ifdef DIGMAP_DEFAULT_MODEL
+    // The model trained at build time: daemons start without training one.
+    args.insert(args.end(), {"--default-model-file", DIGMAP_DEFAULT_MODEL});
+#endif
     args.insert(args.end(), extra_.begin(), extra_.end());
     std::vector<char*> argv;
     for (auto& a : args) argv.push_back(a.data());

@@ -44,7 +44,7 @@ TEST(DaemonTest, SitesSurviveAKill9AndRestart) {
     digmap::v1::CreateSiteRequest req;
     req.set_name("restart-me");
     auto* g = req.mutable_grid();
-    g->set_crs("EPSG:6677");
+    g->set_crs("EPSG:6691");
     g->set_origin_x(381000.125);
     g->set_origin_y(3951000.375);
     g->set_cell_size(0.25);

@@ -32,6 +32,8 @@ class BytesProcessor final : public FlightProcessor {
     for (std::size_t i = 0; i < static_cast<std::size_t>(e.size()); ++i) {
       e.data()[i] = flight.bytes[i % flight.bytes.size()];
     }
+    d.layers.Add(flight_layers::kGround, 0.0f);
+    d.layers.Add(flight_layers::kHeightAboveGround, 0.0f);
     for (std::size_t i = 0; i < flight.bytes.size() / 1000; ++i) {
       Detection det;
       det.id = static_cast<std::int64_t>(i + 1);
@@ -50,11 +52,12 @@ class FlightServiceTest : public ::testing::Test {
     store_ = *OpenSqliteStore(dir_ + "/digmap.db");
     SiteRecord site;
     site.name = "s";
-    site.grid = {"EPSG:6677", 381000.0, 3951000.0, 0.25, 64, 96};
+    site.grid = {"EPSG:6691", 381000.0, 3951000.0, 0.25, 64, 96};
     site_ = *store_->CreateSite(site);
     ASSERT_TRUE(registry_.LoadAll(*store_).ok());
-    service_ = std::make_unique<FlightService>(*store_, registry_, processor_, queue_, hub_,
-                                               FlightLimits{1 << 20});
+    ASSERT_TRUE(models_.LoadAll(*store_, registry_).ok());
+    service_ = std::make_unique<FlightService>(*store_, registry_, models_, processor_, queue_,
+                                               hub_, FlightLimits{1 << 20});
     grpc::ServerBuilder b;
     int port = 0;
     b.AddListeningPort("127.0.0.1:0", grpc::InsecureServerCredentials(), &port);
@@ -98,6 +101,7 @@ class FlightServiceTest : public ::testing::Test {
   std::unique_ptr<Store> store_;
   SiteRecord site_;
   SiteRegistry registry_;
+  SiteModels models_;
   BytesProcessor processor_;
   IngestQueue queue_{2};
   ProgressHub hub_;
@@ -116,6 +120,10 @@ TEST_F(FlightServiceTest, UploadStoresAndPublishes) {
   EXPECT_EQ(resp.flight().num_detections(), 5);
   EXPECT_EQ(resp.flight().content_hash().size(), 64u);
   EXPECT_EQ(registry_.Get(site_.id)->flights.size(), 1u);
+  ASSERT_NE(registry_.Get(site_.id)->latest, nullptr);
+  EXPECT_EQ(registry_.Get(site_.id)->latest->flight_id, resp.flight().id());
+  ASSERT_NE(registry_.Get(site_.id)->semantic, nullptr);
+  EXPECT_EQ(registry_.Get(site_.id)->semantic->num_days, 1);
   auto layers = store_->LoadLayers(resp.flight().id());
   ASSERT_TRUE(layers.ok());
   EXPECT_FLOAT_EQ(layers->at("elevation").at(0, 0), 'x');
@@ -178,6 +186,7 @@ TEST_F(FlightServiceTest, DeleteFlightRefreshesSnapshot) {
   v1::DeleteFlightResponse out;
   ASSERT_TRUE(stub_->DeleteFlight(&ctx, del, &out).ok());
   EXPECT_TRUE(registry_.Get(site_.id)->flights.empty());
+  EXPECT_EQ(registry_.Get(site_.id)->latest, nullptr);
   grpc::ClientContext ctx2;
   EXPECT_EQ(stub_->DeleteFlight(&ctx2, del, &out).error_code(), grpc::StatusCode::NOT_FOUND);
 }

@@ -36,7 +36,8 @@ class DaemonHealthTest(unittest.TestCase):
         generate_stubs(ARGS.proto_root, cls.tmp.name)
         port_file = os.path.join(cls.tmp.name, "port")
         cls.proc = subprocess.Popen([ARGS.digmapd, "--listen", "127.0.0.1:0", "--data-dir",
-                                     os.path.join(cls.tmp.name, "data"), "--port-file", port_file],
+                                     os.path.join(cls.tmp.name, "data"), "--port-file", port_file,
+                                     "--default-model-file", ARGS.default_model],
                                     stdout=subprocess.DEVNULL, stderr=subprocess.STDOUT)
         deadline = time.time() + 20
         cls.port = 0
@@ -86,5 +87,6 @@ if __name__ == "__main__":
     parser = argparse.ArgumentParser()
     parser.add_argument("--digmapd", required=True)
     parser.add_argument("--proto-root", required=True)
+    parser.add_argument("--default-model", required=True)
     ARGS, rest = parser.parse_known_args()
     unittest.main(argv=[sys.argv[0]] + rest, verbosity=2)

@@ -17,7 +17,7 @@ class SiteServiceTest : public ::testing::Test {
     char tmpl[] = "/tmp/digmap_site_svc_XXXXXX";
     dir_ = mkdtemp(tmpl);
     store_ = *OpenSqliteStore(dir_ + "/digmap.db");
-    service_ = std::make_unique<SiteService>(*store_, registry_, SiteLimits{1 << 24});
+    service_ = std::make_unique<SiteService>(*store_, registry_, models_, SiteLimits{1 << 24});
     grpc::ServerBuilder b;
     int port = 0;
     b.AddListeningPort("127.0.0.1:0", grpc::InsecureServerCredentials(), &port);
@@ -36,7 +36,7 @@ class SiteServiceTest : public ::testing::Test {
     v1::CreateSiteRequest r;
     r.set_name(name);
     auto* g = r.mutable_grid();
-    g->set_crs("EPSG:6677");
+    g->set_crs("EPSG:6691");
     g->set_origin_x(381000.0);
     g->set_origin_y(3951000.0);
     g->set_cell_size(0.25);
@@ -53,6 +53,7 @@ class SiteServiceTest : public ::testing::Test {
   std::string dir_;
   std::unique_ptr<Store> store_;
   SiteRegistry registry_;
+  SiteModels models_;
   std::unique_ptr<SiteService> service_;
   std::unique_ptr<grpc::Server> server_;
   std::unique_ptr<v1::SiteService::Stub> stub_;

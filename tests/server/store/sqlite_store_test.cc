@@ -33,7 +33,7 @@ class TempDir {
 SiteRecord TestSite(const std::string& name = "sanbongi", int rows = 300, int cols = 520) {
   SiteRecord s;
   s.name = name;
-  s.grid = {"EPSG:6677", 381000.0, 3951000.0, 0.25, rows, cols};
+  s.grid = {"EPSG:6691", 381000.0, 3951000.0, 0.25, rows, cols};
   s.entrance = {381001.0, 3951010.0};
   s.entrance_yaw = 0.5;
   s.vehicles = {{"dump_truck", ObjectClass::kDumpTruck, 8.0, 2.5, 0.5, 15.0},

@@ -1,0 +1,138 @@
+"""Python client for digmapd (the digmap construction-site map server).
+
+Stubs are generated from the repository's protos with Debian's protoc and
+grpc_python_plugin into ``digmap_client/_gen`` on first import (or ahead of time with
+``python3 -m digmap_client.generate``). Use /usr/bin/python3: Debian's python3-grpcio is
+installed for it.
+
+    from digmap_client import Client
+    with Client("127.0.0.1:50051") as c:
+        site = c.create_site("demo", origin=(381000, 3951000), size_m=(200, 150))
+        flight = c.upload(site.id, "day_00.tif", "2026-04-01")
+        print(c.suggest_parking(site.id, "dump_truck"))
+"""
+import os
+import sys
+
+from digmap_client.generate import ensure_generated
+
+_GEN = ensure_generated()
+if _GEN not in sys.path:
+    sys.path.insert(0, _GEN)
+
+import grpc  # noqa: E402
+
+from digmap.v1 import (common_pb2, detection_pb2, detection_pb2_grpc, flight_pb2,  # noqa: E402
+                       flight_pb2_grpc, query_pb2, query_pb2_grpc, reloc_pb2, reloc_pb2_grpc,
+                       semantic_map_pb2, semantic_map_pb2_grpc, server_pb2, server_pb2_grpc,
+                       site_pb2, site_pb2_grpc)
+from grpc_health_v1 import health_pb2, health_pb2_grpc  # noqa: E402
+
+__all__ = ["Client", "common_pb2", "detection_pb2", "flight_pb2", "query_pb2", "reloc_pb2",
+           "semantic_map_pb2", "server_pb2", "site_pb2", "health_pb2"]
+
+CHUNK = 1 << 20
+
+
+def object_class(name):
+    """'dump_truck' -> common_pb2.OBJECT_CLASS_DUMP_TRUCK."""
+    return common_pb2.ObjectClass.Value("OBJECT_CLASS_" + name.upper())
+
+
+def class_name(value):
+    """common_pb2.OBJECT_CLASS_DUMP_TRUCK -> 'dump_truck'."""
+    return common_pb2.ObjectClass.Name(value)[len("OBJECT_CLASS_"):].lower()
+
+
+class Client:
+    """Thin wrapper over the digmap.v1 stubs. Every method raises grpc.RpcError on failure;
+    its .code() is the precise status (INVALID_ARGUMENT, NOT_FOUND, ...)."""
+
+    def __init__(self, address="127.0.0.1:50051", timeout=600.0):
+        self.channel = grpc.insecure_channel(address, options=[
+            ("grpc.max_receive_message_length", 256 << 20)])
+        self.timeout = timeout
+        self.health = health_pb2_grpc.HealthStub(self.channel)
+        self.info = server_pb2_grpc.ServerInfoStub(self.channel)
+        self.sites = site_pb2_grpc.SiteServiceStub(self.channel)
+        self.flights = flight_pb2_grpc.FlightServiceStub(self.channel)
+        self.detections = detection_pb2_grpc.DetectionServiceStub(self.channel)
+        self.semantic = semantic_map_pb2_grpc.SemanticMapServiceStub(self.channel)
+        self.queries = query_pb2_grpc.QueryServiceStub(self.channel)
+        self.reloc = reloc_pb2_grpc.RelocalizationServiceStub(self.channel)
+
+    def __enter__(self):
+        return self
+
+    def __exit__(self, *exc):
+        self.channel.close()
+
+    def serving(self):
+        resp = self.health.Check(health_pb2.HealthCheckRequest(service=""), timeout=self.timeout)
+        return resp.status == health_pb2.HealthCheckResponse.SERVING
+
+    def create_site(self, name, origin, size_m, cell_size=0.25, crs="EPSG:6691", entrance=None):
+        grid = common_pb2.SiteGrid(crs=crs, origin_x=origin[0], origin_y=origin[1],
+                                   cell_size=cell_size, rows=round(size_m[1] / cell_size),
+                                   cols=round(size_m[0] / cell_size))
+        req = site_pb2.CreateSiteRequest(name=name, grid=grid)
+        if entrance is not None:
+            req.entrance.CopyFrom(common_pb2.Pose2D(x=entrance[0], y=entrance[1],
+                                                    yaw=entrance[2] if len(entrance) > 2 else 0))
+        return self.sites.CreateSite(req, timeout=self.timeout)
+
+    def upload(self, site_id, path, capture_time, fmt=flight_pb2.FLIGHT_FORMAT_GEOTIFF):
+        """Streams a file in 1 MiB chunks; returns the UploadFlightResponse."""
+        with open(path, "rb") as f:
+            data = f.read()
+        return self.upload_bytes(site_id, data, capture_time, fmt)
+
+    def upload_bytes(self, site_id, data, capture_time, fmt=flight_pb2.FLIGHT_FORMAT_GEOTIFF):
+        def messages():
+            yield flight_pb2.UploadFlightRequest(header=flight_pb2.UploadHeader(
+                site_id=site_id, capture_time=capture_time, format=fmt, total_bytes=len(data)))
+            for off in range(0, len(data), CHUNK):
+                yield flight_pb2.UploadFlightRequest(chunk=data[off:off + CHUNK])
+        return self.flights.UploadFlight(messages(), timeout=self.timeout)
+
+    def list_detections(self, flight_id, classes=()):
+        req = detection_pb2.ListDetectionsRequest(
+            flight_id=flight_id, classes=[object_class(c) for c in classes])
+        return self.detections.ListDetections(req, timeout=self.timeout).detections
+
+    def suggest_parking(self, site_id, vehicle="dump_truck", k=3, with_path=False):
+        return self.queries.SuggestParking(query_pb2.SuggestParkingRequest(
+            site_id=site_id, vehicle=vehicle, k=k, with_path=with_path), timeout=self.timeout)
+
+    def plan_path(self, site_id, goal, start=None, vehicle="dump_truck", compare=True):
+        req = query_pb2.PlanPathRequest(site_id=site_id, vehicle=vehicle,
+                                        goal=common_pb2.Pose2D(x=goal[0], y=goal[1]),
+                                        compare_obstacle_only=compare)
+        if start is not None:
+            req.start.CopyFrom(common_pb2.Pose2D(x=start[0], y=start[1]))
+        return self.queries.PlanPath(req, timeout=self.timeout)
+
+    def render(self, site_id, path, with_detections=True):
+        resp = self.semantic.RenderMap(semantic_map_pb2.RenderMapRequest(
+            site_id=site_id, with_detections=with_detections), timeout=self.timeout)
+        with open(path, "wb") as f:
+            f.write(resp.png)
+        return resp.width, resp.height
+
+    def import_sparse_map(self, site_id, text):
+        return self.reloc.ImportSparseMap(reloc_pb2.ImportSparseMapRequest(
+            site_id=site_id, map_file=text), timeout=self.timeout)
+
+    def start_relocalization(self, site_id):
+        return self.reloc.StartRelocalization(reloc_pb2.StartRelocalizationRequest(
+            site_id=site_id), timeout=self.timeout).session_id
+
+    def observe(self, session_id, left=None, right=None, odom=(0.0, 0.0, 0.0)):
+        """left/right: (category, distance_m) or None."""
+        req = reloc_pb2.ObserveRequest(session_id=session_id, odom_forward_m=odom[0],
+                                       odom_left_m=odom[1], odom_yaw_rad=odom[2])
+        if left:
+            req.left.CopyFrom(reloc_pb2.SideObservation(category=left[0], distance_m=left[1]))
+        if right:
+            req.right.CopyFrom(reloc_pb2.SideObservation(category=right[0], distance_m=right[1]))
+        return self.reloc.Observe(req, timeout=self.timeout)

@@ -1,0 +1,165 @@
+// DetectionService.
+#include "server/detection_service.h"
+
+#include <map>
+
+#include <spdlog/spdlog.h>
+
+#include "absl/strings/str_cat.h"
+#include "core/common/status_macros.h"
+#include "core/pipeline/evaluation.h"
+#include "core/pipeline/training.h"
+#include "server/call_context.h"
+#include "server/convert.h"
+#include "server/site_models.h"
+#include "server/status_util.h"
+
+namespace digmap::server {
+namespace {
+
+void FillModelInfo(const ActiveModel& active, v1::ModelInfo* out) {
+  out->set_model_id(active.record.id);
+  out->set_site_id(active.record.site_id);
+  out->set_description(active.record.description);
+  out->set_created_unix(active.record.created_unix);
+  out->set_feature_version(classify::kFeatureVersion);
+}
+
+}  // namespace
+
+grpc::Status DetectionService::ListDetections(grpc::ServerContext* /*context*/,
+                                              const v1::ListDetectionsRequest* request,
+                                              v1::ListDetectionsResponse* response) {
+  auto run = [&]() -> absl::Status {
+    DIGMAP_ASSIGN_OR_RETURN(const FlightRecord flight, store_.GetFlight(request->flight_id()));
+    DIGMAP_ASSIGN_OR_RETURN(auto snap, FindSite(registry_, flight.site_id));
+    std::vector<bool> wanted(kNumObjectClasses, request->classes().empty());
+    for (int c : request->classes()) {
+      DIGMAP_ASSIGN_OR_RETURN(const ObjectClass cls,
+                              FromProto(static_cast<v1::ObjectClass>(c), "classes"));
+      wanted[ToIndex(cls)] = true;
+    }
+    DIGMAP_ASSIGN_OR_RETURN(const Polygon area, FromProto(request->area(), "area"));
+    if (!std::isfinite(request->min_confidence())) {
+      return absl::InvalidArgumentError("min_confidence must be finite");
+    }
+    DIGMAP_ASSIGN_OR_RETURN(auto detections, store_.LoadDetections(flight.id));
+    DIGMAP_ASSIGN_OR_RETURN(auto labels, store_.GetLabels(flight.id));
+    std::map<std::int64_t, ObjectClass> label_of(labels.begin(), labels.end());
+    for (const auto& d : detections) {
+      if (!wanted[ToIndex(d.object_class)] || d.confidence < request->min_confidence()) continue;
+      if (!area.empty() && !PolygonContains(area, d.box.center)) continue;
+      auto* out = response->add_detections();
+      *out = ToProto(d, snap->site.grid, flight.id);
+      if (auto it = label_of.find(d.id); it != label_of.end()) out->set_label(ToProto(it->second));
+    }
+    return absl::OkStatus();
+  };
+  return ToGrpc(run());
+}
+
+grpc::Status DetectionService::LabelDetections(grpc::ServerContext* /*context*/,
+                                               const v1::LabelDetectionsRequest* request,
+                                               v1::LabelDetectionsResponse* response) {
+  auto run = [&]() -> absl::Status {
+    DIGMAP_RETURN_IF_ERROR(store_.GetFlight(request->flight_id()).status());
+    if (request->labels().empty()) return absl::InvalidArgumentError("no labels given");
+    std::vector<std::pair<std::int64_t, ObjectClass>> labels;
+    for (const auto& l : request->labels()) {
+      DIGMAP_ASSIGN_OR_RETURN(const ObjectClass cls, FromProto(l.object_class(), "labels.object_class"));
+      labels.emplace_back(l.detection_id(), cls);
+    }
+    DIGMAP_RETURN_IF_ERROR(store_.SetLabels(request->flight_id(), labels));
+    response->set_labelled(static_cast<int>(labels.size()));
+    return absl::OkStatus();
+  };
+  return ToGrpc(run());
+}
+
+grpc::Status DetectionService::TrainClassifier(grpc::ServerContext* context,
+                                               const v1::TrainClassifierRequest* request,
+                                               v1::ModelInfo* response) {
+  auto run = [&]() -> absl::Status {
+    const CancelToken cancel = TokenFor(context);
+    DIGMAP_ASSIGN_OR_RETURN(auto snap, FindSite(registry_, request->site_id()));
+    std::lock_guard lock(train_mu_);
+    // The labelled flights, oldest first, with their DEMs and truths.
+    std::vector<LayeredRaster> dems;
+    std::vector<pipeline::FlightTruth> truths;
+    for (const auto& f : snap->flights) {
+      if (!request->flight_ids().empty() &&
+          std::find(request->flight_ids().begin(), request->flight_ids().end(), f.id) ==
+              request->flight_ids().end()) {
+        continue;
+      }
+      DIGMAP_ASSIGN_OR_RETURN(auto labels, store_.GetLabels(f.id));
+      if (labels.empty()) continue;
+      std::map<std::int64_t, ObjectClass> label_of(labels.begin(), labels.end());
+      DIGMAP_ASSIGN_OR_RETURN(auto detections, store_.LoadDetections(f.id));
+      pipeline::FlightTruth truth;
+      for (const auto& d : detections) {
+        auto it = label_of.find(d.id);
+        truth.objects.push_back({it == label_of.end() ? d.object_class : it->second, d.footprint.cells});
+      }
+      DIGMAP_ASSIGN_OR_RETURN(auto layers, store_.LoadLayers(f.id));
+      for (const char* derived : {flight_layers::kDayGround, flight_layers::kGround,
+                                  flight_layers::kHeightAboveGround}) {
+        layers.Remove(derived);
+      }
+      dems.push_back(std::move(layers));
+      truths.push_back(std::move(truth));
+    }
+    if (dems.size() < 2) {
+      return absl::FailedPreconditionError(absl::StrCat(
+          "training needs at least 2 labelled flights; site ", snap->site.id, " has ", dems.size()));
+    }
+    std::vector<const LayeredRaster*> dem_ptrs;
+    for (const auto& d : dems) dem_ptrs.push_back(&d);
+    DIGMAP_ASSIGN_OR_RETURN(auto labelled, pipeline::SegmentLabelledDays(
+                                               dem_ptrs, truths, options_.perception, {}, cancel));
+    std::vector<const pipeline::LabelledFlight*> train, validation;
+    for (std::size_t i = 0; i + 1 < labelled.size(); ++i) train.push_back(&labelled[i]);
+    validation.push_back(&labelled.back());
+    DIGMAP_ASSIGN_OR_RETURN(auto model, pipeline::TrainModel(train, validation, {}, cancel));
+    // Evaluate on the validation flight with the new model.
+    const pipeline::SegmentedFlight& seg = labelled.back().segmented;
+    const auto predictions = pipeline::PredictNodes(seg, model.forest);
+    const auto selected = pipeline::SelectNodes(seg, predictions, options_.perception.selection,
+                                                model.weights);
+    const auto detections =
+        pipeline::MakeDetections(dems.back(), seg, predictions, selected, options_.perception);
+    const auto metrics = pipeline::EvaluateDetections(snap->site.grid, detections, truths.back());
+    const auto iou = metrics.objects.Iou();
+    DIGMAP_ASSIGN_OR_RETURN(
+        auto active,
+        models_.SetSiteModel(snap->site.id, model,
+                             absl::StrCat("trained on ", train.size(), " labelled flights, validated on 1")));
+    FillModelInfo(active, response);
+    for (ObjectClass c : kAllObjectClasses) {
+      const int i = ToIndex(c);
+      auto* s = response->add_evaluation();
+      s->set_object_class(ToProto(c));
+      s->set_iou(std::isnan(iou[i]) ? 0.0 : iou[i]);
+      s->set_support(static_cast<int>(metrics.objects.tp[i] + metrics.objects.fn[i]));
+    }
+    response->set_mean_iou(metrics.objects.MeanIou());
+    spdlog::info("site {}: trained model {} (validation mean IoU {:.3f})", snap->site.id,
+                 active.record.id, metrics.objects.MeanIou());
+    return absl::OkStatus();
+  };
+  return ToGrpc(run());
+}
+
+grpc::Status DetectionService::GetModelInfo(grpc::ServerContext* /*context*/,
+                                            const v1::GetModelInfoRequest* request,
+                                            v1::ModelInfo* response) {
+  auto run = [&]() -> absl::Status {
+    DIGMAP_ASSIGN_OR_RETURN(auto snap, FindSite(registry_, request->site_id()));
+    DIGMAP_ASSIGN_OR_RETURN(auto active, models_.Get(snap->site.id));
+    FillModelInfo(active, response);
+    return absl::OkStatus();
+  };
+  return ToGrpc(run());
+}
+
+}  // namespace digmap::server

@@ -1,0 +1,45 @@
+// The active perception model of every site: the site's own (trained from its labels) or the
+// default one. The default is read from the store, or trained on the simulator once and
+// stored when the store has none. Thread-safe.
+#pragma once
+
+#include <cstdint>
+#include <map>
+#include <memory>
+#include <mutex>
+
+#include "absl/base/thread_annotations.h"
+#include "absl/status/statusor.h"
+#include "core/pipeline/perception.h"
+#include "server/store/store.h"
+
+namespace digmap::server {
+
+struct ActiveModel {
+  std::shared_ptr<const pipeline::PerceptionModel> model;
+  ModelRecord record;  // bytes cleared
+};
+
+class ModelProvider {
+ public:
+  explicit ModelProvider(Store& store) : store_(store) {}
+
+  // Loads the default model: from the store; else from `default_model_file` (stored then);
+  // else trains it on the simulator (a few seconds) and stores it. Call before serving.
+  [[nodiscard]] absl::Status Init(const std::string& default_model_file = "");
+
+  // The model uploads of `site_id` are classified with.
+  [[nodiscard]] absl::StatusOr<ActiveModel> Get(std::int64_t site_id);
+
+  // Stores `model` as the site's model and makes it active.
+  [[nodiscard]] absl::StatusOr<ActiveModel> SetSiteModel(std::int64_t site_id,
+                                                         const pipeline::PerceptionModel& model,
+                                                         const std::string& description);
+
+ private:
+  Store& store_;
+  std::mutex mu_;
+  std::map<std::int64_t, ActiveModel> active_ ABSL_GUARDED_BY(mu_);  // by site; 0 = default
+};
+
+}  // namespace digmap::server

@@ -1,0 +1,34 @@
+// The production FlightProcessor: decodes the upload with core/io and runs the core
+// perception chain (ground, clusters, competing subclusters, random forest).
+#pragma once
+
+#include <cstdint>
+
+#include "core/pipeline/perception.h"
+#include "server/flight_processor.h"
+#include "server/model_provider.h"
+#include "server/store/store.h"
+
+namespace digmap::server {
+
+struct PipelineOptions {
+  std::int64_t max_source_cells = std::int64_t{1} << 28;  // decoded file size limit
+  int max_previous_days = 10;  // newest earlier flights used for the multi-day ground check
+  pipeline::PerceptionParams perception;
+};
+
+class PipelineProcessor final : public FlightProcessor {
+ public:
+  PipelineProcessor(Store& store, ModelProvider& models, PipelineOptions options = {})
+      : store_(store), models_(models), options_(std::move(options)) {}
+
+  absl::StatusOr<FlightData> Process(const SiteSnapshot& site, const UploadedFlight& flight,
+                                     const CancelToken& cancel, const ProgressFn& progress) override;
+
+ private:
+  Store& store_;
+  ModelProvider& models_;
+  PipelineOptions options_;
+};
+
+}  // namespace digmap::server

@@ -1,0 +1,191 @@
+// RelocalizationService.
+#include "server/reloc_service.h"
+
+#include <cmath>
+#include <random>
+
+#include <spdlog/spdlog.h>
+
+#include "absl/strings/str_cat.h"
+#include "core/common/status_macros.h"
+#include "core/reloc/map_file.h"
+#include "server/call_context.h"
+#include "server/convert.h"
+#include "server/status_util.h"
+
+namespace digmap::server {
+namespace {
+
+constexpr std::size_t kMaxMapFileBytes = 16 << 20;
+
+absl::StatusOr<std::shared_ptr<const reloc::RelocMap>> SparseMapOf(const SiteSnapshot& snap) {
+  if (!snap.sparse_map) {
+    return absl::FailedPreconditionError(absl::StrCat(
+        "site ", snap.site.id, " has no sparse map yet: upload flights or import a map file"));
+  }
+  return snap.sparse_map;
+}
+
+void FillSparseMap(const SiteSnapshot& snap, v1::SparseMap* out) {
+  out->set_site_id(snap.site.id);
+  out->set_imported(snap.sparse_map_imported);
+  if (!snap.sparse_map) return;
+  const auto& map = snap.sparse_map->map();
+  for (std::size_t i = 0; i < map.size(); ++i) {
+    auto* n = out->add_nodes();
+    n->set_index(static_cast<int>(i));
+    n->set_category(map.CategoryName(map.nodes()[i].category));
+    *n->mutable_position() = ToProto(map.nodes()[i].position);
+  }
+}
+
+absl::StatusOr<std::optional<reloc::SideObservation>> SideFrom(const v1::ObserveRequest& r,
+                                                               bool left) {
+  const bool has = left ? r.has_left() : r.has_right();
+  if (!has) return std::optional<reloc::SideObservation>();
+  const v1::SideObservation& s = left ? r.left() : r.right();
+  if (s.category().empty()) return std::optional<reloc::SideObservation>();
+  if (!std::isfinite(s.distance_m()) || s.distance_m() < 0 || s.distance_m() > 1e4) {
+    return absl::InvalidArgumentError(absl::StrCat(left ? "left" : "right",
+                                                   ".distance_m must be in [0, 10000] m"));
+  }
+  return std::optional<reloc::SideObservation>(reloc::SideObservation{s.category(), s.distance_m()});
+}
+
+}  // namespace
+
+RelocalizationService::RelocalizationService(Store& store, SiteRegistry& registry,
+                                             SiteModels& models,
+                                             std::function<std::mutex&(std::int64_t)> site_mutex,
+                                             std::unique_ptr<reloc::SessionManager> sessions)
+    : store_(store),
+      registry_(registry),
+      models_(models),
+      site_mutex_(std::move(site_mutex)),
+      sessions_(std::move(sessions)) {}
+
+grpc::Status RelocalizationService::GetSparseMap(grpc::ServerContext* /*context*/,
+                                                 const v1::GetSparseMapRequest* request,
+                                                 v1::SparseMap* response) {
+  auto snap = FindSite(registry_, request->site_id());
+  if (!snap.ok()) return ToGrpc(snap.status());
+  FillSparseMap(**snap, response);
+  return grpc::Status::OK;
+}
+
+grpc::Status RelocalizationService::ExportSparseMap(grpc::ServerContext* /*context*/,
+                                                    const v1::GetSparseMapRequest* request,
+                                                    v1::ExportSparseMapResponse* response) {
+  auto run = [&]() -> absl::Status {
+    DIGMAP_ASSIGN_OR_RETURN(auto snap, FindSite(registry_, request->site_id()));
+    DIGMAP_ASSIGN_OR_RETURN(auto map, SparseMapOf(*snap));
+    response->set_map_file(reloc::ExportMapText(map->map()));
+    return absl::OkStatus();
+  };
+  return ToGrpc(run());
+}
+
+grpc::Status RelocalizationService::ImportSparseMap(grpc::ServerContext* /*context*/,
+                                                    const v1::ImportSparseMapRequest* request,
+                                                    v1::SparseMap* response) {
+  auto run = [&]() -> absl::Status {
+    if (request->map_file().size() > kMaxMapFileBytes) {
+      return absl::ResourceExhaustedError("map file larger than 16 MiB");
+    }
+    DIGMAP_ASSIGN_OR_RETURN(auto snap, FindSite(registry_, request->site_id()));
+    DIGMAP_ASSIGN_OR_RETURN(reloc::NodeMap nodes, reloc::ImportMapText(request->map_file()));
+    std::lock_guard lock(site_mutex_(request->site_id()));
+    DIGMAP_RETURN_IF_ERROR(store_.SaveSparseMap(request->site_id(), request->map_file()));
+    auto current = registry_.Get(request->site_id());
+    if (!current) return absl::NotFoundError("site was deleted");
+    DIGMAP_ASSIGN_OR_RETURN(auto next, models_.SparseMapImported(*current, std::move(nodes)));
+    registry_.Publish(next);
+    FillSparseMap(*next, response);
+    spdlog::info("site {}: imported a sparse map of {} nodes", request->site_id(),
+                 response->nodes_size());
+    return absl::OkStatus();
+  };
+  return ToGrpc(run());
+}
+
+grpc::Status RelocalizationService::StartRelocalization(
+    grpc::ServerContext* /*context*/, const v1::StartRelocalizationRequest* request,
+    v1::StartRelocalizationResponse* response) {
+  auto run = [&]() -> absl::Status {
+    DIGMAP_ASSIGN_OR_RETURN(auto snap, FindSite(registry_, request->site_id()));
+    DIGMAP_ASSIGN_OR_RETURN(auto map, SparseMapOf(*snap));
+    static thread_local std::mt19937_64 rng(std::random_device{}());
+    const std::string id = absl::StrCat("s", request->site_id(), "-", next_session_.fetch_add(1),
+                                        "-", absl::Hex(rng() & 0xffffffff));
+    DIGMAP_RETURN_IF_ERROR(sessions_->Open(id, map));
+    response->set_session_id(id);
+    response->set_num_nodes(static_cast<int>(map->nodes().size()));
+    return absl::OkStatus();
+  };
+  return ToGrpc(run());
+}
+
+absl::Status RelocalizationService::Step(const v1::ObserveRequest& request,
+                                         v1::ObserveResponse* response) {
+  reloc::Observation obs;
+  DIGMAP_ASSIGN_OR_RETURN(obs.left, SideFrom(request, true));
+  DIGMAP_ASSIGN_OR_RETURN(obs.right, SideFrom(request, false));
+  std::optional<reloc::Odometry> odom;
+  if (request.odom_forward_m() != 0 || request.odom_left_m() != 0 || request.odom_yaw_rad() != 0) {
+    if (!std::isfinite(request.odom_forward_m()) || !std::isfinite(request.odom_left_m()) ||
+        !std::isfinite(request.odom_yaw_rad()) || std::abs(request.odom_forward_m()) > 1e4 ||
+        std::abs(request.odom_left_m()) > 1e4) {
+      return absl::InvalidArgumentError("odometry must be finite and under 10 km per step");
+    }
+    odom = reloc::Odometry{request.odom_forward_m(), request.odom_left_m(), request.odom_yaw_rad()};
+  }
+  DIGMAP_ASSIGN_OR_RETURN(auto result, sessions_->Step(request.session_id(), odom, obs));
+  DIGMAP_ASSIGN_OR_RETURN(auto candidates, sessions_->Candidates(request.session_id()));
+  std::sort(candidates.begin(), candidates.end(),
+            [](const auto& a, const auto& b) { return a.score > b.score; });
+  constexpr std::size_t kMaxReturned = 100;
+  for (std::size_t i = 0; i < candidates.size() && i < kMaxReturned; ++i) {
+    auto* c = response->add_candidates();
+    c->mutable_pose()->set_x(candidates[i].position.x);
+    c->mutable_pose()->set_y(candidates[i].position.y);
+    c->mutable_pose()->set_yaw(candidates[i].heading);
+    c->set_score(candidates[i].score);
+  }
+  response->set_converged(result.converged);
+  response->set_step(result.step);
+  response->set_margin(result.margin);
+  if (result.best) {
+    auto* b = response->mutable_best();
+    b->mutable_pose()->set_x(result.best->position.x);
+    b->mutable_pose()->set_y(result.best->position.y);
+    b->mutable_pose()->set_yaw(result.best->heading);
+    b->set_score(result.best->score);
+  }
+  return absl::OkStatus();
+}
+
+grpc::Status RelocalizationService::Observe(grpc::ServerContext* /*context*/,
+                                            const v1::ObserveRequest* request,
+                                            v1::ObserveResponse* response) {
+  return ToGrpc(Step(*request, response));
+}
+
+grpc::Status RelocalizationService::ObserveStream(
+    grpc::ServerContext* /*context*/,
+    grpc::ServerReaderWriter<v1::ObserveResponse, v1::ObserveRequest>* stream) {
+  v1::ObserveRequest req;
+  while (stream->Read(&req)) {
+    v1::ObserveResponse resp;
+    if (auto st = Step(req, &resp); !st.ok()) return ToGrpc(st);
+    if (!stream->Write(resp)) break;
+  }
+  return grpc::Status::OK;
+}
+
+grpc::Status RelocalizationService::EndRelocalization(grpc::ServerContext* /*context*/,
+                                                      const v1::EndRelocalizationRequest* request,
+                                                      v1::EndRelocalizationResponse* /*response*/) {
+  return ToGrpc(sessions_->Close(request->session_id()));
+}
+
+}  // namespace digmap::server

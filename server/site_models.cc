@@ -1,0 +1,181 @@
+// SiteModels: incremental fusion per site and snapshot construction.
+#include "server/site_models.h"
+
+#include <chrono>
+#include <cstdio>
+
+#include <spdlog/spdlog.h>
+
+#include "absl/strings/str_cat.h"
+#include "core/common/status_macros.h"
+#include "core/plan/costmap.h"
+#include "core/reloc/map_file.h"
+
+namespace digmap::server {
+
+absl::StatusOr<double> CaptureTimeDays(const std::string& t) {
+  int y = 0, mo = 0, d = 0, h = 0, mi = 0;
+  double s = 0;
+  if (t.size() < 10 || std::sscanf(t.c_str(), "%4d-%2d-%2d", &y, &mo, &d) != 3 || t[4] != '-' ||
+      t[7] != '-') {
+    return absl::InvalidArgumentError(
+        absl::StrCat("capture_time '", t, "' does not start with an ISO date YYYY-MM-DD"));
+  }
+  const std::chrono::year_month_day ymd{std::chrono::year(y), std::chrono::month(mo),
+                                        std::chrono::day(d)};
+  if (!ymd.ok() || y < 1900 || y > 3000) {
+    return absl::InvalidArgumentError(absl::StrCat("capture_time '", t, "' is not a valid date"));
+  }
+  if (t.size() > 11 && (t[10] == 'T' || t[10] == ' ')) {
+    (void)std::sscanf(t.c_str() + 11, "%2d:%2d:%lf", &h, &mi, &s);
+  }
+  const double days = std::chrono::sys_days(ymd).time_since_epoch().count();
+  return days + (h + mi / 60.0 + s / 3600.0) / 24.0;
+}
+
+absl::StatusOr<std::shared_ptr<const LatestFlight>> MakeLatestFlight(
+    std::int64_t flight_id, const LayeredRaster& layers, std::vector<Detection> detections) {
+  auto latest = std::make_shared<LatestFlight>();
+  latest->flight_id = flight_id;
+  DIGMAP_ASSIGN_OR_RETURN(const Layer* hag, layers.Get(flight_layers::kHeightAboveGround));
+  DIGMAP_ASSIGN_OR_RETURN(const Layer* ground, layers.Get(flight_layers::kGround));
+  latest->height_above_ground = *hag;
+  latest->slope_deg = plan::SmoothedSlopeDegrees(*ground, layers.grid().cell_size);
+  const char* top = layers.Has("max") ? "max" : "elevation";
+  if (layers.Has(top)) latest->elevation = layers.at(top);
+  latest->detections = std::move(detections);
+  return std::shared_ptr<const LatestFlight>(std::move(latest));
+}
+
+SiteModels::Model* SiteModels::Find(std::int64_t site_id) {
+  std::lock_guard lock(mu_);
+  auto it = models_.find(site_id);
+  return it == models_.end() ? nullptr : it->second.get();
+}
+
+absl::Status SiteModels::AddSite(const SiteRecord& site) {
+  DIGMAP_ASSIGN_OR_RETURN(auto fused, fuse::FusedMap::Create(site.grid, params_.fusion));
+  std::lock_guard lock(mu_);
+  models_[site.id] = std::make_unique<Model>(std::move(fused));
+  return absl::OkStatus();
+}
+
+void SiteModels::RemoveSite(std::int64_t site_id) {
+  std::lock_guard lock(mu_);
+  models_.erase(site_id);
+}
+
+absl::StatusOr<std::shared_ptr<const LatestFlight>> SiteModels::LoadLatest(
+    Store& store, const FlightRecord& flight) {
+  DIGMAP_ASSIGN_OR_RETURN(
+      auto layers, store.LoadLayers(flight.id, {}));
+  DIGMAP_ASSIGN_OR_RETURN(auto detections, store.LoadDetections(flight.id));
+  return MakeLatestFlight(flight.id, layers, std::move(detections));
+}
+
+absl::Status SiteModels::LoadAll(Store& store, SiteRegistry& registry, const CancelToken& cancel) {
+  for (const auto& snap : registry.All()) {
+    const SiteRecord& site = snap->site;
+    DIGMAP_RETURN_IF_ERROR(AddSite(site));
+    Model* model = Find(site.id);
+    for (const auto& f : snap->flights) {
+      DIGMAP_ASSIGN_OR_RETURN(const double days, CaptureTimeDays(f.capture_time));
+      DIGMAP_ASSIGN_OR_RETURN(auto detections, store.LoadDetections(f.id));
+      DIGMAP_RETURN_IF_ERROR(model->fused.AddDay(static_cast<int>(f.id), days, detections, cancel));
+    }
+    DIGMAP_ASSIGN_OR_RETURN(auto imported, store.LoadSparseMap(site.id));
+    if (imported) {
+      auto nodes = reloc::ImportMapText(*imported);
+      if (!nodes.ok()) {
+        return absl::DataLossError(absl::StrCat("site ", site.id, ": stored sparse map: ",
+                                                nodes.status().message()));
+      }
+      model->imported_nodes = std::move(*nodes);
+    }
+    if (!snap->flights.empty()) {
+      DIGMAP_ASSIGN_OR_RETURN(model->latest, LoadLatest(store, snap->flights.back()));
+      model->latest_time = snap->flights.back().capture_time;
+    }
+    DIGMAP_ASSIGN_OR_RETURN(auto built, Build(site, *model, store, cancel));
+    registry.Publish(std::move(built));
+    spdlog::info("site {}: fused {} flights", site.id, snap->flights.size());
+  }
+  return absl::OkStatus();
+}
+
+absl::StatusOr<std::shared_ptr<const SiteSnapshot>> SiteModels::Build(const SiteRecord& site,
+                                                                      Model& model, Store& store,
+                                                                      const CancelToken& cancel) {
+  auto snap = std::make_shared<SiteSnapshot>();
+  snap->site = site;
+  DIGMAP_ASSIGN_OR_RETURN(snap->flights, store.ListFlights(site.id));
+  snap->latest = model.latest;
+  if (model.fused.num_days() > 0) {
+    DIGMAP_ASSIGN_OR_RETURN(auto semantic,
+                            fuse::BuildSemanticMap(model.fused, params_.regions, cancel));
+    snap->semantic = std::make_shared<const fuse::SemanticMap>(std::move(semantic));
+  }
+  // Sparse map: imported, or one node per semantic region (merged within 20 m).
+  std::optional<reloc::NodeMap> nodes = model.imported_nodes;
+  if (!nodes && snap->semantic) {
+    std::vector<reloc::SemanticRegion> regions;
+    for (const auto& r : snap->semantic->regions) {
+      if (r.object_class == ObjectClass::kNoise) continue;  // noise is no landmark
+      regions.push_back({std::string(ObjectClassName(r.object_class)), r.outline, r.centroid});
+    }
+    DIGMAP_ASSIGN_OR_RETURN(auto build, reloc::BuildNodeMap(regions, {}, params_.nodes));
+    nodes = std::move(build.map);
+  }
+  snap->sparse_map_imported = model.imported_nodes.has_value();
+  if (nodes && !nodes->empty()) {
+    DIGMAP_ASSIGN_OR_RETURN(snap->sparse_map, reloc::RelocMap::Create(std::move(*nodes)));
+  }
+  return std::shared_ptr<const SiteSnapshot>(std::move(snap));
+}
+
+absl::StatusOr<std::shared_ptr<const SiteSnapshot>> SiteModels::FlightAdded(
+    const SiteSnapshot& previous, Store& store, const FlightRecord& flight, const FlightData& data) {
+  Model* model = Find(previous.site.id);
+  if (!model) return absl::NotFoundError(absl::StrCat("no model for site ", previous.site.id));
+  DIGMAP_ASSIGN_OR_RETURN(const double days, CaptureTimeDays(flight.capture_time));
+  DIGMAP_RETURN_IF_ERROR(model->fused.AddDay(static_cast<int>(flight.id), days, data.detections));
+  if (!model->latest || flight.capture_time >= model->latest_time) {
+    DIGMAP_ASSIGN_OR_RETURN(model->latest,
+                            MakeLatestFlight(flight.id, data.layers, data.detections));
+    model->latest_time = flight.capture_time;
+  }
+  return Build(previous.site, *model, store, {});
+}
+
+absl::StatusOr<std::shared_ptr<const SiteSnapshot>> SiteModels::FlightRemoved(
+    const SiteSnapshot& previous, Store& store, std::int64_t flight_id) {
+  Model* model = Find(previous.site.id);
+  if (!model) return absl::NotFoundError(absl::StrCat("no model for site ", previous.site.id));
+  auto st = model->fused.RemoveDay(static_cast<int>(flight_id));
+  if (!st.ok() && !absl::IsNotFound(st)) return st;
+  if (model->latest && model->latest->flight_id == flight_id) {
+    model->latest.reset();
+    model->latest_time.clear();
+    DIGMAP_ASSIGN_OR_RETURN(auto flights, store.ListFlights(previous.site.id));
+    if (!flights.empty()) {
+      DIGMAP_ASSIGN_OR_RETURN(model->latest, LoadLatest(store, flights.back()));
+      model->latest_time = flights.back().capture_time;
+    }
+  }
+  return Build(previous.site, *model, store, {});
+}
+
+absl::StatusOr<std::shared_ptr<const SiteSnapshot>> SiteModels::SparseMapImported(
+    const SiteSnapshot& previous, reloc::NodeMap map) {
+  Model* model = Find(previous.site.id);
+  if (!model) return absl::NotFoundError(absl::StrCat("no model for site ", previous.site.id));
+  DIGMAP_ASSIGN_OR_RETURN(auto reloc_map, reloc::RelocMap::Create(map));
+  model->imported_nodes = std::move(map);
+  auto snap = std::make_shared<SiteSnapshot>(previous);
+  snap->sparse_map = std::move(reloc_map);
+  snap->sparse_map_imported = true;
+  snap->costmaps = previous.costmaps;
+  return std::shared_ptr<const SiteSnapshot>(std::move(snap));
+}
+
+}  // namespace digmap::server

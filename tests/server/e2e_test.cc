@@ -1,0 +1,355 @@
+// End to end: the real digmapd on loopback, driven through gRPC like its users: create a
+// site, upload simulated days, check detections / parking / paths / relocalization against
+// the simulator's truth, restart the daemon, feed it garbage.
+#include <filesystem>
+#include <fstream>
+#include <sstream>
+
+#include <grpcpp/grpcpp.h>
+#include <gtest/gtest.h>
+
+#include "core/export/geotiff_writer.h"
+#include "core/grid/geometry.h"
+#include "core/reloc/map_file.h"
+#include "core/reloc/semantic_map.h"
+#include "core/sim/site_simulator.h"
+#include "digmap/v1/detection.grpc.pb.h"
+#include "digmap/v1/flight.grpc.pb.h"
+#include "digmap/v1/query.grpc.pb.h"
+#include "digmap/v1/reloc.grpc.pb.h"
+#include "digmap/v1/semantic_map.grpc.pb.h"
+#include "digmap/v1/site.grpc.pb.h"
+#include "tests/server/daemon_process.h"
+
+namespace digmap::server {
+namespace {
+
+constexpr int kDays = 4;
+
+// The simulated site, its days as GeoTIFF bytes, shared by the tests (generated once).
+struct SimData {
+  sim::SiteSimulator sim;
+  std::vector<std::string> tiffs;
+  std::vector<sim::DayFlight> days;
+};
+
+const SimData& Data() {
+  static const SimData* data = [] {
+    auto cfg = sim::SimConfig::Default();
+    cfg.num_days = kDays;
+    auto s = sim::SiteSimulator::Create(cfg);
+    auto* d = new SimData{std::move(*s), {}, {}};
+    const std::string tmp = std::filesystem::temp_directory_path() / "digmap_e2e_day.tif";
+    for (int k = 0; k < kDays; ++k) {
+      auto day = d->sim.Day(k);
+      if (!exporting::WriteDemGeoTiff(day->dem, tmp).ok()) std::abort();
+      std::ifstream in(tmp, std::ios::binary);
+      std::stringstream ss;
+      ss << in.rdbuf();
+      d->tiffs.push_back(ss.str());
+      d->days.push_back(std::move(*day));
+    }
+    std::filesystem::remove(tmp);
+    return d;
+  }();
+  return *data;
+}
+
+class E2eTest : public ::testing::Test {
+ protected:
+  static void SetUpTestSuite() {
+    char tmpl[] = "/tmp/digmap_e2e_XXXXXX";
+    data_dir_ = std::string(mkdtemp(tmpl)) + "/data";
+  }
+  static void TearDownTestSuite() {
+    std::filesystem::remove_all(std::filesystem::path(data_dir_).parent_path());
+  }
+
+  void StartDaemon() {
+    daemon_ = std::make_unique<DaemonProcess>(DIGMAPD_PATH, std::vector<std::string>{}, data_dir_);
+    ASSERT_TRUE(daemon_->Start()) << daemon_->log();
+    channel_ = grpc::CreateChannel(daemon_->address(), grpc::InsecureChannelCredentials());
+  }
+
+  static std::unique_ptr<grpc::ClientContext> Ctx(int seconds = 60) {
+    auto c = std::make_unique<grpc::ClientContext>();
+    c->set_deadline(std::chrono::system_clock::now() + std::chrono::seconds(seconds));
+    return c;
+  }
+
+  grpc::Status Upload(std::int64_t site_id, const std::string& bytes, const std::string& time,
+                      v1::UploadFlightResponse* resp) {
+    auto stub = v1::FlightService::NewStub(channel_);
+    auto ctx = Ctx(120);
+    auto writer = stub->UploadFlight(ctx.get(), resp);
+    v1::UploadFlightRequest msg;
+    msg.mutable_header()->set_site_id(site_id);
+    msg.mutable_header()->set_capture_time(time);
+    msg.mutable_header()->set_format(v1::FLIGHT_FORMAT_GEOTIFF);
+    msg.mutable_header()->set_total_bytes(static_cast<std::int64_t>(bytes.size()));
+    writer->Write(msg);
+    for (std::size_t off = 0; off < bytes.size(); off += 1 << 20) {
+      msg.set_chunk(bytes.substr(off, 1 << 20));
+      writer->Write(msg);
+    }
+    writer->WritesDone();
+    return writer->Finish();
+  }
+
+  static std::string data_dir_;
+  static std::int64_t site_id_;
+  static std::vector<std::int64_t> flight_ids_;
+  static v1::SuggestParkingResponse parking_;
+  std::unique_ptr<DaemonProcess> daemon_;
+  std::shared_ptr<grpc::Channel> channel_;
+};
+std::string E2eTest::data_dir_;
+std::int64_t E2eTest::site_id_ = 0;
+std::vector<std::int64_t> E2eTest::flight_ids_;
+v1::SuggestParkingResponse E2eTest::parking_;
+
+// The tests run in order and share the data dir: 1 builds the state the others read.
+TEST_F(E2eTest, Step1CreateSiteAndUploadDays) {
+  StartDaemon();
+  const auto& site = Data().sim.site();
+  v1::CreateSiteRequest req;
+  req.set_name("simulated");
+  auto* g = req.mutable_grid();
+  g->set_crs(site.grid.crs);
+  g->set_origin_x(site.grid.origin_x);
+  g->set_origin_y(site.grid.origin_y);
+  g->set_cell_size(site.grid.cell_size);
+  g->set_rows(site.grid.rows);
+  g->set_cols(site.grid.cols);
+  req.mutable_entrance()->set_x(site.entrance.position.x);
+  req.mutable_entrance()->set_y(site.entrance.position.y);
+  req.mutable_entrance()->set_yaw(site.entrance.yaw);
+  v1::Site created;
+  ASSERT_TRUE(v1::SiteService::NewStub(channel_)->CreateSite(Ctx().get(), req, &created).ok());
+  site_id_ = created.id();
+  for (int k = 0; k < kDays; ++k) {
+    v1::UploadFlightResponse resp;
+    auto st = Upload(site_id_, Data().tiffs[k], site.dates[k], &resp);
+    ASSERT_TRUE(st.ok()) << st.error_message() << "\n" << daemon_->log();
+    EXPECT_FALSE(resp.duplicate());
+    EXPECT_GT(resp.flight().num_detections(), 10);
+    flight_ids_.push_back(resp.flight().id());
+  }
+  // The same bytes again: idempotent.
+  v1::UploadFlightResponse again;
+  ASSERT_TRUE(Upload(site_id_, Data().tiffs[1], site.dates[1], &again).ok());
+  EXPECT_TRUE(again.duplicate());
+  EXPECT_EQ(again.flight().id(), flight_ids_[1]);
+}
+
+TEST_F(E2eTest, Step2DetectionsMatchTheTruth) {
+  StartDaemon();
+  ASSERT_FALSE(flight_ids_.empty());
+  const auto& grid = Data().sim.site().grid;
+  v1::ListDetectionsRequest req;
+  req.set_flight_id(flight_ids_[0]);
+  v1::ListDetectionsResponse resp;
+  ASSERT_TRUE(v1::DetectionService::NewStub(channel_)->ListDetections(Ctx().get(), req, &resp).ok());
+  // A true object (>= 0.5 m, not noise) is found when a detection of its class has its box
+  // centre inside the object's box.
+  int found = 0, total = 0;
+  for (const auto& obj : Data().days[0].truth.objects) {
+    if (obj.object_class == ObjectClass::kNoise || obj.height < 0.5f) continue;
+    ++total;
+    for (const auto& d : resp.detections()) {
+      if (static_cast<int>(d.object_class()) - 1 != ToIndex(obj.object_class)) continue;
+      if (obj.box.Contains({d.box().center().x(), d.box().center().y()})) {
+        ++found;
+        break;
+      }
+    }
+  }
+  ASSERT_GT(total, 30);
+  const double recall = static_cast<double>(found) / total;
+  std::printf("e2e: %d of %d true objects detected with the right class (%.2f)\n", found, total, recall);
+  EXPECT_GE(recall, 0.6);
+  (void)grid;
+}
+
+TEST_F(E2eTest, Step3ParkingLandsInTheTrueDumpTruckArea) {
+  StartDaemon();
+  v1::SuggestParkingRequest req;
+  req.set_site_id(site_id_);
+  req.set_vehicle("dump_truck");
+  req.set_k(3);
+  req.set_with_path(true);
+  auto st = v1::QueryService::NewStub(channel_)->SuggestParking(Ctx().get(), req, &parking_);
+  ASSERT_TRUE(st.ok()) << st.error_message();
+  ASSERT_FALSE(parking_.suggestions().empty()) << parking_.reason();
+  const int last = kDays - 1;
+  for (const auto& s : parking_.suggestions()) {
+    bool inside = false;
+    for (const auto& area : Data().sim.site().areas) {
+      if (area.object_class != ObjectClass::kDumpTruck || area.first_day > last || area.last_day < last) continue;
+      inside |= PolygonContains(area.polygon, {s.pose().x(), s.pose().y()});
+    }
+    EXPECT_TRUE(inside) << "suggestion at " << s.pose().x() << ", " << s.pose().y();
+  }
+  EXPECT_GT(parking_.path().points_size(), 1);
+}
+
+TEST_F(E2eTest, Step4SemanticPathAvoidsOccupiedAreas) {
+  StartDaemon();
+  ASSERT_FALSE(parking_.suggestions().empty());
+  v1::PlanPathRequest req;
+  req.set_site_id(site_id_);
+  req.mutable_goal()->set_x(parking_.suggestions(0).pose().x());
+  req.mutable_goal()->set_y(parking_.suggestions(0).pose().y());
+  req.set_vehicle("dump_truck");
+  req.set_compare_obstacle_only(true);
+  v1::PlanPathResponse resp;
+  auto st = v1::QueryService::NewStub(channel_)->PlanPath(Ctx().get(), req, &resp);
+  ASSERT_TRUE(st.ok()) << st.error_message();
+  std::printf("e2e: semantic path %.1f m, %.1f%% occupied; obstacle-only %.1f m, %.1f%% occupied\n",
+              resp.path().length_m(), 100 * resp.path().occupied_share(),
+              resp.obstacle_only().length_m(), 100 * resp.obstacle_only().occupied_share());
+  EXPECT_LE(resp.path().occupied_share(), resp.obstacle_only().occupied_share());
+  EXPECT_LE(resp.path().length_m(), 1.5 * resp.obstacle_only().length_m());
+}
+
+TEST_F(E2eTest, Step5RelocalizationConvergesOnTheDrive) {
+  StartDaemon();
+  // The simulator's landmarks as the site's sparse map (imported in the paper's format).
+  std::vector<reloc::Landmark> landmarks;
+  for (const auto& l : Data().sim.site().landmarks) landmarks.push_back({l.category, l.position});
+  auto built = reloc::BuildNodeMap({}, landmarks);
+  ASSERT_TRUE(built.ok());
+  auto stub = v1::RelocalizationService::NewStub(channel_);
+  v1::ImportSparseMapRequest imp;
+  imp.set_site_id(site_id_);
+  imp.set_map_file(reloc::ExportMapText(built->map));
+  v1::SparseMap imported;
+  ASSERT_TRUE(stub->ImportSparseMap(Ctx().get(), imp, &imported).ok());
+  EXPECT_TRUE(imported.imported());
+
+  v1::StartRelocalizationRequest start;
+  start.set_site_id(site_id_);
+  v1::StartRelocalizationResponse session;
+  ASSERT_TRUE(stub->StartRelocalization(Ctx().get(), start, &session).ok());
+  const auto drive = Data().sim.Drive();
+  ASSERT_GT(drive.size(), 20u);
+  bool converged = false;
+  double error = 1e9;
+  for (std::size_t i = 0; i < drive.size() && !converged; ++i) {
+    const auto& step = drive[i];
+    v1::ObserveRequest obs;
+    obs.set_session_id(session.session_id());
+    const auto& lms = Data().sim.site().landmarks;
+    if (step.left_landmark >= 0) {
+      obs.mutable_left()->set_category(lms[step.left_landmark].category);
+      obs.mutable_left()->set_distance_m(step.left_distance);
+    }
+    if (step.right_landmark >= 0) {
+      obs.mutable_right()->set_category(lms[step.right_landmark].category);
+      obs.mutable_right()->set_distance_m(step.right_distance);
+    }
+    if (i > 0) {
+      obs.set_odom_forward_m(step.odom_forward);
+      obs.set_odom_left_m(step.odom_left);
+      obs.set_odom_yaw_rad(step.odom_yaw);
+    }
+    v1::ObserveResponse resp;
+    auto st = stub->Observe(Ctx().get(), obs, &resp);
+    ASSERT_TRUE(st.ok()) << st.error_message();
+    if (resp.converged()) {
+      converged = true;
+      error = std::hypot(resp.best().pose().x() - step.pose.position.x,
+                         resp.best().pose().y() - step.pose.position.y);
+      std::printf("e2e: relocalization converged after %d steps, error %.2f m\n", resp.step(), error);
+    }
+  }
+  EXPECT_TRUE(converged);
+  EXPECT_LT(error, 2.0);
+  v1::EndRelocalizationRequest end;
+  end.set_session_id(session.session_id());
+  v1::EndRelocalizationResponse ended;
+  EXPECT_TRUE(stub->EndRelocalization(Ctx().get(), end, &ended).ok());
+}
+
+TEST_F(E2eTest, Step6RestartGivesTheSameAnswers) {
+  StartDaemon();
+  EXPECT_EQ(daemon_->Stop(SIGKILL), 128 + SIGKILL);
+  StartDaemon();
+  v1::ListFlightsRequest lf;
+  lf.set_site_id(site_id_);
+  v1::ListFlightsResponse flights;
+  ASSERT_TRUE(v1::FlightService::NewStub(channel_)->ListFlights(Ctx().get(), lf, &flights).ok());
+  EXPECT_EQ(flights.flights_size(), kDays);
+  v1::SuggestParkingRequest req;
+  req.set_site_id(site_id_);
+  req.set_vehicle("dump_truck");
+  req.set_k(3);
+  req.set_with_path(true);
+  v1::SuggestParkingResponse again;
+  ASSERT_TRUE(v1::QueryService::NewStub(channel_)->SuggestParking(Ctx().get(), req, &again).ok());
+  ASSERT_EQ(again.suggestions_size(), parking_.suggestions_size());
+  for (int i = 0; i < again.suggestions_size(); ++i) {
+    EXPECT_DOUBLE_EQ(again.suggestions(i).pose().x(), parking_.suggestions(i).pose().x());
+    EXPECT_DOUBLE_EQ(again.suggestions(i).pose().y(), parking_.suggestions(i).pose().y());
+  }
+  v1::SparseMap sparse;
+  v1::GetSparseMapRequest gs;
+  gs.set_site_id(site_id_);
+  ASSERT_TRUE(v1::RelocalizationService::NewStub(channel_)->GetSparseMap(Ctx().get(), gs, &sparse).ok());
+  EXPECT_TRUE(sparse.imported()) << "the imported sparse map survives a restart";
+}
+
+TEST_F(E2eTest, Step7GarbageGetsClearStatusesAndLosesNothing) {
+  StartDaemon();
+  v1::UploadFlightResponse resp;
+  auto st = Upload(site_id_, std::string(5000, '\x42'), "2026-05-01", &resp);
+  EXPECT_EQ(st.error_code(), grpc::StatusCode::INVALID_ARGUMENT) << st.error_message();
+  // A truncated GeoTIFF.
+  st = Upload(site_id_, Data().tiffs[0].substr(0, Data().tiffs[0].size() / 3), "2026-05-02", &resp);
+  EXPECT_EQ(st.error_code(), grpc::StatusCode::INVALID_ARGUMENT) << st.error_message();
+  st = Upload(site_id_, Data().tiffs[0], "not a date", &resp);
+  EXPECT_EQ(st.error_code(), grpc::StatusCode::INVALID_ARGUMENT) << st.error_message();
+  st = Upload(987654, Data().tiffs[0], "2026-05-03", &resp);
+  EXPECT_EQ(st.error_code(), grpc::StatusCode::NOT_FOUND);
+
+  auto q = v1::QueryService::NewStub(channel_);
+  v1::PlanPathRequest path;
+  path.set_site_id(site_id_);
+  path.mutable_goal()->set_x(0.0);  // far outside the site
+  path.mutable_goal()->set_y(0.0);
+  v1::PlanPathResponse path_resp;
+  EXPECT_EQ(q->PlanPath(Ctx().get(), path, &path_resp).error_code(), grpc::StatusCode::OUT_OF_RANGE);
+  path.mutable_goal()->set_x(std::nan(""));
+  EXPECT_EQ(q->PlanPath(Ctx().get(), path, &path_resp).error_code(),
+            grpc::StatusCode::INVALID_ARGUMENT);
+  v1::SuggestParkingRequest park;
+  park.set_site_id(site_id_);
+  park.set_vehicle("spaceship");
+  v1::SuggestParkingResponse park_resp;
+  EXPECT_EQ(q->SuggestParking(Ctx().get(), park, &park_resp).error_code(), grpc::StatusCode::NOT_FOUND);
+
+  auto r = v1::RelocalizationService::NewStub(channel_);
+  v1::ImportSparseMapRequest imp;
+  imp.set_site_id(site_id_);
+  imp.set_map_file("pole, 1, 2: 0, 5\nbad line\n");
+  v1::SparseMap sm;
+  auto ist = r->ImportSparseMap(Ctx().get(), imp, &sm);
+  EXPECT_EQ(ist.error_code(), grpc::StatusCode::INVALID_ARGUMENT);
+  EXPECT_NE(ist.error_message().find("line"), std::string::npos) << ist.error_message();
+  v1::ObserveRequest obs;
+  obs.set_session_id("no-such-session");
+  v1::ObserveResponse obs_resp;
+  EXPECT_EQ(r->Observe(Ctx().get(), obs, &obs_resp).error_code(), grpc::StatusCode::NOT_FOUND);
+
+  // Nothing stored was lost, and the daemon still serves.
+  v1::ListFlightsRequest lf;
+  lf.set_site_id(site_id_);
+  v1::ListFlightsResponse flights;
+  ASSERT_TRUE(v1::FlightService::NewStub(channel_)->ListFlights(Ctx().get(), lf, &flights).ok());
+  EXPECT_EQ(flights.flights_size(), kDays);
+  EXPECT_EQ(HealthCheck(channel_, ""), "SERVING");
+  EXPECT_EQ(daemon_->Stop(SIGTERM), 0) << daemon_->log();
+}
+
+}  // namespace
+}  // namespace digmap::server

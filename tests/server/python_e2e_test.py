@@ -1,0 +1,147 @@
+#!/usr/bin/python3
+"""The Python client (clients/python) against the real digmapd: a simulated site written by
+digmap-sim, uploads, detections, parking inside the true dump-truck area, a path, garbage,
+and a relocalization session on the simulator's landmark map."""
+import argparse
+import csv
+import json
+import math
+import os
+import signal
+import subprocess
+import sys
+import tempfile
+import time
+import unittest
+
+ARGS = None
+
+
+def point_in_polygon(x, y, poly):
+    inside = False
+    j = len(poly) - 1
+    for i in range(len(poly)):
+        xi, yi = poly[i]
+        xj, yj = poly[j]
+        if (yi > y) != (yj > y) and x < xi + (y - yi) * (xj - xi) / (yj - yi):
+            inside = not inside
+        j = i
+    return inside
+
+
+class PythonClientE2eTest(unittest.TestCase):
+    @classmethod
+    def setUpClass(cls):
+        cls.tmp = tempfile.TemporaryDirectory()
+        os.environ["DIGMAP_CLIENT_GEN_DIR"] = os.path.join(cls.tmp.name, "gen")
+        sys.path.insert(0, ARGS.client_root)
+        global digmap_client
+        import digmap_client  # noqa: F401  (generates the stubs)
+        cls.sim_dir = os.path.join(cls.tmp.name, "sim")
+        subprocess.run([ARGS.digmap_sim, "--out", cls.sim_dir, "--preset", "default", "--days", "2"],
+                       check=True, stdout=subprocess.DEVNULL)
+        with open(os.path.join(cls.sim_dir, "site.json")) as f:
+            cls.site_json = json.load(f)
+        port_file = os.path.join(cls.tmp.name, "port")
+        cls.proc = subprocess.Popen([ARGS.digmapd, "--listen", "127.0.0.1:0", "--data-dir",
+                                     os.path.join(cls.tmp.name, "data"), "--port-file", port_file,
+                                     "--default-model-file", ARGS.default_model],
+                                    stdout=subprocess.DEVNULL, stderr=subprocess.STDOUT)
+        deadline = time.time() + 30
+        port = 0
+        while time.time() < deadline and not port:
+            if os.path.exists(port_file):
+                with open(port_file) as f:
+                    text = f.read().strip()
+                port = int(text) if text else 0
+            if cls.proc.poll() is not None:
+                raise RuntimeError(f"digmapd exited with {cls.proc.returncode}")
+            time.sleep(0.05)
+        cls.client = digmap_client.Client(f"127.0.0.1:{port}")
+        g = cls.site_json["grid"]
+        e = cls.site_json["entrance"]
+        cls.site = cls.client.create_site(
+            "py", origin=(g["origin_x"], g["origin_y"]),
+            size_m=(g["cols"] * g["cell_size"], g["rows"] * g["cell_size"]),
+            cell_size=g["cell_size"], crs=g["crs"], entrance=(e["x"], e["y"], e["yaw"]))
+        cls.flights = []
+        for day, date in enumerate(cls.site_json["dates"]):
+            resp = cls.client.upload(cls.site.id, os.path.join(cls.sim_dir, f"day_{day:02d}.tif"), date)
+            cls.flights.append(resp.flight)
+
+    @classmethod
+    def tearDownClass(cls):
+        cls.client.channel.close()
+        if cls.proc.poll() is None:
+            cls.proc.send_signal(signal.SIGTERM)
+            cls.proc.wait(timeout=30)
+        cls.tmp.cleanup()
+
+    def test_uploads_produced_detections(self):
+        self.assertEqual(len(self.flights), 2)
+        dets = self.client.list_detections(self.flights[0].id)
+        self.assertGreater(len(dets), 20)
+        classes = {digmap_client.class_name(d.object_class) for d in dets}
+        self.assertIn("dump_truck", classes)
+
+    def test_repeated_upload_is_idempotent(self):
+        resp = self.client.upload(self.site.id, os.path.join(self.sim_dir, "day_00.tif"),
+                                  self.site_json["dates"][0])
+        self.assertTrue(resp.duplicate)
+        self.assertEqual(resp.flight.id, self.flights[0].id)
+
+    def test_parking_is_inside_the_true_dump_truck_area(self):
+        resp = self.client.suggest_parking(self.site.id, "dump_truck", k=3, with_path=True)
+        self.assertTrue(resp.suggestions, resp.reason)
+        areas = [a["polygon"] for a in self.site_json["areas"] if a["class"] == "dump_truck"]
+        for s in resp.suggestions:
+            self.assertTrue(any(point_in_polygon(s.pose.x, s.pose.y, a) for a in areas),
+                            f"({s.pose.x}, {s.pose.y})")
+        self.assertGreater(len(resp.path.points), 1)
+        best = resp.suggestions[0].pose
+        path = self.client.plan_path(self.site.id, (best.x, best.y))
+        self.assertLessEqual(path.path.occupied_share, path.obstacle_only.occupied_share)
+
+    def test_garbage_upload_is_invalid_argument(self):
+        import grpc
+        with self.assertRaises(grpc.RpcError) as ctx:
+            self.client.upload_bytes(self.site.id, b"\x00garbage" * 100, "2026-06-01")
+        self.assertEqual(ctx.exception.code(), grpc.StatusCode.INVALID_ARGUMENT)
+        with self.assertRaises(grpc.RpcError) as ctx:
+            self.client.plan_path(self.site.id, (0.0, 0.0))
+        self.assertEqual(ctx.exception.code(), grpc.StatusCode.OUT_OF_RANGE)
+
+    def test_relocalization_on_the_landmark_map(self):
+        lms = self.site_json["landmarks"]
+        lines = []
+        for a in lms:
+            ds = [math.hypot(a["x"] - b["x"], a["y"] - b["y"]) for b in lms]
+            lines.append(f'{a["category"]}, {a["x"]!r}, {a["y"]!r}: ' + ", ".join(f"{d:.3f}" for d in ds))
+        imported = self.client.import_sparse_map(self.site.id, "\n".join(lines) + "\n")
+        self.assertGreater(len(imported.nodes), 3)
+        session = self.client.start_relocalization(self.site.id)
+        with open(os.path.join(self.sim_dir, "drive.csv")) as f:
+            rows = list(csv.DictReader(f))
+        converged = None
+        for i, r in enumerate(rows):
+            left = (r["left_category"], float(r["left_distance"])) if r["left_category"] else None
+            right = (r["right_category"], float(r["right_distance"])) if r["right_category"] else None
+            odom = (0.0, 0.0, 0.0) if i == 0 else (float(r["odom_forward"]), float(r["odom_left"]),
+                                                    float(r["odom_yaw"]))
+            resp = self.client.observe(session, left, right, odom)
+            if resp.converged:
+                converged = (resp, float(r["x"]), float(r["y"]))
+                break
+        self.assertIsNotNone(converged, "relocalization did not converge on the drive")
+        resp, x, y = converged
+        self.assertLess(math.hypot(resp.best.pose.x - x, resp.best.pose.y - y), 2.0)
+
+
+if __name__ == "__main__":
+    parser = argparse.ArgumentParser()
+    parser.add_argument("--digmapd", required=True)
+    parser.add_argument("--digmap-sim", required=True)
+    parser.add_argument("--default-model", required=True)
+    parser.add_argument("--client-root", required=True)
+    ARGS, rest = parser.parse_known_args()
+    unittest.main(argv=[sys.argv[0]] + rest, verbosity=2)
