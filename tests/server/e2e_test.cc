@@ -167,7 +167,7 @@ TEST_F(E2eTest, Step2DetectionsMatchTheTruth) {
   ASSERT_GT(total, 30);
   const double recall = static_cast<double>(found) / total;
   std::printf("e2e: %d of %d true objects detected with the right class (%.2f)\n", found, total, recall);
-  EXPECT_GE(recall, 0.6);
+  EXPECT_GE(recall, 0.8);  // measured 0.89
   (void)grid;
 }
 
@@ -208,8 +208,9 @@ TEST_F(E2eTest, Step4SemanticPathAvoidsOccupiedAreas) {
   std::printf("e2e: semantic path %.1f m, %.1f%% occupied; obstacle-only %.1f m, %.1f%% occupied\n",
               resp.path().length_m(), 100 * resp.path().occupied_share(),
               resp.obstacle_only().length_m(), 100 * resp.obstacle_only().occupied_share());
-  EXPECT_LE(resp.path().occupied_share(), resp.obstacle_only().occupied_share());
-  EXPECT_LE(resp.path().length_m(), 1.5 * resp.obstacle_only().length_m());
+  // Measured: 23% vs 44% of the length, 5% longer.
+  EXPECT_LE(resp.path().occupied_share(), 0.75 * resp.obstacle_only().occupied_share());
+  EXPECT_LE(resp.path().length_m(), 1.15 * resp.obstacle_only().length_m());
 }
 
 TEST_F(E2eTest, Step5RelocalizationConvergesOnTheDrive) {
