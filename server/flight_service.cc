@@ -170,17 +170,24 @@ grpc::Status FlightService::UploadFlight(grpc::ServerContext* context,
       response->set_duplicate(true);
       return absl::OkStatus();
     }
+    const auto t_process = std::chrono::steady_clock::now();
     auto data = processor_.Process(*current, flight, cancel,
                                    [&](int stage, double f, const std::string& m) {
                                      report(stage, 0.2 + 0.7 * f, m);
                                    });
     if (!data.ok()) return data.status();
     if (auto st = cancel.Check(); !st.ok()) return st;
+    const auto t_store = std::chrono::steady_clock::now();
     report(v1::STAGE_STORING, 0.9, "storing");
     auto rec = store_.CommitFlight(*data);
     if (!rec.ok()) return rec.status();
+    const auto t_fuse = std::chrono::steady_clock::now();
     report(v1::STAGE_FUSING, 0.95, "fusing", rec->id);
     auto snap = models_.FlightAdded(*current, store_, *rec, *data);
+    const auto t_done = std::chrono::steady_clock::now();
+    auto secs = [](auto a, auto b) { return std::chrono::duration<double>(b - a).count(); };
+    spdlog::info("upload {}: process {:.2f} s, store {:.2f} s, fuse + snapshot {:.2f} s", upload_id,
+                 secs(t_process, t_store), secs(t_store, t_fuse), secs(t_fuse, t_done));
     if (!snap.ok()) {
       // The flight is durable; the snapshot is rebuilt at the next change or restart.
       spdlog::error("site {}: snapshot rebuild failed after flight {}: {}", site_id, rec->id,

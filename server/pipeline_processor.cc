@@ -1,6 +1,10 @@
 // PipelineProcessor.
 #include "server/pipeline_processor.h"
 
+#include <chrono>
+
+#include <spdlog/spdlog.h>
+
 #include "absl/strings/str_cat.h"
 #include "core/common/status_macros.h"
 #include "core/io/dem_reader.h"
@@ -42,6 +46,7 @@ absl::StatusOr<FlightData> PipelineProcessor::Process(const SiteSnapshot& site,
                                                       const CancelToken& cancel,
                                                       const ProgressFn& progress) {
   progress(v1::STAGE_DECODING, 0.0, "decoding");
+  const auto t0 = std::chrono::steady_clock::now();
   auto dem = Decode(flight, site.site.grid, options_.max_source_cells);
   if (!dem.ok()) {
     // Every decode failure is the upload's fault except resource limits.
@@ -64,12 +69,19 @@ absl::StatusOr<FlightData> PipelineProcessor::Process(const SiteSnapshot& site,
   std::vector<const Layer*> previous_ptrs;
   for (auto it = previous.rbegin(); it != previous.rend(); ++it) previous_ptrs.push_back(&*it);
 
+  const auto t1 = std::chrono::steady_clock::now();
   progress(v1::STAGE_GROUND, 0.1, "ground and objects");
   DIGMAP_ASSIGN_OR_RETURN(auto model, models_.Get(site.site.id));
   DIGMAP_ASSIGN_OR_RETURN(auto perception,
                           pipeline::PerceiveFlight(*dem, previous_ptrs, *model.model,
                                                    options_.perception, cancel));
   progress(v1::STAGE_CLASSIFYING, 0.9, "classified");
+  const auto t2 = std::chrono::steady_clock::now();
+  auto secs = [](auto a, auto b) { return std::chrono::duration<double>(b - a).count(); };
+  spdlog::info("flight of site {}: decode + previous grounds {:.2f} s, perception {:.2f} s "
+               "(segment {:.2f} s, classify {:.2f} s)",
+               site.site.id, secs(t0, t1), secs(t1, t2), perception.seconds_segment,
+               perception.seconds_classify);
 
   FlightData data;
   data.record.site_id = site.site.id;

@@ -105,6 +105,19 @@ WorldPoint SnapToFree(const plan::Costmap& costmap, WorldPoint p, double radius_
   return out;
 }
 
+// The request's start, or the free cell nearest the site entrance.
+absl::StatusOr<WorldPoint> StartOf(const SiteSnapshot& snap, const plan::Costmap& costmap,
+                                   const v1::Pose2D* start) {
+  if (start) return PointIn(snap, *start, "start");
+  return SnapToFree(costmap, snap.site.entrance, 15.0);
+}
+
+// The request's vehicle profile (by name, or the explicit one).
+template <typename Request>
+absl::StatusOr<VehicleProfile> VehicleOf(const SiteSnapshot& snap, const Request& request) {
+  return ResolveVehicle(snap, request.vehicle(), request.has_profile() ? &request.profile() : nullptr);
+}
+
 void FillPath(const plan::PlannedPath& p, v1::PathResult* out) {
   for (const auto& w : p.waypoints) *out->add_points() = ToProto(w);
   out->set_length_m(p.smoothed_length_m);
@@ -135,17 +148,13 @@ grpc::Status QueryService::SuggestParking(grpc::ServerContext* context,
   auto run = [&]() -> absl::Status {
     const CancelToken cancel = TokenFor(context);
     DIGMAP_ASSIGN_OR_RETURN(auto snap, ReadySite(registry_, request->site_id()));
-    DIGMAP_ASSIGN_OR_RETURN(
-        const VehicleProfile vehicle,
-        ResolveVehicle(*snap, request->vehicle(), request->has_profile() ? &request->profile() : nullptr));
+    DIGMAP_ASSIGN_OR_RETURN(const VehicleProfile vehicle, VehicleOf(*snap, *request));
     if (request->k() < 0 || request->k() > 50) {
       return absl::InvalidArgumentError("k must be in [0, 50] (0 = 3)");
     }
     DIGMAP_ASSIGN_OR_RETURN(auto costmap, CostmapFor(*snap, vehicle, 0.0, cancel));
-    WorldPoint start = SnapToFree(*costmap, snap->site.entrance, 15.0);
-    if (request->has_start()) {
-      DIGMAP_ASSIGN_OR_RETURN(start, PointIn(*snap, request->start(), "start"));
-    }
+    DIGMAP_ASSIGN_OR_RETURN(const WorldPoint start,
+                            StartOf(*snap, *costmap, request->has_start() ? &request->start() : nullptr));
     plan::ParkingRequest req;
     req.vehicle = {vehicle.object_class, vehicle.length_m, vehicle.width_m, vehicle.margin_m};
     req.start = start;
@@ -193,17 +202,13 @@ grpc::Status QueryService::PlanPath(grpc::ServerContext* context,
   auto run = [&]() -> absl::Status {
     const CancelToken cancel = TokenFor(context);
     DIGMAP_ASSIGN_OR_RETURN(auto snap, ReadySite(registry_, request->site_id()));
-    DIGMAP_ASSIGN_OR_RETURN(
-        const VehicleProfile vehicle,
-        ResolveVehicle(*snap, request->vehicle(), request->has_profile() ? &request->profile() : nullptr));
+    DIGMAP_ASSIGN_OR_RETURN(const VehicleProfile vehicle, VehicleOf(*snap, *request));
     if (!request->has_goal()) return absl::InvalidArgumentError("goal is required");
     DIGMAP_ASSIGN_OR_RETURN(const WorldPoint goal, PointIn(*snap, request->goal(), "goal"));
     DIGMAP_ASSIGN_OR_RETURN(auto costmap,
                             CostmapFor(*snap, vehicle, request->semantic_weight(), cancel));
-    WorldPoint start = SnapToFree(*costmap, snap->site.entrance, 15.0);
-    if (request->has_start()) {
-      DIGMAP_ASSIGN_OR_RETURN(start, PointIn(*snap, request->start(), "start"));
-    }
+    DIGMAP_ASSIGN_OR_RETURN(const WorldPoint start,
+                            StartOf(*snap, *costmap, request->has_start() ? &request->start() : nullptr));
     plan::PathRequest req;
     req.start = start;
     req.goal = goal;

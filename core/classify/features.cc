@@ -1,6 +1,8 @@
 // The 80-value object feature vector: point collection, alignment, normals and statistics.
 #include "core/classify/features.h"
 
+#include "core/grid/plane_fit.h"
+
 #include <algorithm>
 #include <cmath>
 #include <numbers>
@@ -16,7 +18,7 @@ constexpr double kRadToDeg = 180.0 / std::numbers::pi;
 // Unit normal (world frame, nz >= 0) of the least-squares plane through the surface values
 // around `c`; vertical when the fit is degenerate.
 Eigen::Vector3d SurfaceNormal(const Layer& surface, CellIndex c, int radius, double cs) {
-  double n = 0, sx = 0, sy = 0, sz = 0, sxx = 0, sxy = 0, syy = 0, sxz = 0, syz = 0;
+  PlaneFitSums sums;
   for (int dr = -radius; dr <= radius; ++dr) {
     const int r = c.row + dr;
     if (r < 0 || r >= surface.rows()) continue;
@@ -24,28 +26,11 @@ Eigen::Vector3d SurfaceNormal(const Layer& surface, CellIndex c, int radius, dou
       const int col = c.col + dc;
       if (col < 0 || col >= surface.cols()) continue;
       const float z = surface.at(r, col);
-      if (IsMissing(z)) continue;
-      const double x = dc * cs;
-      const double y = -dr * cs;  // row 0 is north
-      n += 1;
-      sx += x;
-      sy += y;
-      sz += z;
-      sxx += x * x;
-      sxy += x * y;
-      syy += y * y;
-      sxz += x * z;
-      syz += y * z;
+      if (!IsMissing(z)) sums.Add(dc * cs, -dr * cs, z);  // row 0 is north
     }
   }
-  if (n < 3) return {0, 0, 1};
-  const double mx = sx / n, my = sy / n, mz = sz / n;
-  const double cxx = sxx - n * mx * mx, cxy = sxy - n * mx * my, cyy = syy - n * my * my;
-  const double cxz = sxz - n * mx * mz, cyz = syz - n * my * mz;
-  const double det = cxx * cyy - cxy * cxy;
-  if (std::abs(det) < 1e-12 * std::max(1.0, cxx * cyy)) return {0, 0, 1};
-  const double a = (cxz * cyy - cyz * cxy) / det;
-  const double b = (cyz * cxx - cxz * cxy) / det;
+  double a = 0, b = 0;
+  if (!sums.Solve(&a, &b)) return {0, 0, 1};
   return Eigen::Vector3d(-a, -b, 1.0).normalized();
 }
 

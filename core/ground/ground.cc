@@ -1,6 +1,8 @@
 // Day ground by inclination + region growing, height above ground, the whole ground chain.
 #include "core/ground/ground.h"
 
+#include "core/grid/plane_fit.h"
+
 #include <algorithm>
 #include <cmath>
 #include <limits>
@@ -22,7 +24,7 @@ constexpr int kCancelRowStride = 64;
 bool FitSlopeGeneral(const Layer& s, int r, int c, int min_cells, double* gx, double* gy) {
   if (std::isnan(s.at(r, c))) return false;
   const double z0 = s.at(r, c);
-  double n = 0, sx = 0, sy = 0, sz = 0, sxx = 0, syy = 0, sxy = 0, sxz = 0, syz = 0;
+  PlaneFitSums sums;
   for (int dr = -1; dr <= 1; ++dr) {
     const int rr = r + dr;
     if (rr < 0 || rr >= s.rows()) continue;
@@ -30,27 +32,11 @@ bool FitSlopeGeneral(const Layer& s, int r, int c, int min_cells, double* gx, do
       const int cc = c + dc;
       if (cc < 0 || cc >= s.cols()) continue;
       const float v = s.at(rr, cc);
-      if (std::isnan(v)) continue;
-      const double x = dc, y = -dr, z = v - z0;
-      n += 1;
-      sx += x;
-      sy += y;
-      sz += z;
-      sxx += x * x;
-      syy += y * y;
-      sxy += x * y;
-      sxz += x * z;
-      syz += y * z;
+      if (!std::isnan(v)) sums.Add(dc, -dr, v - z0);
     }
   }
-  if (n < min_cells) return false;
-  const double cxx = sxx - sx * sx / n, cyy = syy - sy * sy / n, cxy = sxy - sx * sy / n;
-  const double cxz = sxz - sx * sz / n, cyz = syz - sy * sz / n;
-  const double det = cxx * cyy - cxy * cxy;
-  if (!(det > 1e-9)) return false;
-  *gx = (cxz * cyy - cyz * cxy) / det;
-  *gy = (cyz * cxx - cxz * cxy) / det;
-  return true;
+  if (sums.n < min_cells) return false;
+  return sums.Solve(gx, gy);
 }
 
 // Writes flat[i] = 1 where the local plane's slope is below the threshold. Interior cells

@@ -5,6 +5,7 @@
 
 #include "absl/strings/str_cat.h"
 #include "core/common/status_macros.h"
+#include "core/grid/plane_fit.h"
 #include "core/ground/ground.h"
 #include "core/ground/union_find.h"
 
@@ -36,37 +37,6 @@ bool SameSize(const Layer& a, const Layer& b) {
   return a.rows() == b.rows() && a.cols() == b.cols();
 }
 
-// Least-squares plane z = a x + b y + c over (x, y, z) sums (x, y in cells relative to a
-// reference cell). Falls back to the mean when the points are collinear or fewer than 3.
-struct PlaneSums {
-  double n = 0, sx = 0, sy = 0, sz = 0, sxx = 0, syy = 0, sxy = 0, sxz = 0, syz = 0;
-  void Add(double x, double y, double z) {
-    n += 1;
-    sx += x;
-    sy += y;
-    sz += z;
-    sxx += x * x;
-    syy += y * y;
-    sxy += x * y;
-    sxz += x * z;
-    syz += y * z;
-  }
-  // Sets (a, b, c) with z = a x + b y + c.
-  void Solve(double* a, double* b, double* c) const {
-    *a = 0;
-    *b = 0;
-    *c = n > 0 ? sz / n : 0.0;
-    if (n < 3) return;
-    const double mx = sx / n, my = sy / n, mz = sz / n;
-    const double cxx = sxx - sx * mx, cyy = syy - sy * my, cxy = sxy - sx * my;
-    const double cxz = sxz - sx * mz, cyz = syz - sy * mz;
-    const double det = cxx * cyy - cxy * cxy;
-    if (!(det > 1e-9 * std::max(1.0, cxx * cyy))) return;
-    *a = (cxz * cyy - cyz * cxy) / det;
-    *b = (cyz * cxx - cxz * cxy) / det;
-    *c = mz - *a * mx - *b * my;
-  }
-};
 
 }  // namespace
 
@@ -263,7 +233,7 @@ absl::StatusOr<HoleFillStats> FillGroundHoles(Layer& ground, double cell_size,
     const std::int32_t* cells = ws.list.data() + ws.offsets[h];
     const std::int32_t count = hole_size[h];
     const int r0 = cells[0] / cols, c0 = cells[0] % cols;
-    PlaneSums sums;
+    PlaneFitSums sums;
     ring.clear();
     for (std::int32_t k = 0; k < count; ++k) {
       const int r = cells[k] / cols, c = cells[k] % cols;
@@ -282,8 +252,9 @@ absl::StatusOr<HoleFillStats> FillGroundHoles(Layer& ground, double cell_size,
       }
     }
     for (std::int32_t j : ring) mask[j] &= static_cast<std::uint8_t>(~kRing);
-    double a, b, c;
-    sums.Solve(&a, &b, &c);
+    // Collinear or too few ring cells: the ring's mean height (a flat plane).
+    double a = 0, b = 0, c = sums.n > 0 ? sums.sz / sums.n : 0.0;
+    (void)sums.Solve(&a, &b, &c);
     for (std::int32_t k = 0; k < count; ++k) {
       const int r = cells[k] / cols, cc = cells[k] % cols;
       g[cells[k]] = static_cast<float>(a * (cc - c0) + b * (r0 - r) + c);

@@ -8,6 +8,7 @@
 #include <chrono>
 #include <cstring>
 #include <mutex>
+#include <thread>
 
 #include "absl/base/thread_annotations.h"
 #include "absl/strings/str_cat.h"
@@ -367,10 +368,21 @@ class SqliteStore final : public Store {
     std::vector<EncodedTile> tiles;
     const SiteGrid& g = flight.layers.grid();
     for (const auto& name : flight.layers.LayerNames()) {
-      const Layer& l = flight.layers.at(name);
       for (int tr = 0; tr * kTileSize < g.rows; ++tr)
-        for (int tc = 0; tc * kTileSize < g.cols; ++tc) tiles.push_back({name, tr, tc, EncodeTile(l, tr, tc)});
+        for (int tc = 0; tc * kTileSize < g.cols; ++tc) tiles.push_back({name, tr, tc, {}});
     }
+    // Compression dominates a commit: spread it over the cores.
+    const unsigned workers = std::max(1u, std::min(8u, std::thread::hardware_concurrency()));
+    std::atomic<std::size_t> next{0};
+    auto encode = [&] {
+      for (std::size_t i = next++; i < tiles.size(); i = next++) {
+        tiles[i].data = EncodeTile(flight.layers.at(tiles[i].layer), tiles[i].row, tiles[i].col);
+      }
+    };
+    std::vector<std::thread> pool;
+    for (unsigned w = 1; w < workers; ++w) pool.emplace_back(encode);
+    encode();
+    for (auto& t : pool) t.join();
     std::lock_guard lock(write_mu_);
     Transaction tx(writer_.get());
     DIGMAP_RETURN_IF_ERROR(tx.begin_status());

@@ -39,7 +39,8 @@ std::vector<std::uint8_t> EncodeTile(const Layer& layer, int tile_row, int tile_
   std::vector<std::uint8_t> out(out_len + 4);
   const std::uint32_t raw = static_cast<std::uint32_t>(shuffled.size());
   std::memcpy(out.data(), &raw, 4);
-  compress2(out.data() + 4, &out_len, shuffled.data(), static_cast<uLong>(shuffled.size()), 3);
+  // Level 1: about twice as fast as 3 on shuffled heights for ~5% more bytes.
+  compress2(out.data() + 4, &out_len, shuffled.data(), static_cast<uLong>(shuffled.size()), 1);
   out.resize(out_len + 4);
   return out;
 }

@@ -1,0 +1,302 @@
+// digmap-bench-server: starts the real digmapd on loopback, uploads simulated days and
+// measures upload-to-fused-map latency, then query latency and throughput (SuggestParking,
+// PlanPath, Observe) with concurrent clients, idle and while an upload runs, next to a raw
+// loopback TCP round trip as the floor. Prints a table.
+//
+//   digmap-bench-server [--size-m 500] [--days 3] [--clients 4] [--seconds 5]
+#include <arpa/inet.h>
+#include <netinet/in.h>
+#include <netinet/tcp.h>
+#include <sys/socket.h>
+
+#include <algorithm>
+#include <atomic>
+#include <chrono>
+#include <cstdio>
+#include <cstring>
+#include <filesystem>
+#include <fstream>
+#include <sstream>
+#include <thread>
+#include <vector>
+
+#include <grpcpp/grpcpp.h>
+
+#include "core/export/geotiff_writer.h"
+#include "core/reloc/map_file.h"
+#include "core/reloc/semantic_map.h"
+#include "core/sim/site_simulator.h"
+#include "digmap/v1/flight.grpc.pb.h"
+#include "digmap/v1/query.grpc.pb.h"
+#include "digmap/v1/reloc.grpc.pb.h"
+#include "digmap/v1/site.grpc.pb.h"
+#include "tests/server/daemon_process.h"
+
+namespace {
+
+using Clock = std::chrono::steady_clock;
+namespace v1 = digmap::v1;
+
+double Ms(Clock::duration d) { return std::chrono::duration<double, std::milli>(d).count(); }
+
+struct Latencies {
+  std::vector<double> ms;
+  double seconds = 0;
+  [[nodiscard]] double Pct(double p) const {
+    if (ms.empty()) return 0;
+    std::vector<double> s = ms;
+    std::sort(s.begin(), s.end());
+    return s[std::min(s.size() - 1, static_cast<std::size_t>(p * s.size()))];
+  }
+};
+
+// Raw TCP echo round trip of 64 bytes on loopback: the floor for any RPC.
+Latencies TcpFloor(int rounds) {
+  const int srv = socket(AF_INET, SOCK_STREAM, 0);
+  sockaddr_in addr{};
+  addr.sin_family = AF_INET;
+  addr.sin_addr.s_addr = htonl(INADDR_LOOPBACK);
+  bind(srv, reinterpret_cast<sockaddr*>(&addr), sizeof(addr));
+  socklen_t len = sizeof(addr);
+  getsockname(srv, reinterpret_cast<sockaddr*>(&addr), &len);
+  listen(srv, 1);
+  std::thread echo([&] {
+    const int c = accept(srv, nullptr, nullptr);
+    int one = 1;
+    setsockopt(c, IPPROTO_TCP, TCP_NODELAY, &one, sizeof(one));
+    char buf[64];
+    for (int i = 0; i < rounds; ++i) {
+      if (recv(c, buf, sizeof(buf), MSG_WAITALL) != 64) break;
+      send(c, buf, 64, 0);
+    }
+    close(c);
+  });
+  const int cl = socket(AF_INET, SOCK_STREAM, 0);
+  connect(cl, reinterpret_cast<sockaddr*>(&addr), sizeof(addr));
+  int one = 1;
+  setsockopt(cl, IPPROTO_TCP, TCP_NODELAY, &one, sizeof(one));
+  Latencies lat;
+  char buf[64] = {};
+  const auto t0 = Clock::now();
+  for (int i = 0; i < rounds; ++i) {
+    const auto a = Clock::now();
+    send(cl, buf, 64, 0);
+    recv(cl, buf, 64, MSG_WAITALL);
+    lat.ms.push_back(Ms(Clock::now() - a));
+  }
+  lat.seconds = std::chrono::duration<double>(Clock::now() - t0).count();
+  close(cl);
+  echo.join();
+  close(srv);
+  return lat;
+}
+
+grpc::Status Upload(const std::shared_ptr<grpc::Channel>& ch, std::int64_t site,
+                    const std::string& bytes, const std::string& time) {
+  auto stub = v1::FlightService::NewStub(ch);
+  grpc::ClientContext ctx;
+  v1::UploadFlightResponse resp;
+  auto w = stub->UploadFlight(&ctx, &resp);
+  v1::UploadFlightRequest m;
+  m.mutable_header()->set_site_id(site);
+  m.mutable_header()->set_capture_time(time);
+  m.mutable_header()->set_format(v1::FLIGHT_FORMAT_GEOTIFF);
+  m.mutable_header()->set_total_bytes(static_cast<std::int64_t>(bytes.size()));
+  w->Write(m);
+  for (std::size_t off = 0; off < bytes.size(); off += 1 << 20) {
+    m.set_chunk(bytes.substr(off, 1 << 20));
+    w->Write(m);
+  }
+  w->WritesDone();
+  return w->Finish();
+}
+
+// Runs `call` from `clients` threads for `seconds`, each on its own channel.
+template <typename Call>
+Latencies Drive(const std::string& address, int clients, double seconds, Call call) {
+  std::vector<Latencies> per(clients);
+  std::vector<std::thread> threads;
+  const auto end = Clock::now() + std::chrono::duration<double>(seconds);
+  const auto t0 = Clock::now();
+  for (int c = 0; c < clients; ++c) {
+    threads.emplace_back([&, c] {
+      grpc::ChannelArguments args;
+      args.SetInt("grpc.channel_id", c);  // distinct channels (no subchannel sharing)
+      auto ch = grpc::CreateCustomChannel(address, grpc::InsecureChannelCredentials(), args);
+      int i = 0;
+      while (Clock::now() < end) {
+        const auto a = Clock::now();
+        if (!call(ch, c, i++)) break;
+        per[c].ms.push_back(Ms(Clock::now() - a));
+      }
+    });
+  }
+  for (auto& t : threads) t.join();
+  Latencies all;
+  for (auto& p : per) all.ms.insert(all.ms.end(), p.ms.begin(), p.ms.end());
+  all.seconds = std::chrono::duration<double>(Clock::now() - t0).count();
+  return all;
+}
+
+void Row(const char* name, const Latencies& l) {
+  std::printf("| %-40s | %8zu | %9.0f | %8.3f | %8.3f |\n", name, l.ms.size(),
+              l.ms.size() / std::max(l.seconds, 1e-9), l.Pct(0.5), l.Pct(0.99));
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  double size_m = 500, seconds = 5;
+  int days = 3, clients = 4;
+  for (int i = 1; i + 1 < argc; i += 2) {
+    const std::string k = argv[i];
+    if (k == "--size-m") size_m = std::stod(argv[i + 1]);
+    if (k == "--days") days = std::stoi(argv[i + 1]);
+    if (k == "--clients") clients = std::stoi(argv[i + 1]);
+    if (k == "--seconds") seconds = std::stod(argv[i + 1]);
+  }
+  auto cfg = digmap::sim::SimConfig::Default();
+  cfg.width_m = size_m;
+  cfg.height_m = size_m;
+  cfg.num_days = days + 1;  // one more for the upload under load
+  auto sim = digmap::sim::SiteSimulator::Create(cfg);
+  if (!sim.ok()) {
+    std::fprintf(stderr, "%s\n", sim.status().ToString().c_str());
+    return 1;
+  }
+  std::vector<std::string> tiffs;
+  const std::string tmp = std::filesystem::temp_directory_path() / "digmap_bench_day.tif";
+  for (int d = 0; d <= days; ++d) {
+    auto day = sim->Day(d);
+    if (!digmap::exporting::WriteDemGeoTiff(day->dem, tmp).ok()) return 1;
+    std::ifstream in(tmp, std::ios::binary);
+    std::stringstream ss;
+    ss << in.rdbuf();
+    tiffs.push_back(ss.str());
+  }
+  std::filesystem::remove(tmp);
+
+  digmap::server::DaemonProcess daemon(DIGMAPD_PATH, {"--log-level", "info", "--workers", "1"});
+  if (!daemon.Start()) {
+    std::fprintf(stderr, "digmapd did not start:\n%s\n", daemon.log().c_str());
+    return 1;
+  }
+  auto ch = grpc::CreateChannel(daemon.address(), grpc::InsecureChannelCredentials());
+  const auto& site = sim->site();
+  v1::CreateSiteRequest req;
+  req.set_name("bench");
+  auto* g = req.mutable_grid();
+  g->set_crs(site.grid.crs);
+  g->set_origin_x(site.grid.origin_x);
+  g->set_origin_y(site.grid.origin_y);
+  g->set_cell_size(site.grid.cell_size);
+  g->set_rows(site.grid.rows);
+  g->set_cols(site.grid.cols);
+  req.mutable_entrance()->set_x(site.entrance.position.x);
+  req.mutable_entrance()->set_y(site.entrance.position.y);
+  v1::Site created;
+  grpc::ClientContext cctx;
+  if (!v1::SiteService::NewStub(ch)->CreateSite(&cctx, req, &created).ok()) return 1;
+
+  std::printf("site %d x %d cells (%.1f M), %d days, %d clients, %.0f s per query row\n\n",
+              site.grid.rows, site.grid.cols, site.grid.num_cells() / 1e6, days, clients, seconds);
+  std::printf("| upload (GeoTIFF %.1f MB) -> durable + fused | seconds |\n|---|---|\n",
+              tiffs[0].size() / 1e6);
+  for (int d = 0; d < days; ++d) {
+    const auto a = Clock::now();
+    auto st = Upload(ch, created.id(), tiffs[d], site.dates[d]);
+    if (!st.ok()) {
+      std::fprintf(stderr, "upload failed: %s\n", st.error_message().c_str());
+      return 1;
+    }
+    std::printf("| day %d | %.2f |\n", d, Ms(Clock::now() - a) / 1000.0);
+  }
+
+  // Sparse map from the simulator's landmarks, for Observe.
+  std::vector<digmap::reloc::Landmark> lms;
+  for (const auto& l : site.landmarks) lms.push_back({l.category, l.position});
+  auto nodes = digmap::reloc::BuildNodeMap({}, lms);
+  {
+    v1::ImportSparseMapRequest imp;
+    imp.set_site_id(created.id());
+    imp.set_map_file(digmap::reloc::ExportMapText(nodes->map));
+    v1::SparseMap out;
+    grpc::ClientContext ctx;
+    if (!v1::RelocalizationService::NewStub(ch)->ImportSparseMap(&ctx, imp, &out).ok()) return 1;
+  }
+  const auto drive = sim->Drive();
+  auto parking = [&](const std::shared_ptr<grpc::Channel>& c, int, int) {
+    v1::SuggestParkingRequest r;
+    r.set_site_id(created.id());
+    r.set_vehicle("dump_truck");
+    v1::SuggestParkingResponse out;
+    grpc::ClientContext ctx;
+    return v1::QueryService::NewStub(c)->SuggestParking(&ctx, r, &out).ok();
+  };
+  auto path = [&](const std::shared_ptr<grpc::Channel>& c, int, int i) {
+    v1::PlanPathRequest r;
+    r.set_site_id(created.id());
+    const auto& p = drive[static_cast<std::size_t>(i * 7) % drive.size()].pose.position;
+    r.mutable_goal()->set_x(p.x);
+    r.mutable_goal()->set_y(p.y);
+    v1::PlanPathResponse out;
+    grpc::ClientContext ctx;
+    auto st = v1::QueryService::NewStub(c)->PlanPath(&ctx, r, &out);
+    return st.ok() || st.error_code() == grpc::StatusCode::FAILED_PRECONDITION;
+  };
+  std::vector<std::string> sessions(clients);
+  for (int c = 0; c < clients; ++c) {
+    v1::StartRelocalizationRequest r;
+    r.set_site_id(created.id());
+    v1::StartRelocalizationResponse out;
+    grpc::ClientContext ctx;
+    if (!v1::RelocalizationService::NewStub(ch)->StartRelocalization(&ctx, r, &out).ok()) return 1;
+    sessions[c] = out.session_id();
+  }
+  auto observe = [&](const std::shared_ptr<grpc::Channel>& c, int client, int i) {
+    const auto& step = drive[static_cast<std::size_t>(i) % drive.size()];
+    v1::ObserveRequest r;
+    r.set_session_id(sessions[client]);
+    if (step.left_landmark >= 0) {
+      r.mutable_left()->set_category(site.landmarks[step.left_landmark].category);
+      r.mutable_left()->set_distance_m(step.left_distance);
+    }
+    if (step.right_landmark >= 0) {
+      r.mutable_right()->set_category(site.landmarks[step.right_landmark].category);
+      r.mutable_right()->set_distance_m(step.right_distance);
+    }
+    r.set_odom_forward_m(step.odom_forward);
+    v1::ObserveResponse out;
+    grpc::ClientContext ctx;
+    return v1::RelocalizationService::NewStub(c)->Observe(&ctx, r, &out).ok();
+  };
+
+  std::printf("\n| query | calls | calls/s | p50 ms | p99 ms |\n|---|---|---|---|---|\n");
+  Row("raw loopback TCP round trip (floor)", TcpFloor(20000));
+  Row("Observe, 1 client, idle", Drive(daemon.address(), 1, seconds, observe));
+  Row("Observe, idle", Drive(daemon.address(), clients, seconds, observe));
+  Row("SuggestParking (cached costmap), idle", Drive(daemon.address(), clients, seconds, parking));
+  Row("PlanPath, idle", Drive(daemon.address(), clients, seconds, path));
+  // The same while an upload runs.
+  std::atomic<bool> uploading{true};
+  std::thread up([&] {
+    (void)Upload(ch, created.id(), tiffs[days], site.dates[days]);
+    uploading = false;
+  });
+  std::this_thread::sleep_for(std::chrono::milliseconds(200));
+  Row("Observe, during an upload", Drive(daemon.address(), clients, 1.0, observe));
+  Row("SuggestParking, during an upload", Drive(daemon.address(), clients, 1.0, parking));
+  up.join();
+  std::printf("\n(the upload under load %s before the rows ended)\n",
+              uploading ? "was still running" : "had finished");
+  // Where the upload time goes, from the daemon's log.
+  std::printf("\ndaemon stage timings:\n");
+  std::istringstream log(daemon.log());
+  for (std::string line; std::getline(log, line);) {
+    if (line.find(": process ") != std::string::npos ||
+        line.find("flight of site") != std::string::npos) {
+      std::printf("  %s\n", line.c_str() + std::min<std::size_t>(line.size(), 24));
+    }
+  }
+  return daemon.Stop(SIGTERM) == 0 ? 0 : 1;
+}
