@@ -1,6 +1,7 @@
 // GeoTIFF writing through GDAL's C++ API.
 #include "core/export/geotiff_writer.h"
 
+#include <atomic>
 #include <cmath>
 #include <limits>
 #include <memory>
@@ -10,6 +11,7 @@
 #include "cpl_conv.h"
 #include "cpl_error.h"
 #include "cpl_string.h"
+#include "cpl_vsi.h"
 #include "gdal_priv.h"
 #include "ogr_spatialref.h"
 
@@ -145,6 +147,22 @@ absl::Status WriteDemGeoTiff(const LayeredRaster& dem, const std::string& path,
       return WriteFloatGeoTiff(dem.grid(), {&dem.at(name)}, {"elevation"}, path, options);
   }
   return absl::InvalidArgumentError("DEM has neither max/min/mean nor an elevation layer");
+}
+
+absl::StatusOr<std::vector<std::uint8_t>> EncodeDemGeoTiff(const LayeredRaster& dem,
+                                                           const GeoTiffOptions& options) {
+  static std::atomic<std::uint64_t> counter{0};
+  const std::string name = absl::StrCat("/vsimem/digmap_encode_", counter.fetch_add(1), ".tif");
+  if (auto st = WriteDemGeoTiff(dem, name, options); !st.ok()) {
+    VSIUnlink(name.c_str());
+    return st;
+  }
+  vsi_l_offset len = 0;
+  GByte* buf = VSIGetMemFileBuffer(name.c_str(), &len, /*bUnlinkAndSeize=*/TRUE);
+  if (buf == nullptr) return absl::InternalError("GeoTIFF encoding lost its buffer");
+  std::vector<std::uint8_t> out(buf, buf + len);
+  VSIFree(buf);
+  return out;
 }
 
 absl::Status WriteLayerGeoTiff(const Layer& layer, const SiteGrid& grid, const std::string& path,

@@ -35,6 +35,10 @@ struct GeoTiffOptions {
 [[nodiscard]] absl::Status WriteDemGeoTiff(const LayeredRaster& dem, const std::string& path,
                                            const GeoTiffOptions& options = {});
 
+// WriteDemGeoTiff into memory (GDAL /vsimem/): the file's bytes, e.g. for an upload.
+[[nodiscard]] absl::StatusOr<std::vector<std::uint8_t>> EncodeDemGeoTiff(
+    const LayeredRaster& dem, const GeoTiffOptions& options = {});
+
 // One layer as a 1-band Float32 GeoTIFF (e.g. the per-cell label raster).
 [[nodiscard]] absl::Status WriteLayerGeoTiff(const Layer& layer, const SiteGrid& grid,
                                              const std::string& path,

@@ -277,21 +277,6 @@ absl::Status CheckRead(const SiteGrid& site, const DemReadOptions& options) {
   return absl::OkStatus();
 }
 
-// Picks the layers to write, in band order.
-absl::StatusOr<std::vector<std::pair<std::string, const Layer*>>> BandsToWrite(
-    const LayeredRaster& dem) {
-  std::vector<std::pair<std::string, const Layer*>> bands;
-  if (dem.Has(layers::kMax) && dem.Has(layers::kMin) && dem.Has(layers::kMean)) {
-    for (std::string_view n : {layers::kMax, layers::kMin, layers::kMean})
-      bands.emplace_back(std::string(n), &dem.at(n));
-  } else if (dem.Has(layers::kElevation)) {
-    bands.emplace_back(std::string(layers::kElevation), &dem.at(layers::kElevation));
-  } else {
-    return absl::InvalidArgumentError("DEM to write has neither max/min/mean nor elevation");
-  }
-  return bands;
-}
-
 }  // namespace
 
 absl::Status DemReadOptions::Validate() const {
@@ -358,51 +343,6 @@ absl::StatusOr<DemInfo> InspectDem(const std::string& path) {
     info.has_nodata = has != 0;
   }
   return info;
-}
-
-absl::Status WriteDemGeoTiff(const LayeredRaster& dem, const std::string& path) {
-  DIGMAP_ASSIGN_OR_RETURN(auto bands, BandsToWrite(dem));
-  const SiteGrid& grid = dem.grid();
-  DIGMAP_RETURN_IF_ERROR(grid.Validate());
-  EnsureGdalRegistered();
-  QuietGdalErrors quiet;
-  GDALDriverH gtiff = GDALGetDriverByName("GTiff");
-  if (gtiff == nullptr) return absl::InternalError("GDAL GTiff driver missing");
-  DatasetPtr ds(GDALCreate(gtiff, path.c_str(), grid.cols, grid.rows,
-                           static_cast<int>(bands.size()), GDT_Float32, nullptr));
-  if (ds == nullptr)
-    return absl::InternalError(absl::StrCat("cannot create ", path, ": ", LastGdalError()));
-  std::array<double, 6> gt = grid.GeoTransform();
-  GDALSetGeoTransform(ds.get(), gt.data());
-  SrsPtr srs(OSRNewSpatialReference(nullptr));
-  if (OSRSetFromUserInput(srs.get(), grid.crs.c_str()) == OGRERR_NONE) {
-    char* wkt = nullptr;
-    OSRExportToWkt(srs.get(), &wkt);
-    GDALSetProjection(ds.get(), wkt);
-    CPLFree(wkt);
-  }
-  for (std::size_t b = 0; b < bands.size(); ++b) {
-    GDALRasterBandH band = GDALGetRasterBand(ds.get(), static_cast<int>(b) + 1);
-    GDALSetDescription(band, bands[b].first.c_str());
-    GDALSetRasterNoDataValue(band, std::numeric_limits<double>::quiet_NaN());
-    if (GDALRasterIO(band, GF_Write, 0, 0, grid.cols, grid.rows,
-                     const_cast<float*>(bands[b].second->data()), grid.cols, grid.rows, GDT_Float32,
-                     0, 0) != CE_None) {
-      return absl::InternalError(absl::StrCat("writing ", path, ": ", LastGdalError()));
-    }
-  }
-  return absl::OkStatus();
-}
-
-absl::StatusOr<std::vector<std::uint8_t>> EncodeDemGeoTiff(const LayeredRaster& dem) {
-  const std::string name = VsimemName("encode");
-  DIGMAP_RETURN_IF_ERROR(WriteDemGeoTiff(dem, name));
-  vsi_l_offset len = 0;
-  GByte* buf = VSIGetMemFileBuffer(name.c_str(), &len, TRUE);
-  if (buf == nullptr) return absl::InternalError("GeoTIFF encoding lost its buffer");
-  std::vector<std::uint8_t> out(buf, buf + len);
-  VSIFree(buf);
-  return out;
 }
 
 }  // namespace digmap::io

@@ -1,4 +1,4 @@
-// GeoTIFF (any GDAL raster) DEM ingest onto the site grid, and GeoTIFF DEM writing.
+// GeoTIFF (any GDAL raster) DEM ingest onto the site grid (writing: core/export).
 #pragma once
 
 #include <array>
@@ -66,13 +66,5 @@ struct DemInfo {
 
 // Header information; same open errors as ReadDem.
 [[nodiscard]] absl::StatusOr<DemInfo> InspectDem(const std::string& path);
-
-// Writes `dem` as a float32 GeoTIFF with the grid's CRS and geotransform and NaN nodata:
-// layers max/min/mean as 3 bands (described "max", "min", "mean") when present, else layer
-// "elevation" as 1 band. INVALID_ARGUMENT when neither is there; INTERNAL on GDAL failure.
-[[nodiscard]] absl::Status WriteDemGeoTiff(const LayeredRaster& dem, const std::string& path);
-
-// Same, returning the file's bytes (for uploads and tests).
-[[nodiscard]] absl::StatusOr<std::vector<std::uint8_t>> EncodeDemGeoTiff(const LayeredRaster& dem);
 
 }  // namespace digmap::io

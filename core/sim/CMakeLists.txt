@@ -3,8 +3,3 @@ digmap_library(sim
   SOURCES site_simulator.cc shapes.cc outline.cc
   DEPS digmap::grid digmap::common digmap::objects absl::status absl::statusor
   PRIVATE_DEPS absl::strings absl::str_format absl::time Eigen3::Eigen)
-
-# core/CMakeLists.txt lists `export` (before sim); this guard only matters without it.
-if(NOT TARGET digmap_export AND EXISTS ${CMAKE_SOURCE_DIR}/core/export/CMakeLists.txt)
-  add_subdirectory(${CMAKE_SOURCE_DIR}/core/export ${CMAKE_BINARY_DIR}/core/export)
-endif()

@@ -39,17 +39,13 @@ const SimData& Data() {
     cfg.num_days = kDays;
     auto s = sim::SiteSimulator::Create(cfg);
     auto* d = new SimData{std::move(*s), {}, {}};
-    const std::string tmp = std::filesystem::temp_directory_path() / "digmap_e2e_day.tif";
     for (int k = 0; k < kDays; ++k) {
       auto day = d->sim.Day(k);
-      if (!exporting::WriteDemGeoTiff(day->dem, tmp).ok()) std::abort();
-      std::ifstream in(tmp, std::ios::binary);
-      std::stringstream ss;
-      ss << in.rdbuf();
-      d->tiffs.push_back(ss.str());
+      auto bytes = exporting::EncodeDemGeoTiff(day->dem);
+      if (!bytes.ok()) std::abort();
+      d->tiffs.emplace_back(bytes->begin(), bytes->end());
       d->days.push_back(std::move(*day));
     }
-    std::filesystem::remove(tmp);
     return d;
   }();
   return *data;

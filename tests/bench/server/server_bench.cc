@@ -165,16 +165,12 @@ int main(int argc, char** argv) {
     return 1;
   }
   std::vector<std::string> tiffs;
-  const std::string tmp = std::filesystem::temp_directory_path() / "digmap_bench_day.tif";
   for (int d = 0; d <= days; ++d) {
     auto day = sim->Day(d);
-    if (!digmap::exporting::WriteDemGeoTiff(day->dem, tmp).ok()) return 1;
-    std::ifstream in(tmp, std::ios::binary);
-    std::stringstream ss;
-    ss << in.rdbuf();
-    tiffs.push_back(ss.str());
+    auto bytes = digmap::exporting::EncodeDemGeoTiff(day->dem);
+    if (!bytes.ok()) return 1;
+    tiffs.emplace_back(bytes->begin(), bytes->end());
   }
-  std::filesystem::remove(tmp);
 
   digmap::server::DaemonProcess daemon(DIGMAPD_PATH, {"--log-level", "info", "--workers", "1"});
   if (!daemon.Start()) {

@@ -2,4 +2,4 @@
 find_package(GDAL CONFIG REQUIRED)
 digmap_test(io_test
   SOURCES dem_reader_test.cc point_cloud_test.cc
-  DEPS digmap::io GDAL::GDAL)
+  DEPS digmap::io digmap::export GDAL::GDAL)

@@ -1,6 +1,8 @@
 // DEM ingest: GeoTIFFs written here with GDAL, read back, warped, and rejected clearly.
 #include "core/io/dem_reader.h"
 
+#include "core/export/geotiff_writer.h"
+
 #include <cmath>
 #include <filesystem>
 #include <fstream>
@@ -260,7 +262,7 @@ TEST_F(DemReaderTest, ReadsFromMemoryBuffer) {
   dem.Add(layers::kMin, 1.0f);
   dem.Add(layers::kMean, 2.0f);
   mx.at(4, 4) = kMissing;
-  auto bytes = EncodeDemGeoTiff(dem);
+  auto bytes = exporting::EncodeDemGeoTiff(dem);
   ASSERT_TRUE(bytes.ok()) << bytes.status();
   ASSERT_GT(bytes->size(), 100u);
   auto back = ReadDemFromBuffer(*bytes, site);
@@ -272,7 +274,7 @@ TEST_F(DemReaderTest, ReadsFromMemoryBuffer) {
   const std::vector<std::uint8_t> junk = {1, 2, 3, 4, 5};
   EXPECT_EQ(ReadDemFromBuffer(junk, site).status().code(), absl::StatusCode::kInvalidArgument);
   // Written file round trip and header inspection.
-  ASSERT_TRUE(WriteDemGeoTiff(dem, Path("w.tif")).ok());
+  ASSERT_TRUE(exporting::WriteDemGeoTiff(dem, Path("w.tif")).ok());
   auto info = InspectDem(Path("w.tif"));
   ASSERT_TRUE(info.ok());
   EXPECT_EQ(info->bands, 3);
