@@ -102,8 +102,7 @@ grpc::Status DetectionService::TrainClassifier(grpc::ServerContext* context,
         truth.objects.push_back({it == label_of.end() ? d.object_class : it->second, d.footprint.cells});
       }
       DIGMAP_ASSIGN_OR_RETURN(auto layers, store_.LoadLayers(f.id));
-      for (const char* derived : {flight_layers::kDayGround, flight_layers::kGround,
-                                  flight_layers::kHeightAboveGround}) {
+      for (const char* derived : {flight_layers::kDayGround, flight_layers::kGround}) {
         layers.Remove(derived);
       }
       dems.push_back(std::move(layers));

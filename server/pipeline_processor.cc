@@ -41,6 +41,19 @@ absl::StatusOr<LayeredRaster> Decode(const UploadedFlight& flight, const SiteGri
 
 }  // namespace
 
+std::unique_ptr<pipeline::PerceptionWorkspace> PipelineProcessor::AcquireWorkspace() {
+  std::lock_guard lock(workspaces_mu_);
+  if (workspaces_.empty()) return std::make_unique<pipeline::PerceptionWorkspace>();
+  auto ws = std::move(workspaces_.back());
+  workspaces_.pop_back();
+  return ws;
+}
+
+void PipelineProcessor::ReleaseWorkspace(std::unique_ptr<pipeline::PerceptionWorkspace> ws) {
+  std::lock_guard lock(workspaces_mu_);
+  workspaces_.push_back(std::move(ws));
+}
+
 absl::StatusOr<FlightData> PipelineProcessor::Process(const SiteSnapshot& site,
                                                       const UploadedFlight& flight,
                                                       const CancelToken& cancel,
@@ -72,9 +85,12 @@ absl::StatusOr<FlightData> PipelineProcessor::Process(const SiteSnapshot& site,
   const auto t1 = std::chrono::steady_clock::now();
   progress(v1::STAGE_GROUND, 0.1, "ground and objects");
   DIGMAP_ASSIGN_OR_RETURN(auto model, models_.Get(site.site.id));
-  DIGMAP_ASSIGN_OR_RETURN(auto perception,
-                          pipeline::PerceiveFlight(*dem, previous_ptrs, *model.model,
-                                                   options_.perception, cancel));
+  pipeline::FlightPerception perception;
+  auto workspace = AcquireWorkspace();
+  const absl::Status perceived = pipeline::PerceiveFlight(
+      *dem, previous_ptrs, *model.model, options_.perception, *workspace, perception, cancel);
+  ReleaseWorkspace(std::move(workspace));
+  DIGMAP_RETURN_IF_ERROR(perceived);
   progress(v1::STAGE_CLASSIFYING, 0.9, "classified");
   const auto t2 = std::chrono::steady_clock::now();
   auto secs = [](auto a, auto b) { return std::chrono::duration<double>(b - a).count(); };
@@ -93,8 +109,6 @@ absl::StatusOr<FlightData> PipelineProcessor::Process(const SiteSnapshot& site,
   DIGMAP_RETURN_IF_ERROR(
       data.layers.Add(flight_layers::kDayGround, std::move(perception.segmented.day_ground)));
   DIGMAP_RETURN_IF_ERROR(data.layers.Add(flight_layers::kGround, std::move(perception.segmented.ground)));
-  DIGMAP_RETURN_IF_ERROR(data.layers.Add(flight_layers::kHeightAboveGround,
-                                         std::move(perception.segmented.height_above_ground)));
   data.detections = std::move(perception.detections);
   return data;
 }

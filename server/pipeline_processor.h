@@ -3,6 +3,9 @@
 #pragma once
 
 #include <cstdint>
+#include <memory>
+#include <mutex>
+#include <vector>
 
 #include "core/pipeline/perception.h"
 #include "server/flight_processor.h"
@@ -26,9 +29,16 @@ class PipelineProcessor final : public FlightProcessor {
                                      const CancelToken& cancel, const ProgressFn& progress) override;
 
  private:
+  // Perception buffers are reused across flights: fresh per-cell buffers cost a page fault
+  // per 4 KiB on first touch, which is as much as the algorithms on large DEMs.
+  std::unique_ptr<pipeline::PerceptionWorkspace> AcquireWorkspace();
+  void ReleaseWorkspace(std::unique_ptr<pipeline::PerceptionWorkspace> ws);
+
   Store& store_;
   ModelProvider& models_;
   PipelineOptions options_;
+  std::mutex workspaces_mu_;
+  std::vector<std::unique_ptr<pipeline::PerceptionWorkspace>> workspaces_;
 };
 
 }  // namespace digmap::server

@@ -37,12 +37,17 @@ absl::StatusOr<std::shared_ptr<const LatestFlight>> MakeLatestFlight(
     std::int64_t flight_id, const LayeredRaster& layers, std::vector<Detection> detections) {
   auto latest = std::make_shared<LatestFlight>();
   latest->flight_id = flight_id;
-  DIGMAP_ASSIGN_OR_RETURN(const Layer* hag, layers.Get(flight_layers::kHeightAboveGround));
   DIGMAP_ASSIGN_OR_RETURN(const Layer* ground, layers.Get(flight_layers::kGround));
-  latest->height_above_ground = *hag;
-  latest->slope_deg = plan::SmoothedSlopeDegrees(*ground, layers.grid().cell_size);
   const char* top = layers.Has("max") ? "max" : "elevation";
-  if (layers.Has(top)) latest->elevation = layers.at(top);
+  DIGMAP_ASSIGN_OR_RETURN(const Layer* surface, layers.Get(top));
+  latest->elevation = *surface;
+  // Height above ground = top surface - ground (not stored: derivable, and a sixth of the
+  // bytes of a flight).
+  latest->height_above_ground.Reset(ground->rows(), ground->cols());
+  for (std::int64_t i = 0; i < ground->size(); ++i) {
+    latest->height_above_ground.data()[i] = surface->data()[i] - ground->data()[i];
+  }
+  latest->slope_deg = plan::SmoothedSlopeDegrees(*ground, layers.grid().cell_size);
   latest->detections = std::move(detections);
   return std::shared_ptr<const LatestFlight>(std::move(latest));
 }

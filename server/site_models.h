@@ -18,11 +18,11 @@
 
 namespace digmap::server {
 
-// Layer names the flight processor stores and the models read.
+// Layer names the flight processor stores besides the DEM's, and the models read (height
+// above ground is derived: top surface - ground).
 namespace flight_layers {
 inline constexpr char kDayGround[] = "day_ground";
 inline constexpr char kGround[] = "ground";
-inline constexpr char kHeightAboveGround[] = "height_above_ground";
 }  // namespace flight_layers
 
 // Days since 1970-01-01 of an ISO 8601 time ("2026-04-01", "2026-04-01T10:30:00Z").

@@ -2,7 +2,9 @@
 #include "core/fuse/semantic_regions.h"
 
 #include <algorithm>
+#include <atomic>
 #include <cmath>
+#include <thread>
 
 #include <opencv2/core.hpp>
 #include <opencv2/imgproc.hpp>
@@ -201,14 +203,29 @@ absl::StatusOr<SemanticMap> BuildSemanticMap(const FusedMap& map, const RegionPa
   out.grid = map.grid();
   out.region_params = params;
   out.num_days = static_cast<int>(map.active_days().size());
-  for (ObjectClass c : kAllObjectClasses) {
-    out.fields[ToIndex(c)] = map.Field(c);
-    DIGMAP_ASSIGN_OR_RETURN(std::vector<SemanticRegion> regs,
-                            ExtractRegions(map.grid(), out.fields[ToIndex(c)], c, params, cancel));
-    for (SemanticRegion& r : regs) {
-      r.days_observed = map.DaysObserved(c, r.cells);
-      out.regions.push_back(std::move(r));
+  // Classes are independent (FusedMap's const methods may run concurrently): extract them
+  // on up to hardware_concurrency threads, then append in class order (deterministic).
+  std::array<absl::StatusOr<std::vector<SemanticRegion>>, kNumObjectClasses> per_class;
+  std::atomic<int> next{0};
+  auto work = [&] {
+    for (int i = next++; i < kNumObjectClasses; i = next++) {
+      const ObjectClass c = kAllObjectClasses[i];
+      out.fields[i] = map.Field(c);
+      per_class[i] = ExtractRegions(map.grid(), out.fields[i], c, params, cancel);
+      if (per_class[i].ok()) {
+        for (SemanticRegion& r : *per_class[i]) r.days_observed = map.DaysObserved(c, r.cells);
+      }
     }
+  };
+  const int threads =
+      std::clamp(static_cast<int>(std::thread::hardware_concurrency()), 1, kNumObjectClasses);
+  std::vector<std::thread> pool;
+  for (int t = 1; t < threads; ++t) pool.emplace_back(work);
+  work();
+  for (auto& t : pool) t.join();
+  for (auto& regs : per_class) {
+    if (!regs.ok()) return regs.status();
+    for (SemanticRegion& r : *regs) out.regions.push_back(std::move(r));
   }
   return out;
 }

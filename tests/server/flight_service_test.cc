@@ -33,7 +33,6 @@ class BytesProcessor final : public FlightProcessor {
       e.data()[i] = flight.bytes[i % flight.bytes.size()];
     }
     d.layers.Add(flight_layers::kGround, 0.0f);
-    d.layers.Add(flight_layers::kHeightAboveGround, 0.0f);
     for (std::size_t i = 0; i < flight.bytes.size() / 1000; ++i) {
       Detection det;
       det.id = static_cast<std::int64_t>(i + 1);
