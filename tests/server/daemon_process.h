@@ -19,6 +19,7 @@
 #include <grpcpp/grpcpp.h>
 
 #include <grpcpp/health_check_service_interface.h>
+#include "digmap/v1/flight.grpc.pb.h"
 #include "grpc/health/v1/health.grpc.pb.h"
 
 extern char** environ;
@@ -140,6 +141,29 @@ inline std::string HealthCheck(const std::shared_ptr<grpc::Channel>& channel,
   auto st = stub->Check(&ctx, req, &resp);
   if (!st.ok()) return "error: " + st.error_message();
   return grpc::health::v1::HealthCheckResponse::ServingStatus_Name(resp.status());
+}
+
+// Streams `bytes` as a GeoTIFF flight upload in 1 MiB chunks (deadline 120 s).
+inline grpc::Status UploadGeoTiff(const std::shared_ptr<grpc::Channel>& channel,
+                                  std::int64_t site_id, const std::string& bytes,
+                                  const std::string& capture_time,
+                                  digmap::v1::UploadFlightResponse* response) {
+  auto stub = digmap::v1::FlightService::NewStub(channel);
+  grpc::ClientContext ctx;
+  ctx.set_deadline(std::chrono::system_clock::now() + std::chrono::seconds(120));
+  auto writer = stub->UploadFlight(&ctx, response);
+  digmap::v1::UploadFlightRequest msg;
+  msg.mutable_header()->set_site_id(site_id);
+  msg.mutable_header()->set_capture_time(capture_time);
+  msg.mutable_header()->set_format(digmap::v1::FLIGHT_FORMAT_GEOTIFF);
+  msg.mutable_header()->set_total_bytes(static_cast<std::int64_t>(bytes.size()));
+  writer->Write(msg);
+  for (std::size_t off = 0; off < bytes.size(); off += 1 << 20) {
+    msg.set_chunk(bytes.substr(off, 1 << 20));
+    if (!writer->Write(msg)) break;
+  }
+  writer->WritesDone();
+  return writer->Finish();
 }
 
 }  // namespace digmap::server

@@ -75,21 +75,7 @@ class E2eTest : public ::testing::Test {
 
   grpc::Status Upload(std::int64_t site_id, const std::string& bytes, const std::string& time,
                       v1::UploadFlightResponse* resp) {
-    auto stub = v1::FlightService::NewStub(channel_);
-    auto ctx = Ctx(120);
-    auto writer = stub->UploadFlight(ctx.get(), resp);
-    v1::UploadFlightRequest msg;
-    msg.mutable_header()->set_site_id(site_id);
-    msg.mutable_header()->set_capture_time(time);
-    msg.mutable_header()->set_format(v1::FLIGHT_FORMAT_GEOTIFF);
-    msg.mutable_header()->set_total_bytes(static_cast<std::int64_t>(bytes.size()));
-    writer->Write(msg);
-    for (std::size_t off = 0; off < bytes.size(); off += 1 << 20) {
-      msg.set_chunk(bytes.substr(off, 1 << 20));
-      writer->Write(msg);
-    }
-    writer->WritesDone();
-    return writer->Finish();
+    return UploadGeoTiff(channel_, site_id, bytes, time, resp);
   }
 
   static std::string data_dir_;

@@ -93,22 +93,8 @@ Latencies TcpFloor(int rounds) {
 
 grpc::Status Upload(const std::shared_ptr<grpc::Channel>& ch, std::int64_t site,
                     const std::string& bytes, const std::string& time) {
-  auto stub = v1::FlightService::NewStub(ch);
-  grpc::ClientContext ctx;
   v1::UploadFlightResponse resp;
-  auto w = stub->UploadFlight(&ctx, &resp);
-  v1::UploadFlightRequest m;
-  m.mutable_header()->set_site_id(site);
-  m.mutable_header()->set_capture_time(time);
-  m.mutable_header()->set_format(v1::FLIGHT_FORMAT_GEOTIFF);
-  m.mutable_header()->set_total_bytes(static_cast<std::int64_t>(bytes.size()));
-  w->Write(m);
-  for (std::size_t off = 0; off < bytes.size(); off += 1 << 20) {
-    m.set_chunk(bytes.substr(off, 1 << 20));
-    w->Write(m);
-  }
-  w->WritesDone();
-  return w->Finish();
+  return digmap::server::UploadGeoTiff(ch, site, bytes, time, &resp);
 }
 
 // Runs `call` from `clients` threads for `seconds`, each on its own channel.
