@@ -1,6 +1,10 @@
 // IngestQueue and ProgressHub.
 #include "server/ingest_queue.h"
 
+#include <sys/resource.h>
+#include <sys/syscall.h>
+#include <unistd.h>
+
 namespace digmap::server {
 
 void ProgressHub::Publish(ProgressEvent event) {
@@ -68,6 +72,9 @@ void IngestQueue::Stop() {
 }
 
 void IngestQueue::Run() {
+  // Ingest yields the CPU to the RPC threads: queries keep their latency during an upload.
+  // Threads the job starts (tile compression, region extraction) inherit the nice value.
+  (void)setpriority(PRIO_PROCESS, static_cast<id_t>(syscall(SYS_gettid)), 10);
   while (true) {
     Job job;
     {
