@@ -4,6 +4,9 @@
 // loopback TCP round trip as the floor. Prints a table.
 //
 //   digmap-bench-server [--size-m 500] [--days 3] [--clients 4] [--seconds 5]
+//                       [--digmapd PATH] [--data-dir DIR]
+// --digmapd runs another daemon binary (A/B against a saved baseline build); --data-dir
+// keeps the store after the run (default: a temporary dir, removed at exit).
 #include <arpa/inet.h>
 #include <netinet/in.h>
 #include <netinet/tcp.h>
@@ -124,6 +127,13 @@ Latencies Drive(const std::string& address, int clients, double seconds, Call ca
   return all;
 }
 
+std::string LoadAverage() {
+  std::ifstream in("/proc/loadavg");
+  std::string a, b, c;
+  in >> a >> b >> c;
+  return a + " " + b + " " + c;
+}
+
 void Row(const char* name, const Latencies& l) {
   std::printf("| %-40s | %8zu | %9.0f | %8.3f | %8.3f |\n", name, l.ms.size(),
               l.ms.size() / std::max(l.seconds, 1e-9), l.Pct(0.5), l.Pct(0.99));
@@ -134,12 +144,15 @@ void Row(const char* name, const Latencies& l) {
 int main(int argc, char** argv) {
   double size_m = 500, seconds = 5;
   int days = 3, clients = 4;
+  std::string digmapd = DIGMAPD_PATH, data_dir;
   for (int i = 1; i + 1 < argc; i += 2) {
     const std::string k = argv[i];
     if (k == "--size-m") size_m = std::stod(argv[i + 1]);
     if (k == "--days") days = std::stoi(argv[i + 1]);
     if (k == "--clients") clients = std::stoi(argv[i + 1]);
     if (k == "--seconds") seconds = std::stod(argv[i + 1]);
+    if (k == "--digmapd") digmapd = argv[i + 1];
+    if (k == "--data-dir") data_dir = argv[i + 1];
   }
   auto cfg = digmap::sim::SimConfig::Default();
   cfg.width_m = size_m;
@@ -158,7 +171,8 @@ int main(int argc, char** argv) {
     tiffs.emplace_back(bytes->begin(), bytes->end());
   }
 
-  digmap::server::DaemonProcess daemon(DIGMAPD_PATH, {"--log-level", "info", "--workers", "1"});
+  digmap::server::DaemonProcess daemon(digmapd, {"--log-level", "info", "--workers", "1"},
+                                       data_dir);
   if (!daemon.Start()) {
     std::fprintf(stderr, "digmapd did not start:\n%s\n", daemon.log().c_str());
     return 1;
@@ -180,8 +194,10 @@ int main(int argc, char** argv) {
   grpc::ClientContext cctx;
   if (!v1::SiteService::NewStub(ch)->CreateSite(&cctx, req, &created).ok()) return 1;
 
-  std::printf("site %d x %d cells (%.1f M), %d days, %d clients, %.0f s per query row\n\n",
+  std::printf("site %d x %d cells (%.1f M), %d days, %d clients, %.0f s per query row\n",
               site.grid.rows, site.grid.cols, site.grid.num_cells() / 1e6, days, clients, seconds);
+  // The machine's load: other processes share the cores and move every number here.
+  std::printf("daemon %s, load average at start: %s\n", digmapd.c_str(), LoadAverage().c_str());
   std::printf("| upload (GeoTIFF %.1f MB) -> durable + fused | seconds |\n|---|---|\n",
               tiffs[0].size() / 1e6);
   for (int d = 0; d < days; ++d) {
@@ -269,8 +285,8 @@ int main(int argc, char** argv) {
   Row("Observe, during an upload", Drive(daemon.address(), clients, 1.0, observe));
   Row("SuggestParking, during an upload", Drive(daemon.address(), clients, 1.0, parking));
   up.join();
-  std::printf("\n(the upload under load %s before the rows ended)\n",
-              uploading ? "was still running" : "had finished");
+  std::printf("\n(the upload under load %s before the rows ended; load average now %s)\n",
+              uploading ? "was still running" : "had finished", LoadAverage().c_str());
   // Where the upload time goes, from the daemon's log.
   std::printf("\ndaemon stage timings:\n");
   std::istringstream log(daemon.log());
