@@ -1,12 +1,20 @@
 # server/: adapts protobuf <-> core, owns the store, runs digmapd.
 find_package(SQLite3 REQUIRED)
 find_package(ZLIB REQUIRED)
+# libdeflate (Debian: libdeflate-dev, pulled in by libgdal-dev / libtiff-dev; runtime
+# libdeflate0 by libtiff6): zlib-format tiles at several times zlib's speed. No CMake
+# config ships with it.
+find_path(LIBDEFLATE_INCLUDE_DIR libdeflate.h REQUIRED)
+find_library(LIBDEFLATE_LIBRARY deflate REQUIRED)
+add_library(digmap_libdeflate INTERFACE)
+target_include_directories(digmap_libdeflate SYSTEM INTERFACE ${LIBDEFLATE_INCLUDE_DIR})
+target_link_libraries(digmap_libdeflate INTERFACE ${LIBDEFLATE_LIBRARY})
 find_package(OpenSSL REQUIRED)
 
 digmap_library(store
   SOURCES store/sqlite_store.cc store/tile_codec.cc
   DEPS digmap::grid digmap::objects digmap::common absl::status absl::statusor
-  PRIVATE_DEPS SQLite::SQLite3 ZLIB::ZLIB absl::strings)
+  PRIVATE_DEPS SQLite::SQLite3 digmap_libdeflate absl::strings)
 
 digmap_library(server
   SOURCES config.cc convert.cc daemon.cc detection_service.cc flight_service.cc

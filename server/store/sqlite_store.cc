@@ -3,9 +3,14 @@
 
 #include <sqlite3.h>
 
+#include <sys/resource.h>
+#include <sys/syscall.h>
+#include <unistd.h>
+
 #include <algorithm>
 #include <atomic>
 #include <chrono>
+#include <condition_variable>
 #include <cstring>
 #include <mutex>
 #include <thread>
@@ -255,7 +260,26 @@ class SqliteStore final : public Store {
   SqliteStore(std::string path, DbPtr writer, std::vector<DbPtr> readers)
       : path_(std::move(path)), writer_(std::move(writer)), readers_(std::move(readers)) {
     reader_mus_ = std::make_unique<std::mutex[]>(readers_.size());
+    if (!readers_.empty()) {
+      // WAL checkpoints run on a background thread instead of inside the commit that
+      // crosses the threshold: a flight's commit would otherwise copy its ~40 MB from the
+      // WAL into the database file and fsync it before returning. Durability does not
+      // depend on it (synchronous=FULL syncs the WAL at each commit). The checkpoint still
+      // runs on the writer connection, under the write lock.
+      sqlite3_wal_hook(writer_.get(), &SqliteStore::WalHook, this);
+      checkpointer_ = std::thread([this] { CheckpointLoop(); });
+    }
   }
+  ~SqliteStore() override {
+    {
+      std::lock_guard lock(checkpoint_mu_);
+      stopping_ = true;
+    }
+    checkpoint_cv_.notify_all();
+    if (checkpointer_.joinable()) checkpointer_.join();
+  }
+  SqliteStore(const SqliteStore&) = delete;
+  SqliteStore& operator=(const SqliteStore&) = delete;
 
   absl::StatusOr<SiteRecord> CreateSite(SiteRecord site) override {
     DIGMAP_RETURN_IF_ERROR(site.grid.Validate());
@@ -366,21 +390,35 @@ class SqliteStore final : public Store {
       std::vector<std::uint8_t> data;
     };
     std::vector<EncodedTile> tiles;
+    std::vector<std::size_t> to_encode;  // indices into `tiles`
     const SiteGrid& g = flight.layers.grid();
     for (const auto& name : flight.layers.LayerNames()) {
-      for (int tr = 0; tr * kTileSize < g.rows; ++tr)
-        for (int tc = 0; tc * kTileSize < g.cols; ++tc) tiles.push_back({name, tr, tc, {}});
+      const Layer& layer = flight.layers.at(name);
+      const auto pre = flight.encoded_tiles.find(name);
+      const bool have = pre != flight.encoded_tiles.end() &&
+                        pre->second.size() ==
+                            static_cast<std::size_t>(TileRows(layer)) * TileCols(layer);
+      std::size_t k = 0;
+      for (int tr = 0; tr * kTileSize < g.rows; ++tr) {
+        for (int tc = 0; tc * kTileSize < g.cols; ++tc, ++k) {
+          tiles.push_back({name, tr, tc, have ? pre->second[k] : std::vector<std::uint8_t>{}});
+          if (!have) to_encode.push_back(tiles.size() - 1);
+        }
+      }
     }
     // Compression dominates a commit: spread it over the cores.
     const unsigned workers = std::max(1u, std::min(8u, std::thread::hardware_concurrency()));
     std::atomic<std::size_t> next{0};
     auto encode = [&] {
-      for (std::size_t i = next++; i < tiles.size(); i = next++) {
-        tiles[i].data = EncodeTile(flight.layers.at(tiles[i].layer), tiles[i].row, tiles[i].col);
+      for (std::size_t j = next++; j < to_encode.size(); j = next++) {
+        EncodedTile& t = tiles[to_encode[j]];
+        t.data = EncodeTile(flight.layers.at(t.layer), t.row, t.col);
       }
     };
     std::vector<std::thread> pool;
-    for (unsigned w = 1; w < workers; ++w) pool.emplace_back(encode);
+    if (to_encode.size() > 1) {
+      for (unsigned w = 1; w < workers; ++w) pool.emplace_back(encode);
+    }
     encode();
     for (auto& t : pool) t.join();
     std::lock_guard lock(write_mu_);
@@ -470,17 +508,33 @@ class SqliteStore final : public Store {
     if (!site.ok()) return site.status();
     return WithReader([&](sqlite3* db) -> absl::StatusOr<LayeredRaster> {
       LayeredRaster out(site->grid);
-      Stmt s(db, "SELECT layer, tile_row, tile_col, data FROM tiles WHERE flight_id = ?");
-      s.Bind(1, flight_id);
-      absl::Status st;
-      while (s.Step(st)) {
-        const std::string layer = s.Text(0);
-        if (!names.empty() && std::find(names.begin(), names.end(), layer) == names.end()) continue;
-        if (!out.Has(layer)) out.Add(layer);
-        DIGMAP_RETURN_IF_ERROR(DecodeTile(s.Blob(3), static_cast<int>(s.Int(1)),
-                                              static_cast<int>(s.Int(2)), out.at(layer)));
+      // Named layers are read by key (the primary key starts with flight_id, layer): the
+      // other layers' tiles are never read from disk.
+      auto read = [&](Stmt& s) -> absl::Status {
+        absl::Status st;
+        while (s.Step(st)) {
+          const std::string layer = s.Text(0);
+          if (!out.Has(layer)) out.Add(layer);
+          DIGMAP_RETURN_IF_ERROR(DecodeTile(s.Blob(3), static_cast<int>(s.Int(1)),
+                                            static_cast<int>(s.Int(2)), out.at(layer)));
+        }
+        return st;
+      };
+      if (names.empty()) {
+        Stmt s(db, "SELECT layer, tile_row, tile_col, data FROM tiles WHERE flight_id = ?");
+        s.Bind(1, flight_id);
+        DIGMAP_RETURN_IF_ERROR(read(s));
+      } else {
+        Stmt s(db,
+               "SELECT layer, tile_row, tile_col, data FROM tiles WHERE flight_id = ? AND "
+               "layer = ?");
+        for (const auto& n : names) {
+          if (out.Has(n)) continue;
+          s.Reset();
+          s.Bind(1, flight_id).Bind(2, n);
+          DIGMAP_RETURN_IF_ERROR(read(s));
+        }
       }
-      DIGMAP_RETURN_IF_ERROR(st);
       for (const auto& n : names) {
         if (!out.Has(n)) {
           return absl::NotFoundError(absl::StrCat("flight ", flight_id, " has no layer '", n, "'"));
@@ -673,12 +727,53 @@ class SqliteStore final : public Store {
     return fn(readers_[start].get());
   }
 
+  static int WalHook(void* self, sqlite3* /*db*/, const char* /*name*/, int pages) {
+    // Called by the committing thread (write lock held): hand the checkpoint over.
+    if (pages >= kCheckpointPages) {
+      auto* store = static_cast<SqliteStore*>(self);
+      {
+        std::lock_guard lock(store->checkpoint_mu_);
+        store->checkpoint_wanted_ = true;
+      }
+      store->checkpoint_cv_.notify_one();
+    }
+    return SQLITE_OK;
+  }
+
+  void CheckpointLoop() {
+    // Nice 19, not SCHED_IDLE: the thread takes the write lock, and a SCHED_IDLE holder
+    // could starve a writer RPC on a busy machine.
+    (void)setpriority(PRIO_PROCESS, static_cast<id_t>(syscall(SYS_gettid)), 19);
+    std::unique_lock lock(checkpoint_mu_);
+    while (true) {
+      checkpoint_cv_.wait(lock, [&] { return stopping_ || checkpoint_wanted_; });
+      if (stopping_) return;
+      checkpoint_wanted_ = false;
+      lock.unlock();
+      {
+        std::lock_guard write_lock(write_mu_);
+        // PASSIVE: copies what no reader still needs; the next commit after a complete
+        // checkpoint restarts the WAL from its beginning.
+        (void)sqlite3_wal_checkpoint_v2(writer_.get(), nullptr, SQLITE_CHECKPOINT_PASSIVE,
+                                        nullptr, nullptr);
+      }
+      lock.lock();
+    }
+  }
+
+  static constexpr int kCheckpointPages = 1000;  // SQLite's default autocheckpoint size
+
   std::string path_;
   std::mutex write_mu_;
   DbPtr writer_ ABSL_GUARDED_BY(write_mu_);
   std::vector<DbPtr> readers_;
   std::unique_ptr<std::mutex[]> reader_mus_;
   std::atomic<std::size_t> next_reader_{0};
+  std::mutex checkpoint_mu_;
+  std::condition_variable checkpoint_cv_;
+  bool checkpoint_wanted_ ABSL_GUARDED_BY(checkpoint_mu_) = false;
+  bool stopping_ ABSL_GUARDED_BY(checkpoint_mu_) = false;
+  std::thread checkpointer_;
 };
 
 }  // namespace

@@ -3,6 +3,7 @@
 #pragma once
 
 #include <cstdint>
+#include <map>
 #include <memory>
 #include <optional>
 #include <string>
@@ -57,6 +58,9 @@ struct FlightData {
   FlightRecord record;
   LayeredRaster layers;  // raw DEM layers + ground + height above ground (on the site grid)
   std::vector<Detection> detections;
+  // Optional: layers of `layers` whose tiles were already encoded (EncodeLayerTiles, e.g.
+  // while perception ran); the commit encodes the others. Must match the layer's contents.
+  std::map<std::string, std::vector<std::vector<std::uint8_t>>> encoded_tiles;
 };
 
 // A trained classifier.

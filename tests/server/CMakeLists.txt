@@ -1,7 +1,7 @@
 digmap_test(server_config_test SOURCES config_test.cc DEPS digmap::server)
 digmap_test(site_service_test SOURCES site_service_test.cc DEPS digmap::server)
 digmap_test(flight_service_test SOURCES flight_service_test.cc DEPS digmap::server)
-digmap_test(store_test SOURCES store/sqlite_store_test.cc DEPS digmap::store)
+digmap_test(store_test SOURCES store/sqlite_store_test.cc DEPS digmap::store ZLIB::ZLIB)
 digmap_test(daemon_test SOURCES daemon_test.cc DEPS digmap::server)
 add_dependencies(daemon_test digmapd)
 target_compile_definitions(daemon_test PRIVATE DIGMAPD_PATH="$<TARGET_FILE:digmapd>")

@@ -11,6 +11,9 @@
 #include <thread>
 
 #include <gtest/gtest.h>
+#include <zlib.h>
+
+#include <cstring>
 
 #include "server/store/tile_codec.h"
 
@@ -78,6 +81,49 @@ TEST(TileCodecTest, RoundTripIsBitExactIncludingEdgesAndNaN) {
   for (int tr = 0; tr < 2; ++tr)
     for (int tc = 0; tc < 3; ++tc) ASSERT_TRUE(DecodeTile(EncodeTile(l, tr, tc), tr, tc, back).ok());
   EXPECT_TRUE(l == back);
+}
+
+// Tiles written by builds that compressed with zlib's compress2 (level 1) still read: the
+// format is one zlib stream after the raw size, whichever library wrote it.
+TEST(TileCodecTest, ReadsTilesWrittenWithZlib) {
+  Layer l(300, 520);
+  for (int r = 0; r < 300; ++r)
+    for (int c = 0; c < 520; ++c) l.at(r, c) = (r * 3 + c) % 11 ? 100.0f + 0.01f * r - 0.002f * c : kMissing;
+  auto zlib_tile = [&](int tr, int tc) {
+    const int rows = std::min(kTileSize, 300 - tr * kTileSize);
+    const int cols = std::min(kTileSize, 520 - tc * kTileSize);
+    const std::size_t n = static_cast<std::size_t>(rows) * cols;
+    std::vector<std::uint8_t> shuffled(n * 4);
+    std::size_t i = 0;
+    for (int r = 0; r < rows; ++r) {
+      for (int c = 0; c < cols; ++c, ++i) {
+        std::uint32_t bits;
+        const float v = l.at(tr * kTileSize + r, tc * kTileSize + c);
+        std::memcpy(&bits, &v, 4);
+        for (int b = 0; b < 4; ++b) shuffled[b * n + i] = static_cast<std::uint8_t>(bits >> (8 * b));
+      }
+    }
+    uLongf len = compressBound(static_cast<uLong>(shuffled.size()));
+    std::vector<std::uint8_t> out(len + 4);
+    const auto raw = static_cast<std::uint32_t>(shuffled.size());
+    std::memcpy(out.data(), &raw, 4);
+    EXPECT_EQ(compress2(out.data() + 4, &len, shuffled.data(), static_cast<uLong>(shuffled.size()), 1),
+              Z_OK);
+    out.resize(len + 4);
+    return out;
+  };
+  Layer back(300, 520, 0.0f);
+  for (int tr = 0; tr < 2; ++tr)
+    for (int tc = 0; tc < 3; ++tc) ASSERT_TRUE(DecodeTile(zlib_tile(tr, tc), tr, tc, back).ok());
+  EXPECT_TRUE(l == back);
+  // And the other way round: zlib reads what this build writes.
+  const auto ours = EncodeTile(l, 1, 2);
+  std::uint32_t raw = 0;
+  std::memcpy(&raw, ours.data(), 4);
+  std::vector<std::uint8_t> plain(raw);
+  uLongf len = raw;
+  EXPECT_EQ(uncompress(plain.data(), &len, ours.data() + 4, static_cast<uLong>(ours.size() - 4)), Z_OK);
+  EXPECT_EQ(len, raw);
 }
 
 TEST(TileCodecTest, CorruptTileIsDataLoss) {
@@ -151,6 +197,49 @@ TEST(SqliteStoreTest, FlightRoundTripAndIdempotencyKey) {
   EXPECT_EQ((*dets)[1].footprint.cells, flight.detections[1].footprint.cells);
   EXPECT_DOUBLE_EQ((*dets)[2].box.center.x, flight.detections[2].box.center.x);
   EXPECT_EQ((*dets)[2].probabilities, flight.detections[2].probabilities);
+}
+
+// Layers whose tiles the caller encoded already (the server does it while perception runs)
+// are stored as given; the others are encoded by the commit.
+TEST(SqliteStoreTest, CommitUsesPreEncodedTiles) {
+  TempDir dir;
+  auto store = *OpenSqliteStore(dir.file("digmap.db"));
+  auto site = *store->CreateSite(TestSite());
+  FlightData flight = TestFlight(site, "pre");
+  flight.encoded_tiles["elevation"] = EncodeLayerTiles(flight.layers.at("elevation"));
+  ASSERT_EQ(flight.encoded_tiles["elevation"].size(), 6u);  // 2 x 3 tiles of 300 x 520
+  auto rec = store->CommitFlight(flight);
+  ASSERT_TRUE(rec.ok()) << rec.status();
+  auto layers = store->LoadLayers(rec->id);
+  ASSERT_TRUE(layers.ok()) << layers.status();
+  EXPECT_TRUE(layers->at("elevation") == flight.layers.at("elevation"));
+  EXPECT_TRUE(layers->at("ground") == flight.layers.at("ground"));
+  auto two = store->LoadLayers(rec->id, {"ground", "elevation"});
+  ASSERT_TRUE(two.ok()) << two.status();
+  EXPECT_EQ(two->LayerNames().size(), 2u);
+}
+
+// Checkpoints run off the committing thread: after large commits the WAL is copied back
+// into the database file and restarted, so it does not grow without bound.
+TEST(SqliteStoreTest, WalIsCheckpointedInTheBackground) {
+  TempDir dir;
+  auto store = *OpenSqliteStore(dir.file("digmap.db"));
+  auto site = *store->CreateSite(TestSite("big", 1024, 1024));
+  std::uintmax_t largest = 0;
+  for (int i = 0; i < 6; ++i) {
+    FlightData f = TestFlight(site, "h" + std::to_string(i), static_cast<std::uint32_t>(i + 1));
+    ASSERT_TRUE(store->CommitFlight(f).ok());
+    // Give the checkpointer a moment, as the next upload's processing would.
+    std::this_thread::sleep_for(std::chrono::milliseconds(300));
+    largest = std::max(largest, std::filesystem::file_size(dir.file("digmap.db-wal")));
+  }
+  const auto one_flight = std::filesystem::file_size(dir.file("digmap.db")) / 6;
+  // Without checkpoints the WAL would hold all six flights.
+  EXPECT_LT(largest, 3 * one_flight) << "db " << std::filesystem::file_size(dir.file("digmap.db"));
+  for (int i = 0; i < 6; ++i) {
+    auto found = store->FindFlightByHash(site.id, "h" + std::to_string(i));
+    ASSERT_TRUE(found.ok() && found->has_value());
+  }
 }
 
 TEST(SqliteStoreTest, FlightForUnknownSiteIsRejectedAndNothingStored) {
