@@ -6,6 +6,7 @@
 
 #include <chrono>
 #include <cstdio>
+#include <future>
 
 #include <spdlog/spdlog.h>
 
@@ -179,15 +180,29 @@ grpc::Status FlightService::UploadFlight(grpc::ServerContext* context,
     if (auto st = cancel.Check(); !st.ok()) return st;
     const auto t_store = std::chrono::steady_clock::now();
     report(v1::STAGE_STORING, 0.9, "storing");
-    auto rec = store_.CommitFlight(*data);
-    if (!rec.ok()) return rec.status();
-    const auto t_fuse = std::chrono::steady_clock::now();
+    // The commit (tile compression, SQLite, fsync) runs on a second thread while this one
+    // fuses the day into the site model. Nothing is published before the commit returned
+    // OK: a failed commit takes the day out of the model again, and a crash loses only
+    // memory (the restart rebuilds the model from the store).
+    auto commit = std::async(std::launch::async, [&] { return store_.CommitFlight(*data); });
+    auto pending = models_.PrepareFlight(*current, *data);
+    const auto t_fused = std::chrono::steady_clock::now();
+    auto rec = commit.get();
+    const auto t_committed = std::chrono::steady_clock::now();
+    if (!rec.ok()) {
+      if (pending.ok()) models_.AbortFlight(*pending);
+      return rec.status();
+    }
     report(v1::STAGE_FUSING, 0.95, "fusing", rec->id);
-    auto snap = models_.FlightAdded(*current, store_, *rec, *data);
+    auto snap = pending.ok()
+                    ? models_.FinishFlight(std::move(*pending), *current, store_, *rec)
+                    : absl::StatusOr<std::shared_ptr<const SiteSnapshot>>(pending.status());
     const auto t_done = std::chrono::steady_clock::now();
     auto secs = [](auto a, auto b) { return std::chrono::duration<double>(b - a).count(); };
-    spdlog::info("upload {}: process {:.2f} s, store {:.2f} s, fuse + snapshot {:.2f} s", upload_id,
-                 secs(t_process, t_store), secs(t_store, t_fuse), secs(t_fuse, t_done));
+    spdlog::info("upload {}: process {:.2f} s, store {:.2f} s in parallel with fuse + regions + "
+                 "sparse map {:.2f} s, snapshot {:.2f} s",
+                 upload_id, secs(t_process, t_store), secs(t_store, t_committed),
+                 secs(t_store, t_fused), secs(t_committed, t_done));
     if (!snap.ok()) {
       // The flight is durable; the snapshot is rebuilt at the next change or restart.
       spdlog::error("site {}: snapshot rebuild failed after flight {}: {}", site_id, rec->id,

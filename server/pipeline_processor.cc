@@ -2,6 +2,8 @@
 #include "server/pipeline_processor.h"
 
 #include <chrono>
+#include <map>
+#include <thread>
 
 #include <spdlog/spdlog.h>
 
@@ -11,6 +13,7 @@
 #include "core/io/point_cloud.h"
 #include "digmap/v1/flight.pb.h"
 #include "server/site_models.h"
+#include "server/store/tile_codec.h"
 
 namespace digmap::server {
 namespace {
@@ -69,18 +72,43 @@ absl::StatusOr<FlightData> PipelineProcessor::Process(const SiteSnapshot& site,
   }
   DIGMAP_RETURN_IF_ERROR(cancel.Check());
 
-  // The newest earlier flights' day grounds feed the multi-day consistency check.
-  std::vector<Layer> previous;
+  // The decoded layers are final: their tiles are compressed for the store on a second
+  // thread while perception runs (the commit then compresses only the grounds).
+  std::map<std::string, std::vector<std::vector<std::uint8_t>>> encoded;
+  double encode_seconds = 0;
+  std::thread encoder([&] {
+    const auto a = std::chrono::steady_clock::now();
+    for (const auto& name : dem->LayerNames()) encoded[name] = EncodeLayerTiles(dem->at(name));
+    encode_seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - a).count();
+  });
+  struct Joiner {
+    std::thread& t;
+    ~Joiner() {
+      if (t.joinable()) t.join();
+    }
+  } join_encoder{encoder};
+
+  // The newest earlier flights' day grounds feed the multi-day consistency check: from the
+  // snapshot's in-memory cache, else from the store.
+  const auto t_previous = std::chrono::steady_clock::now();
+  std::vector<std::shared_ptr<const Layer>> previous;
+  int from_store = 0;
   for (auto it = site.flights.rbegin();
        it != site.flights.rend() && static_cast<int>(previous.size()) < options_.max_previous_days;
        ++it) {
     if (it->capture_time > flight.capture_time) continue;
+    if (auto cached = site.day_grounds->find(it->id); cached != site.day_grounds->end()) {
+      previous.push_back(cached->second);
+      continue;
+    }
     auto layers = store_.LoadLayers(it->id, {flight_layers::kDayGround});
     if (!layers.ok()) return layers.status();
-    previous.push_back(std::move(layers->at(flight_layers::kDayGround)));
+    previous.push_back(
+        std::make_shared<const Layer>(std::move(layers->at(flight_layers::kDayGround))));
+    ++from_store;
   }
   std::vector<const Layer*> previous_ptrs;
-  for (auto it = previous.rbegin(); it != previous.rend(); ++it) previous_ptrs.push_back(&*it);
+  for (auto it = previous.rbegin(); it != previous.rend(); ++it) previous_ptrs.push_back(it->get());
 
   const auto t1 = std::chrono::steady_clock::now();
   progress(v1::STAGE_GROUND, 0.1, "ground and objects");
@@ -93,13 +121,18 @@ absl::StatusOr<FlightData> PipelineProcessor::Process(const SiteSnapshot& site,
   DIGMAP_RETURN_IF_ERROR(perceived);
   progress(v1::STAGE_CLASSIFYING, 0.9, "classified");
   const auto t2 = std::chrono::steady_clock::now();
+  encoder.join();  // before `dem` is moved
+  const auto t3 = std::chrono::steady_clock::now();
   auto secs = [](auto a, auto b) { return std::chrono::duration<double>(b - a).count(); };
-  spdlog::info("flight of site {}: decode + previous grounds {:.2f} s, perception {:.2f} s "
-               "(segment {:.2f} s, classify {:.2f} s)",
-               site.site.id, secs(t0, t1), secs(t1, t2), perception.seconds_segment,
-               perception.seconds_classify);
+  spdlog::info("flight of site {}: decode {:.2f} s, previous grounds {:.2f} s ({} of {} from "
+               "the store), perception {:.2f} s (segment {:.2f} s, classify {:.2f} s); raw "
+               "layer tiles {:.2f} s alongside (then waited {:.2f} s)",
+               site.site.id, secs(t0, t_previous), secs(t_previous, t1), from_store,
+               previous.size(), secs(t1, t2), perception.seconds_segment,
+               perception.seconds_classify, encode_seconds, secs(t2, t3));
 
   FlightData data;
+  data.encoded_tiles = std::move(encoded);
   data.record.site_id = site.site.id;
   data.record.capture_time = flight.capture_time;
   data.record.content_hash = flight.content_hash;

@@ -1,8 +1,10 @@
 // SiteModels: incremental fusion per site and snapshot construction.
 #include "server/site_models.h"
 
+#include <algorithm>
 #include <chrono>
 #include <cstdio>
+#include <tuple>
 
 #include <spdlog/spdlog.h>
 
@@ -33,8 +35,11 @@ absl::StatusOr<double> CaptureTimeDays(const std::string& t) {
   return days + (h + mi / 60.0 + s / 3600.0) / 24.0;
 }
 
-absl::StatusOr<std::shared_ptr<const LatestFlight>> MakeLatestFlight(
-    std::int64_t flight_id, const LayeredRaster& layers, std::vector<Detection> detections) {
+namespace {
+
+absl::StatusOr<std::shared_ptr<LatestFlight>> MakeLatest(std::int64_t flight_id,
+                                                         const LayeredRaster& layers,
+                                                         std::vector<Detection> detections) {
   auto latest = std::make_shared<LatestFlight>();
   latest->flight_id = flight_id;
   DIGMAP_ASSIGN_OR_RETURN(const Layer* ground, layers.Get(flight_layers::kGround));
@@ -49,6 +54,14 @@ absl::StatusOr<std::shared_ptr<const LatestFlight>> MakeLatestFlight(
   }
   latest->slope_deg = plan::SmoothedSlopeDegrees(*ground, layers.grid().cell_size);
   latest->detections = std::move(detections);
+  return latest;
+}
+
+}  // namespace
+
+absl::StatusOr<std::shared_ptr<const LatestFlight>> MakeLatestFlight(
+    std::int64_t flight_id, const LayeredRaster& layers, std::vector<Detection> detections) {
+  DIGMAP_ASSIGN_OR_RETURN(auto latest, MakeLatest(flight_id, layers, std::move(detections)));
   return std::shared_ptr<const LatestFlight>(std::move(latest));
 }
 
@@ -78,6 +91,27 @@ absl::StatusOr<std::shared_ptr<const LatestFlight>> SiteModels::LoadLatest(
   return MakeLatestFlight(flight.id, layers, std::move(detections));
 }
 
+void SiteModels::CacheDayGround(Model& model, const FlightRecord& flight,
+                                std::shared_ptr<const Layer> ground) const {
+  model.day_grounds[flight.id] = {flight.capture_time, std::move(ground)};
+  // Keep the newest (capture time, id) first, within the count and byte limits.
+  std::vector<std::tuple<std::string, std::int64_t, std::int64_t>> order;  // time, id, bytes
+  for (const auto& [id, g] : model.day_grounds) {
+    order.emplace_back(g.capture_time, id,
+                       static_cast<std::int64_t>(g.layer->size() * sizeof(float)));
+  }
+  std::sort(order.begin(), order.end(), [](const auto& a, const auto& b) {
+    return std::tie(std::get<0>(a), std::get<1>(a)) > std::tie(std::get<0>(b), std::get<1>(b));
+  });
+  std::int64_t bytes = 0;
+  for (std::size_t i = 0; i < order.size(); ++i) {
+    bytes += std::get<2>(order[i]);
+    if (static_cast<int>(i) >= params_.cached_day_grounds || bytes > params_.cached_day_ground_bytes) {
+      model.day_grounds.erase(std::get<1>(order[i]));
+    }
+  }
+}
+
 absl::Status SiteModels::LoadAll(Store& store, SiteRegistry& registry, const CancelToken& cancel) {
   for (const auto& snap : registry.All()) {
     const SiteRecord& site = snap->site;
@@ -87,6 +121,7 @@ absl::Status SiteModels::LoadAll(Store& store, SiteRegistry& registry, const Can
       DIGMAP_ASSIGN_OR_RETURN(const double days, CaptureTimeDays(f.capture_time));
       DIGMAP_ASSIGN_OR_RETURN(auto detections, store.LoadDetections(f.id));
       DIGMAP_RETURN_IF_ERROR(model->fused.AddDay(static_cast<int>(f.id), days, detections, cancel));
+      model->day_of_flight[f.id] = static_cast<int>(f.id);
     }
     DIGMAP_ASSIGN_OR_RETURN(auto imported, store.LoadSparseMap(site.id));
     if (imported) {
@@ -101,6 +136,20 @@ absl::Status SiteModels::LoadAll(Store& store, SiteRegistry& registry, const Can
       DIGMAP_ASSIGN_OR_RETURN(model->latest, LoadLatest(store, snap->flights.back()));
       model->latest_time = snap->flights.back().capture_time;
     }
+    // The newest day grounds, for the next upload (flights are ordered by capture time).
+    std::int64_t cached_bytes = 0;
+    for (auto it = snap->flights.rbegin();
+         it != snap->flights.rend() &&
+         static_cast<int>(model->day_grounds.size()) < params_.cached_day_grounds;
+         ++it) {
+      cached_bytes += site.grid.num_cells() * static_cast<std::int64_t>(sizeof(float));
+      if (cached_bytes > params_.cached_day_ground_bytes) break;
+      auto layers = store.LoadLayers(it->id, {flight_layers::kDayGround});
+      if (absl::IsNotFound(layers.status())) continue;  // a flight stored without one
+      if (!layers.ok()) return layers.status();
+      CacheDayGround(*model, *it,
+                     std::make_shared<const Layer>(std::move(layers->at(flight_layers::kDayGround))));
+    }
     DIGMAP_ASSIGN_OR_RETURN(auto built, Build(site, *model, store, cancel));
     registry.Publish(std::move(built));
     spdlog::info("site {}: fused {} flights", site.id, snap->flights.size());
@@ -108,56 +157,126 @@ absl::Status SiteModels::LoadAll(Store& store, SiteRegistry& registry, const Can
   return absl::OkStatus();
 }
 
-absl::StatusOr<std::shared_ptr<const SiteSnapshot>> SiteModels::Build(const SiteRecord& site,
-                                                                      Model& model, Store& store,
-                                                                      const CancelToken& cancel) {
-  auto snap = std::make_shared<SiteSnapshot>();
-  snap->site = site;
-  DIGMAP_ASSIGN_OR_RETURN(snap->flights, store.ListFlights(site.id));
-  snap->latest = model.latest;
+absl::StatusOr<SiteModels::Derived> SiteModels::Derive(const Model& model,
+                                                      const CancelToken& cancel) const {
+  Derived out;
   if (model.fused.num_days() > 0) {
     DIGMAP_ASSIGN_OR_RETURN(auto semantic,
                             fuse::BuildSemanticMap(model.fused, params_.regions, cancel));
-    snap->semantic = std::make_shared<const fuse::SemanticMap>(std::move(semantic));
+    out.semantic = std::make_shared<const fuse::SemanticMap>(std::move(semantic));
   }
   // Sparse map: imported, or one node per semantic region (merged within 20 m).
   std::optional<reloc::NodeMap> nodes = model.imported_nodes;
-  if (!nodes && snap->semantic) {
+  if (!nodes && out.semantic) {
     std::vector<reloc::SemanticRegion> regions;
-    for (const auto& r : snap->semantic->regions) {
+    for (const auto& r : out.semantic->regions) {
       if (r.object_class == ObjectClass::kNoise) continue;  // noise is no landmark
       regions.push_back({std::string(ObjectClassName(r.object_class)), r.outline, r.centroid});
     }
     DIGMAP_ASSIGN_OR_RETURN(auto build, reloc::BuildNodeMap(regions, {}, params_.nodes));
     nodes = std::move(build.map);
   }
-  snap->sparse_map_imported = model.imported_nodes.has_value();
   if (nodes && !nodes->empty()) {
-    DIGMAP_ASSIGN_OR_RETURN(snap->sparse_map, reloc::RelocMap::Create(std::move(*nodes)));
+    DIGMAP_ASSIGN_OR_RETURN(out.sparse_map, reloc::RelocMap::Create(std::move(*nodes)));
   }
+  return out;
+}
+
+absl::StatusOr<std::shared_ptr<const SiteSnapshot>> SiteModels::Assemble(const SiteRecord& site,
+                                                                         const Model& model,
+                                                                         Derived derived,
+                                                                         Store& store) {
+  auto snap = std::make_shared<SiteSnapshot>();
+  snap->site = site;
+  DIGMAP_ASSIGN_OR_RETURN(snap->flights, store.ListFlights(site.id));
+  snap->latest = model.latest;
+  {
+    auto grounds = std::make_shared<DayGroundCache>();
+    for (const auto& [id, g] : model.day_grounds) (*grounds)[id] = g.layer;
+    snap->day_grounds = std::move(grounds);
+  }
+  snap->semantic = std::move(derived.semantic);
+  snap->sparse_map = std::move(derived.sparse_map);
+  snap->sparse_map_imported = model.imported_nodes.has_value();
   return std::shared_ptr<const SiteSnapshot>(std::move(snap));
+}
+
+absl::StatusOr<std::shared_ptr<const SiteSnapshot>> SiteModels::Build(const SiteRecord& site,
+                                                                      Model& model, Store& store,
+                                                                      const CancelToken& cancel) {
+  DIGMAP_ASSIGN_OR_RETURN(auto derived, Derive(model, cancel));
+  return Assemble(site, model, std::move(derived), store);
+}
+
+absl::StatusOr<SiteModels::PendingFlight> SiteModels::PrepareFlight(const SiteSnapshot& previous,
+                                                                    const FlightData& data) {
+  Model* model = Find(previous.site.id);
+  if (!model) return absl::NotFoundError(absl::StrCat("no model for site ", previous.site.id));
+  DIGMAP_ASSIGN_OR_RETURN(const double days, CaptureTimeDays(data.record.capture_time));
+  PendingFlight pending;
+  pending.site_id = previous.site.id;
+  pending.day_id = model->next_provisional_day;
+  pending.capture_time = data.record.capture_time;
+  DIGMAP_RETURN_IF_ERROR(model->fused.AddDay(pending.day_id, days, data.detections));
+  --model->next_provisional_day;
+  auto rest = [&]() -> absl::Status {
+    if (!model->latest || data.record.capture_time >= model->latest_time) {
+      DIGMAP_ASSIGN_OR_RETURN(pending.latest, MakeLatest(0, data.layers, data.detections));
+    }
+    if (auto ground = data.layers.Get(flight_layers::kDayGround); ground.ok()) {
+      pending.day_ground = std::make_shared<const Layer>(**ground);
+    }
+    DIGMAP_ASSIGN_OR_RETURN(auto derived, Derive(*model, {}));
+    pending.semantic = std::move(derived.semantic);
+    pending.sparse_map = std::move(derived.sparse_map);
+    return absl::OkStatus();
+  };
+  if (auto st = rest(); !st.ok()) {
+    AbortFlight(pending);
+    return st;
+  }
+  return pending;
+}
+
+void SiteModels::AbortFlight(const PendingFlight& pending) {
+  Model* model = Find(pending.site_id);
+  if (model) (void)model->fused.RemoveDay(pending.day_id);
+}
+
+absl::StatusOr<std::shared_ptr<const SiteSnapshot>> SiteModels::FinishFlight(
+    PendingFlight pending, const SiteSnapshot& previous, Store& store,
+    const FlightRecord& flight) {
+  Model* model = Find(previous.site.id);
+  if (!model) return absl::NotFoundError(absl::StrCat("no model for site ", previous.site.id));
+  model->day_of_flight[flight.id] = pending.day_id;
+  if (pending.latest) {
+    pending.latest->flight_id = flight.id;
+    model->latest = std::move(pending.latest);
+    model->latest_time = pending.capture_time;
+  }
+  if (pending.day_ground) CacheDayGround(*model, flight, std::move(pending.day_ground));
+  return Assemble(previous.site, *model, {std::move(pending.semantic), std::move(pending.sparse_map)},
+                  store);
 }
 
 absl::StatusOr<std::shared_ptr<const SiteSnapshot>> SiteModels::FlightAdded(
     const SiteSnapshot& previous, Store& store, const FlightRecord& flight, const FlightData& data) {
-  Model* model = Find(previous.site.id);
-  if (!model) return absl::NotFoundError(absl::StrCat("no model for site ", previous.site.id));
-  DIGMAP_ASSIGN_OR_RETURN(const double days, CaptureTimeDays(flight.capture_time));
-  DIGMAP_RETURN_IF_ERROR(model->fused.AddDay(static_cast<int>(flight.id), days, data.detections));
-  if (!model->latest || flight.capture_time >= model->latest_time) {
-    DIGMAP_ASSIGN_OR_RETURN(model->latest,
-                            MakeLatestFlight(flight.id, data.layers, data.detections));
-    model->latest_time = flight.capture_time;
-  }
-  return Build(previous.site, *model, store, {});
+  DIGMAP_ASSIGN_OR_RETURN(auto pending, PrepareFlight(previous, data));
+  return FinishFlight(std::move(pending), previous, store, flight);
 }
 
 absl::StatusOr<std::shared_ptr<const SiteSnapshot>> SiteModels::FlightRemoved(
     const SiteSnapshot& previous, Store& store, std::int64_t flight_id) {
   Model* model = Find(previous.site.id);
   if (!model) return absl::NotFoundError(absl::StrCat("no model for site ", previous.site.id));
-  auto st = model->fused.RemoveDay(static_cast<int>(flight_id));
+  int day_id = static_cast<int>(flight_id);
+  if (auto it = model->day_of_flight.find(flight_id); it != model->day_of_flight.end()) {
+    day_id = it->second;
+    model->day_of_flight.erase(it);
+  }
+  auto st = model->fused.RemoveDay(day_id);
   if (!st.ok() && !absl::IsNotFound(st)) return st;
+  model->day_grounds.erase(flight_id);
   if (model->latest && model->latest->flight_id == flight_id) {
     model->latest.reset();
     model->latest_time.clear();

@@ -33,6 +33,10 @@ struct SiteModelParams {
   fuse::FusionParams fusion;
   fuse::RegionParams regions;
   reloc::NodeMapParams nodes;
+  // Day grounds kept in memory per site for the next upload (the newest flights first),
+  // at most this many and this many bytes; older ones are read from the store.
+  int cached_day_grounds = 10;
+  std::int64_t cached_day_ground_bytes = std::int64_t{1} << 30;
 };
 
 // All sites' models. Each site's model is changed only by the ingest path, which serializes
@@ -48,8 +52,32 @@ class SiteModels {
   [[nodiscard]] absl::Status AddSite(const SiteRecord& site);
   void RemoveSite(std::int64_t site_id);
 
-  // After `flight` was committed with `data`: fuse its detections, maybe make it the latest,
-  // and return the new snapshot (built from `previous`'s records and the store's flights).
+  // A new flight's share of the model, computed while its commit runs (the expensive part:
+  // fusion, semantic regions, sparse map, latest-flight layers). Move-only.
+  struct PendingFlight {
+    std::int64_t site_id = 0;
+    int day_id = 0;  // provisional fusion day id (negative), until FinishFlight
+    std::string capture_time;
+    std::shared_ptr<LatestFlight> latest;  // null when the flight does not become the latest
+    std::shared_ptr<const Layer> day_ground;
+    std::shared_ptr<const fuse::SemanticMap> semantic;
+    std::shared_ptr<const reloc::RelocMap> sparse_map;
+  };
+
+  // Fuses `data` (not yet committed) into the site's model under a provisional day id and
+  // builds everything the next snapshot needs. The published snapshot is untouched; the
+  // model's change is undone by AbortFlight. Calls for one site are serialized by the caller
+  // (FlightService's site mutex), from PrepareFlight to Finish/AbortFlight.
+  [[nodiscard]] absl::StatusOr<PendingFlight> PrepareFlight(const SiteSnapshot& previous,
+                                                            const FlightData& data);
+  // The commit failed: takes the prepared day out of the model again.
+  void AbortFlight(const PendingFlight& pending);
+  // After the commit of `pending`'s flight returned `flight`: the new snapshot (flights
+  // listed from the store).
+  [[nodiscard]] absl::StatusOr<std::shared_ptr<const SiteSnapshot>> FinishFlight(
+      PendingFlight pending, const SiteSnapshot& previous, Store& store,
+      const FlightRecord& flight);
+  // PrepareFlight + FinishFlight after the commit of `flight` with `data`.
   [[nodiscard]] absl::StatusOr<std::shared_ptr<const SiteSnapshot>> FlightAdded(
       const SiteSnapshot& previous, Store& store, const FlightRecord& flight,
       const FlightData& data);
@@ -69,7 +97,30 @@ class SiteModels {
     std::shared_ptr<const LatestFlight> latest;
     std::string latest_time;  // capture time of `latest`
     std::optional<reloc::NodeMap> imported_nodes;
+    struct CachedGround {
+      std::string capture_time;
+      std::shared_ptr<const Layer> layer;
+    };
+    std::map<std::int64_t, CachedGround> day_grounds;  // by flight id
+    // The fusion day id of each flight (flights fused before their commit got a provisional
+    // id; after a restart every day id is the flight id).
+    std::map<std::int64_t, int> day_of_flight;
+    int next_provisional_day = -1;
   };
+
+  // What a snapshot derives from the fused map: semantic regions and the sparse map.
+  struct Derived {
+    std::shared_ptr<const fuse::SemanticMap> semantic;
+    std::shared_ptr<const reloc::RelocMap> sparse_map;
+  };
+  [[nodiscard]] absl::StatusOr<Derived> Derive(const Model& model, const CancelToken& cancel) const;
+  // The snapshot of `site` from the model's state, `derived` and the store's flight list.
+  [[nodiscard]] static absl::StatusOr<std::shared_ptr<const SiteSnapshot>> Assemble(
+      const SiteRecord& site, const Model& model, Derived derived, Store& store);
+
+  // Adds flight `flight`'s day ground and drops the oldest beyond the limits.
+  void CacheDayGround(Model& model, const FlightRecord& flight,
+                      std::shared_ptr<const Layer> ground) const;
 
   [[nodiscard]] Model* Find(std::int64_t site_id);
   // A snapshot from the model and the store's flight list.

@@ -45,6 +45,10 @@ class CostmapCache {
   std::map<std::string, std::shared_ptr<const plan::Costmap>> built_ ABSL_GUARDED_BY(mu_);
 };
 
+// Day grounds of recent flights by flight id, kept in memory for the next upload's
+// multi-day ground check (read-only once published).
+using DayGroundCache = std::map<std::int64_t, std::shared_ptr<const Layer>>;
+
 // What queries of one site read. Never mutated after it is published (the costmap cache
 // only memoizes).
 struct SiteSnapshot {
@@ -54,6 +58,9 @@ struct SiteSnapshot {
   std::shared_ptr<const LatestFlight> latest;         // null until the first flight
   std::shared_ptr<const reloc::RelocMap> sparse_map;  // null when there are no nodes
   bool sparse_map_imported = false;
+  // The day grounds of the newest flights (a subset of `flights`; the others are in the
+  // store). Never null.
+  std::shared_ptr<const DayGroundCache> day_grounds = std::make_shared<const DayGroundCache>();
   std::shared_ptr<CostmapCache> costmaps = std::make_shared<CostmapCache>();
 };
 

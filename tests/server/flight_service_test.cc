@@ -186,8 +186,37 @@ TEST_F(FlightServiceTest, DeleteFlightRefreshesSnapshot) {
   ASSERT_TRUE(stub_->DeleteFlight(&ctx, del, &out).ok());
   EXPECT_TRUE(registry_.Get(site_.id)->flights.empty());
   EXPECT_EQ(registry_.Get(site_.id)->latest, nullptr);
+  // The day left the fusion too (it was fused under a provisional id before its commit).
+  EXPECT_EQ(registry_.Get(site_.id)->semantic, nullptr);
   grpc::ClientContext ctx2;
   EXPECT_EQ(stub_->DeleteFlight(&ctx2, del, &out).error_code(), grpc::StatusCode::NOT_FOUND);
+}
+
+// Fusion runs alongside the commit under provisional day ids; deleting one of two flights
+// takes exactly its day out, and a restart (day ids = flight ids) rebuilds the same days.
+TEST_F(FlightServiceTest, DeleteOneOfTwoFusedFlights) {
+  v1::UploadFlightResponse first, second;
+  ASSERT_TRUE(Upload(std::string(3000, 'a'), &first).ok());
+  ASSERT_TRUE(Upload(std::string(4000, 'b'), &second).ok());
+  ASSERT_NE(registry_.Get(site_.id)->semantic, nullptr);
+  EXPECT_EQ(registry_.Get(site_.id)->semantic->num_days, 2);
+  EXPECT_EQ(registry_.Get(site_.id)->latest->flight_id, second.flight().id());
+  grpc::ClientContext ctx;
+  v1::DeleteFlightRequest del;
+  del.set_flight_id(first.flight().id());
+  v1::DeleteFlightResponse out;
+  ASSERT_TRUE(stub_->DeleteFlight(&ctx, del, &out).ok());
+  ASSERT_NE(registry_.Get(site_.id)->semantic, nullptr);
+  EXPECT_EQ(registry_.Get(site_.id)->semantic->num_days, 1);
+  EXPECT_EQ(registry_.Get(site_.id)->latest->flight_id, second.flight().id());
+
+  SiteRegistry registry;
+  SiteModels models;
+  ASSERT_TRUE(registry.LoadAll(*store_).ok());
+  ASSERT_TRUE(models.LoadAll(*store_, registry).ok());
+  ASSERT_NE(registry.Get(site_.id)->semantic, nullptr);
+  EXPECT_EQ(registry.Get(site_.id)->semantic->num_days, 1);
+  EXPECT_EQ(registry.Get(site_.id)->latest->flight_id, second.flight().id());
 }
 
 TEST_F(FlightServiceTest, WatchUploadsSeesStagesOfAnUpload) {
