@@ -38,6 +38,10 @@ absl::Status ServerConfig::Validate() const {
   for (auto l : kLevels) level_ok |= (l == log_level);
   if (!level_ok) return absl::InvalidArgumentError(absl::StrCat("unknown log_level '", log_level, "'"));
   if (workers < 1 || workers > 64) return absl::InvalidArgumentError("workers must be in [1, 64]");
+  if (rpc_min_pollers < 1 || rpc_max_pollers < rpc_min_pollers || rpc_max_pollers > 256) {
+    return absl::InvalidArgumentError(
+        "rpc_min_pollers must be >= 1 and <= rpc_max_pollers <= 256");
+  }
   if (shutdown_grace_ms < 0 || shutdown_grace_ms > 600000) {
     return absl::InvalidArgumentError("shutdown_grace_ms must be in [0, 600000]");
   }
@@ -65,6 +69,11 @@ absl::Status ApplySetting(ServerConfig& config, absl::string_view raw_key, absl:
     auto v = ParseInt(key, value);
     if (!v.ok()) return v.status();
     config.workers = static_cast<int>(*v);
+  } else if (key == "rpc_min_pollers" || key == "rpc_max_pollers") {
+    auto v = ParseInt(key, value);
+    if (!v.ok()) return v.status();
+    (key == "rpc_min_pollers" ? config.rpc_min_pollers : config.rpc_max_pollers) =
+        static_cast<int>(*v);
   } else if (key == "shutdown_grace_ms") {
     auto v = ParseInt(key, value);
     if (!v.ok()) return v.status();
@@ -116,7 +125,7 @@ std::string UsageText() {
          "               [--log-level LEVEL] [--workers N] [--max-message-bytes N]\n"
          "               [--shutdown-grace-ms N] [--max-upload-bytes N]\n"
          "               [--max-site-cells N] [--default-model-file FILE]\n"
-         "               [--port-file FILE]\n"
+         "               [--port-file FILE] [--rpc-min-pollers N] [--rpc-max-pollers N]\n"
          "Flags override the config file. SIGINT/SIGTERM shut down gracefully.\n";
 }
 

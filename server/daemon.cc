@@ -112,6 +112,8 @@ absl::Status Daemon::Start() {
   builder.AddListeningPort(config_.listen_address, grpc::InsecureServerCredentials(), &bound_port_);
   builder.SetMaxReceiveMessageSize(static_cast<int>(config_.max_message_bytes));
   builder.SetMaxSendMessageSize(static_cast<int>(config_.max_message_bytes));
+  builder.SetSyncServerOption(grpc::ServerBuilder::MIN_POLLERS, config_.rpc_min_pollers);
+  builder.SetSyncServerOption(grpc::ServerBuilder::MAX_POLLERS, config_.rpc_max_pollers);
   builder.RegisterService(&services_->server_info);
   builder.RegisterService(&services_->sites);
   builder.RegisterService(&services_->flights);

@@ -1,6 +1,8 @@
 // IngestQueue and ProgressHub.
 #include "server/ingest_queue.h"
 
+#include <pthread.h>
+#include <sched.h>
 #include <sys/resource.h>
 #include <sys/syscall.h>
 #include <unistd.h>
@@ -71,10 +73,19 @@ void IngestQueue::Stop() {
   }
 }
 
+void LowerIngestPriority() {
+  // SCHED_IDLE: the kernel runs this thread only when no normal thread wants the core, and
+  // a waking RPC thread preempts it at once (nice 10 still cost queries ~3 ms at p99: CFS
+  // lets a niced thread finish its slice). Where the policy is refused, nice 19.
+  const sched_param param{};
+  if (pthread_setschedparam(pthread_self(), SCHED_IDLE, &param) == 0) return;
+  (void)setpriority(PRIO_PROCESS, static_cast<id_t>(syscall(SYS_gettid)), 19);
+}
+
 void IngestQueue::Run() {
   // Ingest yields the CPU to the RPC threads: queries keep their latency during an upload.
-  // Threads the job starts (tile compression, region extraction) inherit the nice value.
-  (void)setpriority(PRIO_PROCESS, static_cast<id_t>(syscall(SYS_gettid)), 10);
+  // Threads the job starts (tile compression, region extraction) inherit the policy.
+  LowerIngestPriority();
   while (true) {
     Job job;
     {

@@ -47,6 +47,10 @@ class ProgressHub {
   std::uint64_t next_seq_ ABSL_GUARDED_BY(mu_) = 1;
 };
 
+// Puts the calling thread at the lowest CPU priority (SCHED_IDLE, else nice 19); threads it
+// starts inherit it. The ingest workers call it; so does background store maintenance.
+void LowerIngestPriority();
+
 class IngestQueue {
  public:
   explicit IngestQueue(int workers);

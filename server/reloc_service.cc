@@ -1,6 +1,7 @@
 // RelocalizationService.
 #include "server/reloc_service.h"
 
+#include <algorithm>
 #include <cmath>
 #include <random>
 
@@ -141,9 +142,12 @@ absl::Status RelocalizationService::Step(const v1::ObserveRequest& request,
   }
   DIGMAP_ASSIGN_OR_RETURN(auto result, sessions_->Step(request.session_id(), odom, obs));
   DIGMAP_ASSIGN_OR_RETURN(auto candidates, sessions_->Candidates(request.session_id()));
-  std::sort(candidates.begin(), candidates.end(),
-            [](const auto& a, const auto& b) { return a.score > b.score; });
+  // Only the best kMaxReturned are returned: a partial sort, not a sort of all candidates.
   constexpr std::size_t kMaxReturned = 100;
+  const auto returned = candidates.begin() +
+                        static_cast<std::ptrdiff_t>(std::min(kMaxReturned, candidates.size()));
+  std::partial_sort(candidates.begin(), returned, candidates.end(),
+                    [](const auto& a, const auto& b) { return a.score > b.score; });
   for (std::size_t i = 0; i < candidates.size() && i < kMaxReturned; ++i) {
     auto* c = response->add_candidates();
     c->mutable_pose()->set_x(candidates[i].position.x);
