@@ -148,23 +148,21 @@ absl::Status RelocalizationService::Step(const v1::ObserveRequest& request,
                         static_cast<std::ptrdiff_t>(std::min(kMaxReturned, candidates.size()));
   std::partial_sort(candidates.begin(), returned, candidates.end(),
                     [](const auto& a, const auto& b) { return a.score > b.score; });
+  auto to_proto = [](const reloc::Candidate& from, v1::Candidate* to) {
+    to->mutable_pose()->set_x(from.position.x);
+    to->mutable_pose()->set_y(from.position.y);
+    to->mutable_pose()->set_yaw(from.heading);
+    to->set_score(from.score);
+    to->set_position_sigma_m(from.position_sigma);
+    to->set_heading_sigma_rad(from.heading_sigma);
+  };
   for (std::size_t i = 0; i < candidates.size() && i < kMaxReturned; ++i) {
-    auto* c = response->add_candidates();
-    c->mutable_pose()->set_x(candidates[i].position.x);
-    c->mutable_pose()->set_y(candidates[i].position.y);
-    c->mutable_pose()->set_yaw(candidates[i].heading);
-    c->set_score(candidates[i].score);
+    to_proto(candidates[i], response->add_candidates());
   }
   response->set_converged(result.converged);
   response->set_step(result.step);
   response->set_margin(result.margin);
-  if (result.best) {
-    auto* b = response->mutable_best();
-    b->mutable_pose()->set_x(result.best->position.x);
-    b->mutable_pose()->set_y(result.best->position.y);
-    b->mutable_pose()->set_yaw(result.best->heading);
-    b->set_score(result.best->score);
-  }
+  if (result.best) to_proto(*result.best, response->mutable_best());
   return absl::OkStatus();
 }
 

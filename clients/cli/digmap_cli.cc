@@ -594,10 +594,12 @@ int Run(int argc, char** argv) {
       v1::ObserveResponse resp;
       auto st = stub->Observe(c.Ctx().get(), req, &resp);
       return c.Print(st, resp, [&] {
-        std::printf("step %d: %d candidates%s; best (%.2f, %.2f) score %.0f, margin %.0f\n",
-                    resp.step(), resp.candidates_size(), resp.converged() ? ", converged" : "",
-                    resp.best().pose().x(), resp.best().pose().y(), resp.best().score(),
-                    resp.margin());
+        std::printf(
+            "step %d: %d candidates%s; best (%.2f, %.2f) +- %.2f m, heading %.3f rad, score "
+            "%.0f, margin %.0f\n",
+            resp.step(), resp.candidates_size(), resp.converged() ? ", converged" : "",
+            resp.best().pose().x(), resp.best().pose().y(), resp.best().position_sigma_m(),
+            resp.best().pose().yaw(), resp.best().score(), resp.margin());
       });
     }
     if (sub == "end") {

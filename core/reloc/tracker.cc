@@ -48,6 +48,124 @@ WorldPoint NearestInBands(WorldPoint p, WorldPoint c1, double r1, WorldPoint c2,
   return p;
 }
 
+// Unit vector from node c to p and the distance; false when p sits on the node.
+bool RangeRow(double px, double py, WorldPoint c, double& ux, double& uy, double& h) {
+  const double dx = px - c.x, dy = py - c.y;
+  h = Hypot(dx, dy);
+  if (h < 1e-6) return false;
+  ux = dx / h;
+  uy = dy / h;
+  return true;
+}
+
+// A symmetric 3 x 3 matrix over (x, y, heading): xx, xy, xt, yy, yt, tt.
+using Sym3 = std::array<double, 6>;
+
+bool Inverse(const Sym3& m, Sym3& out) {
+  const double a = m[0], b = m[1], c = m[2], d = m[3], e = m[4], f = m[5];
+  const double c00 = d * f - e * e, c01 = c * e - b * f, c02 = b * e - c * d;
+  const double det = a * c00 + b * c01 + c * c02;
+  if (!(std::abs(det) > 1e-300)) return false;
+  const double inv = 1.0 / det;
+  out = {c00 * inv,
+         c01 * inv,
+         c02 * inv,
+         (a * f - c * c) * inv,
+         (b * c - a * e) * inv,
+         (a * d - b * b) * inv};
+  return true;
+}
+
+// F P F^T + Q for the composition of a pose with a motion that ends at (rx, ry) from it in
+// world axes: F = [1 0 -ry; 0 1 rx; 0 0 1], Q = diag(qpos, qpos, qyaw).
+Sym3 Propagate(const Sym3& p, double rx, double ry, double qpos, double qyaw) {
+  return {p[0] - 2.0 * ry * p[2] + ry * ry * p[5] + qpos,
+          p[1] + rx * p[2] - ry * p[4] - rx * ry * p[5],
+          p[2] - ry * p[5],
+          p[3] + 2.0 * rx * p[4] + rx * rx * p[5] + qpos,
+          p[4] + rx * p[5],
+          p[5] + qyaw};
+}
+
+// Squared Mahalanobis distance of range innovations nu (n = 1 or 2 rows u, unit vectors
+// from the nodes to the prediction) under the position covariance (pxx, pxy, pyy) and the
+// range variance sr2.
+double Mahalanobis(double pxx, double pxy, double pyy, int n, const double (*u)[2],
+                   const double* nu, double sr2) {
+  auto quad = [&](const double* a, const double* b) {
+    return a[0] * (pxx * b[0] + pxy * b[1]) + a[1] * (pxy * b[0] + pyy * b[1]);
+  };
+  const double s00 = quad(u[0], u[0]) + sr2;
+  if (n == 1) return nu[0] * nu[0] / s00;
+  const double s11 = quad(u[1], u[1]) + sr2, s01 = quad(u[0], u[1]);
+  const double det = s00 * s11 - s01 * s01;
+  if (!(det > 1e-18)) return std::numeric_limits<double>::infinity();
+  return (s11 * nu[0] * nu[0] - 2.0 * s01 * nu[0] * nu[1] + s00 * nu[1] * nu[1]) / det;
+}
+
+Sym3 PredictedCovariance(double ath, double mx, double my, double qpos, double qyaw,
+                         const Sym3& p) {
+  const double c = std::cos(ath), s = std::sin(ath);
+  return Propagate(p, c * mx - s * my, s * mx + c * my, qpos, qyaw);
+}
+
+// Iterated update of the pose at the last repeat with the ranges z to `n` nodes observed
+// after the odometry (mx, my, myaw) since: Gauss-Newton on the prior (pose, P) plus the
+// ranges (variance sm2 each: range noise plus the odometry's position noise), so a heading
+// that the prior got far wrong is relinearized instead of trusted. The result is composed
+// with the odometry: the new pose at the last repeat. False when singular.
+bool IteratedUpdate(double& ax, double& ay, double& ath, Sym3& p, double mx, double my, double myaw,
+                    double qpos, double qyaw, int n, const WorldPoint* nodes, const double* z,
+                    double sm2) {
+  Sym3 pi;
+  if (!Inverse(p, pi)) return false;
+  double s[3] = {ax, ay, ath};
+  Sym3 a{};
+  double rx = 0.0, ry = 0.0;
+  for (int it = 0; it < 8; ++it) {
+    const double c = std::cos(s[2]), sn = std::sin(s[2]);
+    rx = c * mx - sn * my;
+    ry = sn * mx + c * my;
+    const double px = s[0] + rx, py = s[1] + ry;
+    const double d[3] = {ax - s[0], ay - s[1], Wrap(ath - s[2])};
+    a = pi;
+    double b[3] = {pi[0] * d[0] + pi[1] * d[1] + pi[2] * d[2],
+                   pi[1] * d[0] + pi[3] * d[1] + pi[4] * d[2],
+                   pi[2] * d[0] + pi[4] * d[1] + pi[5] * d[2]};
+    for (int k = 0; k < n; ++k) {
+      const double dx = px - nodes[k].x, dy = py - nodes[k].y;
+      const double h = Hypot(dx, dy);
+      if (h < 1e-6) return false;
+      const double j[3] = {dx / h, dy / h, (-dx * ry + dy * rx) / h};
+      const double res = (z[k] - h) / sm2;
+      a[0] += j[0] * j[0] / sm2;
+      a[1] += j[0] * j[1] / sm2;
+      a[2] += j[0] * j[2] / sm2;
+      a[3] += j[1] * j[1] / sm2;
+      a[4] += j[1] * j[2] / sm2;
+      a[5] += j[2] * j[2] / sm2;
+      for (int r = 0; r < 3; ++r) b[r] += j[r] * res;
+    }
+    Sym3 ai;
+    if (!Inverse(a, ai)) return false;
+    const double step[3] = {ai[0] * b[0] + ai[1] * b[1] + ai[2] * b[2],
+                            ai[1] * b[0] + ai[3] * b[1] + ai[4] * b[2],
+                            ai[2] * b[0] + ai[4] * b[1] + ai[5] * b[2]};
+    for (int r = 0; r < 3; ++r) s[r] += step[r];
+    if (std::abs(step[0]) + std::abs(step[1]) < 1e-6 && std::abs(step[2]) < 1e-9) break;
+  }
+  Sym3 post;
+  if (!Inverse(a, post)) return false;
+  const double c = std::cos(s[2]), sn = std::sin(s[2]);
+  rx = c * mx - sn * my;
+  ry = sn * mx + c * my;
+  ax = s[0] + rx;
+  ay = s[1] + ry;
+  ath = Wrap(s[2] + myaw);
+  p = Propagate(post, rx, ry, qpos, qyaw);
+  return true;
+}
+
 }  // namespace
 
 CircleIntersection IntersectCircles(WorldPoint c1, double r1, WorldPoint c2, double r2,
@@ -138,6 +256,25 @@ absl::Status RelocTracker::Move(const Odometry& o) {
   if (!std::isfinite(o.forward_m) || !std::isfinite(o.left_m) || !std::isfinite(o.dyaw_rad)) {
     return absl::InvalidArgumentError("odometry is not finite");
   }
+  if (params_.update == RepeatUpdate::kFilter) {
+    const TrackerParams& p = params_;
+    const double st = p.odometry_sigma_m + p.odometry_sigma_fraction * Hypot(o.forward_m, o.left_m);
+    const double sy = p.odometry_yaw_sigma_rad + p.odometry_sigma_fraction * std::abs(o.dyaw_rad);
+    for (Track& t : tracks_) {
+      const double c = std::cos(t.myaw), s = std::sin(t.myaw);
+      t.mx += c * o.forward_m - s * o.left_m;
+      t.my += s * o.forward_m + c * o.left_m;
+      t.myaw += o.dyaw_rad;
+      t.qpos += st * st;
+      t.qyaw += sy * sy;
+      const double ca = std::cos(t.ath), sa = std::sin(t.ath);
+      t.x = t.ax + ca * t.mx - sa * t.my;
+      t.y = t.ay + sa * t.mx + ca * t.my;
+      t.heading = Wrap(t.ath + t.myaw);
+      t.sigma = std::sqrt(t.ptt + t.qyaw);
+    }
+    return absl::OkStatus();
+  }
   for (Track& t : tracks_) {
     const double c = std::cos(t.heading), s = std::sin(t.heading);
     t.x += c * o.forward_m - s * o.left_m;
@@ -152,7 +289,14 @@ absl::Status RelocTracker::Move(const Odometry& o) {
 }
 
 Candidate RelocTracker::ToCandidate(const Track& t) const {
-  return {{t.x, t.y}, t.heading, t.sigma, t.score, t.confirmations, t.age};
+  Candidate c{{t.x, t.y}, t.heading, t.sigma, 0.0, {}, t.score, t.confirmations, t.age};
+  if (params_.update == RepeatUpdate::kFilter) {
+    const Sym3 pc = PredictedCovariance(t.ath, t.mx, t.my, t.qpos, t.qyaw,
+                                        {t.pxx, t.pxy, t.pxt, t.pyy, t.pyt, t.ptt});
+    c.position_sigma = std::sqrt(pc[0] + pc[3]);
+    c.position_cov = {pc[0], pc[1], pc[3]};
+  }
+  return c;
 }
 
 std::vector<Candidate> RelocTracker::candidates() const {
@@ -201,19 +345,12 @@ void RelocTracker::HashInsertNoGrow(int k) {
   hash_heads_[slot] = k;
 }
 
-RelocTracker::Match RelocTracker::FindMatch(WorldPoint q, WorldPoint pl, double rl, WorldPoint pr,
-                                            double rr) const {
-  const TrackerParams& p = params_;
-  int best = -1;
-  const double merge2 = p.merge_distance_m * p.merge_distance_m;
-  double best_d2 = std::max(merge2, p.max_match_distance_m * p.max_match_distance_m);
-  double best_delta = 0.0;
-  // Cells are twice the search radius: the disc around q touches at most 2 x 2 of them.
-  const double rad = 0.5 * hash_cell_;
-  const auto cx0 = static_cast<std::int64_t>(std::floor((q.x - rad) * hash_inv_cell_));
-  const auto cx1 = static_cast<std::int64_t>(std::floor((q.x + rad) * hash_inv_cell_));
-  const auto cy0 = static_cast<std::int64_t>(std::floor((q.y - rad) * hash_inv_cell_));
-  const auto cy1 = static_cast<std::int64_t>(std::floor((q.y + rad) * hash_inv_cell_));
+template <typename F>
+void RelocTracker::ForEachHashedNear(WorldPoint q, double radius, F&& f) const {
+  const auto cx0 = static_cast<std::int64_t>(std::floor((q.x - radius) * hash_inv_cell_));
+  const auto cx1 = static_cast<std::int64_t>(std::floor((q.x + radius) * hash_inv_cell_));
+  const auto cy0 = static_cast<std::int64_t>(std::floor((q.y - radius) * hash_inv_cell_));
+  const auto cy1 = static_cast<std::int64_t>(std::floor((q.y + radius) * hash_inv_cell_));
   for (std::int64_t cy = cy0; cy <= cy1; ++cy) {
     for (std::int64_t cx = cx0; cx <= cx1; ++cx) {
       const std::int64_t key = (cx << 32) ^ (cy & 0xffffffffLL);
@@ -222,54 +359,64 @@ RelocTracker::Match RelocTracker::FindMatch(WorldPoint q, WorldPoint pl, double 
         slot = (slot + 1) & hash_mask_;
       }
       if (hash_keys_[slot] == kEmptyKey) continue;
-      for (int k = hash_heads_[slot]; k >= 0; k = tracks_[k].next) {
-        const Track& t = tracks_[k];
-        if (t.pair_stamp == pair_stamp_) continue;  // one repeat per pair and candidate
-        double px = t.x, py = t.y, delta = 0.0;
-        const double dox = t.ox - t.lox, doy = t.oy - t.loy;
-        const double travel2 = dox * dox + doy * doy;
-        {
-          // Any turn keeps the prediction on the circle of radius |travel| around the last
-          // repeat: reject cheaply when q is too far from that circle.
-          const double ql2 = (q.x - t.lx) * (q.x - t.lx) + (q.y - t.ly) * (q.y - t.ly);
-          const double gap = std::sqrt(ql2) - std::sqrt(travel2);
-          if (gap * gap > best_d2) continue;
-        }
-        if (travel2 > 1e-12) {
-          // The travel since the last repeat may turn by up to the heading gate.
-          // The turn that would put the prediction on q, shrunk by how much a travel this
-          // short can say against the heading's uncertainty, and gated.
-          const double lim = std::min(kPi, p.heading_gate_sigmas * t.sigma);
-          const double raw =
-              Wrap(std::atan2(q.y - t.ly, q.x - t.lx) - std::atan2(doy, dox) - t.theta0);
-          const double so = std::atan2(p.position_sigma_m, std::sqrt(travel2));
-          delta = std::clamp(raw * t.sigma * t.sigma / (t.sigma * t.sigma + so * so), -lim, lim);
-          const double c = std::cos(t.theta0 + delta), s = std::sin(t.theta0 + delta);
-          px = t.lx + c * dox - s * doy;
-          py = t.ly + s * dox + c * doy;
-        }
-        const double d2 = (px - q.x) * (px - q.x) + (py - q.y) * (py - q.y);
-        if (d2 > best_d2 || (d2 == best_d2 && best >= 0 && k > best)) continue;
-        if (d2 > merge2) {
-          // Beyond the paper's distance: still a repeat when the prediction explains both
-          // observed distances (glancing circles put their points far along the circles).
-          const double el = std::abs(Hypot(px - pl.x, py - pl.y) - rl);
-          const double er = std::abs(Hypot(px - pr.x, py - pr.y) - rr);
-          if (el > p.range_gate_m || er > p.range_gate_m) continue;
-        }
-        // Left/right consistency at the candidate's own predicted position, as far as its
-        // heading is known.
-        const HeadingArc arc = LeftRightHeadingArc({px, py}, pl, pr);
-        if (std::abs(Wrap(t.heading + delta - arc.center)) >
-            arc.half_width + p.heading_margin_rad + p.heading_gate_sigmas * t.sigma) {
-          continue;
-        }
-        best = k;
-        best_d2 = d2;
-        best_delta = delta;
-      }
+      for (int k = hash_heads_[slot]; k >= 0; k = tracks_[k].next) f(k);
     }
   }
+}
+
+RelocTracker::Match RelocTracker::FindMatch(WorldPoint q, WorldPoint pl, double rl, WorldPoint pr,
+                                            double rr) const {
+  const TrackerParams& p = params_;
+  int best = -1;
+  const double merge2 = p.merge_distance_m * p.merge_distance_m;
+  double best_d2 = std::max(merge2, p.max_match_distance_m * p.max_match_distance_m);
+  double best_delta = 0.0;
+  // Cells are twice the search radius: the disc around q touches at most 2 x 2 of them.
+  ForEachHashedNear(q, 0.5 * hash_cell_, [&](int k) {
+    const Track& t = tracks_[k];
+    if (t.pair_stamp == pair_stamp_) return;  // one repeat per pair and candidate
+    double px = t.x, py = t.y, delta = 0.0;
+    const double dox = t.ox - t.lox, doy = t.oy - t.loy;
+    const double travel2 = dox * dox + doy * doy;
+    {
+      // Any turn keeps the prediction on the circle of radius |travel| around the last
+      // repeat: reject cheaply when q is too far from that circle.
+      const double ql2 = (q.x - t.lx) * (q.x - t.lx) + (q.y - t.ly) * (q.y - t.ly);
+      const double gap = std::sqrt(ql2) - std::sqrt(travel2);
+      if (gap * gap > best_d2) return;
+    }
+    if (travel2 > 1e-12) {
+      // The travel since the last repeat may turn by up to the heading gate.
+      // The turn that would put the prediction on q, shrunk by how much a travel this
+      // short can say against the heading's uncertainty, and gated.
+      const double lim = std::min(kPi, p.heading_gate_sigmas * t.sigma);
+      const double raw = Wrap(std::atan2(q.y - t.ly, q.x - t.lx) - std::atan2(doy, dox) - t.theta0);
+      const double so = std::atan2(p.position_sigma_m, std::sqrt(travel2));
+      delta = std::clamp(raw * t.sigma * t.sigma / (t.sigma * t.sigma + so * so), -lim, lim);
+      const double c = std::cos(t.theta0 + delta), s = std::sin(t.theta0 + delta);
+      px = t.lx + c * dox - s * doy;
+      py = t.ly + s * dox + c * doy;
+    }
+    const double d2 = (px - q.x) * (px - q.x) + (py - q.y) * (py - q.y);
+    if (d2 > best_d2 || (d2 == best_d2 && best >= 0 && k > best)) return;
+    if (d2 > merge2) {
+      // Beyond the paper's distance: still a repeat when the prediction explains both
+      // observed distances (glancing circles put their points far along the circles).
+      const double el = std::abs(Hypot(px - pl.x, py - pl.y) - rl);
+      const double er = std::abs(Hypot(px - pr.x, py - pr.y) - rr);
+      if (el > p.range_gate_m || er > p.range_gate_m) return;
+    }
+    // Left/right consistency at the candidate's own predicted position, as far as its
+    // heading is known.
+    const HeadingArc arc = LeftRightHeadingArc({px, py}, pl, pr);
+    if (std::abs(Wrap(t.heading + delta - arc.center)) >
+        arc.half_width + p.heading_margin_rad + p.heading_gate_sigmas * t.sigma) {
+      return;
+    }
+    best = k;
+    best_d2 = d2;
+    best_delta = delta;
+  });
   return {best, best_d2, best_delta};
 }
 
@@ -355,19 +502,10 @@ void RelocTracker::Apply(WorldPoint q, WorldPoint pl, double rl, WorldPoint pr, 
   ++result.new_candidates;
 }
 
-void RelocTracker::ObserveBoth(CategoryId cl, double rl, CategoryId cr, double rr,
-                               StepResult& result) {
+void RelocTracker::CollectPairs(CategoryId cl, double rl, CategoryId cr, double rr,
+                                StepResult& result) {
   const TrackerParams& p = params_;
   const auto& nodes = map_->nodes();
-  // Hash the moved candidates with cells as large as the widest search: the merge distance
-  // plus the largest heading correction a candidate can get (its travel times its gate).
-  double max_corr = 0.0;
-  for (const Track& t : tracks_) {
-    const double lim = std::min(kPi, p.heading_gate_sigmas * t.sigma);
-    max_corr = std::max(max_corr, Hypot(t.ox - t.lox, t.oy - t.loy) * lim);
-  }
-  BuildHash(2.0 * (std::max(1.5 * p.merge_distance_m, p.max_match_distance_m) + max_corr));
-
   pairs_.clear();
   const double lo = std::max(0.0, std::abs(rl - rr) - p.range_slack_m);
   const double hi = rl + rr + p.range_slack_m;
@@ -426,6 +564,22 @@ void RelocTracker::ObserveBoth(CategoryId cl, double rl, CategoryId cr, double r
       }
     }
   }
+}
+
+void RelocTracker::ObserveBoth(CategoryId cl, double rl, CategoryId cr, double rr,
+                               StepResult& result) {
+  const TrackerParams& p = params_;
+  const auto& nodes = map_->nodes();
+  // Hash the moved candidates with cells as large as the widest search: the merge distance
+  // plus the largest heading correction a candidate can get (its travel times its gate).
+  double max_corr = 0.0;
+  for (const Track& t : tracks_) {
+    const double lim = std::min(kPi, p.heading_gate_sigmas * t.sigma);
+    max_corr = std::max(max_corr, Hypot(t.ox - t.lox, t.oy - t.loy) * lim);
+  }
+  BuildHash(2.0 * (std::max(1.5 * p.merge_distance_m, p.max_match_distance_m) + max_corr));
+
+  CollectPairs(cl, rl, cr, rr, result);
   result.pairs_kept = static_cast<std::int64_t>(pairs_.size());
   for (const auto& [i, j] : pairs_) {
     const WorldPoint pl = nodes[i].position, pr = nodes[j].position;
@@ -449,6 +603,307 @@ void RelocTracker::ObserveBoth(CategoryId cl, double rl, CategoryId cr, double r
       Apply(ci.points[k], pl, rl, pr, rr, matches[k], result);
     }
   }
+}
+
+bool RelocTracker::FilterRepeat(Track& t, std::optional<CategoryId> cl, double rl,
+                                std::optional<CategoryId> cr, double rr, StepResult& result) {
+  const TrackerParams& p = params_;
+  const auto& nodes = map_->nodes();
+  const double sr2 = p.range_sigma_m * p.range_sigma_m;
+  const Sym3 pc = PredictedCovariance(t.ath, t.mx, t.my, t.qpos, t.qyaw,
+                                      {t.pxx, t.pxy, t.pxt, t.pyy, t.pyt, t.ptt});
+  const double reach = std::min(p.max_reach_m, std::sqrt(p.gate_chi2 * (pc[0] + pc[3] + sr2)));
+  const double side_slack = 0.5 * kPi + p.heading_gate_sigmas * t.sigma;
+  const double pos_3sigma = 3.0 * std::sqrt(std::max(pc[0], pc[3]));
+  // Nodes of the category at about the observed distance, on the observed side.
+  auto gather = [&](CategoryId c, double r, bool left_side, std::vector<int>& out) {
+    out.clear();
+    const double side = left_side ? -0.5 * kPi : 0.5 * kPi;
+    auto consider = [&](int n, double dx, double dy) {
+      // Near a node its bearing is as uncertain as the position (3 sigma) is wide.
+      const double slack = side_slack + std::atan2(pos_3sigma, Hypot(dx, dy));
+      if (std::abs(Wrap(t.heading - (std::atan2(dy, dx) + side))) <= slack) out.push_back(n);
+    };
+    if (p.pair_search == PairSearch::kIndexed) {
+      result.pairs_checked +=
+          map_->ForEachInAnnulus(c, t.x, t.y, r - reach, r + reach,
+                                 [&](int n, double dx, double dy, double) { consider(n, dx, dy); });
+    } else {
+      const double lo = std::max(0.0, r - reach), hi = r + reach;
+      for (int n : map_->NodesOf(c)) {
+        ++result.pairs_checked;
+        const double dx = nodes[n].position.x - t.x, dy = nodes[n].position.y - t.y;
+        const double d2 = dx * dx + dy * dy;
+        if (d2 >= lo * lo && d2 <= hi * hi) consider(n, dx, dy);
+      }
+      std::sort(out.begin(), out.end());
+    }
+  };
+  if (cl)
+    gather(*cl, rl, true, near_left_);
+  else
+    near_left_.clear();
+  if (cr)
+    gather(*cr, rr, false, near_right_);
+  else
+    near_right_.clear();
+
+  int best_n = 0, best_nodes[2] = {-1, -1};
+  double best = std::numeric_limits<double>::infinity();
+  double u[2][2], nu[2], h;
+  if (cl && cr) {
+    for (int i : near_left_) {
+      if (!RangeRow(t.x, t.y, nodes[i].position, u[0][0], u[0][1], h)) continue;
+      nu[0] = rl - h;
+      for (int j : near_right_) {
+        if (j == i || !RangeRow(t.x, t.y, nodes[j].position, u[1][0], u[1][1], h)) continue;
+        ++result.pairs_kept;
+        nu[1] = rr - h;
+        const double m = Mahalanobis(pc[0], pc[1], pc[3], 2, u, nu, sr2);
+        if (m < best) {
+          best = m;
+          best_n = 2;
+          best_nodes[0] = i;
+          best_nodes[1] = j;
+        }
+      }
+    }
+  }
+  bool left_alone = false;
+  if (!(cl && cr)) {
+    // One side observed: the best single node that fits.
+    best = std::numeric_limits<double>::infinity();
+    for (int s = 0; s < 2; ++s) {
+      const std::vector<int>& near = s == 0 ? near_left_ : near_right_;
+      for (int n : near) {
+        if (!RangeRow(t.x, t.y, nodes[n].position, u[0][0], u[0][1], h)) continue;
+        nu[0] = (s == 0 ? rl : rr) - h;
+        const double m = Mahalanobis(pc[0], pc[1], pc[3], 1, u, nu, sr2);
+        if (m < best) {
+          best = m;
+          best_n = 1;
+          best_nodes[0] = n;
+          left_alone = s == 0;
+        }
+      }
+    }
+  }
+  if (!(best <= p.gate_chi2)) return false;
+  t.last_left = best_n == 2 ? best_nodes[0] : -1;
+  t.last_right = best_n == 2 ? best_nodes[1] : -1;
+  t.fit += best;
+  WorldPoint at[2];
+  double z[2];
+  for (int k = 0; k < best_n; ++k) at[k] = nodes[best_nodes[k]].position;
+  if (best_n == 2) {
+    z[0] = rl;
+    z[1] = rr;
+  } else {
+    z[0] = left_alone ? rl : rr;
+  }
+  Sym3 cov{t.pxx, t.pxy, t.pxt, t.pyy, t.pyt, t.ptt};
+  if (!IteratedUpdate(t.ax, t.ay, t.ath, cov, t.mx, t.my, t.myaw, t.qpos, t.qyaw, best_n, at, z,
+                      sr2 + t.qpos)) {
+    return false;
+  }
+  t.pxx = cov[0];
+  t.pxy = cov[1];
+  t.pxt = cov[2];
+  t.pyy = cov[3];
+  t.pyt = cov[4];
+  t.ptt = std::max(cov[5], p.min_heading_sigma_rad * p.min_heading_sigma_rad);
+  t.mx = t.my = t.myaw = t.qpos = t.qyaw = 0.0;
+  t.x = t.ax;
+  t.y = t.ay;
+  t.heading = t.ath;
+  t.sigma = std::sqrt(t.ptt);
+  return true;
+}
+
+void RelocTracker::FilterSpawn(CategoryId cl, double rl, CategoryId cr, double rr,
+                               StepResult& result) {
+  const TrackerParams& p = params_;
+  const auto& nodes = map_->nodes();
+  CollectPairs(cl, rl, cr, rr, result);
+  result.pairs_kept += static_cast<std::int64_t>(pairs_.size());
+  BuildHash(2.0 * p.merge_distance_m);
+  const double sr2 = p.range_sigma_m * p.range_sigma_m;
+  const double prior = 1.0 / (p.initial_position_sigma_m * p.initial_position_sigma_m);
+  for (const auto& [i, j] : pairs_) {
+    const WorldPoint pl = nodes[i].position, pr = nodes[j].position;
+    ++pair_stamp_;
+    // The pair's points; where its circles cross at a glancing angle, also those of the
+    // ranges moved by +-2 sigma: the true position may lie metres along the circles, and a
+    // filter started at the far end of that stretch can settle on the mirror solution.
+    struct Seed {
+      WorldPoint q;
+      double spacing;  // no new candidate within this of one made in this step [m]
+    };
+    Seed seeds[10];
+    int num_seeds = 0;
+    const CircleIntersection ci = IntersectCircles(pl, rl, pr, rr, p.range_slack_m);
+    for (int k = 0; k < ci.count; ++k) {
+      if (k == 1 && ci.points[1] == ci.points[0]) break;  // tangent or slack: one point
+      seeds[num_seeds++] = {ci.points[k], 0.0};
+    }
+    if (num_seeds > 0 && p.glancing_sin > 0.0) {
+      double u1x, u1y, u2x, u2y, h;
+      const WorldPoint q = seeds[0].q;
+      if (RangeRow(q.x, q.y, pl, u1x, u1y, h) && RangeRow(q.x, q.y, pr, u2x, u2y, h) &&
+          std::abs(u1x * u2y - u1y * u2x) < p.glancing_sin) {
+        const double e = 2.0 * p.range_sigma_m;
+        for (const auto& [a, b] : {std::pair{e, -e}, {-e, e}, {e, e}, {-e, -e}}) {
+          const CircleIntersection cp = IntersectCircles(pl, rl + a, pr, rr + b, p.range_slack_m);
+          for (int k = 0; k < cp.count; ++k) {
+            if (k == 1 && cp.points[1] == cp.points[0]) break;
+            seeds[num_seeds++] = {cp.points[k], p.glancing_spacing_m};
+          }
+        }
+      }
+    }
+    for (int sd = 0; sd < num_seeds; ++sd) {
+      const WorldPoint q = seeds[sd].q;
+      const HeadingArc arc = LeftRightHeadingArc(q, pl, pr);
+      if (arc.half_width <= 1e-9) continue;
+      // A candidate repeated (or created) in this step near q with a fitting heading
+      // already stands for it.
+      // A candidate repeated by this pair in this step near q with a fitting heading
+      // already stands for it (other pairs are other hypotheses; equal ones merge below).
+      bool explained = false;
+      ForEachHashedNear(q, p.merge_distance_m, [&](int n) {
+        const Track& t = tracks_[n];
+        if (explained || t.step_stamp != step_ || t.pair_stamp == pair_stamp_) return;
+        if (t.last_left != i || t.last_right != j) return;
+        if (Hypot(t.x - q.x, t.y - q.y) > p.merge_distance_m) return;
+        explained = std::abs(Wrap(t.heading - arc.center)) <=
+                    arc.half_width + p.heading_margin_rad + p.heading_gate_sigmas * t.sigma;
+      });
+      // Seeds of this pair closer than their spacing to an earlier one add nothing.
+      for (int e = 0; e < sd && !explained; ++e) {
+        explained = Hypot(seeds[e].q.x - q.x, seeds[e].q.y - q.y) < seeds[sd].spacing;
+      }
+      if (explained) continue;
+      // Position: the prior plus the information of the two ranges at q.
+      double jxx = prior, jxy = 0.0, jyy = prior, ux, uy, h;
+      for (const WorldPoint c : {pl, pr}) {
+        if (!RangeRow(q.x, q.y, c, ux, uy, h)) continue;
+        jxx += ux * ux / sr2;
+        jxy += ux * uy / sr2;
+        jyy += uy * uy / sr2;
+      }
+      const double det = jxx * jyy - jxy * jxy;
+      // Heading: one candidate per slice of the arc (a filter started far from the true
+      // heading on a glancing fix may settle on a wrong one).
+      const int slices =
+          p.max_heading_slice_rad > 0.0
+              ? std::max(1, static_cast<int>(
+                                std::ceil(2.0 * arc.half_width / p.max_heading_slice_rad - 1e-9)))
+              : 1;
+      const double slice_half = arc.half_width / slices;
+      for (int sl = 0; sl < slices; ++sl) {
+        if (static_cast<int>(tracks_.size()) >= p.max_candidates) {
+          result.truncated = true;
+          return;
+        }
+        const double heading = Wrap(arc.center - arc.half_width + (2 * sl + 1) * slice_half);
+        Track t{};
+        t.x = t.lx = t.bx0 = t.ax = q.x;
+        t.y = t.ly = t.by0 = t.ay = q.y;
+        t.heading = t.theta0 = t.prior_theta = t.ath = heading;
+        t.sigma = std::max(p.min_heading_sigma_rad, slice_half / std::sqrt(3.0));
+        t.pxx = jyy / det;
+        t.pyy = jxx / det;
+        t.pxy = -jxy / det;
+        t.ptt = t.sigma * t.sigma;
+        t.sw = 1.0;
+        t.score = p.initial_score;
+        t.next = -1;
+        t.step_stamp = step_;
+        t.pair_stamp = pair_stamp_;
+        t.last_left = i;
+        t.last_right = j;
+        tracks_.push_back(t);
+        HashInsert(static_cast<int>(tracks_.size()) - 1);
+        ++result.new_candidates;
+      }
+    }
+  }
+}
+
+void RelocTracker::FilterMergeDuplicates() {
+  const TrackerParams& p = params_;
+  if (tracks_.size() < 2) return;
+  BuildHash(2.0 * p.merge_distance_m);
+  drop_.assign(tracks_.size(), 0);
+  bool any = false;
+  for (int k = 0; k < static_cast<int>(tracks_.size()); ++k) {
+    if (drop_[k] || tracks_[k].step_stamp != step_ || tracks_[k].confirmations == 0) continue;
+    ForEachHashedNear({tracks_[k].x, tracks_[k].y}, p.merge_distance_m, [&](int n) {
+      Track& a = tracks_[k];
+      const Track& b = tracks_[n];
+      // Only estimates repeated in this step (no odometry pending; new ones are seeds).
+      if (n <= k || drop_[n] || b.step_stamp != step_ || b.confirmations == 0) return;
+      if (Hypot(a.x - b.x, a.y - b.y) > p.merge_distance_m) return;
+      // Headings the two filters can tell apart are two hypotheses (the mirror branches
+      // where the vehicle crosses the line through its nodes), not one.
+      const double dh = std::abs(Wrap(a.heading - b.heading));
+      if (dh > p.heading_margin_rad || dh > std::max(0.05, 2.0 * std::sqrt(a.ptt + b.ptt))) {
+        return;
+      }
+      // One hypothesis: the two Gaussians' moments (equal weights), so the merged filter
+      // still covers both headings until the next ranges choose.
+      const double d[3] = {b.x - a.x, b.y - a.y, Wrap(b.heading - a.heading)};
+      const Sym3 pa{a.pxx, a.pxy, a.pxt, a.pyy, a.pyt, a.ptt};
+      const Sym3 pb{b.pxx, b.pxy, b.pxt, b.pyy, b.pyt, b.ptt};
+      const int idx[6][2] = {{0, 0}, {0, 1}, {0, 2}, {1, 1}, {1, 2}, {2, 2}};
+      Sym3 pm;
+      for (int e = 0; e < 6; ++e) {
+        pm[e] = 0.5 * (pa[e] + pb[e]) + 0.25 * d[idx[e][0]] * d[idx[e][1]];
+      }
+      a.x = a.ax = a.x + 0.5 * d[0];
+      a.y = a.ay = a.y + 0.5 * d[1];
+      a.heading = a.ath = Wrap(a.heading + 0.5 * d[2]);
+      a.pxx = pm[0];
+      a.pxy = pm[1];
+      a.pxt = pm[2];
+      a.pyy = pm[3];
+      a.pyt = pm[4];
+      a.ptt = pm[5];
+      a.sigma = std::sqrt(a.ptt);
+      a.score = std::max(a.score, b.score);
+      a.confirmations = std::max(a.confirmations, b.confirmations);
+      a.age = std::max(a.age, b.age);
+      a.fit = std::min(a.fit, b.fit);
+      drop_[n] = 1;
+      any = true;
+    });
+  }
+  if (!any) return;
+  int w = 0;
+  for (int k = 0; k < static_cast<int>(tracks_.size()); ++k) {
+    if (!drop_[k]) tracks_[w++] = tracks_[k];
+  }
+  tracks_.resize(w);
+}
+
+void RelocTracker::FilterObserve(std::optional<CategoryId> cl, double rl,
+                                 std::optional<CategoryId> cr, double rr, StepResult& result) {
+  const TrackerParams& p = params_;
+  for (Track& t : tracks_) {
+    if (!FilterRepeat(t, cl, rl, cr, rr, result)) continue;
+    t.score += p.repeat_bonus;
+    ++t.confirmations;
+    t.step_stamp = step_;
+    ++result.repeats;
+  }
+  if (spawn_allowed_ && cl && cr) {
+    FilterSpawn(*cl, rl, *cr, rr, result);
+  } else if (p.pair_search == PairSearch::kAllPairs && cl && cr) {
+    // The reference: the paper enumerates every (left, right) pair at every step.
+    CollectPairs(*cl, rl, *cr, rr, result);
+    result.pairs_kept += static_cast<std::int64_t>(pairs_.size());
+  }
+  FilterMergeDuplicates();
 }
 
 void RelocTracker::ObserveOne(CategoryId c, double r, bool left_side, StepResult& result) {
@@ -509,7 +964,13 @@ absl::StatusOr<StepResult> RelocTracker::Step(const std::optional<Odometry>& odo
     if (has_l) cl = m.FindCategory(observation.left->category);
     if (has_r) cr = m.FindCategory(observation.right->category);
     spawn_allowed_ = params_.spawn_every_step || tracks_.empty();
-    if (has_l && has_r) {
+    if (params_.update == RepeatUpdate::kFilter) {
+      if ((has_l && cl) || (has_r && cr)) {
+        FilterObserve(has_l ? cl : std::nullopt, has_l ? observation.left->distance_m : 0.0,
+                      has_r ? cr : std::nullopt, has_r ? observation.right->distance_m : 0.0,
+                      result);
+      }
+    } else if (has_l && has_r) {
       if (cl && cr)
         ObserveBoth(*cl, observation.left->distance_m, *cr, observation.right->distance_m, result);
     } else if (has_l) {

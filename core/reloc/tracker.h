@@ -58,6 +58,18 @@ struct HeadingArc {
 };
 [[nodiscard]] HeadingArc LeftRightHeadingArc(WorldPoint p, WorldPoint left, WorldPoint right);
 
+// How a candidate takes a position that repeats it.
+enum class RepeatUpdate {
+  // The paper: the mean of the moved candidate and the pair's intersection point, with the
+  // gates and the heading fit below (merge_distance_m ... heading_margin_rad).
+  kMeanMerge,
+  // An extended Kalman filter per candidate over (x, y, heading): odometry predicts with
+  // its noise, the observed ranges update with range_sigma_m. A node pair (or one node)
+  // repeats a candidate when its ranges fit the prediction within the Mahalanobis gate;
+  // glancing circle intersections then weigh as little as they say.
+  kFilter,
+};
+
 enum class PairSearch {
   kIndexed,   // per-category grid: only pairs whose distance can meet the radii
   kAllPairs,  // the paper's enumeration of every (left, right) combination (reference)
@@ -115,6 +127,33 @@ struct TrackerParams {
   // candidates then only have to be confirmed, which converges on repetitive sites where
   // the same pair pattern recurs (alternating poles along a road) and would keep spawning.
   bool spawn_every_step = true;
+  // The library default and digmapd's: kFilter (docs/relocalization.md has both measured).
+  // Of the parameters above, kFilter uses merge_distance_m (repeated candidates closer than
+  // it with headings within heading_margin_rad and telling-apart distance merge, by moments;
+  // a new position within it of a candidate this pair repeated adds none),
+  // min_heading_sigma_rad (a floor on the heading sigma), heading_gate_sigmas (heading
+  // slack of the left/right checks), range_slack_m; the others are kMeanMerge's.
+  RepeatUpdate update = RepeatUpdate::kFilter;
+  // kFilter: range noise sigma [m]; the squared Mahalanobis gate of a repeat (both ranges
+  // jointly, or one); odometry noise per step: sigma = odometry_sigma_m + fraction * travel
+  // on each axis, and odometry_yaw_sigma_rad + fraction * |turn| on the heading; the
+  // position prior of a new candidate before its two ranges [m] (its heading prior is the
+  // left/right arc, as above); the widest search around a prediction [m].
+  double range_sigma_m = 0.3;
+  double gate_chi2 = 25.0;
+  double odometry_sigma_m = 0.05;
+  double odometry_yaw_sigma_rad = 0.005;
+  double odometry_sigma_fraction = 0.02;
+  double initial_position_sigma_m = 5.0;
+  double max_reach_m = 25.0;
+  // kFilter: a new position gets one candidate per slice of its left/right heading arc no
+  // wider than this [rad] (0: one candidate at the arc's middle, as the paper).
+  double max_heading_slice_rad = 0.8;
+  // kFilter: where the pair's circles cross at an angle whose sine is below glancing_sin,
+  // the intersections of the ranges moved by +-2 range sigma seed candidates as well, at
+  // least glancing_spacing_m from those of this step (0: off).
+  double glancing_sin = 0.5;
+  double glancing_spacing_m = 1.5;
   // Cap on candidates; further new positions of a step are not added (StepResult::truncated).
   int max_candidates = 200000;
   PairSearch pair_search = PairSearch::kIndexed;
@@ -125,8 +164,11 @@ struct TrackerParams {
 // A position hypothesis.
 struct Candidate {
   WorldPoint position;
-  double heading = 0.0;        // [rad] counter-clockwise from east
-  double heading_sigma = 0.0;  // [rad]
+  double heading = 0.0;         // [rad] counter-clockwise from east
+  double heading_sigma = 0.0;   // [rad]
+  double position_sigma = 0.0;  // [m] sqrt of the position variance's trace (kFilter; else 0)
+  // Position covariance [m^2]: xx, xy, yy (kFilter; else zeros).
+  std::array<double, 3> position_cov{};
   int score = 0;
   int confirmations = 0;  // repeats so far
   int age = 0;            // steps since it was created
@@ -152,7 +194,19 @@ struct StepResult {
 
 // One vehicle's relocalization. Not thread-safe (SessionManager serializes per session).
 //
-// Step (paper, 4.2, plus the brief's rules):
+// Step with kFilter:
+//  1. odometry moves every candidate and grows its covariance;
+//  2. every candidate takes, among the nodes of the observed categories at about the observed
+//     distances on the observed sides (widened by its position and heading uncertainty), the
+//     (left, right) pair -- or with one side observed, the node -- whose ranges fit its
+//     prediction best; within gate_chi2 that is a repeat: an iterated (Gauss-Newton) update
+//     of its pose at the last repeat through the odometry since, +repeat_bonus;
+//  3. new candidates (spawn_every_step, or none left): the pairs' circle intersections (and
+//     glancing seeds) that no candidate repeated by the same pair explains, one per heading
+//     slice, initial_score; repeated candidates that became one merge;
+//  4. every score -= decay; candidates below 0 are dropped. No side observed: step 1 only.
+//
+// Step with kMeanMerge (paper, 4.2, plus the brief's rules):
 //  1. odometry moves every candidate (forward/left in its own heading, heading += dyaw);
 //  2. both sides observed: every (left node, right node) pair of the observed categories
 //     whose distance d meets |r_l - r_r| - slack <= d <= r_l + r_r + slack yields its circle
@@ -216,6 +270,16 @@ class RelocTracker {
     int score, confirmations, age;
     int next;                 // hash chain
     std::int64_t pair_stamp;  // last node pair that repeated or created it
+    // kFilter: the estimate at the last repeat (a pose and the covariance of its x, y,
+    // heading), the odometry since in that pose's frame and the variance it added on each
+    // position axis and the heading; the last step that repeated or created the candidate.
+    // x, y, heading above are the prediction: the pose composed with the odometry.
+    double ax, ay, ath;
+    double pxx, pxy, pxt, pyy, pyt, ptt;
+    double mx, my, myaw, qpos, qyaw;
+    int step_stamp;
+    int last_left, last_right;  // the node pair of the last repeat or creation (-1: one side)
+    double fit;                 // sum of the squared Mahalanobis distances of its repeats
   };
 
   RelocTracker(std::shared_ptr<const RelocMap> map, const TrackerParams& params)
@@ -223,6 +287,21 @@ class RelocTracker {
 
   void ObserveBoth(CategoryId cl, double rl, CategoryId cr, double rr, StepResult& result);
   void ObserveOne(CategoryId c, double r, bool left_side, StepResult& result);
+  // kFilter: the pairs this step may spawn from (pairs_), then per candidate the best gated
+  // pair (or one side) and its filter update, then new candidates, then duplicates merged.
+  void FilterObserve(std::optional<CategoryId> cl, double rl, std::optional<CategoryId> cr,
+                     double rr, StepResult& result);
+  // kFilter: the best gated association of `t` with the observation, updated in place.
+  bool FilterRepeat(Track& t, std::optional<CategoryId> cl, double rl, std::optional<CategoryId> cr,
+                    double rr, StepResult& result);
+  void FilterSpawn(CategoryId cl, double rl, CategoryId cr, double rr, StepResult& result);
+  void FilterMergeDuplicates();
+  // Node pairs of the observed categories meeting the (slackened) triangle relation.
+  void CollectPairs(CategoryId cl, double rl, CategoryId cr, double rr, StepResult& result);
+  // Calls f(track_index) for the hashed tracks in the cells within `radius` of q
+  // (radius <= half the hash cell).
+  template <typename F>
+  void ForEachHashedNear(WorldPoint q, double radius, F&& f) const;
   struct Match {
     int track = -1;      // -1: none
     double d2 = 0.0;     // squared distance of the prediction to the new position
@@ -247,6 +326,7 @@ class RelocTracker {
   // Scratch, reused across steps.
   std::vector<std::pair<int, int>> pairs_;
   std::vector<int> near_left_, near_right_;
+  std::vector<char> drop_;
   std::vector<std::int64_t> hash_keys_;
   std::vector<int> hash_heads_;
   std::size_t hash_mask_ = 0;

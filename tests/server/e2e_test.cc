@@ -243,7 +243,11 @@ TEST_F(E2eTest, Step5RelocalizationConvergesOnTheDrive) {
       converged = true;
       error = std::hypot(resp.best().pose().x() - step.pose.position.x,
                          resp.best().pose().y() - step.pose.position.y);
-      std::printf("e2e: relocalization converged after %d steps, error %.2f m\n", resp.step(), error);
+      std::printf("e2e: relocalization converged after %d steps, error %.2f m (+- %.2f m)\n",
+                  resp.step(), error, resp.best().position_sigma_m());
+      // The filter's own uncertainty is reported, finite and not wildly off the error.
+      EXPECT_GT(resp.best().position_sigma_m(), 0.0);
+      EXPECT_LT(resp.best().position_sigma_m(), 5.0);
     }
   }
   EXPECT_TRUE(converged);

@@ -60,7 +60,8 @@ def main():
             if resp.converged:
                 err = math.hypot(resp.best.pose.x - float(r["x"]), resp.best.pose.y - float(r["y"]))
                 print(f"Relocalization converged after {resp.step} steps at "
-                      f"({resp.best.pose.x:.2f}, {resp.best.pose.y:.2f}), {err:.2f} m from the truth")
+                      f"({resp.best.pose.x:.2f}, {resp.best.pose.y:.2f}) +- "
+                      f"{resp.best.position_sigma_m:.2f} m, {err:.2f} m from the truth")
                 break
         else:
             print(f"Relocalization: {len(resp.candidates)} candidates left after {resp.step} steps")

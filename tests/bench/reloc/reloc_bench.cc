@@ -48,11 +48,13 @@ const Scenario& GetScenario(int n) {
   return cache.emplace(n, std::move(sc)).first->second;
 }
 
-void RunSteps(benchmark::State& state, PairSearch search, bool spawn_every_step) {
+void RunSteps(benchmark::State& state, PairSearch search, bool spawn_every_step,
+              RepeatUpdate update = RepeatUpdate::kFilter) {
   const Scenario& sc = GetScenario(static_cast<int>(state.range(0)));
   TrackerParams params;
   params.pair_search = search;
   params.spawn_every_step = spawn_every_step;
+  params.update = update;
   auto tracker = *RelocTracker::Create(sc.map, params);
   std::size_t k = 0;
   double candidates = 0, kept = 0, checked = 0, steps = 0;
@@ -82,6 +84,10 @@ void BM_StepAllPairs(benchmark::State& state) { RunSteps(state, PairSearch::kAll
 // Tracking mode (spawn only when no candidate is left): pairs looked up around candidates.
 void BM_TrackIndexed(benchmark::State& state) { RunSteps(state, PairSearch::kIndexed, false); }
 void BM_TrackAllPairs(benchmark::State& state) { RunSteps(state, PairSearch::kAllPairs, false); }
+// The mean-merge update the filter replaced, tracking mode, grid index.
+void BM_TrackIndexedMeanMerge(benchmark::State& state) {
+  RunSteps(state, PairSearch::kIndexed, false, RepeatUpdate::kMeanMerge);
+}
 
 BENCHMARK(BM_StepIndexed)
     ->Arg(100)
@@ -105,6 +111,13 @@ BENCHMARK(BM_TrackIndexed)
     ->Unit(benchmark::kMicrosecond)
     ->Complexity();
 BENCHMARK(BM_TrackAllPairs)
+    ->Arg(100)
+    ->Arg(1000)
+    ->Arg(10000)
+    ->Arg(50000)
+    ->Unit(benchmark::kMicrosecond)
+    ->Complexity();
+BENCHMARK(BM_TrackIndexedMeanMerge)
     ->Arg(100)
     ->Arg(1000)
     ->Arg(10000)

@@ -134,6 +134,8 @@ struct RunStats {
   int always_within_3m = 0;  // starts whose truth had a candidate within 3 m at every step
   int truth_dropped = 0;     // starts with a step where no candidate was within kTruthTol
   double worst_nearest = 0;  // largest truth-to-nearest-candidate distance seen [m]
+  double worst_m2 = 0;       // largest squared Mahalanobis distance of the truth to the nearest
+  int steps_outside_gate = 0, steps_tracked = 0;
   std::vector<int> steps_to_converge;
   std::vector<double> error_at_convergence, final_error;
   int nodes = 0;
@@ -146,70 +148,83 @@ struct RunStats {
 // still the truth's hypothesis and is pulled back at the next sharp crossing.
 constexpr double kTruthTol = 6.0;
 
-RunStats RunFig14(const DriveLog& log, const TrackerParams& params, std::uint64_t seed,
-                  double sigma_m, double miss_rate, int max_steps) {
+// Over several noise seeds: every seed runs every start.
+RunStats RunFig14(const DriveLog& log, const TrackerParams& params,
+                  const std::vector<std::uint64_t>& seeds, double sigma_m, double miss_rate,
+                  int max_steps) {
   RunStats stats;
   auto build = BuildNodeMap({}, log.landmarks);
   EXPECT_TRUE(build.ok()) << build.status();
   stats.nodes = static_cast<int>(build->map.size());
   stats.merged_inputs = static_cast<int>(log.landmarks.size()) - stats.nodes;
   auto map = *RelocMap::Create(build->map);
-  std::mt19937_64 rng(seed);
-  std::normal_distribution<double> noise(0.0, sigma_m);
-  std::bernoulli_distribution miss(miss_rate);
-  for (std::size_t s = 0; s < log.steps.size(); s += 5) {
-    ++stats.starts;
-    auto tracker = *RelocTracker::Create(map, params);
-    bool initialized = false, converged = false, dropped = false, within3 = true;
-    const std::size_t end = std::min(log.steps.size(), s + max_steps);
-    for (std::size_t k = s; k < end; ++k) {
-      const LogStep& st = log.steps[k];
-      Observation o;
-      if (st.left >= 0 && !miss(rng)) {
-        o.left = SideObservation{log.landmarks[st.left].category,
-                                 std::max(0.0, st.left_distance + noise(rng))};
+  for (const std::uint64_t seed : seeds) {
+    std::mt19937_64 rng(seed);
+    std::normal_distribution<double> noise(0.0, sigma_m);
+    std::bernoulli_distribution miss(miss_rate);
+    for (std::size_t s = 0; s < log.steps.size(); s += 5) {
+      ++stats.starts;
+      auto tracker = *RelocTracker::Create(map, params);
+      bool initialized = false, converged = false, dropped = false, within3 = true;
+      const std::size_t end = std::min(log.steps.size(), s + max_steps);
+      for (std::size_t k = s; k < end; ++k) {
+        const LogStep& st = log.steps[k];
+        Observation o;
+        if (st.left >= 0 && !miss(rng)) {
+          o.left = SideObservation{log.landmarks[st.left].category,
+                                   std::max(0.0, st.left_distance + noise(rng))};
+        }
+        if (st.right >= 0 && !miss(rng)) {
+          o.right = SideObservation{log.landmarks[st.right].category,
+                                    std::max(0.0, st.right_distance + noise(rng))};
+        }
+        std::optional<Odometry> odo;
+        if (k > s) odo = st.odometry;
+        auto r = tracker.Step(odo, o);
+        EXPECT_TRUE(r.ok());
+        if (!r.ok()) return stats;
+        if (r->num_candidates > 0) initialized = true;
+        if (!initialized) continue;  // waiting for a first two-sided observation
+        double nearest = INFINITY, nearest_m2 = INFINITY;
+        for (const Candidate& c : tracker.candidates()) {
+          const double dx = st.position.x - c.position.x, dy = st.position.y - c.position.y;
+          nearest = std::min(nearest, std::hypot(dx, dy));
+          const auto& pc = c.position_cov;
+          const double det = pc[0] * pc[2] - pc[1] * pc[1];
+          if (det > 0) {
+            nearest_m2 = std::min(nearest_m2,
+                                  (pc[2] * dx * dx - 2 * pc[1] * dx * dy + pc[0] * dy * dy) / det);
+          }
+        }
+        stats.worst_m2 = std::max(stats.worst_m2, nearest_m2);
+        if (nearest_m2 > 16.0) ++stats.steps_outside_gate;
+        ++stats.steps_tracked;
+        stats.worst_nearest = std::max(stats.worst_nearest, nearest);
+        if (nearest > 3.0) within3 = false;
+        if (nearest > kTruthTol && !dropped) {
+          dropped = true;
+          std::printf(
+              "  seed %llu start %zu: no candidate within %.0f m of the truth at step %zu "
+              "(nearest %.2f m, %d candidates)\n",
+              static_cast<unsigned long long>(seed), s, kTruthTol, k, nearest, r->num_candidates);
+        }
+        if (!converged && r->converged) {
+          converged = true;
+          const double err =
+              std::hypot(r->best->position.x - st.position.x, r->best->position.y - st.position.y);
+          ++stats.converged;
+          if (err <= 2.0) ++stats.converged_within_2m;
+          stats.steps_to_converge.push_back(static_cast<int>(k - s) + 1);
+          stats.error_at_convergence.push_back(err);
+        }
+        if (k + 1 == end && r->best) {
+          stats.final_error.push_back(
+              std::hypot(r->best->position.x - st.position.x, r->best->position.y - st.position.y));
+        }
       }
-      if (st.right >= 0 && !miss(rng)) {
-        o.right = SideObservation{log.landmarks[st.right].category,
-                                  std::max(0.0, st.right_distance + noise(rng))};
-      }
-      std::optional<Odometry> odo;
-      if (k > s) odo = st.odometry;
-      auto r = tracker.Step(odo, o);
-      EXPECT_TRUE(r.ok());
-      if (!r.ok()) return stats;
-      if (r->num_candidates > 0) initialized = true;
-      if (!initialized) continue;  // waiting for a first two-sided observation
-      double nearest = INFINITY;
-      for (const Candidate& c : tracker.candidates()) {
-        nearest = std::min(nearest,
-                           std::hypot(c.position.x - st.position.x, c.position.y - st.position.y));
-      }
-      stats.worst_nearest = std::max(stats.worst_nearest, nearest);
-      if (nearest > 3.0) within3 = false;
-      if (nearest > kTruthTol && !dropped) {
-        dropped = true;
-        std::printf(
-            "  start %zu: no candidate within %.0f m of the truth at step %zu (nearest %.2f m, "
-            "%d candidates)\n",
-            s, kTruthTol, k, nearest, r->num_candidates);
-      }
-      if (!converged && r->converged) {
-        converged = true;
-        const double err =
-            std::hypot(r->best->position.x - st.position.x, r->best->position.y - st.position.y);
-        ++stats.converged;
-        if (err <= 2.0) ++stats.converged_within_2m;
-        stats.steps_to_converge.push_back(static_cast<int>(k - s) + 1);
-        stats.error_at_convergence.push_back(err);
-      }
-      if (k + 1 == end && r->best) {
-        stats.final_error.push_back(
-            std::hypot(r->best->position.x - st.position.x, r->best->position.y - st.position.y));
-      }
+      if (dropped) ++stats.truth_dropped;
+      if (within3) ++stats.always_within_3m;
     }
-    if (dropped) ++stats.truth_dropped;
-    if (within3) ++stats.always_within_3m;
   }
   return stats;
 }
@@ -229,13 +244,18 @@ void Report(const char* name, const DriveLog& log, const RunStats& s) {
       "%s: %zu landmarks -> %d nodes (%d merged), %zu steps; %d starts: converged %d (%.0f%%), "
       "within 2 m %d (%.0f%%); steps to converge median %.0f max %.0f; error at convergence "
       "median %.2f m max %.2f m; final error median %.2f m max %.2f m; truth within 3 m at "
-      "every step in %d starts, dropped (> %.0f m) in %d; worst truth-to-nearest %.2f m\n",
+      "every step in %d starts, dropped (> %.0f m) in %d; worst truth-to-nearest %.2f m; "
+      "worst m2 %.1f, steps outside gate %d of %d\n",
       name, log.landmarks.size(), s.nodes, s.merged_inputs, log.steps.size(), s.starts, s.converged,
       100.0 * s.converged / s.starts, s.converged_within_2m,
       100.0 * s.converged_within_2m / s.starts, Median(steps), Max(steps),
       Median(s.error_at_convergence), Max(s.error_at_convergence), Median(s.final_error),
-      Max(s.final_error), s.always_within_3m, kTruthTol, s.truth_dropped, s.worst_nearest);
+      Max(s.final_error), s.always_within_3m, kTruthTol, s.truth_dropped, s.worst_nearest,
+      s.worst_m2, s.steps_outside_gate, s.steps_tracked);
 }
+
+// Eight noise realizations of every start.
+const std::vector<std::uint64_t> kSeeds = {42, 1, 2, 3, 4, 5, 6, 7};
 
 TrackerParams PaperParams() { return TrackerParams{}; }
 TrackerParams TrackingParams() {
@@ -244,21 +264,30 @@ TrackerParams TrackingParams() {
   return p;
 }
 
-// Sigma 0.3 m range noise, 5% of the side observations missed, 80 steps at most per start.
-// Both spawn rules run; the numbers are printed. The brief asks for the truth among the
-// candidates at every step of every start: that holds for neither rule on both drives (see
-// the printed "dropped" counts), so the bounds below are regression guards at the measured
-// level, not the target.
+// The paper's mean-merge update (with its gates and heading fit), candidates spawned when
+// none remain: the update the filter replaced, measured in the same run for comparison.
+TrackerParams MeanMergeParams() {
+  TrackerParams p = TrackingParams();
+  p.update = RepeatUpdate::kMeanMerge;
+  return p;
+}
+
+// Sigma 0.3 m range noise, 5% of the side observations missed, 80 steps at most per start,
+// 8 noise seeds. Three trackers run; the numbers are printed. "Dropped": a step at which no
+// candidate lies within kTruthTol of the truth (all of them gone counts too).
 TEST(RelocSimTest, SyntheticSiteFig14) {
   const DriveLog log = SyntheticLog();
-  const RunStats paper = RunFig14(log, PaperParams(), 42, 0.3, 0.05, 80);
-  Report("synthetic, paper (spawn every step)", log, paper);
-  const RunStats s = RunFig14(log, TrackingParams(), 42, 0.3, 0.05, 80);
-  Report("synthetic, tracking (spawn when empty)", log, s);
-  EXPECT_GT(s.converged_within_2m, 0.75 * s.starts);         // measured 66 / 71
-  EXPECT_GT(paper.converged_within_2m, 0.6 * paper.starts);  // measured 58 / 71
-  EXPECT_LE(s.truth_dropped, 6);                             // measured 4 / 71
-  EXPECT_LE(paper.truth_dropped, 8);                         // measured 5 / 71
+  const RunStats paper = RunFig14(log, PaperParams(), kSeeds, 0.3, 0.05, 80);
+  Report("synthetic, filter, spawn every step (paper rule)", log, paper);
+  const RunStats s = RunFig14(log, TrackingParams(), kSeeds, 0.3, 0.05, 80);
+  Report("synthetic, filter, spawn when empty (digmapd)", log, s);
+  const RunStats mm = RunFig14(log, MeanMergeParams(), kSeeds, 0.3, 0.05, 80);
+  Report("synthetic, mean-merge, spawn when empty", log, mm);
+  EXPECT_EQ(s.truth_dropped, 0);                              // measured 0 / 568
+  EXPECT_GT(s.converged_within_2m, 0.9 * s.starts);           // measured 556 / 568
+  EXPECT_LE(paper.truth_dropped, 3);                          // measured 1 / 568
+  EXPECT_GT(paper.converged_within_2m, 0.65 * paper.starts);  // measured 425 / 568
+  EXPECT_LT(s.truth_dropped, mm.truth_dropped);
 }
 
 #ifdef DIGMAP_RELOC_HAVE_SIM
@@ -278,13 +307,19 @@ TEST(RelocSimTest, SimulatorDriveFig14) {
     ASSERT_TRUE(back.ok()) << back.status();
     EXPECT_EQ(*back, build->map);
   }
-  const RunStats paper = RunFig14(log, PaperParams(), 42, 0.3, 0.05, 80);
-  Report("simulator, paper (spawn every step)", log, paper);
-  const RunStats s = RunFig14(log, TrackingParams(), 42, 0.3, 0.05, 80);
-  Report("simulator, tracking (spawn when empty)", log, s);
-  EXPECT_GT(s.converged_within_2m, 0.6 * s.starts);  // measured 18 / 20
-  EXPECT_EQ(paper.truth_dropped, 0);                 // measured 0 / 20 (worst 5.1 m)
-  EXPECT_LE(s.truth_dropped, 8);                     // measured 7 / 20: drift > 6 m
+  const RunStats paper = RunFig14(log, PaperParams(), kSeeds, 0.3, 0.05, 80);
+  Report("simulator, filter, spawn every step (paper rule)", log, paper);
+  const RunStats s = RunFig14(log, TrackingParams(), kSeeds, 0.3, 0.05, 80);
+  Report("simulator, filter, spawn when empty (digmapd)", log, s);
+  const RunStats mm = RunFig14(log, MeanMergeParams(), kSeeds, 0.3, 0.05, 80);
+  Report("simulator, mean-merge, spawn when empty", log, mm);
+  // Not zero: along the pole-lined road both nodes lie near the road's axis, the lateral
+  // position is seen only through second-order terms, and 4 of 160 starts drift 6.3-6.7 m
+  // sideways before the next abeam pole pulls them back (docs/relocalization.md).
+  EXPECT_LE(s.truth_dropped, 6);                     // measured 4 / 160
+  EXPECT_GT(s.converged_within_2m, 0.8 * s.starts);  // measured 145 / 160
+  EXPECT_LE(paper.truth_dropped, 2);                 // measured 0 / 160
+  EXPECT_LT(s.truth_dropped, mm.truth_dropped);
 }
 #endif
 

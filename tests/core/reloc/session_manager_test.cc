@@ -21,6 +21,14 @@ std::shared_ptr<const RelocMap> TwoNodeMap() {
 
 Observation Obs() { return {SideObservation{"pole", 4.0}, SideObservation{"toilet", 4.0}}; }
 
+// One candidate per intersection (the tangent point of Obs()), so a step converges.
+SessionParams OneCandidateParams() {
+  SessionParams p;
+  p.tracker.max_heading_slice_rad = 0.0;
+  p.tracker.glancing_sin = 0.0;
+  return p;
+}
+
 struct FakeClock {
   std::shared_ptr<std::atomic<std::int64_t>> s = std::make_shared<std::atomic<std::int64_t>>(0);
   SessionManager::Clock fn() const {
@@ -31,7 +39,7 @@ struct FakeClock {
 
 TEST(SessionManagerTest, LifecycleAndErrors) {
   FakeClock clock;
-  SessionParams params;
+  SessionParams params = OneCandidateParams();
   auto mgr = SessionManager::Create(params, clock.fn());
   ASSERT_TRUE(mgr.ok());
   auto& m = **mgr;
@@ -86,7 +94,7 @@ TEST(SessionManagerTest, CapFreesIdleSessions) {
 }
 
 TEST(SessionManagerTest, ConcurrentSessions) {
-  auto m = *SessionManager::Create(SessionParams{});
+  auto m = *SessionManager::Create(OneCandidateParams());
   auto map = TwoNodeMap();
   constexpr int kThreads = 4, kSteps = 200;
   for (int t = 0; t < kThreads; ++t) ASSERT_TRUE(m->Open("s" + std::to_string(t), map).ok());

@@ -25,6 +25,15 @@ Observation Obs(const std::string& lc, double ld, const std::string& rc, double 
   return {SideObservation{lc, ld}, SideObservation{rc, rd}};
 }
 
+// The paper's candidate creation (one per intersection point, heading at the middle of its
+// left/right arc), with the default filter update.
+TrackerParams PaperCreation() {
+  TrackerParams p;
+  p.max_heading_slice_rad = 0.0;
+  p.glancing_sin = 0.0;
+  return p;
+}
+
 TEST(IntersectCirclesTest, ExactPointsAtWorldCoordinates) {
   const WorldPoint c1{381000.0, 3951000.0}, c2{381008.0, 3951000.0};
   const CircleIntersection ci = IntersectCircles(c1, 5.0, c2, 5.0);
@@ -79,7 +88,7 @@ TEST(HeadingArcTest, AbeamAndAheadNodes) {
 
 TEST(RelocTrackerTest, DifferentCategoriesGiveTwoCandidatesWithTheirHeadings) {
   auto map = MakeMap({{"pole", {0, 0}}, {"toilet", {8, 0}}});
-  auto t = RelocTracker::Create(map);
+  auto t = RelocTracker::Create(map, PaperCreation());
   ASSERT_TRUE(t.ok());
   auto r = t->Step(std::nullopt, Obs("pole", 5.0, "toilet", 5.0));
   ASSERT_TRUE(r.ok());
@@ -97,7 +106,7 @@ TEST(RelocTrackerTest, DifferentCategoriesGiveTwoCandidatesWithTheirHeadings) {
 
 TEST(RelocTrackerTest, EqualCategoriesGiveFourCandidates) {
   auto map = MakeMap({{"pole", {0, 0}}, {"pole", {8, 0}}});
-  auto t = RelocTracker::Create(map);
+  auto t = RelocTracker::Create(map, PaperCreation());
   ASSERT_TRUE(t.ok());
   auto r = t->Step(std::nullopt, Obs("pole", 5.0, "pole", 5.0));
   ASSERT_TRUE(r.ok());
@@ -116,7 +125,7 @@ TEST(RelocTrackerTest, EqualCategoriesGiveFourCandidates) {
 
 TEST(RelocTrackerTest, OdometryMovesCandidatesExactly) {
   auto map = MakeMap({{"pole", {100, 104}}, {"toilet", {100, 96}}});
-  auto t = RelocTracker::Create(map);
+  auto t = RelocTracker::Create(map, PaperCreation());
   ASSERT_TRUE(t.ok());
   ASSERT_TRUE(t->Step(std::nullopt, Obs("pole", 4.0, "toilet", 4.0)).ok());
   ASSERT_EQ(t->num_candidates(), 1);  // tangent: (100, 100), heading east
@@ -158,6 +167,7 @@ TEST(RelocTrackerTest, ScoringMatchesHandComputedTable) {
                       {"toilet", {100, -4}},
                       {"toilet", {6, -5}}});
   TrackerParams params;
+  params.update = RepeatUpdate::kMeanMerge;
   params.range_slack_m = 0.0;
   params.max_match_distance_m = 0.0;
   params.repeat_band_m = 0.0;
@@ -206,7 +216,7 @@ TEST(RelocTrackerTest, ScoringMatchesHandComputedTable) {
 
 TEST(RelocTrackerTest, ConvergesWhenOneCandidateRemains) {
   auto map = MakeMap({{"pole", {0, 4}}, {"toilet", {0, -4}}});
-  auto t = RelocTracker::Create(map);
+  auto t = RelocTracker::Create(map, PaperCreation());
   ASSERT_TRUE(t.ok());
   auto r = t->Step(std::nullopt, Obs("pole", 4, "toilet", 4));
   ASSERT_TRUE(r.ok());
@@ -217,7 +227,7 @@ TEST(RelocTrackerTest, ConvergesWhenOneCandidateRemains) {
 
 TEST(RelocTrackerTest, NoObservationMovesButKeepsScores) {
   auto map = MakeMap({{"pole", {0, 4}}, {"toilet", {0, -4}}});
-  auto t = RelocTracker::Create(map);
+  auto t = RelocTracker::Create(map, PaperCreation());
   ASSERT_TRUE(t.ok());
   ASSERT_TRUE(t->Step(std::nullopt, Obs("pole", 4, "toilet", 4)).ok());
   for (int i = 0; i < 5; ++i) {
@@ -238,7 +248,7 @@ TEST(RelocTrackerTest, OneSidedObservationConfirmsOrDrops) {
                       {"pole", {100, 4}},
                       {"toilet", {100, -4}},
                       {"cone", {103, 3}}});
-  TrackerParams params;
+  TrackerParams params = PaperCreation();
   params.heading_gate_sigmas = 1e-9;  // trust the headings: no turn of the travel allowed
   auto t = RelocTracker::Create(map, params);
   ASSERT_TRUE(t.ok());
@@ -278,6 +288,112 @@ TEST(RelocTrackerTest, RejectsBadInput) {
   auto r = t->Step(std::nullopt, Obs("crane", 1, "pole", 2));
   ASSERT_TRUE(r.ok());
   EXPECT_EQ(r->num_candidates, 0);
+}
+
+// kFilter: a new position gets one candidate per slice of its heading arc.
+TEST(RelocTrackerFilterTest, HeadingSlicesCoverTheArc) {
+  auto map = MakeMap({{"pole", {0, 10}}, {"toilet", {0, -10}}});
+  TrackerParams params;
+  params.glancing_sin = 0.0;
+  auto t = RelocTracker::Create(map, params);
+  ASSERT_TRUE(t.ok());
+  ASSERT_TRUE(t->Step(std::nullopt, Obs("pole", 10.0, "toilet", 10.0)).ok());
+  // Tangent at (0, 0); arc: east +- pi/2, in ceil(pi / 0.8) = 4 slices of pi/4.
+  const auto c = t->candidates();
+  ASSERT_EQ(c.size(), 4u);
+  for (int k = 0; k < 4; ++k) {
+    EXPECT_NEAR(c[k].position.x, 0.0, 1e-12);
+    EXPECT_NEAR(c[k].position.y, 0.0, 1e-12);
+    EXPECT_NEAR(c[k].heading, -kPi / 2 + (2 * k + 1) * kPi / 8, 1e-12) << k;
+    EXPECT_NEAR(c[k].heading_sigma, (kPi / 8) / std::sqrt(3.0), 1e-12);
+  }
+}
+
+// kFilter: where the circles only touch, the ranges moved by +-2 sigma seed candidates
+// along the circles as well: here +0.6 m on both gives (+-sqrt(4.6^2 - 16), 0); the other
+// three moves land within glancing_spacing_m (1.5 m) of the tangent point.
+TEST(RelocTrackerFilterTest, GlancingPairSeedsAlongTheCircles) {
+  auto map = MakeMap({{"pole", {0, 4}}, {"toilet", {0, -4}}});
+  TrackerParams params;
+  params.max_heading_slice_rad = 0.0;
+  auto t = RelocTracker::Create(map, params);
+  ASSERT_TRUE(t.ok());
+  ASSERT_TRUE(t->Step(std::nullopt, Obs("pole", 4.0, "toilet", 4.0)).ok());
+  const auto c = t->candidates();
+  ASSERT_EQ(c.size(), 3u);
+  const double h = std::sqrt(4.6 * 4.6 - 16.0);
+  const double xs[3] = {0.0, h, -h};
+  for (int k = 0; k < 3; ++k) {
+    EXPECT_NEAR(c[k].position.x, xs[k], 1e-9) << k;
+    EXPECT_NEAR(c[k].position.y, 0.0, 1e-9) << k;
+    EXPECT_NEAR(c[k].heading, 0.0, 1e-9) << k;  // east: the pole (north) on the left
+  }
+}
+
+// kFilter on exact ranges, candidates spawned only while there are none: of the heading
+// slices (+-0.34 rad off the true east) one is pulled onto the true pose and the other
+// dies or merges into it; the mirror hypotheses at (20, 0) die once the ranges shrink.
+class FilterTrackingTest : public ::testing::Test {
+ protected:
+  static constexpr WorldPoint kA{10, 8}, kB{10, -8};
+  std::shared_ptr<const RelocMap> map_ = MakeMap({{"pole", kA}, {"toilet", kB}});
+  static Observation At(double x) {
+    return Obs("pole", std::hypot(kA.x - x, kA.y), "toilet", std::hypot(kB.x - x, kB.y));
+  }
+  static TrackerParams Tracking() {
+    TrackerParams p;
+    p.spawn_every_step = false;
+    return p;
+  }
+};
+
+TEST_F(FilterTrackingTest, ConvergesOnTheTruePose) {
+  auto t = RelocTracker::Create(map_, Tracking());
+  ASSERT_TRUE(t.ok());
+  auto r = t->Step(std::nullopt, At(0.0));
+  ASSERT_TRUE(r.ok());
+  ASSERT_EQ(r->num_candidates, 4);  // 2 points x 2 slices of the arc (-0.675, 0.675)
+  for (int s = 1; s <= 6; ++s) {
+    r = t->Step(Odometry{1.0, 0.0, 0.0}, At(s));
+    ASSERT_TRUE(r.ok());
+  }
+  ASSERT_TRUE(r->converged) << r->num_candidates;
+  EXPECT_NEAR(r->best->position.x, 6.0, 0.02);
+  EXPECT_NEAR(r->best->position.y, 0.0, 0.02);
+  EXPECT_NEAR(r->best->heading, 0.0, 0.01);
+  EXPECT_LT(r->best->position_sigma, 0.5);
+  EXPECT_GT(r->best->position_sigma, 0.01);
+  // Ranges 10 sigma off the prediction repeat nothing: the candidate decays away.
+  Observation off = At(7.0);
+  off.left->distance_m += 3.0;
+  off.right->distance_m += 3.0;
+  r = t->Step(Odometry{1.0, 0.0, 0.0}, off);
+  ASSERT_TRUE(r.ok());
+  EXPECT_EQ(r->repeats, 0);
+  EXPECT_EQ(r->num_candidates, 0);
+}
+
+// The gate scales with the candidate's uncertainty: a range 1 m off (3.3 range sigmas)
+// still repeats a candidate whose position is uncertain, and a one-sided range that fits
+// updates it (one side missing is an allowed observation).
+TEST_F(FilterTrackingTest, OneSideUpdatesAndGateFollowsUncertainty) {
+  auto t = RelocTracker::Create(map_, Tracking());
+  ASSERT_TRUE(t.ok());
+  ASSERT_TRUE(t->Step(std::nullopt, At(0.0)).ok());
+  for (int s = 1; s <= 6; ++s) ASSERT_TRUE(t->Step(Odometry{1.0, 0.0, 0.0}, At(s)).ok());
+  ASSERT_EQ(t->num_candidates(), 1);
+  Observation one = At(7.0);
+  one.right.reset();
+  auto r = t->Step(Odometry{1.0, 0.0, 0.0}, one);
+  ASSERT_TRUE(r.ok());
+  EXPECT_EQ(r->repeats, 1);
+  EXPECT_NEAR(r->best->position.x, 7.0, 0.05);
+  Observation noisy = At(8.0);
+  noisy.left->distance_m += 1.0;
+  r = t->Step(Odometry{1.0, 0.0, 0.0}, noisy);
+  ASSERT_TRUE(r.ok());
+  EXPECT_EQ(r->repeats, 1);
+  EXPECT_TRUE(r->converged);
 }
 
 // The grid index must find exactly the pairs of the paper's all-pairs enumeration.
