@@ -8,13 +8,13 @@ build_pkgs=(
   build-essential cmake ninja-build pkg-config git ca-certificates
   libgrpc++-dev protobuf-compiler-grpc libprotobuf-dev protobuf-compiler
   libabsl-dev libpcl-dev libeigen3-dev libopencv-dev libopencv-contrib-dev
-  libsqlite3-dev sqlite3 zlib1g-dev libssl-dev libspdlog-dev libfmt-dev libgdal-dev gdal-bin
+  libsqlite3-dev sqlite3 zlib1g-dev libdeflate-dev libssl-dev libspdlog-dev libfmt-dev libgdal-dev gdal-bin
   libgtest-dev libgmock-dev libbenchmark-dev
   python3-grpcio python3-protobuf python3-numpy python3-skimage python3-pil
 )
 runtime_pkgs=(
   libgrpc++1.51 libprotobuf32 libopencv-core406 libopencv-imgproc406 libopencv-ml406
-  libopencv-imgcodecs406 libopencv-contrib406 libgdal32 libsqlite3-0 libspdlog1.10
+  libopencv-imgcodecs406 libopencv-contrib406 libgdal32 libsqlite3-0 libdeflate0 libspdlog1.10
   libpcl-io1.13 libpcl-common1.13 libpcl-filters1.13 libpcl-segmentation1.13 ca-certificates
 )
 
