@@ -1,15 +1,18 @@
 // Daemon lifecycle.
 #include "server/daemon.h"
 
-#include <filesystem>
-#include <fstream>
-
 #include <grpcpp/ext/proto_server_reflection_plugin.h>
 #include <grpcpp/grpcpp.h>
 #include <grpcpp/health_check_service_interface.h>
 #include <spdlog/spdlog.h>
 
+#include <chrono>
+#include <filesystem>
+#include <fstream>
+#include <set>
+
 #include "absl/strings/str_cat.h"
+#include "core/io/dem_reader.h"
 #include "server/detection_service.h"
 #include "server/flight_service.h"
 #include "server/ingest_queue.h"
@@ -41,9 +44,10 @@ class Daemon::Services {
         detections(*store, registry, model_provider, PipelineOptions{}),
         semantic(*store, registry, models.params()),
         queries(registry),
-        reloc(*store, registry, models,
-              [this](std::int64_t site) -> std::mutex& { return flights.SiteMutex(site); },
-              std::move(sessions)) {}
+        reloc(
+            *store, registry, models,
+            [this](std::int64_t site) -> std::mutex& { return flights.SiteMutex(site); },
+            std::move(sessions)) {}
   std::unique_ptr<Store> store;
   SiteRegistry registry;
   SiteModels models;
@@ -100,6 +104,15 @@ absl::Status Daemon::Configure() {
     return absl::Status(st.code(), absl::StrCat("rebuilding the site models: ", st.message()));
   }
   spdlog::info("store '{}' open and checked: {} sites", db_path, services->registry.All().size());
+  // GDAL's drivers and PROJ's database, loaded now rather than in the first upload.
+  const auto t_warm = std::chrono::steady_clock::now();
+  std::set<std::string> crss = {SiteGrid{}.crs};
+  for (const auto& snap : services->registry.All()) crss.insert(snap->site.grid.crs);
+  for (const std::string& crs : crss) {
+    if (auto st = io::WarmUpDemReader(crs); !st.ok()) spdlog::warn("warm-up: {}", st.ToString());
+  }
+  spdlog::info("raster reader warmed up in {:.2f} s",
+               std::chrono::duration<double>(std::chrono::steady_clock::now() - t_warm).count());
   services_ = std::move(services);
   return absl::OkStatus();
 }

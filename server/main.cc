@@ -1,20 +1,45 @@
 // digmapd: the digmap map server.
+#include <spdlog/spdlog.h>
+#include <unistd.h>
+
 #include <csignal>
 #include <cstdio>
+#include <cstdlib>
+#include <string>
 #include <thread>
-
-#include <spdlog/spdlog.h>
 
 #include "server/config.h"
 #include "server/daemon.h"
 
+namespace {
+
+// glibc's malloc backs its large blocks with transparent huge pages only when the
+// glibc.malloc.hugetlb tunable says so, and tunables are read at process start. Without it
+// the first 4M-cell upload after a start spends ~0.4 s in page faults on a virtual machine
+// (1.03 s vs 0.63 s for a first GeoTIFF decode, 2.1-2.5 s vs 1.8 s for the upload). So
+// digmapd re-executes itself once with the tunable added (same PID; environment
+// DIGMAP_NO_HUGEPAGES=1 opts out). If exec fails it goes on without.
+void EnsureHugePageMalloc(char** argv) {
+  if (std::getenv("DIGMAP_NO_HUGEPAGES") != nullptr) return;
+  const char* current = std::getenv("GLIBC_TUNABLES");
+  std::string tunables = current != nullptr ? current : "";
+  if (tunables.find("glibc.malloc.hugetlb") != std::string::npos) return;
+  tunables += tunables.empty() ? "glibc.malloc.hugetlb=1" : ":glibc.malloc.hugetlb=1";
+  if (setenv("GLIBC_TUNABLES", tunables.c_str(), 1) != 0) return;
+  execv("/proc/self/exe", argv);
+  std::perror("digmapd: re-exec with huge-page malloc failed; continuing without");
+}
+
+}  // namespace
+
 int main(int argc, char** argv) {
+  EnsureHugePageMalloc(argv);
   std::vector<std::string> args(argv + 1, argv + argc);
   auto config = digmap::server::ParseCommandLine(args);
   if (!config.ok()) {
     const bool help = absl::IsCancelled(config.status());
-    std::fprintf(help ? stdout : stderr, "%s%s", help ? "" : "digmapd: ",
-                 std::string(config.status().message()).c_str());
+    std::fprintf(help ? stdout : stderr, "%s%s",
+                 help ? "" : "digmapd: ", std::string(config.status().message()).c_str());
     if (!help) std::fprintf(stderr, "\n%s", digmap::server::UsageText().c_str());
     return help ? 0 : 2;
   }

@@ -320,6 +320,16 @@ absl::StatusOr<LayeredRaster> ReadDemFromBuffer(std::span<const std::uint8_t> by
   return result;
 }
 
+absl::Status WarmUpDemReader(const std::string& crs) {
+  EnsureGdalRegistered();
+  QuietGdalErrors quiet;
+  SrsPtr srs(OSRNewSpatialReference(nullptr));
+  if (OSRSetFromUserInput(srs.get(), crs.c_str()) != OGRERR_NONE) {
+    return absl::InvalidArgumentError(absl::StrCat("unknown CRS '", crs, "'"));
+  }
+  return absl::OkStatus();
+}
+
 absl::StatusOr<DemInfo> InspectDem(const std::string& path) {
   DIGMAP_RETURN_IF_ERROR(CheckFile(path));
   EnsureGdalRegistered();

@@ -64,6 +64,11 @@ struct DemInfo {
                                                               const SiteGrid& site,
                                                               const DemReadOptions& options = {});
 
+// Registers GDAL's drivers and resolves `crs` through PROJ's database, so that the first
+// ReadDem of a long-running process does not pay for it. INVALID_ARGUMENT for a CRS that
+// PROJ does not know.
+[[nodiscard]] absl::Status WarmUpDemReader(const std::string& crs);
+
 // Header information; same open errors as ReadDem.
 [[nodiscard]] absl::StatusOr<DemInfo> InspectDem(const std::string& path);
 

@@ -8,6 +8,7 @@
 // --digmapd runs another daemon binary (A/B against a saved baseline build); --data-dir
 // keeps the store after the run (default: a temporary dir, removed at exit).
 #include <arpa/inet.h>
+#include <grpcpp/grpcpp.h>
 #include <netinet/in.h>
 #include <netinet/tcp.h>
 #include <sys/socket.h>
@@ -22,8 +23,6 @@
 #include <sstream>
 #include <thread>
 #include <vector>
-
-#include <grpcpp/grpcpp.h>
 
 #include "core/export/geotiff_writer.h"
 #include "core/reloc/map_file.h"
@@ -102,7 +101,9 @@ grpc::Status Upload(const std::shared_ptr<grpc::Channel>& ch, std::int64_t site,
 
 // Runs `call` from `clients` threads for `seconds`, each on its own channel.
 template <typename Call>
-Latencies Drive(const std::string& address, int clients, double seconds, Call call) {
+// Calls `call` from `clients` threads for `seconds`, or until *while_set turns false.
+Latencies Drive(const std::string& address, int clients, double seconds, Call call,
+                const std::atomic<bool>* while_set = nullptr) {
   std::vector<Latencies> per(clients);
   std::vector<std::thread> threads;
   const auto end = Clock::now() + std::chrono::duration<double>(seconds);
@@ -113,7 +114,7 @@ Latencies Drive(const std::string& address, int clients, double seconds, Call ca
       args.SetInt("grpc.channel_id", c);  // distinct channels (no subchannel sharing)
       auto ch = grpc::CreateCustomChannel(address, grpc::InsecureChannelCredentials(), args);
       int i = 0;
-      while (Clock::now() < end) {
+      while (Clock::now() < end && (while_set == nullptr || while_set->load())) {
         const auto a = Clock::now();
         if (!call(ch, c, i++)) break;
         per[c].ms.push_back(Ms(Clock::now() - a));
@@ -282,8 +283,10 @@ int main(int argc, char** argv) {
     uploading = false;
   });
   std::this_thread::sleep_for(std::chrono::milliseconds(200));
-  Row("Observe, during an upload", Drive(daemon.address(), clients, 1.0, observe));
-  Row("SuggestParking, during an upload", Drive(daemon.address(), clients, 1.0, parking));
+  // Both rows stop when the upload returns: every call counted overlapped it.
+  Row("Observe, during an upload", Drive(daemon.address(), clients, 1.0, observe, &uploading));
+  Row("SuggestParking, during an upload",
+      Drive(daemon.address(), clients, 1.0, parking, &uploading));
   up.join();
   std::printf("\n(the upload under load %s before the rows ended; load average now %s)\n",
               uploading ? "was still running" : "had finished", LoadAverage().c_str());
