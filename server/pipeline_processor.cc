@@ -1,16 +1,19 @@
 // PipelineProcessor.
 #include "server/pipeline_processor.h"
 
-#include <chrono>
-#include <map>
-#include <thread>
-
 #include <spdlog/spdlog.h>
+
+#include <chrono>
+#include <future>
+#include <map>
+#include <optional>
+#include <thread>
 
 #include "absl/strings/str_cat.h"
 #include "core/common/status_macros.h"
 #include "core/io/dem_reader.h"
 #include "core/io/point_cloud.h"
+#include "core/pipeline/surface_training.h"
 #include "digmap/v1/flight.pb.h"
 #include "server/site_models.h"
 #include "server/store/tile_codec.h"
@@ -67,8 +70,8 @@ absl::StatusOr<FlightData> PipelineProcessor::Process(const SiteSnapshot& site,
   if (!dem.ok()) {
     // Every decode failure is the upload's fault except resource limits.
     if (absl::IsResourceExhausted(dem.status())) return dem.status();
-    return absl::InvalidArgumentError(absl::StrCat("cannot decode the ", flight.format,
-                                                   " upload: ", dem.status().message()));
+    return absl::InvalidArgumentError(
+        absl::StrCat("cannot decode the ", flight.format, " upload: ", dem.status().message()));
   }
   DIGMAP_RETURN_IF_ERROR(cancel.Check());
 
@@ -87,6 +90,12 @@ absl::StatusOr<FlightData> PipelineProcessor::Process(const SiteSnapshot& site,
       if (t.joinable()) t.join();
     }
   } join_encoder{encoder};
+  // The orthophoto decodes alongside perception too (its classification needs the ground).
+  std::future<absl::StatusOr<io::OrthophotoRaster>> ortho;
+  if (!flight.ortho.empty()) {
+    ortho =
+        std::async(std::launch::async, [&] { return DecodeOrthophoto(site.site.grid, flight); });
+  }
 
   // The newest earlier flights' day grounds feed the multi-day consistency check: from the
   // snapshot's in-memory cache, else from the store.
@@ -124,12 +133,25 @@ absl::StatusOr<FlightData> PipelineProcessor::Process(const SiteSnapshot& site,
   encoder.join();  // before `dem` is moved
   const auto t3 = std::chrono::steady_clock::now();
   auto secs = [](auto a, auto b) { return std::chrono::duration<double>(b - a).count(); };
-  spdlog::info("flight of site {}: decode {:.2f} s, previous grounds {:.2f} s ({} of {} from "
-               "the store), perception {:.2f} s (segment {:.2f} s, classify {:.2f} s); raw "
-               "layer tiles {:.2f} s alongside (then waited {:.2f} s)",
-               site.site.id, secs(t0, t_previous), secs(t_previous, t1), from_store,
-               previous.size(), secs(t1, t2), perception.seconds_segment,
-               perception.seconds_classify, encode_seconds, secs(t2, t3));
+  spdlog::info(
+      "flight of site {}: decode {:.2f} s, previous grounds {:.2f} s ({} of {} from "
+      "the store), perception {:.2f} s (segment {:.2f} s, classify {:.2f} s); raw "
+      "layer tiles {:.2f} s alongside (then waited {:.2f} s)",
+      site.site.id, secs(t0, t_previous), secs(t_previous, t1), from_store, previous.size(),
+      secs(t1, t2), perception.seconds_segment, perception.seconds_classify, encode_seconds,
+      secs(t2, t3));
+
+  // The orthophoto's surface classes, with the heights above this flight's ground.
+  std::optional<Layer> surface;
+  if (!flight.ortho.empty()) {
+    const auto t_ortho = std::chrono::steady_clock::now();
+    DIGMAP_ASSIGN_OR_RETURN(auto decoded, ortho.get());
+    DIGMAP_ASSIGN_OR_RETURN(surface,
+                            ClassifyOrthophoto(decoded, *dem, perception.segmented.ground));
+    spdlog::info(
+        "flight of site {}: orthophoto (decoded alongside perception) classified {:.2f} s after it",
+        site.site.id, secs(t_ortho, std::chrono::steady_clock::now()));
+  }
 
   FlightData data;
   data.encoded_tiles = std::move(encoded);
@@ -141,9 +163,47 @@ absl::StatusOr<FlightData> PipelineProcessor::Process(const SiteSnapshot& site,
   data.layers = std::move(*dem);
   DIGMAP_RETURN_IF_ERROR(
       data.layers.Add(flight_layers::kDayGround, std::move(perception.segmented.day_ground)));
-  DIGMAP_RETURN_IF_ERROR(data.layers.Add(flight_layers::kGround, std::move(perception.segmented.ground)));
+  DIGMAP_RETURN_IF_ERROR(
+      data.layers.Add(flight_layers::kGround, std::move(perception.segmented.ground)));
+  if (surface)
+    DIGMAP_RETURN_IF_ERROR(data.layers.Add(flight_layers::kSurface, std::move(*surface)));
   data.detections = std::move(perception.detections);
   return data;
+}
+
+absl::StatusOr<const surface::ColourDepthClassifier*> PipelineProcessor::SurfaceModel() {
+  std::call_once(surface_once_, [&] {
+    const auto t0 = std::chrono::steady_clock::now();
+    surface_model_ = pipeline::TrainDefaultSurfaceModel();
+    spdlog::info("default surface model trained on the simulator in {:.2f} s: {}",
+                 std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count(),
+                 surface_model_.ok() ? "ok" : surface_model_.status().ToString());
+  });
+  if (!surface_model_.ok()) return surface_model_.status();
+  return &*surface_model_;
+}
+
+absl::StatusOr<io::OrthophotoRaster> PipelineProcessor::DecodeOrthophoto(
+    const SiteGrid& grid, const UploadedFlight& flight) const {
+  io::DemReadOptions opts;
+  opts.max_source_cells = options_.max_source_cells;
+  opts.max_site_cells = grid.num_cells();
+  auto ortho = io::ReadOrthophotoFromBuffer(flight.ortho, grid, opts);
+  if (!ortho.ok() && !absl::IsResourceExhausted(ortho.status())) {
+    return absl::InvalidArgumentError(
+        absl::StrCat("cannot decode the orthophoto: ", ortho.status().message()));
+  }
+  return ortho;
+}
+
+absl::StatusOr<Layer> PipelineProcessor::ClassifyOrthophoto(const io::OrthophotoRaster& ortho,
+                                                            const LayeredRaster& dem,
+                                                            const Layer& ground) {
+  const Layer& top = dem.Has("max") ? dem.at("max") : dem.at("elevation");
+  Layer hag(ground.rows(), ground.cols());
+  for (std::int64_t i = 0; i < hag.size(); ++i) hag.data()[i] = top.data()[i] - ground.data()[i];
+  DIGMAP_ASSIGN_OR_RETURN(const surface::ColourDepthClassifier* model, SurfaceModel());
+  return pipeline::ClassifySurface(*model, ortho.rgb, ortho.covered, hag);
 }
 
 }  // namespace digmap::server

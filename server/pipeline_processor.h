@@ -1,5 +1,6 @@
 // The production FlightProcessor: decodes the upload with core/io and runs the core
-// perception chain (ground, clusters, competing subclusters, random forest).
+// perception chain (ground, clusters, competing subclusters, random forest); an orthophoto,
+// when uploaded, is classified into surface classes (colour + height above ground).
 #pragma once
 
 #include <cstdint>
@@ -7,7 +8,9 @@
 #include <mutex>
 #include <vector>
 
+#include "core/io/dem_reader.h"
 #include "core/pipeline/perception.h"
+#include "core/surface/colour_depth.h"
 #include "server/flight_processor.h"
 #include "server/model_provider.h"
 #include "server/store/store.h"
@@ -26,7 +29,8 @@ class PipelineProcessor final : public FlightProcessor {
       : store_(store), models_(models), options_(std::move(options)) {}
 
   absl::StatusOr<FlightData> Process(const SiteSnapshot& site, const UploadedFlight& flight,
-                                     const CancelToken& cancel, const ProgressFn& progress) override;
+                                     const CancelToken& cancel,
+                                     const ProgressFn& progress) override;
 
  private:
   // Perception buffers are reused across flights: fresh per-cell buffers cost a page fault
@@ -34,9 +38,22 @@ class PipelineProcessor final : public FlightProcessor {
   std::unique_ptr<pipeline::PerceptionWorkspace> AcquireWorkspace();
   void ReleaseWorkspace(std::unique_ptr<pipeline::PerceptionWorkspace> ws);
 
+  // The default colour+depth surface model, trained on the simulator when the first
+  // orthophoto arrives (~0.5 s, once per process).
+  absl::StatusOr<const surface::ColourDepthClassifier*> SurfaceModel();
+  // The upload's orthophoto on the site grid (INVALID_ARGUMENT for a bad one).
+  absl::StatusOr<io::OrthophotoRaster> DecodeOrthophoto(const SiteGrid& grid,
+                                                        const UploadedFlight& flight) const;
+  // Its surface layer, with the heights above `ground` of the flight's top surface.
+  absl::StatusOr<Layer> ClassifyOrthophoto(const io::OrthophotoRaster& ortho,
+                                           const LayeredRaster& dem, const Layer& ground);
+
   Store& store_;
   ModelProvider& models_;
   PipelineOptions options_;
+  std::once_flag surface_once_;
+  absl::StatusOr<surface::ColourDepthClassifier> surface_model_ =
+      absl::UnavailableError("not trained yet");
   std::mutex workspaces_mu_;
   std::vector<std::unique_ptr<pipeline::PerceptionWorkspace>> workspaces_;
 };

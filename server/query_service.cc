@@ -36,8 +36,8 @@ absl::StatusOr<VehicleProfile> ResolveVehicle(const SiteSnapshot& snap, const st
   for (const auto& v : snap.site.vehicles) {
     if (v.name == wanted) return v;
   }
-  return absl::NotFoundError(absl::StrCat("site ", snap.site.id, " has no vehicle profile '",
-                                          wanted, "'"));
+  return absl::NotFoundError(
+      absl::StrCat("site ", snap.site.id, " has no vehicle profile '", wanted, "'"));
 }
 
 // `semantic_weight`: 0 = the core default, < 0 = obstacles only.
@@ -58,29 +58,33 @@ absl::StatusOr<std::shared_ptr<const plan::Costmap>> CostmapFor(const SiteSnapsh
   }
   const std::string key = absl::StrCat(params.inflation_radius_m, "/", params.max_slope_deg, "/",
                                        params.semantic_weight);
-  return snap.costmaps->GetOrBuild(key, [&]() -> absl::StatusOr<std::shared_ptr<const plan::Costmap>> {
-    plan::ObstacleInputs inputs;
-    inputs.objects = &snap.latest->height_above_ground;
-    inputs.object_threshold = 0.5f;
-    inputs.slope_deg = &snap.latest->slope_deg;
-    DIGMAP_ASSIGN_OR_RETURN(auto costmap, plan::Costmap::Build(snap.site.grid, inputs,
-                                                               snap.semantic.get(), params, cancel));
-    return std::make_shared<const plan::Costmap>(std::move(costmap));
-  });
+  return snap.costmaps->GetOrBuild(
+      key, [&]() -> absl::StatusOr<std::shared_ptr<const plan::Costmap>> {
+        plan::ObstacleInputs inputs;
+        inputs.objects = &snap.latest->height_above_ground;
+        inputs.object_threshold = 0.5f;
+        inputs.slope_deg = &snap.latest->slope_deg;
+        if (!snap.latest->road.empty()) inputs.road = &snap.latest->road;
+        DIGMAP_ASSIGN_OR_RETURN(
+            auto costmap,
+            plan::Costmap::Build(snap.site.grid, inputs, snap.semantic.get(), params, cancel));
+        return std::make_shared<const plan::Costmap>(std::move(costmap));
+      });
 }
 
 absl::StatusOr<WorldPoint> PointIn(const SiteSnapshot& snap, const v1::Pose2D& pose,
                                    const char* field) {
-  DIGMAP_ASSIGN_OR_RETURN(const WorldPoint p,
-                          FromProto([&] {
-                            v1::WorldPoint w;
-                            w.set_x(pose.x());
-                            w.set_y(pose.y());
-                            return w;
-                          }(), field));
+  DIGMAP_ASSIGN_OR_RETURN(const WorldPoint p, FromProto(
+                                                  [&] {
+                                                    v1::WorldPoint w;
+                                                    w.set_x(pose.x());
+                                                    w.set_y(pose.y());
+                                                    return w;
+                                                  }(),
+                                                  field));
   if (!snap.site.grid.Contains(p)) {
-    return absl::OutOfRangeError(absl::StrCat(field, " (", p.x, ", ", p.y, ") is outside site ",
-                                              snap.site.id));
+    return absl::OutOfRangeError(
+        absl::StrCat(field, " (", p.x, ", ", p.y, ") is outside site ", snap.site.id));
   }
   return p;
 }
@@ -115,7 +119,8 @@ absl::StatusOr<WorldPoint> StartOf(const SiteSnapshot& snap, const plan::Costmap
 // The request's vehicle profile (by name, or the explicit one).
 template <typename Request>
 absl::StatusOr<VehicleProfile> VehicleOf(const SiteSnapshot& snap, const Request& request) {
-  return ResolveVehicle(snap, request.vehicle(), request.has_profile() ? &request.profile() : nullptr);
+  return ResolveVehicle(snap, request.vehicle(),
+                        request.has_profile() ? &request.profile() : nullptr);
 }
 
 void FillPath(const plan::PlannedPath& p, v1::PathResult* out) {
@@ -123,6 +128,7 @@ void FillPath(const plan::PlannedPath& p, v1::PathResult* out) {
   out->set_length_m(p.smoothed_length_m);
   out->set_cost(p.cost);
   out->set_occupied_share(p.smoothed_occupied_share);
+  out->set_road_share(p.smoothed_road_share);
   out->set_expansions(p.expansions);
   out->set_plan_ms(p.search_ms);
 }
@@ -153,8 +159,9 @@ grpc::Status QueryService::SuggestParking(grpc::ServerContext* context,
       return absl::InvalidArgumentError("k must be in [0, 50] (0 = 3)");
     }
     DIGMAP_ASSIGN_OR_RETURN(auto costmap, CostmapFor(*snap, vehicle, 0.0, cancel));
-    DIGMAP_ASSIGN_OR_RETURN(const WorldPoint start,
-                            StartOf(*snap, *costmap, request->has_start() ? &request->start() : nullptr));
+    DIGMAP_ASSIGN_OR_RETURN(
+        const WorldPoint start,
+        StartOf(*snap, *costmap, request->has_start() ? &request->start() : nullptr));
     plan::ParkingRequest req;
     req.vehicle = {vehicle.object_class, vehicle.length_m, vehicle.width_m, vehicle.margin_m};
     req.start = start;
@@ -207,8 +214,9 @@ grpc::Status QueryService::PlanPath(grpc::ServerContext* context,
     DIGMAP_ASSIGN_OR_RETURN(const WorldPoint goal, PointIn(*snap, request->goal(), "goal"));
     DIGMAP_ASSIGN_OR_RETURN(auto costmap,
                             CostmapFor(*snap, vehicle, request->semantic_weight(), cancel));
-    DIGMAP_ASSIGN_OR_RETURN(const WorldPoint start,
-                            StartOf(*snap, *costmap, request->has_start() ? &request->start() : nullptr));
+    DIGMAP_ASSIGN_OR_RETURN(
+        const WorldPoint start,
+        StartOf(*snap, *costmap, request->has_start() ? &request->start() : nullptr));
     plan::PathRequest req;
     req.start = start;
     req.goal = goal;

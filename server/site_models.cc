@@ -1,15 +1,16 @@
 // SiteModels: incremental fusion per site and snapshot construction.
 #include "server/site_models.h"
 
+#include <spdlog/spdlog.h>
+
 #include <algorithm>
 #include <chrono>
 #include <cstdio>
 #include <tuple>
 
-#include <spdlog/spdlog.h>
-
 #include "absl/strings/str_cat.h"
 #include "core/common/status_macros.h"
+#include "core/pipeline/surface_training.h"
 #include "core/plan/costmap.h"
 #include "core/reloc/map_file.h"
 
@@ -53,6 +54,10 @@ absl::StatusOr<std::shared_ptr<LatestFlight>> MakeLatest(std::int64_t flight_id,
     latest->height_above_ground.data()[i] = surface->data()[i] - ground->data()[i];
   }
   latest->slope_deg = plan::SmoothedSlopeDegrees(*ground, layers.grid().cell_size);
+  if (auto surface_layer = layers.Get(flight_layers::kSurface); surface_layer.ok()) {
+    latest->surface = **surface_layer;
+    latest->road = pipeline::RoadLayer(latest->surface);
+  }
   latest->detections = std::move(detections);
   return latest;
 }
@@ -85,8 +90,7 @@ void SiteModels::RemoveSite(std::int64_t site_id) {
 
 absl::StatusOr<std::shared_ptr<const LatestFlight>> SiteModels::LoadLatest(
     Store& store, const FlightRecord& flight) {
-  DIGMAP_ASSIGN_OR_RETURN(
-      auto layers, store.LoadLayers(flight.id, {}));
+  DIGMAP_ASSIGN_OR_RETURN(auto layers, store.LoadLayers(flight.id, {}));
   DIGMAP_ASSIGN_OR_RETURN(auto detections, store.LoadDetections(flight.id));
   return MakeLatestFlight(flight.id, layers, std::move(detections));
 }
@@ -106,7 +110,8 @@ void SiteModels::CacheDayGround(Model& model, const FlightRecord& flight,
   std::int64_t bytes = 0;
   for (std::size_t i = 0; i < order.size(); ++i) {
     bytes += std::get<2>(order[i]);
-    if (static_cast<int>(i) >= params_.cached_day_grounds || bytes > params_.cached_day_ground_bytes) {
+    if (static_cast<int>(i) >= params_.cached_day_grounds ||
+        bytes > params_.cached_day_ground_bytes) {
       model.day_grounds.erase(std::get<1>(order[i]));
     }
   }
@@ -127,8 +132,8 @@ absl::Status SiteModels::LoadAll(Store& store, SiteRegistry& registry, const Can
     if (imported) {
       auto nodes = reloc::ImportMapText(*imported);
       if (!nodes.ok()) {
-        return absl::DataLossError(absl::StrCat("site ", site.id, ": stored sparse map: ",
-                                                nodes.status().message()));
+        return absl::DataLossError(
+            absl::StrCat("site ", site.id, ": stored sparse map: ", nodes.status().message()));
       }
       model->imported_nodes = std::move(*nodes);
     }
@@ -147,8 +152,9 @@ absl::Status SiteModels::LoadAll(Store& store, SiteRegistry& registry, const Can
       auto layers = store.LoadLayers(it->id, {flight_layers::kDayGround});
       if (absl::IsNotFound(layers.status())) continue;  // a flight stored without one
       if (!layers.ok()) return layers.status();
-      CacheDayGround(*model, *it,
-                     std::make_shared<const Layer>(std::move(layers->at(flight_layers::kDayGround))));
+      CacheDayGround(
+          *model, *it,
+          std::make_shared<const Layer>(std::move(layers->at(flight_layers::kDayGround))));
     }
     DIGMAP_ASSIGN_OR_RETURN(auto built, Build(site, *model, store, cancel));
     registry.Publish(std::move(built));
@@ -158,7 +164,7 @@ absl::Status SiteModels::LoadAll(Store& store, SiteRegistry& registry, const Can
 }
 
 absl::StatusOr<SiteModels::Derived> SiteModels::Derive(const Model& model,
-                                                      const CancelToken& cancel) const {
+                                                       const CancelToken& cancel) const {
   Derived out;
   if (model.fused.num_days() > 0) {
     DIGMAP_ASSIGN_OR_RETURN(auto semantic,
@@ -244,8 +250,7 @@ void SiteModels::AbortFlight(const PendingFlight& pending) {
 }
 
 absl::StatusOr<std::shared_ptr<const SiteSnapshot>> SiteModels::FinishFlight(
-    PendingFlight pending, const SiteSnapshot& previous, Store& store,
-    const FlightRecord& flight) {
+    PendingFlight pending, const SiteSnapshot& previous, Store& store, const FlightRecord& flight) {
   Model* model = Find(previous.site.id);
   if (!model) return absl::NotFoundError(absl::StrCat("no model for site ", previous.site.id));
   model->day_of_flight[flight.id] = pending.day_id;
@@ -255,12 +260,13 @@ absl::StatusOr<std::shared_ptr<const SiteSnapshot>> SiteModels::FinishFlight(
     model->latest_time = pending.capture_time;
   }
   if (pending.day_ground) CacheDayGround(*model, flight, std::move(pending.day_ground));
-  return Assemble(previous.site, *model, {std::move(pending.semantic), std::move(pending.sparse_map)},
-                  store);
+  return Assemble(previous.site, *model,
+                  {std::move(pending.semantic), std::move(pending.sparse_map)}, store);
 }
 
 absl::StatusOr<std::shared_ptr<const SiteSnapshot>> SiteModels::FlightAdded(
-    const SiteSnapshot& previous, Store& store, const FlightRecord& flight, const FlightData& data) {
+    const SiteSnapshot& previous, Store& store, const FlightRecord& flight,
+    const FlightData& data) {
   DIGMAP_ASSIGN_OR_RETURN(auto pending, PrepareFlight(previous, data));
   return FinishFlight(std::move(pending), previous, store, flight);
 }

@@ -23,6 +23,7 @@ namespace digmap::server {
 namespace flight_layers {
 inline constexpr char kDayGround[] = "day_ground";
 inline constexpr char kGround[] = "ground";
+inline constexpr char kSurface[] = "surface";  // orthophoto surface classes, when uploaded
 }  // namespace flight_layers
 
 // Days since 1970-01-01 of an ISO 8601 time ("2026-04-01", "2026-04-01T10:30:00Z").

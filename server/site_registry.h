@@ -28,6 +28,10 @@ struct LatestFlight {
   Layer height_above_ground;  // [m]; object cells are >= 0.5 m
   Layer slope_deg;            // ground inclination [deg]
   Layer elevation;            // top surface [m], for rendering
+  // From the orthophoto, when the flight had one (else empty): surface class per cell
+  // (pipeline::SurfaceClassNames(); NaN unknown) and the road layer planning uses.
+  Layer surface;
+  Layer road;
   std::vector<Detection> detections;
 };
 

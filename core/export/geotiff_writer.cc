@@ -149,11 +149,14 @@ absl::Status WriteDemGeoTiff(const LayeredRaster& dem, const std::string& path,
   return absl::InvalidArgumentError("DEM has neither max/min/mean nor an elevation layer");
 }
 
-absl::StatusOr<std::vector<std::uint8_t>> EncodeDemGeoTiff(const LayeredRaster& dem,
-                                                           const GeoTiffOptions& options) {
+namespace {
+
+// The bytes `write(path)` puts into a /vsimem/ file.
+template <typename Write>
+absl::StatusOr<std::vector<std::uint8_t>> EncodeInMemory(const Write& write) {
   static std::atomic<std::uint64_t> counter{0};
   const std::string name = absl::StrCat("/vsimem/digmap_encode_", counter.fetch_add(1), ".tif");
-  if (auto st = WriteDemGeoTiff(dem, name, options); !st.ok()) {
+  if (auto st = write(name); !st.ok()) {
     VSIUnlink(name.c_str());
     return st;
   }
@@ -163,6 +166,21 @@ absl::StatusOr<std::vector<std::uint8_t>> EncodeDemGeoTiff(const LayeredRaster& 
   std::vector<std::uint8_t> out(buf, buf + len);
   VSIFree(buf);
   return out;
+}
+
+}  // namespace
+
+absl::StatusOr<std::vector<std::uint8_t>> EncodeDemGeoTiff(const LayeredRaster& dem,
+                                                           const GeoTiffOptions& options) {
+  return EncodeInMemory(
+      [&](const std::string& name) { return WriteDemGeoTiff(dem, name, options); });
+}
+
+absl::StatusOr<std::vector<std::uint8_t>> EncodeRgbGeoTiff(const SiteGrid& grid,
+                                                           const std::vector<std::uint8_t>& rgb,
+                                                           const GeoTiffOptions& options) {
+  return EncodeInMemory(
+      [&](const std::string& name) { return WriteRgbGeoTiff(grid, rgb, name, options); });
 }
 
 absl::Status WriteLayerGeoTiff(const Layer& layer, const SiteGrid& grid, const std::string& path,

@@ -52,6 +52,10 @@ struct GeoTiffOptions {
                                            const std::string& path,
                                            const GeoTiffOptions& options = {});
 
+// WriteRgbGeoTiff into memory: the file's bytes, e.g. for an upload.
+[[nodiscard]] absl::StatusOr<std::vector<std::uint8_t>> EncodeRgbGeoTiff(
+    const SiteGrid& grid, const std::vector<std::uint8_t>& rgb, const GeoTiffOptions& options = {});
+
 // EPSG code of a CRS string ("EPSG:6691" or WKT with an authority); 0 when unknown.
 [[nodiscard]] int EpsgCodeOf(const std::string& crs);
 

@@ -12,6 +12,7 @@
 #include <string_view>
 
 #include "absl/strings/str_cat.h"
+#include "absl/strings/str_replace.h"
 #include "core/common/status_macros.h"
 #include "cpl_conv.h"
 #include "cpl_error.h"
@@ -318,6 +319,44 @@ absl::StatusOr<LayeredRaster> ReadDemFromBuffer(std::span<const std::uint8_t> by
   }
   VSIUnlink(name.c_str());
   return result;
+}
+
+absl::StatusOr<OrthophotoRaster> ReadOrthophotoFromBuffer(std::span<const std::uint8_t> bytes,
+                                                          const SiteGrid& site,
+                                                          const DemReadOptions& options) {
+  DemReadOptions opts = options;
+  opts.resampling = Resampling::kNearest;  // colours are not averaged across a warp
+  auto bands = ReadDemFromBuffer(bytes, site, opts);
+  if (!bands.ok()) {
+    std::string message(bands.status().message());
+    absl::StrReplaceAll({{"DEM upload", "orthophoto"}}, &message);
+    return absl::Status(bands.status().code(), message);
+  }
+  // ReadOpened names the three bands max, min, mean in band order.
+  if (!bands->Has(layers::kMax) || !bands->Has(layers::kMin) || !bands->Has(layers::kMean)) {
+    return absl::InvalidArgumentError("orthophoto: has 1 band; an orthophoto has 3 (r, g, b)");
+  }
+  const Layer* channel[3] = {&bands->at(layers::kMax), &bands->at(layers::kMin),
+                             &bands->at(layers::kMean)};
+  OrthophotoRaster out;
+  out.rows = site.rows;
+  out.cols = site.cols;
+  const std::size_t n = static_cast<std::size_t>(site.rows) * site.cols;
+  out.rgb.assign(3 * n, 0);
+  out.covered.assign(n, 0);
+  for (std::size_t i = 0; i < n; ++i) {
+    bool covered = true;
+    for (int b = 0; b < 3; ++b) {
+      const float v = channel[b]->data()[i];
+      if (std::isnan(v)) {
+        covered = false;
+        continue;
+      }
+      out.rgb[3 * i + b] = static_cast<std::uint8_t>(std::clamp(std::lround(v), 0L, 255L));
+    }
+    out.covered[i] = covered ? 1 : 0;
+  }
+  return out;
 }
 
 absl::Status WarmUpDemReader(const std::string& crs) {

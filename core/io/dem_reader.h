@@ -64,6 +64,21 @@ struct DemInfo {
                                                               const SiteGrid& site,
                                                               const DemReadOptions& options = {});
 
+// An RGB orthophoto on the site grid: rows x cols x 3 bytes (r, g, b), row 0 north, and
+// per cell whether the file covers it (uncovered cells are black).
+struct OrthophotoRaster {
+  int rows = 0;
+  int cols = 0;
+  std::vector<std::uint8_t> rgb;
+  std::vector<std::uint8_t> covered;  // 1 / 0 per cell
+};
+
+// An orthophoto upload (any GDAL raster of 3 bands in r, g, b order, values 0-255) placed
+// on `site` as ReadDemFromBuffer places a DEM: copied when the grids agree, else warped
+// (nearest). Same errors; INVALID_ARGUMENT for a band count other than 3.
+[[nodiscard]] absl::StatusOr<OrthophotoRaster> ReadOrthophotoFromBuffer(
+    std::span<const std::uint8_t> bytes, const SiteGrid& site, const DemReadOptions& options = {});
+
 // Registers GDAL's drivers and resolves `crs` through PROJ's database, so that the first
 // ReadDem of a long-running process does not pay for it. INVALID_ARGUMENT for a CRS that
 // PROJ does not know.

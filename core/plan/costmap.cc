@@ -2,7 +2,6 @@
 #include "core/plan/costmap.h"
 
 #include <algorithm>
-
 #include <opencv2/core.hpp>
 #include <opencv2/imgproc.hpp>
 
@@ -14,20 +13,23 @@ namespace digmap::plan {
 
 absl::Status CostmapParams::Validate() const {
   if (!(inflation_radius_m >= 0.0 && inflation_radius_m <= 100.0))
-    return absl::InvalidArgumentError(
-        absl::StrCat("CostmapParams.inflation_radius_m must be in [0, 100], got ", inflation_radius_m));
+    return absl::InvalidArgumentError(absl::StrCat(
+        "CostmapParams.inflation_radius_m must be in [0, 100], got ", inflation_radius_m));
   if (!(max_slope_deg > 0.0 && max_slope_deg <= 90.0))
     return absl::InvalidArgumentError(
         absl::StrCat("CostmapParams.max_slope_deg must be in (0, 90], got ", max_slope_deg));
   if (!(semantic_weight >= 0.0 && std::isfinite(semantic_weight)))
-    return absl::InvalidArgumentError(
-        absl::StrCat("CostmapParams.semantic_weight must be finite and >= 0, got ", semantic_weight));
+    return absl::InvalidArgumentError(absl::StrCat(
+        "CostmapParams.semantic_weight must be finite and >= 0, got ", semantic_weight));
   for (float w : class_weights)
     if (!(w >= 0.0f && std::isfinite(w)))
       return absl::InvalidArgumentError("CostmapParams.class_weights must be finite and >= 0");
   if (!(occupied_threshold > 0.0f && occupied_threshold <= 1.0f))
+    return absl::InvalidArgumentError(absl::StrCat(
+        "CostmapParams.occupied_threshold must be in (0, 1], got ", occupied_threshold));
+  if (!(off_road_cost >= 0.0 && std::isfinite(off_road_cost)))
     return absl::InvalidArgumentError(
-        absl::StrCat("CostmapParams.occupied_threshold must be in (0, 1], got ", occupied_threshold));
+        absl::StrCat("CostmapParams.off_road_cost must be finite and >= 0, got ", off_road_cost));
   return absl::OkStatus();
 }
 
@@ -38,14 +40,17 @@ absl::StatusOr<Costmap> Costmap::Build(const SiteGrid& grid, const ObstacleInput
   DIGMAP_RETURN_IF_ERROR(params.Validate());
   if (!obstacles.objects) return absl::InvalidArgumentError("Costmap: no object layer");
   if (obstacles.objects->rows() != grid.rows || obstacles.objects->cols() != grid.cols)
-    return absl::InvalidArgumentError(absl::StrCat(
-        "Costmap: object layer is ", obstacles.objects->rows(), "x", obstacles.objects->cols(),
-        ", grid ", grid.rows, "x", grid.cols));
-  if (obstacles.slope_deg && (obstacles.slope_deg->rows() != grid.rows ||
-                              obstacles.slope_deg->cols() != grid.cols))
+    return absl::InvalidArgumentError(
+        absl::StrCat("Costmap: object layer is ", obstacles.objects->rows(), "x",
+                     obstacles.objects->cols(), ", grid ", grid.rows, "x", grid.cols));
+  if (obstacles.slope_deg &&
+      (obstacles.slope_deg->rows() != grid.rows || obstacles.slope_deg->cols() != grid.cols))
     return absl::InvalidArgumentError("Costmap: slope layer does not match the grid");
   if (semantic && (semantic->grid.rows != grid.rows || semantic->grid.cols != grid.cols))
     return absl::InvalidArgumentError("Costmap: semantic map does not match the grid");
+  if (obstacles.road &&
+      (obstacles.road->rows() != grid.rows || obstacles.road->cols() != grid.cols))
+    return absl::InvalidArgumentError("Costmap: road layer does not match the grid");
 
   Costmap m;
   m.grid_ = grid;
@@ -96,6 +101,23 @@ absl::StatusOr<Costmap> Costmap::Build(const SiteGrid& grid, const ObstacleInput
   d2.clear();
   d2.shrink_to_fit();
   DIGMAP_RETURN_IF_ERROR(cancel.Check());
+
+  // Roads from the orthophoto: flagged, and the cells known to be off road cost more.
+  if (obstacles.road) {
+    const auto extra = static_cast<float>(params.off_road_cost);
+    for (int r = 0; r < rows; ++r) {
+      const float* rd = obstacles.road->row_ptr(r);
+      std::uint8_t* f = m.flags_.data() + static_cast<std::size_t>(r + 1) * stride + 1;
+      float* cst = m.cost_.data() + static_cast<std::size_t>(r + 1) * stride + 1;
+      for (int c = 0; c < cols; ++c) {
+        if (rd[c] >= 0.5f) {
+          f[c] |= kRoad;
+        } else if (rd[c] < 0.5f) {  // not NaN
+          cst[c] += extra;          // inf stays inf
+        }
+      }
+    }
+  }
 
   // Semantic soft cost and frequently occupied areas, tile by tile over present tiles.
   if (semantic) {
@@ -152,8 +174,7 @@ absl::StatusOr<Costmap> Costmap::Build(const SiteGrid& grid, const ObstacleInput
 Layer Costmap::CostLayer(bool semantic) const {
   Layer out(grid_.rows, grid_.cols, 0.0f);
   for (int r = 0; r < grid_.rows; ++r)
-    for (int c = 0; c < grid_.cols; ++c)
-      out.at(r, c) = semantic ? Cost({r, c}) : PlainCost({r, c});
+    for (int c = 0; c < grid_.cols; ++c) out.at(r, c) = semantic ? Cost({r, c}) : PlainCost({r, c});
   return out;
 }
 

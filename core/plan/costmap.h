@@ -30,6 +30,9 @@ struct ObstacleInputs {
   // Optional: ground inclination [deg]; cells steeper than max_slope_deg are obstacles.
   // NaN = unknown = not steep.
   const Layer* slope_deg = nullptr;
+  // Optional: where the orthophoto shows a road: >= 0.5 road, < 0.5 known not to be road,
+  // NaN unknown. Free cells known not to be road cost off_road_cost more (semantic cost).
+  const Layer* road = nullptr;
 };
 
 struct CostmapParams {
@@ -42,6 +45,10 @@ struct CostmapParams {
   std::array<float, kNumObjectClasses> class_weights = {1, 1, 1, 1, 1, 1, 0};
   // A cell is in a "frequently occupied area" when max over weighted classes of F_c >= this.
   float occupied_threshold = fuse::kDefaultRegionThreshold;
+  // Extra soft cost of a free cell known not to be road (ObstacleInputs::road), so paths
+  // keep to the site roads where they can. Added, not a road discount: the least cell cost
+  // stays 1 and the A* heuristic admissible.
+  double off_road_cost = 0.5;
 
   // INVALID_ARGUMENT naming the first bad field.
   [[nodiscard]] absl::Status Validate() const;
@@ -57,6 +64,7 @@ class Costmap {
     kSteep = 2,     // steeper than max_slope_deg
     kLethal = 4,    // within inflation_radius_m of an object or steep cell (or one itself)
     kOccupied = 8,  // frequently occupied area (semantic)
+    kRoad = 16,     // a road in the orthophoto (ObstacleInputs::road)
   };
 
   // `semantic` may be null (obstacle-only costs). INVALID_ARGUMENT when layers do not match
@@ -82,6 +90,7 @@ class Costmap {
   [[nodiscard]] bool IsLethal(CellIndex c) const { return flags(c) & kLethal; }
   [[nodiscard]] bool IsObstacle(CellIndex c) const { return flags(c) & (kObject | kSteep); }
   [[nodiscard]] bool IsOccupiedArea(CellIndex c) const { return flags(c) & kOccupied; }
+  [[nodiscard]] bool IsRoad(CellIndex c) const { return flags(c) & kRoad; }
   // Semantic cell cost (>= 1, kLethalCost when lethal).
   [[nodiscard]] float Cost(CellIndex c) const { return cost_[Padded(c)]; }
   // Obstacle-only cell cost: 1 or kLethalCost.
@@ -109,9 +118,9 @@ class Costmap {
  private:
   SiteGrid grid_;
   CostmapParams params_;
-  std::vector<float> cost_;          // padded
-  std::vector<std::uint8_t> flags_;  // padded
-  std::vector<float> clearance_;     // unpadded [m]
+  std::vector<float> cost_;              // padded
+  std::vector<std::uint8_t> flags_;      // padded
+  std::vector<float> clearance_;         // unpadded [m]
   std::vector<std::int32_t> component_;  // unpadded
   float max_cost_ = 1.0f;
 };

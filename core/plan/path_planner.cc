@@ -36,12 +36,17 @@ absl::StatusOr<PlannedPath> PlanOne(const Costmap& cm, CellIndex s, CellIndex t,
   }
   p.smoothed_length_m = PolylineLength(p.waypoints);
   p.smoothed_occupied_share = OccupiedShare(cm, p.waypoints);
+  p.smoothed_road_share = FlagShare(cm, p.waypoints, Costmap::kRoad);
   return p;
 }
 
 }  // namespace
 
 double OccupiedShare(const Costmap& costmap, const std::vector<WorldPoint>& pts) {
+  return FlagShare(costmap, pts, Costmap::kOccupied);
+}
+
+double FlagShare(const Costmap& costmap, const std::vector<WorldPoint>& pts, Costmap::Flag flag) {
   double inside = 0.0, total = 0.0;
   const double step = 0.05;
   for (std::size_t i = 1; i < pts.size(); ++i) {
@@ -51,7 +56,7 @@ double OccupiedShare(const Costmap& costmap, const std::vector<WorldPoint>& pts)
     for (int k = 0; k < n; ++k) {
       const double t = (k + 0.5) / n;
       const auto c = costmap.grid().CellAt({a.x + t * (b.x - a.x), a.y + t * (b.y - a.y)});
-      if (c && costmap.IsOccupiedArea(*c)) inside += len / n;
+      if (c && (costmap.flags(*c) & flag)) inside += len / n;
     }
     total += len;
   }
@@ -63,17 +68,17 @@ absl::StatusOr<PathReport> PlanPath(const Costmap& costmap, const PathRequest& r
   const SiteGrid& g = costmap.grid();
   const auto s = g.CellAt(request.start);
   if (!s)
-    return PlanFailureStatus(PlanFailure::kStartOutside,
-                             absl::StrCat("start (", request.start.x, ", ", request.start.y,
-                                          ") is outside the site"));
+    return PlanFailureStatus(
+        PlanFailure::kStartOutside,
+        absl::StrCat("start (", request.start.x, ", ", request.start.y, ") is outside the site"));
   const auto t = g.CellAt(request.goal);
   if (!t)
-    return PlanFailureStatus(PlanFailure::kGoalOutside,
-                             absl::StrCat("goal (", request.goal.x, ", ", request.goal.y,
-                                          ") is outside the site"));
+    return PlanFailureStatus(
+        PlanFailure::kGoalOutside,
+        absl::StrCat("goal (", request.goal.x, ", ", request.goal.y, ") is outside the site"));
   PathReport report;
-  DIGMAP_ASSIGN_OR_RETURN(report.semantic,
-                          PlanOne(costmap, *s, *t, CostMode::kSemantic, request, workspace, cancel));
+  DIGMAP_ASSIGN_OR_RETURN(
+      report.semantic, PlanOne(costmap, *s, *t, CostMode::kSemantic, request, workspace, cancel));
   if (request.compare_obstacle_only) {
     DIGMAP_ASSIGN_OR_RETURN(PlannedPath p, PlanOne(costmap, *s, *t, CostMode::kObstacleOnly,
                                                    request, workspace, cancel));

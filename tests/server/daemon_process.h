@@ -2,6 +2,8 @@
 #pragma once
 
 #include <fcntl.h>
+#include <grpcpp/grpcpp.h>
+#include <grpcpp/health_check_service_interface.h>
 #include <signal.h>
 #include <spawn.h>
 #include <sys/wait.h>
@@ -16,9 +18,6 @@
 #include <thread>
 #include <vector>
 
-#include <grpcpp/grpcpp.h>
-
-#include <grpcpp/health_check_service_interface.h>
 #include "digmap/v1/flight.grpc.pb.h"
 #include "grpc/health/v1/health.grpc.pb.h"
 
@@ -90,9 +89,9 @@ class DaemonProcess {
 
  private:
   void Spawn() {
-    std::vector<std::string> args = {binary_,      "--listen",   "127.0.0.1:0",
-                                     "--data-dir", data_dir_,    "--port-file",
-                                     work_dir_ + "/port", "--log-level", "debug"};
+    std::vector<std::string> args = {binary_,   "--listen",    "127.0.0.1:0",       "--data-dir",
+                                     data_dir_, "--port-file", work_dir_ + "/port", "--log-level",
+                                     "debug"};
 #ifdef DIGMAP_DEFAULT_MODEL
     // The model trained at build time: daemons start without training one.
     args.insert(args.end(), {"--default-model-file", DIGMAP_DEFAULT_MODEL});
@@ -143,11 +142,13 @@ inline std::string HealthCheck(const std::shared_ptr<grpc::Channel>& channel,
   return grpc::health::v1::HealthCheckResponse::ServingStatus_Name(resp.status());
 }
 
-// Streams `bytes` as a GeoTIFF flight upload in 1 MiB chunks (deadline 120 s).
+// Streams `bytes` as a GeoTIFF flight upload in 1 MiB chunks, then `ortho` (an RGB
+// GeoTIFF; empty: none) the same way (deadline 120 s).
 inline grpc::Status UploadGeoTiff(const std::shared_ptr<grpc::Channel>& channel,
                                   std::int64_t site_id, const std::string& bytes,
                                   const std::string& capture_time,
-                                  digmap::v1::UploadFlightResponse* response) {
+                                  digmap::v1::UploadFlightResponse* response,
+                                  const std::string& ortho = "") {
   auto stub = digmap::v1::FlightService::NewStub(channel);
   grpc::ClientContext ctx;
   ctx.set_deadline(std::chrono::system_clock::now() + std::chrono::seconds(120));
@@ -157,9 +158,14 @@ inline grpc::Status UploadGeoTiff(const std::shared_ptr<grpc::Channel>& channel,
   msg.mutable_header()->set_capture_time(capture_time);
   msg.mutable_header()->set_format(digmap::v1::FLIGHT_FORMAT_GEOTIFF);
   msg.mutable_header()->set_total_bytes(static_cast<std::int64_t>(bytes.size()));
+  msg.mutable_header()->set_ortho_bytes(static_cast<std::int64_t>(ortho.size()));
   writer->Write(msg);
   for (std::size_t off = 0; off < bytes.size(); off += 1 << 20) {
     msg.set_chunk(bytes.substr(off, 1 << 20));
+    if (!writer->Write(msg)) break;
+  }
+  for (std::size_t off = 0; off < ortho.size(); off += 1 << 20) {
+    msg.set_ortho_chunk(ortho.substr(off, 1 << 20));
     if (!writer->Write(msg)) break;
   }
   writer->WritesDone();

@@ -1,12 +1,12 @@
 // End to end: the real digmapd on loopback, driven through gRPC like its users: create a
 // site, upload simulated days, check detections / parking / paths / relocalization against
 // the simulator's truth, restart the daemon, feed it garbage.
+#include <grpcpp/grpcpp.h>
+#include <gtest/gtest.h>
+
 #include <filesystem>
 #include <fstream>
 #include <sstream>
-
-#include <grpcpp/grpcpp.h>
-#include <gtest/gtest.h>
 
 #include "core/export/geotiff_writer.h"
 #include "core/grid/geometry.h"
@@ -30,6 +30,7 @@ constexpr int kDays = 4;
 struct SimData {
   sim::SiteSimulator sim;
   std::vector<std::string> tiffs;
+  std::vector<std::string> orthos;  // RGB GeoTIFFs, uploaded with the DEMs
   std::vector<sim::DayFlight> days;
 };
 
@@ -37,13 +38,16 @@ const SimData& Data() {
   static const SimData* data = [] {
     auto cfg = sim::SimConfig::Default();
     cfg.num_days = kDays;
+    cfg.with_ortho = true;
     auto s = sim::SiteSimulator::Create(cfg);
-    auto* d = new SimData{std::move(*s), {}, {}};
+    auto* d = new SimData{std::move(*s), {}, {}, {}};
     for (int k = 0; k < kDays; ++k) {
       auto day = d->sim.Day(k);
       auto bytes = exporting::EncodeDemGeoTiff(day->dem);
-      if (!bytes.ok()) std::abort();
+      auto ortho = exporting::EncodeRgbGeoTiff(d->sim.site().grid, day->ortho->rgb);
+      if (!bytes.ok() || !ortho.ok()) std::abort();
       d->tiffs.emplace_back(bytes->begin(), bytes->end());
+      d->orthos.emplace_back(ortho->begin(), ortho->end());
       d->days.push_back(std::move(*day));
     }
     return d;
@@ -74,8 +78,8 @@ class E2eTest : public ::testing::Test {
   }
 
   grpc::Status Upload(std::int64_t site_id, const std::string& bytes, const std::string& time,
-                      v1::UploadFlightResponse* resp) {
-    return UploadGeoTiff(channel_, site_id, bytes, time, resp);
+                      v1::UploadFlightResponse* resp, const std::string& ortho = "") {
+    return UploadGeoTiff(channel_, site_id, bytes, time, resp, ortho);
   }
 
   static std::string data_dir_;
@@ -111,7 +115,7 @@ TEST_F(E2eTest, Step1CreateSiteAndUploadDays) {
   site_id_ = created.id();
   for (int k = 0; k < kDays; ++k) {
     v1::UploadFlightResponse resp;
-    auto st = Upload(site_id_, Data().tiffs[k], site.dates[k], &resp);
+    auto st = Upload(site_id_, Data().tiffs[k], site.dates[k], &resp, Data().orthos[k]);
     ASSERT_TRUE(st.ok()) << st.error_message() << "\n" << daemon_->log();
     EXPECT_FALSE(resp.duplicate());
     EXPECT_GT(resp.flight().num_detections(), 10);
@@ -119,7 +123,7 @@ TEST_F(E2eTest, Step1CreateSiteAndUploadDays) {
   }
   // The same bytes again: idempotent.
   v1::UploadFlightResponse again;
-  ASSERT_TRUE(Upload(site_id_, Data().tiffs[1], site.dates[1], &again).ok());
+  ASSERT_TRUE(Upload(site_id_, Data().tiffs[1], site.dates[1], &again, Data().orthos[1]).ok());
   EXPECT_TRUE(again.duplicate());
   EXPECT_EQ(again.flight().id(), flight_ids_[1]);
 }
@@ -131,7 +135,8 @@ TEST_F(E2eTest, Step2DetectionsMatchTheTruth) {
   v1::ListDetectionsRequest req;
   req.set_flight_id(flight_ids_[0]);
   v1::ListDetectionsResponse resp;
-  ASSERT_TRUE(v1::DetectionService::NewStub(channel_)->ListDetections(Ctx().get(), req, &resp).ok());
+  ASSERT_TRUE(
+      v1::DetectionService::NewStub(channel_)->ListDetections(Ctx().get(), req, &resp).ok());
   // A true object (>= 0.5 m, not noise) is found when a detection of its class has its box
   // centre inside the object's box.
   int found = 0, total = 0;
@@ -148,7 +153,8 @@ TEST_F(E2eTest, Step2DetectionsMatchTheTruth) {
   }
   ASSERT_GT(total, 30);
   const double recall = static_cast<double>(found) / total;
-  std::printf("e2e: %d of %d true objects detected with the right class (%.2f)\n", found, total, recall);
+  std::printf("e2e: %d of %d true objects detected with the right class (%.2f)\n", found, total,
+              recall);
   EXPECT_GE(recall, 0.8);  // measured 0.89
   (void)grid;
 }
@@ -167,7 +173,9 @@ TEST_F(E2eTest, Step3ParkingLandsInTheTrueDumpTruckArea) {
   for (const auto& s : parking_.suggestions()) {
     bool inside = false;
     for (const auto& area : Data().sim.site().areas) {
-      if (area.object_class != ObjectClass::kDumpTruck || area.first_day > last || area.last_day < last) continue;
+      if (area.object_class != ObjectClass::kDumpTruck || area.first_day > last ||
+          area.last_day < last)
+        continue;
       inside |= PolygonContains(area.polygon, {s.pose().x(), s.pose().y()});
     }
     EXPECT_TRUE(inside) << "suggestion at " << s.pose().x() << ", " << s.pose().y();
@@ -187,9 +195,14 @@ TEST_F(E2eTest, Step4SemanticPathAvoidsOccupiedAreas) {
   v1::PlanPathResponse resp;
   auto st = v1::QueryService::NewStub(channel_)->PlanPath(Ctx().get(), req, &resp);
   ASSERT_TRUE(st.ok()) << st.error_message();
-  std::printf("e2e: semantic path %.1f m, %.1f%% occupied; obstacle-only %.1f m, %.1f%% occupied\n",
-              resp.path().length_m(), 100 * resp.path().occupied_share(),
-              resp.obstacle_only().length_m(), 100 * resp.obstacle_only().occupied_share());
+  std::printf(
+      "e2e: semantic path %.1f m, %.1f%% occupied, %.1f%% on road; obstacle-only %.1f m, %.1f%% "
+      "occupied, %.1f%% on road\n",
+      resp.path().length_m(), 100 * resp.path().occupied_share(), 100 * resp.path().road_share(),
+      resp.obstacle_only().length_m(), 100 * resp.obstacle_only().occupied_share(),
+      100 * resp.obstacle_only().road_share());
+  // The orthophotos' roads: measured 35% of the semantic path on road, 11% of the other.
+  EXPECT_GT(resp.path().road_share(), resp.obstacle_only().road_share() + 0.1);
   // Measured: 23% vs 44% of the length, 5% longer.
   EXPECT_LE(resp.path().occupied_share(), 0.75 * resp.obstacle_only().occupied_share());
   EXPECT_LE(resp.path().length_m(), 1.15 * resp.obstacle_only().length_m());
@@ -282,7 +295,8 @@ TEST_F(E2eTest, Step6RestartGivesTheSameAnswers) {
   v1::SparseMap sparse;
   v1::GetSparseMapRequest gs;
   gs.set_site_id(site_id_);
-  ASSERT_TRUE(v1::RelocalizationService::NewStub(channel_)->GetSparseMap(Ctx().get(), gs, &sparse).ok());
+  ASSERT_TRUE(
+      v1::RelocalizationService::NewStub(channel_)->GetSparseMap(Ctx().get(), gs, &sparse).ok());
   EXPECT_TRUE(sparse.imported()) << "the imported sparse map survives a restart";
 }
 
@@ -298,6 +312,10 @@ TEST_F(E2eTest, Step7GarbageGetsClearStatusesAndLosesNothing) {
   EXPECT_EQ(st.error_code(), grpc::StatusCode::INVALID_ARGUMENT) << st.error_message();
   st = Upload(987654, Data().tiffs[0], "2026-05-03", &resp);
   EXPECT_EQ(st.error_code(), grpc::StatusCode::NOT_FOUND);
+  // A good DEM with a broken orthophoto: rejected as a whole, nothing stored.
+  st = Upload(site_id_, Data().tiffs[0], "2026-05-04", &resp, std::string(3000, '\x17'));
+  EXPECT_EQ(st.error_code(), grpc::StatusCode::INVALID_ARGUMENT) << st.error_message();
+  EXPECT_NE(st.error_message().find("orthophoto"), std::string::npos) << st.error_message();
 
   auto q = v1::QueryService::NewStub(channel_);
   v1::PlanPathRequest path;
@@ -305,7 +323,8 @@ TEST_F(E2eTest, Step7GarbageGetsClearStatusesAndLosesNothing) {
   path.mutable_goal()->set_x(0.0);  // far outside the site
   path.mutable_goal()->set_y(0.0);
   v1::PlanPathResponse path_resp;
-  EXPECT_EQ(q->PlanPath(Ctx().get(), path, &path_resp).error_code(), grpc::StatusCode::OUT_OF_RANGE);
+  EXPECT_EQ(q->PlanPath(Ctx().get(), path, &path_resp).error_code(),
+            grpc::StatusCode::OUT_OF_RANGE);
   path.mutable_goal()->set_x(std::nan(""));
   EXPECT_EQ(q->PlanPath(Ctx().get(), path, &path_resp).error_code(),
             grpc::StatusCode::INVALID_ARGUMENT);
@@ -313,7 +332,8 @@ TEST_F(E2eTest, Step7GarbageGetsClearStatusesAndLosesNothing) {
   park.set_site_id(site_id_);
   park.set_vehicle("spaceship");
   v1::SuggestParkingResponse park_resp;
-  EXPECT_EQ(q->SuggestParking(Ctx().get(), park, &park_resp).error_code(), grpc::StatusCode::NOT_FOUND);
+  EXPECT_EQ(q->SuggestParking(Ctx().get(), park, &park_resp).error_code(),
+            grpc::StatusCode::NOT_FOUND);
 
   auto r = v1::RelocalizationService::NewStub(channel_);
   v1::ImportSparseMapRequest imp;

@@ -3,7 +3,7 @@
 // PlanPath, Observe) with concurrent clients, idle and while an upload runs, next to a raw
 // loopback TCP round trip as the floor. Prints a table.
 //
-//   digmap-bench-server [--size-m 500] [--days 3] [--clients 4] [--seconds 5]
+//   digmap-bench-server [--size-m 500] [--days 3] [--clients 4] [--seconds 5] [--ortho 0|1]
 //                       [--digmapd PATH] [--data-dir DIR]
 // --digmapd runs another daemon binary (A/B against a saved baseline build); --data-dir
 // keeps the store after the run (default: a temporary dir, removed at exit).
@@ -94,9 +94,10 @@ Latencies TcpFloor(int rounds) {
 }
 
 grpc::Status Upload(const std::shared_ptr<grpc::Channel>& ch, std::int64_t site,
-                    const std::string& bytes, const std::string& time) {
+                    const std::string& bytes, const std::string& time,
+                    const std::string& ortho = "") {
   v1::UploadFlightResponse resp;
-  return digmap::server::UploadGeoTiff(ch, site, bytes, time, &resp);
+  return digmap::server::UploadGeoTiff(ch, site, bytes, time, &resp, ortho);
 }
 
 // Runs `call` from `clients` threads for `seconds`, each on its own channel.
@@ -145,6 +146,7 @@ void Row(const char* name, const Latencies& l) {
 int main(int argc, char** argv) {
   double size_m = 500, seconds = 5;
   int days = 3, clients = 4;
+  bool with_ortho = false;
   std::string digmapd = DIGMAPD_PATH, data_dir;
   for (int i = 1; i + 1 < argc; i += 2) {
     const std::string k = argv[i];
@@ -154,22 +156,30 @@ int main(int argc, char** argv) {
     if (k == "--seconds") seconds = std::stod(argv[i + 1]);
     if (k == "--digmapd") digmapd = argv[i + 1];
     if (k == "--data-dir") data_dir = argv[i + 1];
+    if (k == "--ortho") with_ortho = std::string(argv[i + 1]) == "1";
   }
   auto cfg = digmap::sim::SimConfig::Default();
   cfg.width_m = size_m;
   cfg.height_m = size_m;
   cfg.num_days = days + 1;  // one more for the upload under load
+  cfg.with_ortho = with_ortho;
   auto sim = digmap::sim::SiteSimulator::Create(cfg);
   if (!sim.ok()) {
     std::fprintf(stderr, "%s\n", sim.status().ToString().c_str());
     return 1;
   }
-  std::vector<std::string> tiffs;
+  std::vector<std::string> tiffs, orthos;
   for (int d = 0; d <= days; ++d) {
     auto day = sim->Day(d);
     auto bytes = digmap::exporting::EncodeDemGeoTiff(day->dem);
     if (!bytes.ok()) return 1;
     tiffs.emplace_back(bytes->begin(), bytes->end());
+    orthos.emplace_back();
+    if (with_ortho) {
+      auto ortho = digmap::exporting::EncodeRgbGeoTiff(sim->site().grid, day->ortho->rgb);
+      if (!ortho.ok()) return 1;
+      orthos.back().assign(ortho->begin(), ortho->end());
+    }
   }
 
   digmap::server::DaemonProcess daemon(digmapd, {"--log-level", "info", "--workers", "1"},
@@ -199,11 +209,14 @@ int main(int argc, char** argv) {
               site.grid.rows, site.grid.cols, site.grid.num_cells() / 1e6, days, clients, seconds);
   // The machine's load: other processes share the cores and move every number here.
   std::printf("daemon %s, load average at start: %s\n", digmapd.c_str(), LoadAverage().c_str());
-  std::printf("| upload (GeoTIFF %.1f MB) -> durable + fused | seconds |\n|---|---|\n",
-              tiffs[0].size() / 1e6);
+  char ortho_note[64] = "";
+  if (with_ortho)
+    std::snprintf(ortho_note, sizeof(ortho_note), " + orthophoto %.1f MB", orthos[0].size() / 1e6);
+  std::printf("| upload (GeoTIFF %.1f MB%s) -> durable + fused | seconds |\n|---|---|\n",
+              tiffs[0].size() / 1e6, ortho_note);
   for (int d = 0; d < days; ++d) {
     const auto a = Clock::now();
-    auto st = Upload(ch, created.id(), tiffs[d], site.dates[d]);
+    auto st = Upload(ch, created.id(), tiffs[d], site.dates[d], orthos[d]);
     if (!st.ok()) {
       std::fprintf(stderr, "upload failed: %s\n", st.error_message().c_str());
       return 1;
@@ -279,7 +292,7 @@ int main(int argc, char** argv) {
   // The same while an upload runs.
   std::atomic<bool> uploading{true};
   std::thread up([&] {
-    (void)Upload(ch, created.id(), tiffs[days], site.dates[days]);
+    (void)Upload(ch, created.id(), tiffs[days], site.dates[days], orthos[days]);
     uploading = false;
   });
   std::this_thread::sleep_for(std::chrono::milliseconds(200));
@@ -295,7 +308,8 @@ int main(int argc, char** argv) {
   std::istringstream log(daemon.log());
   for (std::string line; std::getline(log, line);) {
     if (line.find(": process ") != std::string::npos ||
-        line.find("flight of site") != std::string::npos) {
+        line.find("flight of site") != std::string::npos ||
+        line.find("surface model") != std::string::npos) {
       std::printf("  %s\n", line.c_str() + std::min<std::size_t>(line.size(), 24));
     }
   }

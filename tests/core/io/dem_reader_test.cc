@@ -1,15 +1,15 @@
 // DEM ingest: GeoTIFFs written here with GDAL, read back, warped, and rejected clearly.
 #include "core/io/dem_reader.h"
 
-#include "core/export/geotiff_writer.h"
-
 #include <cmath>
 #include <filesystem>
 #include <fstream>
+#include <iterator>
 #include <limits>
 #include <string>
 #include <vector>
 
+#include "core/export/geotiff_writer.h"
 #include "cpl_conv.h"
 #include "gdal.h"
 #include "gtest/gtest.h"
@@ -284,4 +284,40 @@ TEST_F(DemReaderTest, ReadsFromMemoryBuffer) {
 }
 
 }  // namespace
+// An RGB orthophoto written with core/export comes back byte for byte on its own grid, and
+// on a grid reaching beyond it the cells it does not cover are flagged.
+TEST_F(DemReaderTest, OrthophotoRoundTripAndCoverage) {
+  const SiteGrid site = Site(8, 12);
+  std::vector<std::uint8_t> rgb(3 * 8 * 12);
+  for (std::size_t i = 0; i < rgb.size(); ++i) rgb[i] = static_cast<std::uint8_t>((i * 37) % 256);
+  const std::string path = Path("ortho.tif");
+  ASSERT_TRUE(exporting::WriteRgbGeoTiff(site, rgb, path).ok());
+  std::ifstream in(path, std::ios::binary);
+  const std::vector<std::uint8_t> bytes((std::istreambuf_iterator<char>(in)), {});
+  auto o = ReadOrthophotoFromBuffer(bytes, site);
+  ASSERT_TRUE(o.ok()) << o.status();
+  EXPECT_EQ(o->rgb, rgb);
+  EXPECT_EQ(o->covered, std::vector<std::uint8_t>(8 * 12, 1));
+  // Four more columns to the east: not covered, black.
+  SiteGrid wider = site;
+  wider.cols = 16;
+  o = ReadOrthophotoFromBuffer(bytes, wider);
+  ASSERT_TRUE(o.ok()) << o.status();
+  EXPECT_EQ(o->covered[0], 1);
+  EXPECT_EQ(o->covered[13], 0);
+  EXPECT_EQ(o->rgb[3 * 13], 0);
+  EXPECT_EQ(o->rgb[3 * 17], rgb[3 * 13]);  // row 1, column 1 of both
+  // A DEM (one band) is not an orthophoto; garbage is not a raster.
+  const double gt[6] = {381000.0, 0.25, 0.0, 3951002.0, 0.0, -0.25};
+  const std::string dem = WriteTiff("dem.tif", 8, 12, {Ramp(8, 12)}, gt, "EPSG:6677");
+  std::ifstream din(dem, std::ios::binary);
+  const std::vector<std::uint8_t> dem_bytes((std::istreambuf_iterator<char>(din)), {});
+  EXPECT_EQ(ReadOrthophotoFromBuffer(dem_bytes, site).status().code(),
+            absl::StatusCode::kInvalidArgument);
+  const std::vector<std::uint8_t> junk = {1, 2, 3, 4};
+  auto bad = ReadOrthophotoFromBuffer(junk, site);
+  EXPECT_EQ(bad.status().code(), absl::StatusCode::kInvalidArgument);
+  EXPECT_NE(bad.status().message().find("orthophoto"), std::string::npos) << bad.status();
+}
+
 }  // namespace digmap::io

@@ -54,8 +54,8 @@ TEST(CostmapTest, SlopeAndSemanticCostAndComponents) {
   FillRect(obj, 0, 20, 40, 21, 3.0f);  // wall: two components on the flat part
   Layer pot(40, 60, 0.0f);
   FillRect(pot, 0, 0, 10, 10, 0.5f);
-  const fuse::SemanticMap sm = MakeSemantic(g, {{ObjectClass::kConstructionMaterial, pot},
-                                                {ObjectClass::kNoise, pot}});
+  const fuse::SemanticMap sm =
+      MakeSemantic(g, {{ObjectClass::kConstructionMaterial, pot}, {ObjectClass::kNoise, pot}});
   CostmapParams p;
   p.inflation_radius_m = 0.0;
   p.semantic_weight = 2.0;
@@ -163,6 +163,51 @@ TEST(PathPlannerTest, WorldFailuresAndOccupiedShare) {
   CancelToken t;
   t.Cancel();
   EXPECT_EQ(GetPlanFailure(PlanPath(*cm, req, ws, t).status()), PlanFailure::kCancelled);
+}
+
+// Roads from the orthophoto: a U-shaped road (rows 40-43 from column 5 to 95, and up at
+// both ends) around a straight off-road line of 90 cells at 1 m. Off road costs 1.5 per
+// metre, so the road's ~110 m (cost ~110) beat the straight 90 m (cost 135); at
+// off_road_cost 0.1 the straight line (cost 99) wins again.
+TEST(PathPlannerTest, RoadsLowerTheCostOfTheirCells) {
+  const SiteGrid g = Grid(60, 100, 1.0);
+  Layer obj(60, 100, kMissing);
+  Layer road(60, 100, 0.0f);
+  FillRect(road, 40, 3, 44, 97, 1.0f);
+  FillRect(road, 28, 3, 44, 7, 1.0f);
+  FillRect(road, 28, 93, 44, 97, 1.0f);
+  road.at(0, 0) = kMissing;  // unknown cells cost nothing extra
+  CostmapParams params;
+  params.inflation_radius_m = 0.0;
+  auto cm = Costmap::Build(g, {&obj, 0.5f, nullptr, &road}, nullptr, params);
+  ASSERT_TRUE(cm.ok()) << cm.status();
+  EXPECT_TRUE(cm->IsRoad({41, 50}));
+  EXPECT_FALSE(cm->IsRoad({30, 50}));
+  EXPECT_FLOAT_EQ(cm->Cost({30, 50}), 1.5f);
+  EXPECT_FLOAT_EQ(cm->Cost({41, 50}), 1.0f);
+  EXPECT_FLOAT_EQ(cm->Cost({0, 0}), 1.0f);
+  PlannerWorkspace ws;
+  PathRequest req;
+  req.start = g.CellCenter({30, 5});
+  req.goal = g.CellCenter({30, 95});
+  req.smooth = false;
+  auto rep = PlanPath(*cm, req, ws);
+  ASSERT_TRUE(rep.ok()) << rep.status();
+  EXPECT_GT(rep->semantic.smoothed_road_share, 0.95);
+  EXPECT_GT(rep->semantic.length_m, 100.0);
+  ASSERT_TRUE(rep->obstacle_only);
+  EXPECT_NEAR(rep->obstacle_only->length_m, 90.0, 1e-6);
+  EXPECT_LT(rep->obstacle_only->smoothed_road_share, 0.05);
+  params.off_road_cost = 0.1;
+  cm = Costmap::Build(g, {&obj, 0.5f, nullptr, &road}, nullptr, params);
+  ASSERT_TRUE(cm.ok());
+  rep = PlanPath(*cm, req, ws);
+  ASSERT_TRUE(rep.ok());
+  EXPECT_NEAR(rep->semantic.length_m, 90.0, 1e-6);
+  params.off_road_cost = -1.0;
+  EXPECT_FALSE(Costmap::Build(g, {&obj, 0.5f, nullptr, &road}, nullptr, params).ok());
+  Layer small(10, 10, 1.0f);
+  EXPECT_FALSE(Costmap::Build(g, {&obj, 0.5f, nullptr, &small}, nullptr, {}).ok());
 }
 
 }  // namespace
