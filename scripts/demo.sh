@@ -16,8 +16,8 @@ cmake --build "$build" -j "${JOBS:-2}" --target digmapd digmap digmap-sim defaul
 out=demo-out
 rm -rf "$out"
 mkdir -p "$out"
-echo "== Simulating a 200 m x 150 m construction site, $days daily flights"
-"$build/clients/sim/digmap-sim" --out "$out/sim" --preset default --days "$days" --preview | tail -n 1
+echo "== Simulating a 200 m x 150 m construction site, $days daily flights (DEM + orthophoto)"
+"$build/clients/sim/digmap-sim" --out "$out/sim" --preset default --days "$days" --ortho --preview | tail -n 1
 
 echo "== Starting digmapd (data dir $out/data)"
 "$build/server/digmapd" --listen "127.0.0.1:$port" --data-dir "$out/data" \
@@ -37,7 +37,8 @@ print(f\"{g['origin_x']},{g['origin_y']} {g['cols'] * g['cell_size']},{g['rows']
 echo "== Uploading the flights"
 for ((d = 0; d < days; d++)); do
   date=$(/usr/bin/python3 -c "import json; print(json.load(open('$out/sim/site.json'))['dates'][$d])")
-  "${cli[@]}" upload --site 1 --file "$(printf '%s/sim/day_%02d.tif' "$out" "$d")" --time "$date"
+  "${cli[@]}" upload --site 1 --file "$(printf '%s/sim/day_%02d.tif' "$out" "$d")" --time "$date" \
+    --ortho "$(printf '%s/sim/day_%02d_ortho.tif' "$out" "$d")"
 done
 
 echo "== The fused semantic map (regions of the vehicle and material classes)"

@@ -45,7 +45,8 @@ def main():
         path = c.plan_path(args.site, (best.x, best.y), compare=True)
         for name, r in (("semantic path     ", path.path), ("obstacle-only path", path.obstacle_only)):
             print(f"{name}: {r.length_m:6.1f} m, {100 * r.occupied_share:5.1f}% inside frequently "
-                  f"occupied areas, {r.expansions} A* expansions, {r.plan_ms:.1f} ms")
+                  f"occupied areas, {100 * r.road_share:5.1f}% on site roads, {r.expansions} A* "
+                  f"expansions, {r.plan_ms:.1f} ms")
 
         c.import_sparse_map(args.site, landmark_map_text(site["landmarks"]))
         session = c.start_relocalization(args.site)
