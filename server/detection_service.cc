@@ -1,9 +1,9 @@
 // DetectionService.
 #include "server/detection_service.h"
 
-#include <map>
-
 #include <spdlog/spdlog.h>
+
+#include <map>
 
 #include "absl/strings/str_cat.h"
 #include "core/common/status_macros.h"
@@ -66,7 +66,8 @@ grpc::Status DetectionService::LabelDetections(grpc::ServerContext* /*context*/,
     if (request->labels().empty()) return absl::InvalidArgumentError("no labels given");
     std::vector<std::pair<std::int64_t, ObjectClass>> labels;
     for (const auto& l : request->labels()) {
-      DIGMAP_ASSIGN_OR_RETURN(const ObjectClass cls, FromProto(l.object_class(), "labels.object_class"));
+      DIGMAP_ASSIGN_OR_RETURN(const ObjectClass cls,
+                              FromProto(l.object_class(), "labels.object_class"));
       labels.emplace_back(l.detection_id(), cls);
     }
     DIGMAP_RETURN_IF_ERROR(store_.SetLabels(request->flight_id(), labels));
@@ -99,7 +100,8 @@ grpc::Status DetectionService::TrainClassifier(grpc::ServerContext* context,
       pipeline::FlightTruth truth;
       for (const auto& d : detections) {
         auto it = label_of.find(d.id);
-        truth.objects.push_back({it == label_of.end() ? d.object_class : it->second, d.footprint.cells});
+        truth.objects.push_back(
+            {it == label_of.end() ? d.object_class : it->second, d.footprint.cells});
       }
       DIGMAP_ASSIGN_OR_RETURN(auto layers, store_.LoadLayers(f.id));
       for (const char* derived : {flight_layers::kDayGround, flight_layers::kGround}) {
@@ -109,41 +111,74 @@ grpc::Status DetectionService::TrainClassifier(grpc::ServerContext* context,
       truths.push_back(std::move(truth));
     }
     if (dems.size() < 2) {
-      return absl::FailedPreconditionError(absl::StrCat(
-          "training needs at least 2 labelled flights; site ", snap->site.id, " has ", dems.size()));
+      return absl::FailedPreconditionError(
+          absl::StrCat("training needs at least 2 labelled flights; site ", snap->site.id, " has ",
+                       dems.size()));
     }
     std::vector<const LayeredRaster*> dem_ptrs;
     for (const auto& d : dems) dem_ptrs.push_back(&d);
     DIGMAP_ASSIGN_OR_RETURN(auto labelled, pipeline::SegmentLabelledDays(
                                                dem_ptrs, truths, options_.perception, {}, cancel));
+    // The flight `test` scored by a model trained on `train` (class weights fitted on
+    // `weights`): detections as an upload would get them, against the operator's labels.
+    auto evaluate = [&](const pipeline::PerceptionModel& m, std::size_t test) {
+      const pipeline::SegmentedFlight& seg = labelled[test].segmented;
+      const auto predictions = pipeline::PredictNodes(seg, m.forest);
+      const auto selected =
+          pipeline::SelectNodes(seg, predictions, options_.perception.selection, m.weights);
+      const auto detections =
+          pipeline::MakeDetections(dems[test], seg, predictions, selected, options_.perception);
+      return pipeline::EvaluateDetections(snap->site.grid, detections, truths[test]).objects;
+    };
+    const std::size_t n = labelled.size();
+    // The active model: trained on all but the newest flight, class weights fitted on it.
     std::vector<const pipeline::LabelledFlight*> train, validation;
-    for (std::size_t i = 0; i + 1 < labelled.size(); ++i) train.push_back(&labelled[i]);
+    for (std::size_t i = 0; i + 1 < n; ++i) train.push_back(&labelled[i]);
     validation.push_back(&labelled.back());
     DIGMAP_ASSIGN_OR_RETURN(auto model, pipeline::TrainModel(train, validation, {}, cancel));
-    // Evaluate on the validation flight with the new model.
-    const pipeline::SegmentedFlight& seg = labelled.back().segmented;
-    const auto predictions = pipeline::PredictNodes(seg, model.forest);
-    const auto selected = pipeline::SelectNodes(seg, predictions, options_.perception.selection,
-                                                model.weights);
-    const auto detections =
-        pipeline::MakeDetections(dems.back(), seg, predictions, selected, options_.perception);
-    const auto metrics = pipeline::EvaluateDetections(snap->site.grid, detections, truths.back());
-    const auto iou = metrics.objects.Iou();
+    // Its score. With 3 or more labelled flights: rotating folds as in the paper's protocol
+    // (each of the newest kMaxFolds flights is the test flight once, the one before it fits
+    // the class weights, the others train), counts summed over the folds, so no flight
+    // scores a model that saw it. With 2: the newest, which fitted the weights (optimistic).
+    constexpr std::size_t kMaxFolds = 4;
+    pipeline::ClassCounts counts;
+    std::string scored;
+    if (n >= 3) {
+      const std::size_t folds = std::min(kMaxFolds, n);
+      for (std::size_t t = n - folds; t < n; ++t) {
+        const std::size_t v = t > 0 ? t - 1 : t + 1;
+        std::vector<const pipeline::LabelledFlight*> fold_train, fold_weights = {&labelled[v]};
+        for (std::size_t i = 0; i < n; ++i) {
+          if (i != t && i != v) fold_train.push_back(&labelled[i]);
+        }
+        DIGMAP_ASSIGN_OR_RETURN(auto fold_model,
+                                pipeline::TrainModel(fold_train, fold_weights, {}, cancel));
+        counts.Add(evaluate(fold_model, t));
+      }
+      scored = absl::StrCat("cross-validated over ", folds, " held-out flights");
+    } else {
+      counts = evaluate(model, n - 1);
+      scored = "scored on the newest flight, which also fitted the class weights";
+    }
+    const auto iou = counts.Iou();
     DIGMAP_ASSIGN_OR_RETURN(
         auto active,
         models_.SetSiteModel(snap->site.id, model,
-                             absl::StrCat("trained on ", train.size(), " labelled flights, validated on 1")));
+                             absl::StrCat("trained on ", train.size(),
+                                          " labelled flights, class weights on the newest; ",
+                                          scored, ": mean IoU ",
+                                          std::round(counts.MeanIou() * 1000) / 1000)));
     FillModelInfo(active, response);
     for (ObjectClass c : kAllObjectClasses) {
       const int i = ToIndex(c);
       auto* s = response->add_evaluation();
       s->set_object_class(ToProto(c));
       s->set_iou(std::isnan(iou[i]) ? 0.0 : iou[i]);
-      s->set_support(static_cast<int>(metrics.objects.tp[i] + metrics.objects.fn[i]));
+      s->set_support(static_cast<int>(counts.tp[i] + counts.fn[i]));
     }
-    response->set_mean_iou(metrics.objects.MeanIou());
-    spdlog::info("site {}: trained model {} (validation mean IoU {:.3f})", snap->site.id,
-                 active.record.id, metrics.objects.MeanIou());
+    response->set_mean_iou(counts.MeanIou());
+    spdlog::info("site {}: trained model {} ({}: mean IoU {:.3f})", snap->site.id, active.record.id,
+                 scored, counts.MeanIou());
     return absl::OkStatus();
   };
   return ToGrpc(run());

@@ -358,5 +358,61 @@ TEST_F(E2eTest, Step7GarbageGetsClearStatusesAndLosesNothing) {
   EXPECT_EQ(daemon_->Stop(SIGTERM), 0) << daemon_->log();
 }
 
+// The operator's loop: label every detection of the uploaded days with the simulator's
+// truth (the class of the true object whose box holds the detection's centre, else noise),
+// train the site's classifier, and find it active.
+TEST_F(E2eTest, Step8LabelledDaysTrainTheSiteModel) {
+  StartDaemon();
+  auto det = v1::DetectionService::NewStub(channel_);
+  for (int k = 0; k < kDays; ++k) {
+    v1::ListDetectionsRequest lreq;
+    lreq.set_flight_id(flight_ids_[k]);
+    v1::ListDetectionsResponse dets;
+    ASSERT_TRUE(det->ListDetections(Ctx().get(), lreq, &dets).ok());
+    v1::LabelDetectionsRequest label;
+    label.set_flight_id(flight_ids_[k]);
+    for (const auto& d : dets.detections()) {
+      ObjectClass truth = ObjectClass::kNoise;
+      for (const auto& obj : Data().days[k].truth.objects) {
+        if (obj.box.Contains({d.box().center().x(), d.box().center().y()})) {
+          truth = obj.object_class;
+          break;
+        }
+      }
+      auto* l = label.add_labels();
+      l->set_detection_id(d.id());
+      l->set_object_class(static_cast<v1::ObjectClass>(ToIndex(truth) + 1));
+    }
+    v1::LabelDetectionsResponse labelled;
+    auto st = det->LabelDetections(Ctx().get(), label, &labelled);
+    ASSERT_TRUE(st.ok()) << st.error_message();
+    EXPECT_EQ(labelled.labelled(), dets.detections_size());
+  }
+  // One labelled flight is too few.
+  v1::TrainClassifierRequest one;
+  one.set_site_id(site_id_);
+  one.add_flight_ids(flight_ids_[0]);
+  v1::ModelInfo info;
+  EXPECT_EQ(det->TrainClassifier(Ctx(300).get(), one, &info).error_code(),
+            grpc::StatusCode::FAILED_PRECONDITION);
+  v1::TrainClassifierRequest all;
+  all.set_site_id(site_id_);
+  auto st = det->TrainClassifier(Ctx(300).get(), all, &info);
+  ASSERT_TRUE(st.ok()) << st.error_message() << "\n" << daemon_->log();
+  std::printf("e2e: site model %lld: %s\n", static_cast<long long>(info.model_id()),
+              info.description().c_str());
+  EXPECT_EQ(info.site_id(), site_id_);
+  EXPECT_NE(info.description().find("cross-validated over 4"), std::string::npos);
+  EXPECT_GT(info.mean_iou(), 0.5);
+  int support = 0;
+  for (const auto& e : info.evaluation()) support += e.support();
+  EXPECT_GT(support, 100);  // the four held-out flights' objects
+  v1::GetModelInfoRequest get;
+  get.set_site_id(site_id_);
+  v1::ModelInfo active;
+  ASSERT_TRUE(det->GetModelInfo(Ctx().get(), get, &active).ok());
+  EXPECT_EQ(active.model_id(), info.model_id());
+}
+
 }  // namespace
 }  // namespace digmap::server
