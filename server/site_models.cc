@@ -164,6 +164,7 @@ absl::Status SiteModels::LoadAll(Store& store, SiteRegistry& registry, const Can
 }
 
 absl::StatusOr<SiteModels::Derived> SiteModels::Derive(const Model& model,
+                                                       const LatestFlight* latest,
                                                        const CancelToken& cancel) const {
   Derived out;
   if (model.fused.num_days() > 0) {
@@ -171,15 +172,26 @@ absl::StatusOr<SiteModels::Derived> SiteModels::Derive(const Model& model,
                             fuse::BuildSemanticMap(model.fused, params_.regions, cancel));
     out.semantic = std::make_shared<const fuse::SemanticMap>(std::move(semantic));
   }
-  // Sparse map: imported, or one node per semantic region (merged within 20 m).
+  // Sparse map: imported, or one node per semantic region and per building of the latest
+  // orthophoto (merged per category within 20 m).
   std::optional<reloc::NodeMap> nodes = model.imported_nodes;
-  if (!nodes && out.semantic) {
+  if (!nodes && (out.semantic || (latest && !latest->surface.empty()))) {
     std::vector<reloc::SemanticRegion> regions;
-    for (const auto& r : out.semantic->regions) {
-      if (r.object_class == ObjectClass::kNoise) continue;  // noise is no landmark
-      regions.push_back({std::string(ObjectClassName(r.object_class)), r.outline, r.centroid});
+    if (out.semantic) {
+      for (const auto& r : out.semantic->regions) {
+        if (r.object_class == ObjectClass::kNoise) continue;  // noise is no landmark
+        regions.push_back({std::string(ObjectClassName(r.object_class)), r.outline, r.centroid});
+      }
     }
-    DIGMAP_ASSIGN_OR_RETURN(auto build, reloc::BuildNodeMap(regions, {}, params_.nodes));
+    std::vector<reloc::Landmark> landmarks;
+    if (latest && !latest->surface.empty()) {
+      DIGMAP_ASSIGN_OR_RETURN(auto buildings,
+                              surface::ClassAreas(latest->surface, model.fused.grid(),
+                                                  static_cast<float>(pipeline::kBuildingSurface),
+                                                  params_.min_building_area_m2));
+      for (const auto& b : buildings) landmarks.push_back({"building", b.centroid});
+    }
+    DIGMAP_ASSIGN_OR_RETURN(auto build, reloc::BuildNodeMap(regions, landmarks, params_.nodes));
     nodes = std::move(build.map);
   }
   if (nodes && !nodes->empty()) {
@@ -210,7 +222,7 @@ absl::StatusOr<std::shared_ptr<const SiteSnapshot>> SiteModels::Assemble(const S
 absl::StatusOr<std::shared_ptr<const SiteSnapshot>> SiteModels::Build(const SiteRecord& site,
                                                                       Model& model, Store& store,
                                                                       const CancelToken& cancel) {
-  DIGMAP_ASSIGN_OR_RETURN(auto derived, Derive(model, cancel));
+  DIGMAP_ASSIGN_OR_RETURN(auto derived, Derive(model, model.latest.get(), cancel));
   return Assemble(site, model, std::move(derived), store);
 }
 
@@ -232,7 +244,9 @@ absl::StatusOr<SiteModels::PendingFlight> SiteModels::PrepareFlight(const SiteSn
     if (auto ground = data.layers.Get(flight_layers::kDayGround); ground.ok()) {
       pending.day_ground = std::make_shared<const Layer>(**ground);
     }
-    DIGMAP_ASSIGN_OR_RETURN(auto derived, Derive(*model, {}));
+    DIGMAP_ASSIGN_OR_RETURN(
+        auto derived,
+        Derive(*model, pending.latest ? pending.latest.get() : model->latest.get(), {}));
     pending.semantic = std::move(derived.semantic);
     pending.sparse_map = std::move(derived.sparse_map);
     return absl::OkStatus();

@@ -38,6 +38,9 @@ struct SiteModelParams {
   // at most this many and this many bytes; older ones are read from the store.
   int cached_day_grounds = 10;
   std::int64_t cached_day_ground_bytes = std::int64_t{1} << 30;
+  // Buildings of the latest flight's orthophoto at least this large become "building"
+  // landmarks of the sparse map [m^2].
+  double min_building_area_m2 = 4.0;
 };
 
 // All sites' models. Each site's model is changed only by the ingest path, which serializes
@@ -114,7 +117,9 @@ class SiteModels {
     std::shared_ptr<const fuse::SemanticMap> semantic;
     std::shared_ptr<const reloc::RelocMap> sparse_map;
   };
-  [[nodiscard]] absl::StatusOr<Derived> Derive(const Model& model, const CancelToken& cancel) const;
+  // `latest`: the flight whose orthophoto's buildings become landmarks (null: none).
+  [[nodiscard]] absl::StatusOr<Derived> Derive(const Model& model, const LatestFlight* latest,
+                                               const CancelToken& cancel) const;
   // The snapshot of `site` from the model's state, `derived` and the store's flight list.
   [[nodiscard]] static absl::StatusOr<std::shared_ptr<const SiteSnapshot>> Assemble(
       const SiteRecord& site, const Model& model, Derived derived, Store& store);

@@ -18,6 +18,7 @@ namespace digmap::pipeline {
 // "building", "vehicle", "material", "sediment", "other").
 [[nodiscard]] const std::vector<std::string>& SurfaceClassNames();
 inline constexpr int kRoadSurface = static_cast<int>(sim::Surface::kRoad);
+inline constexpr int kBuildingSurface = static_cast<int>(sim::Surface::kBuilding);
 
 // The simulated site the default surface model learns from: the default site with
 // orthophotos, 4 days.

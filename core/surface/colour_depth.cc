@@ -283,4 +283,35 @@ absl::StatusOr<ColourDepthClassifier> ColourDepthClassifier::Deserialize(std::st
   return c;
 }
 
+absl::StatusOr<std::vector<ClassArea>> ClassAreas(const Layer& labels, const SiteGrid& grid,
+                                                  float value, double min_area_m2) {
+  if (labels.rows() != grid.rows || labels.cols() != grid.cols) {
+    return absl::InvalidArgumentError(absl::StrCat("label layer is ", labels.rows(), " x ",
+                                                   labels.cols(), ", the grid ", grid.rows, " x ",
+                                                   grid.cols));
+  }
+  cv::Mat mask(grid.rows, grid.cols, CV_8U);
+  for (int r = 0; r < grid.rows; ++r) {
+    const float* in = labels.row_ptr(r);
+    std::uint8_t* out = mask.ptr<std::uint8_t>(r);
+    for (int c = 0; c < grid.cols; ++c) out[c] = in[c] == value ? 1 : 0;
+  }
+  cv::Mat ids, stats, centroids;
+  const int n = cv::connectedComponentsWithStats(mask, ids, stats, centroids, 8, CV_32S);
+  const double cell_area = grid.cell_size * grid.cell_size;
+  std::vector<ClassArea> out;
+  for (int k = 1; k < n; ++k) {  // 0 is the background
+    const double area = stats.at<int>(k, cv::CC_STAT_AREA) * cell_area;
+    if (area < min_area_m2) continue;
+    // OpenCV's centroid is in (col, row) cell units with cell centres at integers.
+    const double col = centroids.at<double>(k, 0), row = centroids.at<double>(k, 1);
+    out.push_back({{grid.origin_x + (col + 0.5) * grid.cell_size,
+                    grid.origin_y + (grid.rows - row - 0.5) * grid.cell_size},
+                   area});
+  }
+  std::sort(out.begin(), out.end(),
+            [](const ClassArea& a, const ClassArea& b) { return a.area_m2 > b.area_m2; });
+  return out;
+}
+
 }  // namespace digmap::surface

@@ -11,6 +11,7 @@
 #include "absl/status/status.h"
 #include "absl/status/statusor.h"
 #include "core/grid/layer.h"
+#include "core/grid/site_grid.h"
 
 namespace digmap::surface {
 
@@ -93,5 +94,18 @@ class ColourDepthClassifier {
   // The decision per key for t^4 <= 2^24 keys (a dense table), else empty (the map).
   std::vector<std::uint8_t> dense_;
 };
+
+// A connected area (8-connected) of one class in a label layer.
+struct ClassArea {
+  WorldPoint centroid;  // world coordinates of the cells' mean
+  double area_m2 = 0.0;
+};
+
+// The areas of cells whose value equals `value` in `labels` (rows x cols of `grid`; NaN
+// and other values are background), at least `min_area_m2` large, largest first.
+// INVALID_ARGUMENT when the layer does not match the grid.
+[[nodiscard]] absl::StatusOr<std::vector<ClassArea>> ClassAreas(const Layer& labels,
+                                                                const SiteGrid& grid, float value,
+                                                                double min_area_m2);
 
 }  // namespace digmap::surface

@@ -157,6 +157,26 @@ TEST_F(E2eTest, Step2DetectionsMatchTheTruth) {
               recall);
   EXPECT_GE(recall, 0.8);  // measured 0.89
   (void)grid;
+
+  // The orthophotos' buildings are landmarks of the derived sparse map: one near the site
+  // office (measured 0.1 m from it).
+  v1::GetSparseMapRequest sreq;
+  sreq.set_site_id(site_id_);
+  v1::SparseMap sparse;
+  ASSERT_TRUE(
+      v1::RelocalizationService::NewStub(channel_)->GetSparseMap(Ctx().get(), sreq, &sparse).ok());
+  EXPECT_FALSE(sparse.imported());
+  double nearest = 1e9;
+  for (const auto& l : Data().sim.site().landmarks) {
+    if (l.category != "site_office") continue;
+    for (const auto& n : sparse.nodes()) {
+      if (n.category() != "building") continue;
+      nearest = std::min(
+          nearest, std::hypot(n.position().x() - l.position.x, n.position().y() - l.position.y));
+    }
+  }
+  std::printf("e2e: building node %.1f m from the site office\n", nearest);
+  EXPECT_LT(nearest, 10.0);
 }
 
 TEST_F(E2eTest, Step3ParkingLandsInTheTrueDumpTruckArea) {

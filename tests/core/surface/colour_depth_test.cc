@@ -183,5 +183,34 @@ TEST(ColourDepthTest, LargeGridsDecideThroughTheMap) {
   EXPECT_EQ(*c->Classify(im.View()), (std::vector<std::uint8_t>{0, 1}));
 }
 
+// Two buildings of 3 x 2 and 1 x 1 cells at 1 m: their centroids in world coordinates, the
+// small one below the area limit.
+TEST(ClassAreasTest, CentroidsAndAreasOfOneClass) {
+  SiteGrid g;
+  g.origin_x = 381000.0;
+  g.origin_y = 3951000.0;
+  g.cell_size = 1.0;
+  g.rows = 6;
+  g.cols = 8;
+  Layer labels(6, 8);  // NaN
+  for (int r = 1; r <= 2; ++r)
+    for (int c = 2; c <= 4; ++c) labels.at(r, c) = 3.0f;
+  labels.at(5, 7) = 3.0f;
+  labels.at(4, 0) = 1.0f;  // another class
+  auto areas = ClassAreas(labels, g, 3.0f, 0.5);
+  ASSERT_TRUE(areas.ok()) << areas.status();
+  ASSERT_EQ(areas->size(), 2u);
+  // Columns 2-4 -> x 381002.5 .. 381004.5, mean 381003.5; rows 1-2 -> y 3951004.5, 3951003.5.
+  EXPECT_DOUBLE_EQ((*areas)[0].centroid.x, 381003.5);
+  EXPECT_DOUBLE_EQ((*areas)[0].centroid.y, 3951004.0);
+  EXPECT_DOUBLE_EQ((*areas)[0].area_m2, 6.0);
+  EXPECT_DOUBLE_EQ((*areas)[1].centroid.x, 381007.5);
+  EXPECT_DOUBLE_EQ((*areas)[1].centroid.y, 3951000.5);
+  areas = ClassAreas(labels, g, 3.0f, 2.0);
+  ASSERT_TRUE(areas.ok());
+  EXPECT_EQ(areas->size(), 1u);
+  EXPECT_FALSE(ClassAreas(Layer(5, 8), g, 3.0f, 1.0).ok());
+}
+
 }  // namespace
 }  // namespace digmap::surface
