@@ -38,8 +38,8 @@ class PythonClientE2eTest(unittest.TestCase):
         global digmap_client
         import digmap_client  # noqa: F401  (generates the stubs)
         cls.sim_dir = os.path.join(cls.tmp.name, "sim")
-        subprocess.run([ARGS.digmap_sim, "--out", cls.sim_dir, "--preset", "default", "--days", "2"],
-                       check=True, stdout=subprocess.DEVNULL)
+        subprocess.run([ARGS.digmap_sim, "--out", cls.sim_dir, "--preset", "default", "--days", "2",
+                        "--ortho"], check=True, stdout=subprocess.DEVNULL)
         with open(os.path.join(cls.sim_dir, "site.json")) as f:
             cls.site_json = json.load(f)
         port_file = os.path.join(cls.tmp.name, "port")
@@ -66,7 +66,9 @@ class PythonClientE2eTest(unittest.TestCase):
             cell_size=g["cell_size"], crs=g["crs"], entrance=(e["x"], e["y"], e["yaw"]))
         cls.flights = []
         for day, date in enumerate(cls.site_json["dates"]):
-            resp = cls.client.upload(cls.site.id, os.path.join(cls.sim_dir, f"day_{day:02d}.tif"), date)
+            resp = cls.client.upload(
+                cls.site.id, os.path.join(cls.sim_dir, f"day_{day:02d}.tif"), date,
+                ortho_path=os.path.join(cls.sim_dir, f"day_{day:02d}_ortho.tif"))
             cls.flights.append(resp.flight)
 
     @classmethod
@@ -86,7 +88,8 @@ class PythonClientE2eTest(unittest.TestCase):
 
     def test_repeated_upload_is_idempotent(self):
         resp = self.client.upload(self.site.id, os.path.join(self.sim_dir, "day_00.tif"),
-                                  self.site_json["dates"][0])
+                                  self.site_json["dates"][0],
+                                  ortho_path=os.path.join(self.sim_dir, "day_00_ortho.tif"))
         self.assertTrue(resp.duplicate)
         self.assertEqual(resp.flight.id, self.flights[0].id)
 
@@ -101,6 +104,9 @@ class PythonClientE2eTest(unittest.TestCase):
         best = resp.suggestions[0].pose
         path = self.client.plan_path(self.site.id, (best.x, best.y))
         self.assertLessEqual(path.path.occupied_share, path.obstacle_only.occupied_share)
+        # The orthophotos' roads are known to the planner (without them the share is 0).
+        self.assertGreater(path.path.road_share, 0.0)
+        self.assertLessEqual(path.path.road_share, 1.0)
 
     def test_garbage_upload_is_invalid_argument(self):
         import grpc

@@ -81,18 +81,28 @@ class Client:
                                                     yaw=entrance[2] if len(entrance) > 2 else 0))
         return self.sites.CreateSite(req, timeout=self.timeout)
 
-    def upload(self, site_id, path, capture_time, fmt=flight_pb2.FLIGHT_FORMAT_GEOTIFF):
-        """Streams a file in 1 MiB chunks; returns the UploadFlightResponse."""
+    def upload(self, site_id, path, capture_time, fmt=flight_pb2.FLIGHT_FORMAT_GEOTIFF,
+               ortho_path=None):
+        """Streams a file (and optionally an RGB orthophoto GeoTIFF) in 1 MiB chunks; returns
+        the UploadFlightResponse."""
         with open(path, "rb") as f:
             data = f.read()
-        return self.upload_bytes(site_id, data, capture_time, fmt)
+        ortho = b""
+        if ortho_path:
+            with open(ortho_path, "rb") as f:
+                ortho = f.read()
+        return self.upload_bytes(site_id, data, capture_time, fmt, ortho)
 
-    def upload_bytes(self, site_id, data, capture_time, fmt=flight_pb2.FLIGHT_FORMAT_GEOTIFF):
+    def upload_bytes(self, site_id, data, capture_time, fmt=flight_pb2.FLIGHT_FORMAT_GEOTIFF,
+                     ortho=b""):
         def messages():
             yield flight_pb2.UploadFlightRequest(header=flight_pb2.UploadHeader(
-                site_id=site_id, capture_time=capture_time, format=fmt, total_bytes=len(data)))
+                site_id=site_id, capture_time=capture_time, format=fmt, total_bytes=len(data),
+                ortho_bytes=len(ortho)))
             for off in range(0, len(data), CHUNK):
                 yield flight_pb2.UploadFlightRequest(chunk=data[off:off + CHUNK])
+            for off in range(0, len(ortho), CHUNK):
+                yield flight_pb2.UploadFlightRequest(ortho_chunk=ortho[off:off + CHUNK])
         return self.flights.UploadFlight(messages(), timeout=self.timeout)
 
     def list_detections(self, flight_id, classes=()):
