@@ -2,7 +2,6 @@
 #include "server/semantic_map_service.h"
 
 #include <cmath>
-
 #include <opencv2/core.hpp>
 
 #include "absl/strings/str_cat.h"
@@ -20,7 +19,8 @@ absl::Status CheckOptions(const v1::FusionOptions& o) {
   if (!std::isfinite(o.half_life_days()) || o.half_life_days() < 0) {
     return absl::InvalidArgumentError("half_life_days must be finite and >= 0");
   }
-  if (!std::isfinite(o.region_threshold()) || o.region_threshold() < 0 || o.region_threshold() > 1) {
+  if (!std::isfinite(o.region_threshold()) || o.region_threshold() < 0 ||
+      o.region_threshold() > 1) {
     return absl::InvalidArgumentError("region_threshold must be in [0, 1] (0 = default)");
   }
   return absl::OkStatus();
@@ -86,10 +86,13 @@ grpc::Status SemanticMapService::GetSemanticMap(grpc::ServerContext* context,
     if (request->field_format() == v1::GetSemanticMapRequest::FIELD_FORMAT_NONE) {
       return absl::OkStatus();
     }
-    const std::int64_t budget = request->max_field_pixels() > 0 ? request->max_field_pixels() : 4 << 20;
+    const std::int64_t budget =
+        request->max_field_pixels() > 0 ? request->max_field_pixels() : 4 << 20;
     const SiteGrid& g = snap->site.grid;
     int scale = 1;
-    while (static_cast<std::int64_t>((g.rows + scale - 1) / scale) * ((g.cols + scale - 1) / scale) > budget) {
+    while (static_cast<std::int64_t>((g.rows + scale - 1) / scale) *
+               ((g.cols + scale - 1) / scale) >
+           budget) {
       ++scale;
     }
     const int rows = (g.rows + scale - 1) / scale, cols = (g.cols + scale - 1) / scale;
@@ -101,7 +104,8 @@ grpc::Status SemanticMapService::GetSemanticMap(grpc::ServerContext* context,
       for (int r = 0; r < g.rows; ++r) {
         auto* out = u8.ptr<std::uint8_t>(r / scale);
         for (int col = 0; col < g.cols; ++col) {
-          const auto v = static_cast<std::uint8_t>(std::lround(255.0f * std::clamp(field.At(r, col), 0.0f, 1.0f)));
+          const auto v = static_cast<std::uint8_t>(
+              std::lround(255.0f * std::clamp(field.At(r, col), 0.0f, 1.0f)));
           std::uint8_t& o = out[col / scale];
           if (v > o) o = v;
         }
@@ -138,6 +142,7 @@ grpc::Status SemanticMapService::RenderMap(grpc::ServerContext* context,
     image.elevation = &snap->latest->elevation;
     image.regions = RegionsOf(*map);
     if (request->with_detections()) image.detections = &snap->latest->detections;
+    if (!snap->latest->road.empty()) image.roads = &snap->latest->road;
     if (request->poses_size() > 100 || request->paths_size() > 10) {
       return absl::InvalidArgumentError("at most 100 poses and 10 paths can be drawn");
     }

@@ -2,7 +2,6 @@
 #include "core/render/site_image.h"
 
 #include <cmath>
-
 #include <opencv2/imgproc.hpp>
 
 namespace digmap::render {
@@ -10,6 +9,21 @@ namespace digmap::render {
 cv::Mat RenderSiteImage(const SiteImage& in, std::int64_t max_pixels) {
   const SiteGrid& grid = *in.grid;
   cv::Mat img = Hillshade(*in.elevation, grid.cell_size);
+  if (in.roads && in.roads->rows() == img.rows && in.roads->cols() == img.cols) {
+    // Sand (BGR 90, 190, 230) over the hillshade, 35% opaque: the shading stays readable.
+    constexpr float kAlpha = 0.35f;
+    const float tint[3] = {90.0f, 190.0f, 230.0f};
+    for (int r = 0; r < img.rows; ++r) {
+      const float* road = in.roads->row_ptr(r);
+      cv::Vec3b* px = img.ptr<cv::Vec3b>(r);
+      for (int c = 0; c < img.cols; ++c) {
+        if (!(road[c] >= 0.5f)) continue;
+        for (int k = 0; k < 3; ++k) {
+          px[c][k] = cv::saturate_cast<std::uint8_t>((1.0f - kAlpha) * px[c][k] + kAlpha * tint[k]);
+        }
+      }
+    }
+  }
   for (const auto& r : in.regions) {
     DrawPolygon(img, grid, r.outline, ClassColor(r.object_class), -1, in.region_alpha);
   }
@@ -41,7 +55,8 @@ cv::Mat RenderSiteImage(const SiteImage& in, std::int64_t max_pixels) {
     }
     for (const auto& p : in.paths) {
       if (p.label.empty()) continue;
-      cv::line(img, cv::Point(6, y - 4), cv::Point(16, y - 4), cv::Scalar(p.color.b, p.color.g, p.color.r), 2);
+      cv::line(img, cv::Point(6, y - 4), cv::Point(16, y - 4),
+               cv::Scalar(p.color.b, p.color.g, p.color.r), 2);
       cv::putText(img, p.label, cv::Point(20, y), cv::FONT_HERSHEY_SIMPLEX, 0.4,
                   cv::Scalar(255, 255, 255), 1, cv::LINE_AA);
       y += 14;

@@ -1,10 +1,9 @@
 // The semantic-map picture: hillshade of a DEM, class regions, detections, poses and paths.
 #pragma once
 
+#include <opencv2/core.hpp>
 #include <string>
 #include <vector>
-
-#include <opencv2/core.hpp>
 
 #include "core/common/object_class.h"
 #include "core/grid/geometry.h"
@@ -28,11 +27,12 @@ struct DrawnPath {
 };
 
 struct SiteImage {
-  const SiteGrid* grid = nullptr;   // required
-  const Layer* elevation = nullptr; // required: hillshaded background (NaN black)
-  std::vector<ClassRegion> regions;             // filled translucent, outlined
+  const SiteGrid* grid = nullptr;    // required
+  const Layer* elevation = nullptr;  // required: hillshaded background (NaN black)
+  const Layer* roads = nullptr;      // optional: cells >= 0.5 tinted as site roads (sand)
+  std::vector<ClassRegion> regions;  // filled translucent, outlined
   const std::vector<Detection>* detections = nullptr;  // boxes in class colours
-  std::vector<OrientedBox> poses;               // suggested vehicle poses (white)
+  std::vector<OrientedBox> poses;                      // suggested vehicle poses (white)
   std::vector<DrawnPath> paths;
   double region_alpha = 0.35;
   bool legend = true;

@@ -1,9 +1,9 @@
 // Tests for the drawing primitives.
 #include "core/render/render.h"
 
-#include <opencv2/imgcodecs.hpp>
-
 #include <gtest/gtest.h>
+
+#include <opencv2/imgcodecs.hpp>
 
 namespace digmap::render {
 namespace {
@@ -36,7 +36,8 @@ TEST(RenderTest, HillshadeLitSlopeBrighterThanShadedSlope) {
       nw.at(r, c) = 0.2f * (r + c);  // rises to the south-east: faces north-west
       se.at(r, c) = -0.2f * (r + c);
     }
-  EXPECT_GT(Hillshade(nw, 0.25).at<cv::Vec3b>(10, 10)[0], Hillshade(se, 0.25).at<cv::Vec3b>(10, 10)[0]);
+  EXPECT_GT(Hillshade(nw, 0.25).at<cv::Vec3b>(10, 10)[0],
+            Hillshade(se, 0.25).at<cv::Vec3b>(10, 10)[0]);
 }
 
 TEST(RenderTest, PixelOfCellCenterIsTheCell) {
@@ -105,6 +106,16 @@ TEST(SiteImageTest, DrawsRegionsAndShrinksToBudget) {
   EXPECT_GT(px[2], px[1] + 40) << "dump-truck red should tint the hillshade";  // BGR
   const cv::Vec3b outside = full.at<cv::Vec3b>(10, 10);
   EXPECT_EQ(outside[0], outside[2]) << "grey outside regions";
+  // Roads tint their cells sand-coloured (red above blue in BGR), others stay grey.
+  Layer roads(g.rows, g.cols, 0.0f);
+  for (int c = 0; c < g.cols; ++c) roads.at(5, c) = 1.0f;
+  in.roads = &roads;
+  const cv::Mat with_roads = RenderSiteImage(in);
+  const cv::Vec3b road_px = with_roads.at<cv::Vec3b>(5, 10),
+                  off_px = with_roads.at<cv::Vec3b>(20, 10);
+  EXPECT_GT(road_px[2], road_px[0] + 30);
+  EXPECT_EQ(off_px[0], off_px[2]);
+  in.roads = nullptr;
   const cv::Mat small = RenderSiteImage(in, 60000);
   EXPECT_LE(static_cast<std::int64_t>(small.total()), 60000);
   EXPECT_GT(static_cast<std::int64_t>(small.total()), 50000);
