@@ -173,9 +173,10 @@ void PrintFlight(const v1::Flight& f) {
 
 void PrintPath(const char* label, const v1::PathResult& p) {
   std::printf("%s: %zu points, length %.1f m, cost %.1f, %.1f%% in frequently occupied areas, "
-              "%lld expansions, %.1f ms\n",
+              "%.1f%% on site roads, %lld expansions, %.1f ms\n",
               label, static_cast<std::size_t>(p.points_size()), p.length_m(), p.cost(),
-              100.0 * p.occupied_share(), static_cast<long long>(p.expansions()), p.plan_ms());
+              100.0 * p.occupied_share(), 100.0 * p.road_share(),
+              static_cast<long long>(p.expansions()), p.plan_ms());
 }
 
 std::string ReadFile(const std::string& path) {
