@@ -6,6 +6,7 @@
 
 #include "absl/strings/str_cat.h"
 #include "core/common/status_macros.h"
+#include "core/pipeline/surface_training.h"
 #include "core/render/site_image.h"
 #include "server/call_context.h"
 #include "server/convert.h"
@@ -83,9 +84,6 @@ grpc::Status SemanticMapService::GetSemanticMap(grpc::ServerContext* context,
       out->set_max_potential(r.max_potential);
       out->set_days_observed(r.days_observed);
     }
-    if (request->field_format() == v1::GetSemanticMapRequest::FIELD_FORMAT_NONE) {
-      return absl::OkStatus();
-    }
     const std::int64_t budget =
         request->max_field_pixels() > 0 ? request->max_field_pixels() : 4 << 20;
     const SiteGrid& g = snap->site.grid;
@@ -96,6 +94,26 @@ grpc::Status SemanticMapService::GetSemanticMap(grpc::ServerContext* context,
       ++scale;
     }
     const int rows = (g.rows + scale - 1) / scale, cols = (g.cols + scale - 1) / scale;
+    if (request->with_surface() && snap->latest && !snap->latest->surface.empty()) {
+      const Layer& surface = snap->latest->surface;
+      auto* out = response->mutable_surface();
+      out->set_flight_id(snap->latest->flight_id);
+      for (const auto& name : pipeline::SurfaceClassNames()) out->add_class_names(name);
+      out->set_rows(rows);
+      out->set_cols(cols);
+      out->set_scale(scale);
+      std::string bytes(static_cast<std::size_t>(rows) * cols, '\xff');
+      for (int r = 0; r < rows; ++r) {
+        for (int c = 0; c < cols; ++c) {
+          const float v = surface.at(r * scale, c * scale);
+          if (!std::isnan(v)) bytes[static_cast<std::size_t>(r) * cols + c] = static_cast<char>(v);
+        }
+      }
+      out->set_classes(std::move(bytes));
+    }
+    if (request->field_format() == v1::GetSemanticMapRequest::FIELD_FORMAT_NONE) {
+      return absl::OkStatus();
+    }
     for (ObjectClass c : kAllObjectClasses) {
       if (!wanted[ToIndex(c)]) continue;
       const fuse::FusedField& field = map->field(c);

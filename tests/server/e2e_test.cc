@@ -221,6 +221,36 @@ TEST_F(E2eTest, Step4SemanticPathAvoidsOccupiedAreas) {
       resp.path().length_m(), 100 * resp.path().occupied_share(), 100 * resp.path().road_share(),
       resp.obstacle_only().length_m(), 100 * resp.obstacle_only().occupied_share(),
       100 * resp.obstacle_only().road_share());
+  // The latest orthophoto's surface classes, as a client gets them, against the truth. The
+  // default surface model learnt from these very simulated days (in-sample: this checks the
+  // wiring; held-out accuracy, 0.967 / 0.988, is surface_sim_test's, docs/surface.md).
+  v1::GetSemanticMapRequest sreq;
+  sreq.set_site_id(site_id_);
+  sreq.set_with_surface(true);
+  v1::GetSemanticMapResponse smap;
+  ASSERT_TRUE(
+      v1::SemanticMapService::NewStub(channel_)->GetSemanticMap(Ctx().get(), sreq, &smap).ok());
+  const auto& grid = Data().sim.site().grid;
+  ASSERT_EQ(smap.surface().rows(), grid.rows);
+  ASSERT_EQ(smap.surface().cols(), grid.cols);
+  ASSERT_EQ(smap.surface().scale(), 1);
+  ASSERT_GT(smap.surface().class_names_size(), 1);
+  EXPECT_EQ(smap.surface().class_names(1), "road");
+  const auto& truth = Data().days[kDays - 1].ortho->surface;
+  ASSERT_EQ(smap.surface().classes().size(), truth.size());
+  std::size_t agree = 0, roads = 0, roads_found = 0;
+  for (std::size_t i = 0; i < truth.size(); ++i) {
+    const auto got = static_cast<std::uint8_t>(smap.surface().classes()[i]);
+    if (got == truth[i]) ++agree;
+    if (truth[i] == 1) {
+      ++roads;
+      if (got == 1) ++roads_found;
+    }
+  }
+  std::printf("e2e: surface classes agree with the truth on %.1f%% of the cells, roads %.1f%%\n",
+              100.0 * agree / truth.size(), 100.0 * roads_found / std::max<std::size_t>(1, roads));
+  EXPECT_GT(static_cast<double>(agree) / truth.size(), 0.9);
+  EXPECT_GT(static_cast<double>(roads_found) / roads, 0.9);
   // The orthophotos' roads: measured 35% of the semantic path on road, 11% of the other.
   EXPECT_GT(resp.path().road_share(), resp.obstacle_only().road_share() + 0.1);
   // Measured: 23% vs 44% of the length, 5% longer.
