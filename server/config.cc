@@ -3,11 +3,11 @@
 
 #include <charconv>
 #include <fstream>
-#include "absl/strings/string_view.h"
 
 #include "absl/strings/ascii.h"
 #include "absl/strings/str_cat.h"
 #include "absl/strings/str_replace.h"
+#include "absl/strings/string_view.h"
 #include "absl/strings/strip.h"
 
 namespace digmap::server {
@@ -32,20 +32,21 @@ absl::Status ServerConfig::Validate() const {
         absl::StrCat("listen_address must be host:port, got '", listen_address, "'"));
   }
   if (data_dir.empty()) return absl::InvalidArgumentError("data_dir is empty");
-  static constexpr const char* kLevels[] = {"trace", "debug", "info", "warn",
-                                                 "error", "critical", "off"};
+  static constexpr const char* kLevels[] = {"trace", "debug",    "info", "warn",
+                                            "error", "critical", "off"};
   bool level_ok = false;
   for (auto l : kLevels) level_ok |= (l == log_level);
-  if (!level_ok) return absl::InvalidArgumentError(absl::StrCat("unknown log_level '", log_level, "'"));
+  if (!level_ok)
+    return absl::InvalidArgumentError(absl::StrCat("unknown log_level '", log_level, "'"));
   if (workers < 1 || workers > 64) return absl::InvalidArgumentError("workers must be in [1, 64]");
   if (rpc_min_pollers < 1 || rpc_max_pollers < rpc_min_pollers || rpc_max_pollers > 256) {
-    return absl::InvalidArgumentError(
-        "rpc_min_pollers must be >= 1 and <= rpc_max_pollers <= 256");
+    return absl::InvalidArgumentError("rpc_min_pollers must be >= 1 and <= rpc_max_pollers <= 256");
   }
   if (shutdown_grace_ms < 0 || shutdown_grace_ms > 600000) {
     return absl::InvalidArgumentError("shutdown_grace_ms must be in [0, 600000]");
   }
-  if (max_upload_bytes < 1024) return absl::InvalidArgumentError("max_upload_bytes must be >= 1024");
+  if (max_upload_bytes < 1024)
+    return absl::InvalidArgumentError("max_upload_bytes must be >= 1024");
   if (max_site_cells < 1) return absl::InvalidArgumentError("max_site_cells must be >= 1");
   if (max_message_bytes < (1 << 20) || max_message_bytes > (std::int64_t{1} << 31) - 1) {
     return absl::InvalidArgumentError("max_message_bytes must be in [1 MiB, 2 GiB)");
@@ -53,7 +54,8 @@ absl::Status ServerConfig::Validate() const {
   return absl::OkStatus();
 }
 
-absl::Status ApplySetting(ServerConfig& config, absl::string_view raw_key, absl::string_view value) {
+absl::Status ApplySetting(ServerConfig& config, absl::string_view raw_key,
+                          absl::string_view value) {
   const std::string key = absl::StrReplaceAll(raw_key, {{"-", "_"}});
   if (key == "listen_address" || key == "listen") {
     config.listen_address = std::string(value);

@@ -12,16 +12,16 @@ namespace digmap::server {
 
 struct ServerConfig {
   std::string listen_address = "127.0.0.1:50051";  // host:port; port 0 picks a free one
-  std::string data_dir = "./digmap-data";           // SQLite store and logs
-  std::string log_level = "info";                   // trace|debug|info|warn|error|off
-  int workers = 1;                                  // ingest worker threads
+  std::string data_dir = "./digmap-data";          // SQLite store and logs
+  std::string log_level = "info";                  // trace|debug|info|warn|error|off
+  int workers = 1;                                 // ingest worker threads
   // gRPC sync server threads that wait for calls: at least / at most this many. A call
   // that leaves fewer than rpc_min_pollers waiting starts a thread; more than
   // rpc_max_pollers idle ones exit. gRPC's default max of 2 makes every burst of 3+
   // concurrent calls create and destroy threads (~50-100 us each on the call's path).
   int rpc_min_pollers = 2;
   int rpc_max_pollers = 16;
-  std::int64_t max_message_bytes = 64 << 20;        // largest gRPC message accepted
+  std::int64_t max_message_bytes = 64 << 20;              // largest gRPC message accepted
   std::int64_t max_upload_bytes = std::int64_t{2} << 30;  // largest flight upload
   std::int64_t max_site_cells = std::int64_t{1} << 26;    // largest site grid (64M cells)
   // How long Shutdown waits for in-flight calls before cancelling them. Note: gRPC 1.51's

@@ -12,8 +12,8 @@ v1::ObjectClass ToProto(ObjectClass c) { return static_cast<v1::ObjectClass>(ToI
 absl::StatusOr<ObjectClass> FromProto(v1::ObjectClass c, const char* field) {
   auto core = ObjectClassFromInt(static_cast<int>(c) - 1);
   if (!core) {
-    return absl::InvalidArgumentError(
-        absl::StrCat(field, ": object class ", static_cast<int>(c), " is not one of the 7 classes"));
+    return absl::InvalidArgumentError(absl::StrCat(field, ": object class ", static_cast<int>(c),
+                                                   " is not one of the 7 classes"));
   }
   return *core;
 }
@@ -95,7 +95,9 @@ absl::StatusOr<VehicleProfile> FromProto(const v1::VehicleProfile& v) {
   }
   auto cls = FromProto(v.object_class(), "vehicle profile object_class");
   if (!cls.ok()) return cls.status();
-  auto in_range = [](double x, double lo, double hi) { return std::isfinite(x) && x > lo && x <= hi; };
+  auto in_range = [](double x, double lo, double hi) {
+    return std::isfinite(x) && x > lo && x <= hi;
+  };
   if (!in_range(v.length_m(), 0, 50) || !in_range(v.width_m(), 0, 50)) {
     return absl::InvalidArgumentError(
         absl::StrCat("vehicle profile '", v.name(), "': length and width must be in (0, 50] m"));
@@ -136,10 +138,14 @@ v1::FlightFormat FormatToProto(const std::string& format) {
 
 absl::StatusOr<std::string> FormatFromProto(v1::FlightFormat f) {
   switch (f) {
-    case v1::FLIGHT_FORMAT_GEOTIFF: return std::string("geotiff");
-    case v1::FLIGHT_FORMAT_PCD: return std::string("pcd");
-    case v1::FLIGHT_FORMAT_PLY: return std::string("ply");
-    case v1::FLIGHT_FORMAT_LAS: return std::string("las");
+    case v1::FLIGHT_FORMAT_GEOTIFF:
+      return std::string("geotiff");
+    case v1::FLIGHT_FORMAT_PCD:
+      return std::string("pcd");
+    case v1::FLIGHT_FORMAT_PLY:
+      return std::string("ply");
+    case v1::FLIGHT_FORMAT_LAS:
+      return std::string("las");
     default:
       return absl::InvalidArgumentError(
           absl::StrCat("format: ", static_cast<int>(f), " is not a supported flight format"));
@@ -154,9 +160,15 @@ v1::Flight ToProto(const FlightRecord& flight) {
   out.set_content_hash(flight.content_hash);
   out.set_format(FormatToProto(flight.format));
   switch (flight.state) {
-    case FlightState::kProcessing: out.set_state(v1::FLIGHT_STATE_PROCESSING); break;
-    case FlightState::kReady: out.set_state(v1::FLIGHT_STATE_READY); break;
-    case FlightState::kFailed: out.set_state(v1::FLIGHT_STATE_FAILED); break;
+    case FlightState::kProcessing:
+      out.set_state(v1::FLIGHT_STATE_PROCESSING);
+      break;
+    case FlightState::kReady:
+      out.set_state(v1::FLIGHT_STATE_READY);
+      break;
+    case FlightState::kFailed:
+      out.set_state(v1::FLIGHT_STATE_FAILED);
+      break;
   }
   out.set_num_detections(flight.num_detections);
   out.set_created_unix(flight.created_unix);

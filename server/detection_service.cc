@@ -164,12 +164,11 @@ grpc::Status DetectionService::TrainClassifier(grpc::ServerContext* context,
     }
     const auto iou = counts.Iou();
     DIGMAP_ASSIGN_OR_RETURN(
-        auto active,
-        models_.SetSiteModel(snap->site.id, model,
-                             absl::StrCat("trained on ", train.size(),
-                                          " labelled flights, class weights on the newest; ",
-                                          scored, ": mean IoU ",
-                                          std::round(counts.MeanIou() * 1000) / 1000)));
+        auto active, models_.SetSiteModel(
+                         snap->site.id, model,
+                         absl::StrCat("trained on ", train.size(),
+                                      " labelled flights, class weights on the newest; ", scored,
+                                      ": mean IoU ", std::round(counts.MeanIou() * 1000) / 1000)));
     FillModelInfo(active, response);
     for (ObjectClass c : kAllObjectClasses) {
       const int i = ToIndex(c);

@@ -3,12 +3,11 @@
 #include "server/flight_service.h"
 
 #include <openssl/evp.h>
+#include <spdlog/spdlog.h>
 
 #include <chrono>
 #include <cstdio>
 #include <future>
-
-#include <spdlog/spdlog.h>
 
 #include "absl/strings/str_cat.h"
 #include "server/call_context.h"
@@ -94,7 +93,7 @@ grpc::Status FlightService::UploadFlight(grpc::ServerContext* context,
   }
   const std::string upload_id = absl::StrCat("u", next_upload_.fetch_add(1));
   auto report = [&, site_id = header.site_id()](int stage, double fraction, const std::string& m,
-                                                 std::int64_t flight_id = 0) {
+                                                std::int64_t flight_id = 0) {
     progress_.Publish({site_id, upload_id, stage, fraction, m, flight_id});
   };
 
@@ -133,7 +132,8 @@ grpc::Status FlightService::UploadFlight(grpc::ServerContext* context,
     if (got - last_report >= (8 << 20)) {
       last_report = got;
       report(v1::STAGE_RECEIVING,
-             0.2 * static_cast<double>(got) / static_cast<double>(header.total_bytes() + header.ortho_bytes()),
+             0.2 * static_cast<double>(got) /
+                 static_cast<double>(header.total_bytes() + header.ortho_bytes()),
              "receiving");
     }
   }
@@ -172,10 +172,9 @@ grpc::Status FlightService::UploadFlight(grpc::ServerContext* context,
       return absl::OkStatus();
     }
     const auto t_process = std::chrono::steady_clock::now();
-    auto data = processor_.Process(*current, flight, cancel,
-                                   [&](int stage, double f, const std::string& m) {
-                                     report(stage, 0.2 + 0.7 * f, m);
-                                   });
+    auto data = processor_.Process(
+        *current, flight, cancel,
+        [&](int stage, double f, const std::string& m) { report(stage, 0.2 + 0.7 * f, m); });
     if (!data.ok()) return data.status();
     if (auto st = cancel.Check(); !st.ok()) return st;
     const auto t_store = std::chrono::steady_clock::now();
@@ -199,10 +198,11 @@ grpc::Status FlightService::UploadFlight(grpc::ServerContext* context,
                     : absl::StatusOr<std::shared_ptr<const SiteSnapshot>>(pending.status());
     const auto t_done = std::chrono::steady_clock::now();
     auto secs = [](auto a, auto b) { return std::chrono::duration<double>(b - a).count(); };
-    spdlog::info("upload {}: process {:.2f} s, store {:.2f} s in parallel with fuse + regions + "
-                 "sparse map {:.2f} s, snapshot {:.2f} s",
-                 upload_id, secs(t_process, t_store), secs(t_store, t_committed),
-                 secs(t_store, t_fused), secs(t_committed, t_done));
+    spdlog::info(
+        "upload {}: process {:.2f} s, store {:.2f} s in parallel with fuse + regions + "
+        "sparse map {:.2f} s, snapshot {:.2f} s",
+        upload_id, secs(t_process, t_store), secs(t_store, t_committed), secs(t_store, t_fused),
+        secs(t_committed, t_done));
     if (!snap.ok()) {
       // The flight is durable; the snapshot is rebuilt at the next change or restart.
       spdlog::error("site {}: snapshot rebuild failed after flight {}: {}", site_id, rec->id,
@@ -219,8 +219,7 @@ grpc::Status FlightService::UploadFlight(grpc::ServerContext* context,
     spdlog::warn("upload {} to site {} failed: {}", upload_id, site_id, st.ToString());
     return ToGrpc(st);
   }
-  const double secs =
-      std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  const double secs = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
   response->set_processing_seconds(secs);
   report(v1::STAGE_DONE, 1.0, "done", response->flight().id());
   spdlog::info("upload {}: site {} flight {} ({} bytes, {} detections, {:.2f} s{})", upload_id,

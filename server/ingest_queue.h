@@ -34,7 +34,8 @@ class ProgressHub {
   void Publish(ProgressEvent event);
   // Blocks until an event newer than `*cursor` exists for `site_id` or `timeout` passes;
   // returns the new events and advances the cursor.
-  [[nodiscard]] std::vector<ProgressEvent> WaitForEvents(std::int64_t site_id, std::uint64_t* cursor,
+  [[nodiscard]] std::vector<ProgressEvent> WaitForEvents(std::int64_t site_id,
+                                                         std::uint64_t* cursor,
                                                          std::chrono::milliseconds timeout);
   // The sequence number of the newest event (a cursor that skips the history).
   [[nodiscard]] std::uint64_t Latest() const;

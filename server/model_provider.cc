@@ -1,9 +1,9 @@
 // ModelProvider.
 #include "server/model_provider.h"
 
-#include <chrono>
-
 #include <spdlog/spdlog.h>
+
+#include <chrono>
 
 #include "absl/strings/str_cat.h"
 #include "core/common/status_macros.h"

@@ -1,11 +1,11 @@
 // RelocalizationService.
 #include "server/reloc_service.h"
 
+#include <spdlog/spdlog.h>
+
 #include <algorithm>
 #include <cmath>
 #include <random>
-
-#include <spdlog/spdlog.h>
 
 #include "absl/strings/str_cat.h"
 #include "core/common/status_macros.h"
@@ -47,10 +47,11 @@ absl::StatusOr<std::optional<reloc::SideObservation>> SideFrom(const v1::Observe
   const v1::SideObservation& s = left ? r.left() : r.right();
   if (s.category().empty()) return std::optional<reloc::SideObservation>();
   if (!std::isfinite(s.distance_m()) || s.distance_m() < 0 || s.distance_m() > 1e4) {
-    return absl::InvalidArgumentError(absl::StrCat(left ? "left" : "right",
-                                                   ".distance_m must be in [0, 10000] m"));
+    return absl::InvalidArgumentError(
+        absl::StrCat(left ? "left" : "right", ".distance_m must be in [0, 10000] m"));
   }
-  return std::optional<reloc::SideObservation>(reloc::SideObservation{s.category(), s.distance_m()});
+  return std::optional<reloc::SideObservation>(
+      reloc::SideObservation{s.category(), s.distance_m()});
 }
 
 }  // namespace
@@ -144,8 +145,8 @@ absl::Status RelocalizationService::Step(const v1::ObserveRequest& request,
   DIGMAP_ASSIGN_OR_RETURN(auto candidates, sessions_->Candidates(request.session_id()));
   // Only the best kMaxReturned are returned: a partial sort, not a sort of all candidates.
   constexpr std::size_t kMaxReturned = 100;
-  const auto returned = candidates.begin() +
-                        static_cast<std::ptrdiff_t>(std::min(kMaxReturned, candidates.size()));
+  const auto returned =
+      candidates.begin() + static_cast<std::ptrdiff_t>(std::min(kMaxReturned, candidates.size()));
   std::partial_sort(candidates.begin(), returned, candidates.end(),
                     [](const auto& a, const auto& b) { return a.score > b.score; });
   auto to_proto = [](const reloc::Candidate& from, v1::Candidate* to) {

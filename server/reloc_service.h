@@ -21,8 +21,7 @@ class RelocalizationService final : public v1::RelocalizationService::Service {
 
   grpc::Status GetSparseMap(grpc::ServerContext* context, const v1::GetSparseMapRequest* request,
                             v1::SparseMap* response) override;
-  grpc::Status ExportSparseMap(grpc::ServerContext* context,
-                               const v1::GetSparseMapRequest* request,
+  grpc::Status ExportSparseMap(grpc::ServerContext* context, const v1::GetSparseMapRequest* request,
                                v1::ExportSparseMapResponse* response) override;
   grpc::Status ImportSparseMap(grpc::ServerContext* context,
                                const v1::ImportSparseMapRequest* request,

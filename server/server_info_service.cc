@@ -13,11 +13,12 @@ grpc::Status ServerInfoService::GetServerInfo(grpc::ServerContext* /*context*/,
                                               const digmap::v1::GetServerInfoRequest* /*request*/,
                                               digmap::v1::GetServerInfoResponse* response) {
   response->set_version(std::string(kVersion));
-  response->set_uptime_seconds(std::chrono::duration_cast<std::chrono::seconds>(
-                                   std::chrono::steady_clock::now() - started_)
-                                   .count());
+  response->set_uptime_seconds(
+      std::chrono::duration_cast<std::chrono::seconds>(std::chrono::steady_clock::now() - started_)
+          .count());
   response->set_data_dir(data_dir_);
-  for (ObjectClass c : kAllObjectClasses) response->add_object_classes(std::string(ObjectClassName(c)));
+  for (ObjectClass c : kAllObjectClasses)
+    response->add_object_classes(std::string(ObjectClassName(c)));
   return grpc::Status::OK;
 }
 

@@ -1,11 +1,11 @@
 // SiteService: validation, store, snapshot publication.
 #include "server/site_service.h"
 
+#include <spdlog/spdlog.h>
+
 #include <cmath>
 #include <numbers>
 #include <set>
-
-#include <spdlog/spdlog.h>
 
 #include "absl/strings/str_cat.h"
 #include "server/convert.h"
@@ -25,9 +25,8 @@ absl::StatusOr<SiteRecord> SiteFromRequest(const v1::CreateSiteRequest& req,
   auto grid = FromProto(req.grid());
   if (!grid.ok()) return grid.status();
   if (grid->num_cells() > limits.max_site_cells) {
-    return absl::InvalidArgumentError(absl::StrCat("site has ", grid->num_cells(),
-                                                   " cells, more than the limit of ",
-                                                   limits.max_site_cells));
+    return absl::InvalidArgumentError(absl::StrCat(
+        "site has ", grid->num_cells(), " cells, more than the limit of ", limits.max_site_cells));
   }
   site.grid = *grid;
   if (req.has_entrance()) {
@@ -35,8 +34,8 @@ absl::StatusOr<SiteRecord> SiteFromRequest(const v1::CreateSiteRequest& req,
     if (!std::isfinite(e.yaw())) return absl::InvalidArgumentError("entrance: yaw must be finite");
     site.entrance = {e.x(), e.y()};
     if (!site.grid.Contains(site.entrance)) {
-      return absl::OutOfRangeError(absl::StrCat("entrance (", e.x(), ", ", e.y(),
-                                                ") is outside the site"));
+      return absl::OutOfRangeError(
+          absl::StrCat("entrance (", e.x(), ", ", e.y(), ") is outside the site"));
     }
     site.entrance_yaw = e.yaw();
   } else {
@@ -50,7 +49,8 @@ absl::StatusOr<SiteRecord> SiteFromRequest(const v1::CreateSiteRequest& req,
     auto profile = FromProto(v);
     if (!profile.ok()) return profile.status();
     if (!names.insert(profile->name).second) {
-      return absl::InvalidArgumentError(absl::StrCat("vehicle profile '", profile->name, "' twice"));
+      return absl::InvalidArgumentError(
+          absl::StrCat("vehicle profile '", profile->name, "' twice"));
     }
     site.vehicles.push_back(*profile);
   }
@@ -70,8 +70,8 @@ grpc::Status SiteService::CreateSite(grpc::ServerContext* /*context*/,
   auto snap = std::make_shared<SiteSnapshot>();
   snap->site = *stored;
   registry_.Publish(snap);
-  spdlog::info("created site {} '{}' ({} x {} cells)", stored->id, stored->name,
-               stored->grid.rows, stored->grid.cols);
+  spdlog::info("created site {} '{}' ({} x {} cells)", stored->id, stored->name, stored->grid.rows,
+               stored->grid.cols);
   *response = ToProto(*stored, 0);
   return grpc::Status::OK;
 }
