@@ -147,7 +147,7 @@ absl::StatusOr<FlightData> PipelineProcessor::Process(const SiteSnapshot& site,
     const auto t_ortho = std::chrono::steady_clock::now();
     DIGMAP_ASSIGN_OR_RETURN(auto decoded, ortho.get());
     DIGMAP_ASSIGN_OR_RETURN(surface,
-                            ClassifyOrthophoto(decoded, *dem, perception.segmented.ground));
+                            ClassifyOrthophoto(decoded, perception.segmented.height_above_ground));
     spdlog::info(
         "flight of site {}: orthophoto (decoded alongside perception) classified {:.2f} s after it",
         site.site.id, secs(t_ortho, std::chrono::steady_clock::now()));
@@ -197,13 +197,9 @@ absl::StatusOr<io::OrthophotoRaster> PipelineProcessor::DecodeOrthophoto(
 }
 
 absl::StatusOr<Layer> PipelineProcessor::ClassifyOrthophoto(const io::OrthophotoRaster& ortho,
-                                                            const LayeredRaster& dem,
-                                                            const Layer& ground) {
-  const Layer& top = dem.Has("max") ? dem.at("max") : dem.at("elevation");
-  Layer hag(ground.rows(), ground.cols());
-  for (std::int64_t i = 0; i < hag.size(); ++i) hag.data()[i] = top.data()[i] - ground.data()[i];
+                                                            const Layer& height_above_ground) {
   DIGMAP_ASSIGN_OR_RETURN(const surface::ColourDepthClassifier* model, SurfaceModel());
-  return pipeline::ClassifySurface(*model, ortho.rgb, ortho.covered, hag);
+  return pipeline::ClassifySurface(*model, ortho.rgb, ortho.covered, height_above_ground);
 }
 
 }  // namespace digmap::server

@@ -44,9 +44,9 @@ class PipelineProcessor final : public FlightProcessor {
   // The upload's orthophoto on the site grid (INVALID_ARGUMENT for a bad one).
   absl::StatusOr<io::OrthophotoRaster> DecodeOrthophoto(const SiteGrid& grid,
                                                         const UploadedFlight& flight) const;
-  // Its surface layer, with the heights above `ground` of the flight's top surface.
+  // Its surface layer, with the flight's heights above ground (from perception).
   absl::StatusOr<Layer> ClassifyOrthophoto(const io::OrthophotoRaster& ortho,
-                                           const LayeredRaster& dem, const Layer& ground);
+                                           const Layer& height_above_ground);
 
   Store& store_;
   ModelProvider& models_;

@@ -7,6 +7,7 @@
 #include "absl/strings/str_cat.h"
 #include "core/common/status_macros.h"
 #include "core/grid/region.h"
+#include "core/pipeline/surface_training.h"
 #include "core/plan/costmap.h"
 #include "core/plan/parking.h"
 #include "core/plan/path_planner.h"
@@ -64,7 +65,10 @@ absl::StatusOr<std::shared_ptr<const plan::Costmap>> CostmapFor(const SiteSnapsh
         inputs.objects = &snap.latest->height_above_ground;
         inputs.object_threshold = 0.5f;
         inputs.slope_deg = &snap.latest->slope_deg;
-        if (!snap.latest->road.empty()) inputs.road = &snap.latest->road;
+        if (!snap.latest->surface.empty()) {
+          inputs.surface = &snap.latest->surface;
+          inputs.road_class = static_cast<float>(pipeline::kRoadSurface);
+        }
         DIGMAP_ASSIGN_OR_RETURN(
             auto costmap,
             plan::Costmap::Build(snap.site.grid, inputs, snap.semantic.get(), params, cancel));

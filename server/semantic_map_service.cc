@@ -160,7 +160,10 @@ grpc::Status SemanticMapService::RenderMap(grpc::ServerContext* context,
     image.elevation = &snap->latest->elevation;
     image.regions = RegionsOf(*map);
     if (request->with_detections()) image.detections = &snap->latest->detections;
-    if (!snap->latest->road.empty()) image.roads = &snap->latest->road;
+    if (!snap->latest->surface.empty()) {
+      image.surface = &snap->latest->surface;
+      image.road_class = static_cast<float>(pipeline::kRoadSurface);
+    }
     if (request->poses_size() > 100 || request->paths_size() > 10) {
       return absl::InvalidArgumentError("at most 100 poses and 10 paths can be drawn");
     }

@@ -56,7 +56,6 @@ absl::StatusOr<std::shared_ptr<LatestFlight>> MakeLatest(std::int64_t flight_id,
   latest->slope_deg = plan::SmoothedSlopeDegrees(*ground, layers.grid().cell_size);
   if (auto surface_layer = layers.Get(flight_layers::kSurface); surface_layer.ok()) {
     latest->surface = **surface_layer;
-    latest->road = pipeline::RoadLayer(latest->surface);
   }
   latest->detections = std::move(detections);
   return latest;

@@ -29,9 +29,8 @@ struct LatestFlight {
   Layer slope_deg;            // ground inclination [deg]
   Layer elevation;            // top surface [m], for rendering
   // From the orthophoto, when the flight had one (else empty): surface class per cell
-  // (pipeline::SurfaceClassNames(); NaN unknown) and the road layer planning uses.
+  // (pipeline::SurfaceClassNames(); NaN unknown).
   Layer surface;
-  Layer road;
   std::vector<Detection> detections;
 };
 
@@ -57,7 +56,7 @@ using DayGroundCache = std::map<std::int64_t, std::shared_ptr<const Layer>>;
 // only memoizes).
 struct SiteSnapshot {
   SiteRecord site;
-  std::vector<FlightRecord> flights;  // ordered by capture time, then id
+  std::vector<FlightRecord> flights;                  // ordered by capture time, then id
   std::shared_ptr<const fuse::SemanticMap> semantic;  // null until the first flight
   std::shared_ptr<const LatestFlight> latest;         // null until the first flight
   std::shared_ptr<const reloc::RelocMap> sparse_map;  // null when there are no nodes

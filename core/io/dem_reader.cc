@@ -12,7 +12,6 @@
 #include <string_view>
 
 #include "absl/strings/str_cat.h"
-#include "absl/strings/str_replace.h"
 #include "core/common/status_macros.h"
 #include "cpl_conv.h"
 #include "cpl_error.h"
@@ -296,11 +295,13 @@ absl::StatusOr<LayeredRaster> ReadDem(const std::string& path, const SiteGrid& s
   return ReadOpened(ds.get(), site, options, path);
 }
 
-absl::StatusOr<LayeredRaster> ReadDemFromBuffer(std::span<const std::uint8_t> bytes,
-                                                const SiteGrid& site,
-                                                const DemReadOptions& options) {
+namespace {
+
+// An upload's bytes through /vsimem/ onto `site`; `label` names it in errors.
+absl::StatusOr<LayeredRaster> ReadBuffer(std::span<const std::uint8_t> bytes, const SiteGrid& site,
+                                         const DemReadOptions& options, const std::string& label) {
   DIGMAP_RETURN_IF_ERROR(CheckRead(site, options));
-  if (bytes.empty()) return absl::InvalidArgumentError("DEM upload is empty");
+  if (bytes.empty()) return absl::InvalidArgumentError(absl::StrCat(label, " is empty"));
   EnsureGdalRegistered();
   QuietGdalErrors quiet;
   const std::string name = VsimemName("upload");
@@ -310,15 +311,23 @@ absl::StatusOr<LayeredRaster> ReadDemFromBuffer(std::span<const std::uint8_t> by
   VSIFCloseL(f);
   absl::StatusOr<LayeredRaster> result;
   {
-    absl::StatusOr<DatasetPtr> ds = OpenRaster(name, "DEM upload");
+    absl::StatusOr<DatasetPtr> ds = OpenRaster(name, label);
     if (!ds.ok()) {
       result = ds.status();
     } else {
-      result = ReadOpened(ds->get(), site, options, "DEM upload");
+      result = ReadOpened(ds->get(), site, options, label);
     }
   }
   VSIUnlink(name.c_str());
   return result;
+}
+
+}  // namespace
+
+absl::StatusOr<LayeredRaster> ReadDemFromBuffer(std::span<const std::uint8_t> bytes,
+                                                const SiteGrid& site,
+                                                const DemReadOptions& options) {
+  return ReadBuffer(bytes, site, options, "DEM upload");
 }
 
 absl::StatusOr<OrthophotoRaster> ReadOrthophotoFromBuffer(std::span<const std::uint8_t> bytes,
@@ -326,12 +335,8 @@ absl::StatusOr<OrthophotoRaster> ReadOrthophotoFromBuffer(std::span<const std::u
                                                           const DemReadOptions& options) {
   DemReadOptions opts = options;
   opts.resampling = Resampling::kNearest;  // colours are not averaged across a warp
-  auto bands = ReadDemFromBuffer(bytes, site, opts);
-  if (!bands.ok()) {
-    std::string message(bands.status().message());
-    absl::StrReplaceAll({{"DEM upload", "orthophoto"}}, &message);
-    return absl::Status(bands.status().code(), message);
-  }
+  auto bands = ReadBuffer(bytes, site, opts, "orthophoto");
+  if (!bands.ok()) return bands.status();
   // ReadOpened names the three bands max, min, mean in band order.
   if (!bands->Has(layers::kMax) || !bands->Has(layers::kMin) || !bands->Has(layers::kMean)) {
     return absl::InvalidArgumentError("orthophoto: has 1 band; an orthophoto has 3 (r, g, b)");

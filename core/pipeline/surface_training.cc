@@ -4,6 +4,7 @@
 #include <cmath>
 
 #include "absl/strings/str_cat.h"
+#include "core/ground/ground.h"
 
 namespace digmap::pipeline {
 
@@ -34,8 +35,7 @@ absl::StatusOr<surface::ColourDepthClassifier> TrainDefaultSurfaceModel(
     if (auto st = sim->DayInto(d, &day); !st.ok()) return st;
     const Layer& top = day.dem.Has("max") ? day.dem.at("max") : day.dem.at("elevation");
     const Layer& ground = day.truth.ground;
-    hag.Reset(top.rows(), top.cols());
-    for (std::int64_t i = 0; i < top.size(); ++i) hag.data()[i] = top.data()[i] - ground.data()[i];
+    if (auto st = ground::ComputeHeightAboveGround(top, ground, ground, hag); !st.ok()) return st;
     const surface::ColourDepthImage image{day.ortho->rows, day.ortho->cols, day.ortho->rgb, &hag};
     if (auto st = model->Train(image, day.ortho->surface); !st.ok()) return st;
   }
@@ -60,15 +60,6 @@ absl::StatusOr<Layer> ClassifySurface(const surface::ColourDepthClassifier& mode
     if (covered[i] && l != surface::kUndefined) out.data()[i] = static_cast<float>(l);
   }
   return out;
-}
-
-Layer RoadLayer(const Layer& surface) {
-  Layer road(surface.rows(), surface.cols());
-  for (std::int64_t i = 0; i < surface.size(); ++i) {
-    const float s = surface.data()[i];
-    if (!std::isnan(s)) road.data()[i] = s == static_cast<float>(kRoadSurface) ? 1.0f : 0.0f;
-  }
-  return road;
 }
 
 }  // namespace digmap::pipeline

@@ -37,8 +37,4 @@ inline constexpr int kBuildingSurface = static_cast<int>(sim::Surface::kBuilding
                                                     std::span<const std::uint8_t> covered,
                                                     const Layer& height_above_ground);
 
-// A road layer for plan::ObstacleInputs from a surface layer: 1 road, 0 another class,
-// NaN unknown.
-[[nodiscard]] Layer RoadLayer(const Layer& surface);
-
 }  // namespace digmap::pipeline

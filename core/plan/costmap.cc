@@ -48,9 +48,9 @@ absl::StatusOr<Costmap> Costmap::Build(const SiteGrid& grid, const ObstacleInput
     return absl::InvalidArgumentError("Costmap: slope layer does not match the grid");
   if (semantic && (semantic->grid.rows != grid.rows || semantic->grid.cols != grid.cols))
     return absl::InvalidArgumentError("Costmap: semantic map does not match the grid");
-  if (obstacles.road &&
-      (obstacles.road->rows() != grid.rows || obstacles.road->cols() != grid.cols))
-    return absl::InvalidArgumentError("Costmap: road layer does not match the grid");
+  if (obstacles.surface &&
+      (obstacles.surface->rows() != grid.rows || obstacles.surface->cols() != grid.cols))
+    return absl::InvalidArgumentError("Costmap: surface layer does not match the grid");
 
   Costmap m;
   m.grid_ = grid;
@@ -103,17 +103,17 @@ absl::StatusOr<Costmap> Costmap::Build(const SiteGrid& grid, const ObstacleInput
   DIGMAP_RETURN_IF_ERROR(cancel.Check());
 
   // Roads from the orthophoto: flagged, and the cells known to be off road cost more.
-  if (obstacles.road) {
+  if (obstacles.surface) {
     const auto extra = static_cast<float>(params.off_road_cost);
     for (int r = 0; r < rows; ++r) {
-      const float* rd = obstacles.road->row_ptr(r);
+      const float* sc = obstacles.surface->row_ptr(r);
       std::uint8_t* f = m.flags_.data() + static_cast<std::size_t>(r + 1) * stride + 1;
       float* cst = m.cost_.data() + static_cast<std::size_t>(r + 1) * stride + 1;
       for (int c = 0; c < cols; ++c) {
-        if (rd[c] >= 0.5f) {
+        if (sc[c] == obstacles.road_class) {
           f[c] |= kRoad;
-        } else if (rd[c] < 0.5f) {  // not NaN
-          cst[c] += extra;          // inf stays inf
+        } else if (!std::isnan(sc[c])) {
+          cst[c] += extra;  // inf stays inf
         }
       }
     }

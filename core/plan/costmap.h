@@ -30,9 +30,11 @@ struct ObstacleInputs {
   // Optional: ground inclination [deg]; cells steeper than max_slope_deg are obstacles.
   // NaN = unknown = not steep.
   const Layer* slope_deg = nullptr;
-  // Optional: where the orthophoto shows a road: >= 0.5 road, < 0.5 known not to be road,
-  // NaN unknown. Free cells known not to be road cost off_road_cost more (semantic cost).
-  const Layer* road = nullptr;
+  // Optional: surface classes of the orthophoto (a class per cell, NaN unknown); cells of
+  // class road_class are road, cells of another class are known not to be road and, when
+  // free, cost off_road_cost more (semantic cost).
+  const Layer* surface = nullptr;
+  float road_class = 1.0f;
 };
 
 struct CostmapParams {

@@ -9,15 +9,15 @@ namespace digmap::render {
 cv::Mat RenderSiteImage(const SiteImage& in, std::int64_t max_pixels) {
   const SiteGrid& grid = *in.grid;
   cv::Mat img = Hillshade(*in.elevation, grid.cell_size);
-  if (in.roads && in.roads->rows() == img.rows && in.roads->cols() == img.cols) {
+  if (in.surface && in.surface->rows() == img.rows && in.surface->cols() == img.cols) {
     // Sand (BGR 90, 190, 230) over the hillshade, 35% opaque: the shading stays readable.
     constexpr float kAlpha = 0.35f;
     const float tint[3] = {90.0f, 190.0f, 230.0f};
     for (int r = 0; r < img.rows; ++r) {
-      const float* road = in.roads->row_ptr(r);
+      const float* surface = in.surface->row_ptr(r);
       cv::Vec3b* px = img.ptr<cv::Vec3b>(r);
       for (int c = 0; c < img.cols; ++c) {
-        if (!(road[c] >= 0.5f)) continue;
+        if (surface[c] != in.road_class) continue;
         for (int k = 0; k < 3; ++k) {
           px[c][k] = cv::saturate_cast<std::uint8_t>((1.0f - kAlpha) * px[c][k] + kAlpha * tint[k]);
         }

@@ -29,8 +29,9 @@ struct DrawnPath {
 struct SiteImage {
   const SiteGrid* grid = nullptr;    // required
   const Layer* elevation = nullptr;  // required: hillshaded background (NaN black)
-  const Layer* roads = nullptr;      // optional: cells >= 0.5 tinted as site roads (sand)
-  std::vector<ClassRegion> regions;  // filled translucent, outlined
+  const Layer* surface = nullptr;    // optional: surface classes; road_class cells tinted sand
+  float road_class = 1.0f;
+  std::vector<ClassRegion> regions;                    // filled translucent, outlined
   const std::vector<Detection>* detections = nullptr;  // boxes in class colours
   std::vector<OrientedBox> poses;                      // suggested vehicle poses (white)
   std::vector<DrawnPath> paths;

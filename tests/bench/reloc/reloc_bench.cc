@@ -89,41 +89,17 @@ void BM_TrackIndexedMeanMerge(benchmark::State& state) {
   RunSteps(state, PairSearch::kIndexed, false, RepeatUpdate::kMeanMerge);
 }
 
-BENCHMARK(BM_StepIndexed)
-    ->Arg(100)
-    ->Arg(1000)
-    ->Arg(10000)
-    ->Arg(50000)
-    ->Unit(benchmark::kMicrosecond)
-    ->Complexity();
-BENCHMARK(BM_StepAllPairs)
-    ->Arg(100)
-    ->Arg(1000)
-    ->Arg(10000)
-    ->Arg(50000)
-    ->Unit(benchmark::kMicrosecond)
-    ->Complexity();
-BENCHMARK(BM_TrackIndexed)
-    ->Arg(100)
-    ->Arg(1000)
-    ->Arg(10000)
-    ->Arg(50000)
-    ->Unit(benchmark::kMicrosecond)
-    ->Complexity();
-BENCHMARK(BM_TrackAllPairs)
-    ->Arg(100)
-    ->Arg(1000)
-    ->Arg(10000)
-    ->Arg(50000)
-    ->Unit(benchmark::kMicrosecond)
-    ->Complexity();
-BENCHMARK(BM_TrackIndexedMeanMerge)
-    ->Arg(100)
-    ->Arg(1000)
-    ->Arg(10000)
-    ->Arg(50000)
-    ->Unit(benchmark::kMicrosecond)
-    ->Complexity();
+// Maps of 100 to 50,000 nodes, microseconds, with the fitted growth.
+void MapSizes(benchmark::internal::Benchmark* b) {
+  for (int n : {100, 1000, 10000, 50000}) b->Arg(n);
+  b->Unit(benchmark::kMicrosecond)->Complexity();
+}
+
+BENCHMARK(BM_StepIndexed)->Apply(MapSizes);
+BENCHMARK(BM_StepAllPairs)->Apply(MapSizes);
+BENCHMARK(BM_TrackIndexed)->Apply(MapSizes);
+BENCHMARK(BM_TrackAllPairs)->Apply(MapSizes);
+BENCHMARK(BM_TrackIndexedMeanMerge)->Apply(MapSizes);
 
 }  // namespace
 }  // namespace digmap::reloc

@@ -38,15 +38,6 @@ TEST(SurfaceTrainingTest, TinySiteModelLabelsAnUnseenDay) {
   }
   EXPECT_GT(labelled, hag.size() * 9 / 10);
   EXPECT_GT(static_cast<double>(right) / labelled, 0.9);
-  const Layer road = RoadLayer(*surface);
-  for (std::int64_t i = 0; i < hag.size(); ++i) {
-    const float v = surface->data()[i];
-    if (std::isnan(v)) {
-      EXPECT_TRUE(std::isnan(road.data()[i]));
-    } else {
-      EXPECT_EQ(road.data()[i], v == kRoadSurface ? 1.0f : 0.0f);
-    }
-  }
   EXPECT_FALSE(ClassifySurface(*model, day->ortho->rgb, std::vector<std::uint8_t>(3, 1), hag).ok());
   sim::SimConfig no_ortho = sim::SimConfig::Tiny();
   EXPECT_FALSE(TrainDefaultSurfaceModel(no_ortho).ok());

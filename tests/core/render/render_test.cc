@@ -109,13 +109,13 @@ TEST(SiteImageTest, DrawsRegionsAndShrinksToBudget) {
   // Roads tint their cells sand-coloured (red above blue in BGR), others stay grey.
   Layer roads(g.rows, g.cols, 0.0f);
   for (int c = 0; c < g.cols; ++c) roads.at(5, c) = 1.0f;
-  in.roads = &roads;
+  in.surface = &roads;
   const cv::Mat with_roads = RenderSiteImage(in);
   const cv::Vec3b road_px = with_roads.at<cv::Vec3b>(5, 10),
                   off_px = with_roads.at<cv::Vec3b>(20, 10);
   EXPECT_GT(road_px[2], road_px[0] + 30);
   EXPECT_EQ(off_px[0], off_px[2]);
-  in.roads = nullptr;
+  in.surface = nullptr;
   const cv::Mat small = RenderSiteImage(in, 60000);
   EXPECT_LE(static_cast<std::int64_t>(small.total()), 60000);
   EXPECT_GT(static_cast<std::int64_t>(small.total()), 50000);
