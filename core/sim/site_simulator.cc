@@ -552,6 +552,9 @@ class DayBuilder {
   // Rasterizes object `idx` into the offset layers; false when it covers no cell.
   bool Rasterize(int idx);
   bool TryPlace(Placed p);
+  // Places `shape` at (x, y, yaw) with a fresh id when its box is inside the site and at
+  // least `margin` [m] from every placed object; true when placed.
+  bool PlaceIfFree(Shape shape, double x, double y, double yaw, double margin, bool in_usual_area);
   void PlaceStatics();
   void PlaceDaily();
   void PlaceInArea(ObjectClass c, const Rect& area, double heading, int count, Rng& rng);
@@ -892,6 +895,19 @@ void DayBuilder::PlaceInArea(ObjectClass cls, const Rect& area, double heading, 
   }
 }
 
+bool DayBuilder::PlaceIfFree(Shape shape, double x, double y, double yaw, double margin,
+                             bool in_usual_area) {
+  const OrientedBox box = BoxOf(shape, x, y, yaw);
+  if (!InsideSite(box, 0.3) || !Free(box, margin, -1)) return false;
+  Placed p;
+  p.shape = std::move(shape);
+  p.center = {x, y};
+  p.yaw = yaw;
+  p.id = next_id_++;
+  p.in_usual_area = in_usual_area;
+  return TryPlace(std::move(p));
+}
+
 void DayBuilder::PlaceOutside(ObjectClass cls, const Rect& avoid, const Rect& block, int count,
                               Rng& rng) {
   int placed = 0;
@@ -904,15 +920,7 @@ void DayBuilder::PlaceOutside(ObjectClass cls, const Rect& avoid, const Rect& bl
     const double x = rng.Uniform(block.x0, block.x1), y = rng.Uniform(block.y0, block.y1);
     const double yaw = rng.Uniform(-kPi, kPi);
     if (avoid.Contains(x, y, 3.0)) continue;
-    const OrientedBox box = BoxOf(shape, x, y, yaw);
-    if (!InsideSite(box, 0.3) || !Free(box, 0.5, -1)) continue;
-    Placed p;
-    p.shape = std::move(shape);
-    p.center = {x, y};
-    p.yaw = yaw;
-    p.id = next_id_++;
-    p.in_usual_area = false;
-    if (TryPlace(std::move(p))) ++placed;
+    if (PlaceIfFree(std::move(shape), x, y, yaw, 0.5, false)) ++placed;
   }
 }
 
@@ -926,14 +934,8 @@ void DayBuilder::PlaceNoise(const Rect& block, int count, Rng& rng) {
       x = (std::floor(x / cs_) + 0.5) * cs_;
       y = (std::floor(y / cs_) + 0.5) * cs_;
     }
-    const OrientedBox box = BoxOf(shape, x, y, rng.Uniform(-kPi, kPi));
-    if (!InsideSite(box, 0.3) || !Free(box, 0.3, -1)) continue;
-    Placed p;
-    p.shape = std::move(shape);
-    p.center = {x, y};
-    p.yaw = box.yaw;
-    p.id = next_id_++;
-    if (TryPlace(std::move(p))) ++placed;
+    const double yaw = rng.Uniform(-kPi, kPi);
+    if (PlaceIfFree(std::move(shape), x, y, yaw, 0.3, true)) ++placed;
   }
 }
 
@@ -960,26 +962,16 @@ void DayBuilder::PlaceDaily() {
                      (by + 1) * lay_.block_h};
     const double scale = BlockScale(brect);
     if (atypical && block == 0) {
-      const Rect& fz = lay_.free_zones[block];
       // Backhoes in the middle: around the road in the centre of the block.
       const Rect middle{brect.x0 + 0.35 * brect.w(), brect.y0 + 0.3 * brect.h(),
                         brect.x0 + 0.65 * brect.w(), brect.y0 + 0.7 * brect.h()};
-      (void)fz;
       const int n = rng.Int(2, 3);
       int placed = 0;
       for (int attempt = 0; attempt < 40 && placed < n; ++attempt) {
         Shape shape = MakeBackhoe(rng);
         const double x = rng.Uniform(middle.x0, middle.x1), y = rng.Uniform(middle.y0, middle.y1);
         const double yaw = rng.Uniform(-kPi, kPi);
-        const OrientedBox box = BoxOf(shape, x, y, yaw);
-        if (!InsideSite(box, 0.3) || !Free(box, 0.5, -1)) continue;
-        Placed p;
-        p.shape = std::move(shape);
-        p.center = {x, y};
-        p.yaw = yaw;
-        p.id = next_id_++;
-        p.in_usual_area = false;
-        if (TryPlace(std::move(p))) ++placed;
+        if (PlaceIfFree(std::move(shape), x, y, yaw, 0.5, false)) ++placed;
       }
     }
     for (const ClassCount& cc : kCounts) {
