@@ -166,6 +166,26 @@ bool IteratedUpdate(double& ax, double& ay, double& ath, Sym3& p, double mx, dou
   return true;
 }
 
+// Whether the positions of tracks a and b lie strictly on opposite sides of the line u-v.
+template <typename T>
+bool OppositeSides(WorldPoint u, WorldPoint v, const T& a, const T& b) {
+  const double lx = v.x - u.x, ly = v.y - u.y;
+  const double sa = lx * (a.y - u.y) - ly * (a.x - u.x);
+  const double sb = lx * (b.y - u.y) - ly * (b.x - u.x);
+  return sa * sb < 0.0;
+}
+
+// Squared Mahalanobis distance between the positions of tracks a and b under the sum of
+// their position covariances.
+template <typename T>
+double PositionMahalanobis2(const T& a, const T& b) {
+  const double sxx = a.pxx + b.pxx, sxy = a.pxy + b.pxy, syy = a.pyy + b.pyy;
+  const double det = sxx * syy - sxy * sxy;
+  if (!(det > 1e-18)) return std::numeric_limits<double>::infinity();
+  const double dx = a.x - b.x, dy = a.y - b.y;
+  return (syy * dx * dx - 2.0 * sxy * dx * dy + sxx * dy * dy) / det;
+}
+
 }  // namespace
 
 CircleIntersection IntersectCircles(WorldPoint c1, double r1, WorldPoint c2, double r2,
@@ -236,6 +256,9 @@ absl::Status TrackerParams::Validate() const {
   }
   if (!nonneg(heading_margin_rad))
     return absl::InvalidArgumentError("heading_margin_rad must be >= 0");
+  if (!nonneg(mirror_fork_sigmas)) {
+    return absl::InvalidArgumentError("mirror_fork_sigmas must be >= 0");
+  }
   if (max_candidates < 1) return absl::InvalidArgumentError("max_candidates must be >= 1");
   return absl::OkStatus();
 }
@@ -717,7 +740,38 @@ bool RelocTracker::FilterRepeat(Track& t, std::optional<CategoryId> cl, double r
   t.y = t.ay;
   t.heading = t.ath;
   t.sigma = std::sqrt(t.ptt);
+  if (best_n == 2) MaybeForkMirror(t, at[0], at[1]);
   return true;
+}
+
+void RelocTracker::MaybeForkMirror(Track& t, WorldPoint a, WorldPoint b) {
+  const TrackerParams& p = params_;
+  if (!(p.mirror_fork_sigmas > 0.0) ||
+      (t.fork_left == t.last_left && t.fork_right == t.last_right)) {
+    return;
+  }
+  const double lx = b.x - a.x, ly = b.y - a.y, len = Hypot(lx, ly);
+  if (len < 1e-6) return;
+  const double nx = -ly / len, ny = lx / len;  // unit normal of the line a-b
+  const double dist = (t.x - a.x) * nx + (t.y - a.y) * ny;
+  const double var = nx * nx * t.pxx + 2.0 * nx * ny * t.pxy + ny * ny * t.pyy;
+  if (dist * dist > p.mirror_fork_sigmas * p.mirror_fork_sigmas * var) return;
+  // The mirror point fits both ranges as well as t does; it keeps t's heading (the one
+  // the sides and the odometry so far allow) and t's covariance reflected.
+  Track m = t;
+  m.x = m.ax = t.x - 2.0 * dist * nx;
+  m.y = m.ay = t.y - 2.0 * dist * ny;
+  const double r00 = 1.0 - 2.0 * nx * nx, r01 = -2.0 * nx * ny, r11 = 1.0 - 2.0 * ny * ny;
+  m.pxx = r00 * r00 * t.pxx + 2.0 * r00 * r01 * t.pxy + r01 * r01 * t.pyy;
+  m.pxy = r00 * r01 * t.pxx + (r00 * r11 + r01 * r01) * t.pxy + r01 * r11 * t.pyy;
+  m.pyy = r01 * r01 * t.pxx + 2.0 * r01 * r11 * t.pxy + r11 * r11 * t.pyy;
+  m.pxt = r00 * t.pxt + r01 * t.pyt;
+  m.pyt = r01 * t.pxt + r11 * t.pyt;
+  if (t.fork_id == 0) t.fork_id = ++fork_stamp_;
+  m.fork_id = t.fork_id;
+  t.fork_left = m.fork_left = t.last_left;
+  t.fork_right = m.fork_right = t.last_right;
+  forks_.push_back(m);
 }
 
 void RelocTracker::FilterSpawn(CategoryId cl, double rl, CategoryId cr, double rr,
@@ -807,6 +861,7 @@ void RelocTracker::FilterSpawn(CategoryId cl, double rl, CategoryId cr, double r
         }
         const double heading = Wrap(arc.center - arc.half_width + (2 * sl + 1) * slice_half);
         Track t{};
+        t.fork_left = t.fork_right = -1;
         t.x = t.lx = t.bx0 = t.ax = q.x;
         t.y = t.ly = t.by0 = t.ay = q.y;
         t.heading = t.theta0 = t.prior_theta = t.ath = heading;
@@ -832,6 +887,7 @@ void RelocTracker::FilterSpawn(CategoryId cl, double rl, CategoryId cr, double r
 
 void RelocTracker::FilterMergeDuplicates() {
   const TrackerParams& p = params_;
+  const auto& nodes = map_->nodes();
   if (tracks_.size() < 2) return;
   BuildHash(2.0 * p.merge_distance_m);
   drop_.assign(tracks_.size(), 0);
@@ -844,25 +900,40 @@ void RelocTracker::FilterMergeDuplicates() {
       // Only estimates repeated in this step (no odometry pending; new ones are seeds).
       if (n <= k || drop_[n] || b.step_stamp != step_ || b.confirmations == 0) return;
       if (Hypot(a.x - b.x, a.y - b.y) > p.merge_distance_m) return;
-      // Headings the two filters can tell apart are two hypotheses (the mirror branches
-      // where the vehicle crosses the line through its nodes), not one.
-      const double dh = std::abs(Wrap(a.heading - b.heading));
-      if (dh > p.heading_margin_rad || dh > std::max(0.05, 2.0 * std::sqrt(a.ptt + b.ptt))) {
+      // Repeated by one pair from the two sides of its line: mirror hypotheses.
+      if (a.last_left >= 0 && a.last_left == b.last_left && a.last_right == b.last_right &&
+          OppositeSides(nodes[a.last_left].position, nodes[a.last_right].position, a, b)) {
         return;
       }
-      // One hypothesis: the two Gaussians' moments (equal weights), so the merged filter
-      // still covers both headings until the next ranges choose.
+      // Twins of one fork are two hypotheses until their positions agree within two sigma;
+      // then they merge weighted by how well each fitted its ranges since the fork (their
+      // fits before it are equal), so a right twin is not dragged to a wrong one's side.
+      double wb = 0.5;
+      if (a.fork_id != 0 && a.fork_id == b.fork_id) {
+        if (PositionMahalanobis2(a, b) > 4.0) return;
+        wb = 1.0 / (1.0 + std::exp(std::clamp(0.5 * (b.fit - a.fit), -50.0, 50.0)));
+      } else {
+        // Headings the two filters can tell apart are two hypotheses (the mirror branches
+        // where the vehicle crosses the line through its nodes), not one.
+        const double dh = std::abs(Wrap(a.heading - b.heading));
+        if (dh > p.heading_margin_rad || dh > std::max(0.05, 2.0 * std::sqrt(a.ptt + b.ptt))) {
+          return;
+        }
+      }
+      // One hypothesis: the two Gaussians' moments (equal weights but for twins), so the
+      // merged filter still covers both headings until the next ranges choose.
+      const double wa = 1.0 - wb;
       const double d[3] = {b.x - a.x, b.y - a.y, Wrap(b.heading - a.heading)};
       const Sym3 pa{a.pxx, a.pxy, a.pxt, a.pyy, a.pyt, a.ptt};
       const Sym3 pb{b.pxx, b.pxy, b.pxt, b.pyy, b.pyt, b.ptt};
       const int idx[6][2] = {{0, 0}, {0, 1}, {0, 2}, {1, 1}, {1, 2}, {2, 2}};
       Sym3 pm;
       for (int e = 0; e < 6; ++e) {
-        pm[e] = 0.5 * (pa[e] + pb[e]) + 0.25 * d[idx[e][0]] * d[idx[e][1]];
+        pm[e] = wa * pa[e] + wb * pb[e] + wa * wb * d[idx[e][0]] * d[idx[e][1]];
       }
-      a.x = a.ax = a.x + 0.5 * d[0];
-      a.y = a.ay = a.y + 0.5 * d[1];
-      a.heading = a.ath = Wrap(a.heading + 0.5 * d[2]);
+      a.x = a.ax = a.x + wb * d[0];
+      a.y = a.ay = a.y + wb * d[1];
+      a.heading = a.ath = Wrap(a.heading + wb * d[2]);
       a.pxx = pm[0];
       a.pxy = pm[1];
       a.pxt = pm[2];
@@ -889,6 +960,7 @@ void RelocTracker::FilterMergeDuplicates() {
 void RelocTracker::FilterObserve(std::optional<CategoryId> cl, double rl,
                                  std::optional<CategoryId> cr, double rr, StepResult& result) {
   const TrackerParams& p = params_;
+  forks_.clear();
   for (Track& t : tracks_) {
     if (!FilterRepeat(t, cl, rl, cr, rr, result)) continue;
     t.score += p.repeat_bonus;
@@ -896,6 +968,20 @@ void RelocTracker::FilterObserve(std::optional<CategoryId> cl, double rl,
     t.step_stamp = step_;
     ++result.repeats;
   }
+  // Twins of candidates that stand on the line through their node pair (FilterRepeat
+  // queued them; both carry the pair as forked, so it forks them only once).
+  for (Track& f : forks_) {
+    if (static_cast<int>(tracks_.size()) >= p.max_candidates) {
+      result.truncated = true;
+      break;
+    }
+    f.score += p.repeat_bonus;
+    ++f.confirmations;
+    f.step_stamp = step_;
+    tracks_.push_back(f);
+    ++result.new_candidates;
+  }
+
   if (spawn_allowed_ && cl && cr) {
     FilterSpawn(*cl, rl, *cr, rr, result);
   } else if (p.pair_search == PairSearch::kAllPairs && cl && cr) {

@@ -154,6 +154,12 @@ struct TrackerParams {
   // least glancing_spacing_m from those of this step (0: off).
   double glancing_sin = 0.5;
   double glancing_spacing_m = 1.5;
+  // kFilter: a candidate repeated by a (left, right) pair whose estimate lies within this
+  // many sigma of the line through the two nodes gets a twin mirrored across that line,
+  // once per pair. There the two ranges cannot tell the sides of the line apart (the
+  // circles are tangent), and a single filter that happens to sit on the wrong side follows
+  // the mirror branch once the vehicle moves off the line (0: off).
+  double mirror_fork_sigmas = 3.0;
   // Cap on candidates; further new positions of a step are not added (StepResult::truncated).
   int max_candidates = 200000;
   PairSearch pair_search = PairSearch::kIndexed;
@@ -200,10 +206,14 @@ struct StepResult {
 //     distances on the observed sides (widened by its position and heading uncertainty), the
 //     (left, right) pair -- or with one side observed, the node -- whose ranges fit its
 //     prediction best; within gate_chi2 that is a repeat: an iterated (Gauss-Newton) update
-//     of its pose at the last repeat through the odometry since, +repeat_bonus;
+//     of its pose at the last repeat through the odometry since, +repeat_bonus; a repeat
+//     within mirror_fork_sigmas of the line through its pair adds a twin mirrored across
+//     that line (once per candidate and pair);
 //  3. new candidates (spawn_every_step, or none left): the pairs' circle intersections (and
 //     glancing seeds) that no candidate repeated by the same pair explains, one per heading
-//     slice, initial_score; repeated candidates that became one merge;
+//     slice, initial_score; repeated candidates that became one merge (by moments; twins
+//     once within 2 sigma of each other, weighted by their fits since the fork; never two
+//     that one pair repeated from the two sides of its line);
 //  4. every score -= decay; candidates below 0 are dropped. No side observed: step 1 only.
 //
 // Step with kMeanMerge (paper, 4.2, plus the brief's rules):
@@ -279,6 +289,8 @@ class RelocTracker {
     double mx, my, myaw, qpos, qyaw;
     int step_stamp;
     int last_left, last_right;  // the node pair of the last repeat or creation (-1: one side)
+    int fork_left, fork_right;  // the node pair whose mirror twin was made (-1: none)
+    std::int64_t fork_id;       // shared by a candidate and its mirror twins (0: none)
     double fit;                 // sum of the squared Mahalanobis distances of its repeats
   };
 
@@ -296,6 +308,10 @@ class RelocTracker {
                     double rr, StepResult& result);
   void FilterSpawn(CategoryId cl, double rl, CategoryId cr, double rr, StepResult& result);
   void FilterMergeDuplicates();
+  // kFilter: queues in forks_ the mirror twin of `t` across the line through its repeated
+  // pair (a, b) when t lies within mirror_fork_sigmas of it and has no twin for that pair
+  // (marking t as forked for it).
+  void MaybeForkMirror(Track& t, WorldPoint a, WorldPoint b);
   // Node pairs of the observed categories meeting the (slackened) triangle relation.
   void CollectPairs(CategoryId cl, double rl, CategoryId cr, double rr, StepResult& result);
   // Calls f(track_index) for the hashed tracks in the cells within `radius` of q
@@ -322,11 +338,13 @@ class RelocTracker {
   std::vector<Track> tracks_;
   int step_ = 0;
   std::int64_t pair_stamp_ = 0;
+  std::int64_t fork_stamp_ = 0;
   bool spawn_allowed_ = true;
   // Scratch, reused across steps.
   std::vector<std::pair<int, int>> pairs_;
   std::vector<int> near_left_, near_right_;
   std::vector<char> drop_;
+  std::vector<Track> forks_;
   std::vector<std::int64_t> hash_keys_;
   std::vector<int> hash_heads_;
   std::size_t hash_mask_ = 0;

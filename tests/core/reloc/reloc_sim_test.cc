@@ -284,9 +284,9 @@ TEST(RelocSimTest, SyntheticSiteFig14) {
   const RunStats mm = RunFig14(log, MeanMergeParams(), kSeeds, 0.3, 0.05, 80);
   Report("synthetic, mean-merge, spawn when empty", log, mm);
   EXPECT_EQ(s.truth_dropped, 0);                              // measured 0 / 568
-  EXPECT_GT(s.converged_within_2m, 0.9 * s.starts);           // measured 556 / 568
-  EXPECT_LE(paper.truth_dropped, 3);                          // measured 1 / 568
-  EXPECT_GT(paper.converged_within_2m, 0.65 * paper.starts);  // measured 425 / 568
+  EXPECT_GT(s.converged_within_2m, 0.9 * s.starts);           // measured 551 / 568
+  EXPECT_LE(paper.truth_dropped, 3);                          // measured 0 / 568
+  EXPECT_GT(paper.converged_within_2m, 0.65 * paper.starts);  // measured 401 / 568
   EXPECT_LT(s.truth_dropped, mm.truth_dropped);
 }
 
@@ -313,11 +313,11 @@ TEST(RelocSimTest, SimulatorDriveFig14) {
   Report("simulator, filter, spawn when empty (digmapd)", log, s);
   const RunStats mm = RunFig14(log, MeanMergeParams(), kSeeds, 0.3, 0.05, 80);
   Report("simulator, mean-merge, spawn when empty", log, mm);
-  // Not zero: along the pole-lined road both nodes lie near the road's axis, the lateral
-  // position is seen only through second-order terms, and 4 of 160 starts drift 6.3-6.7 m
-  // sideways before the next abeam pole pulls them back (docs/relocalization.md).
-  EXPECT_LE(s.truth_dropped, 6);                     // measured 4 / 160
-  EXPECT_GT(s.converged_within_2m, 0.8 * s.starts);  // measured 145 / 160
+  // Along the pole-lined road the vehicle crosses the line through its two nodes; without
+  // the mirror fork 4 of 160 starts followed the mirror branch 6.3-6.7 m sideways
+  // (docs/relocalization.md).
+  EXPECT_EQ(s.truth_dropped, 0);                      // measured 0 / 160
+  EXPECT_GT(s.converged_within_2m, 0.85 * s.starts);  // measured 150 / 160
   EXPECT_LE(paper.truth_dropped, 2);                 // measured 0 / 160
   EXPECT_LT(s.truth_dropped, mm.truth_dropped);
 }

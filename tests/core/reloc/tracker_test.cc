@@ -278,6 +278,9 @@ TEST(RelocTrackerTest, RejectsBadInput) {
   TrackerParams bad;
   bad.merge_distance_m = -1;
   EXPECT_FALSE(RelocTracker::Create(map, bad).ok());
+  TrackerParams bad_fork;
+  bad_fork.mirror_fork_sigmas = NAN;
+  EXPECT_FALSE(RelocTracker::Create(map, bad_fork).ok());
   auto t = RelocTracker::Create(map);
   ASSERT_TRUE(t.ok());
   EXPECT_EQ(t->Step(std::nullopt, Obs("pole", -1, "pole", 2)).status().code(),
@@ -394,6 +397,110 @@ TEST_F(FilterTrackingTest, OneSideUpdatesAndGateFollowsUncertainty) {
   ASSERT_TRUE(r.ok());
   EXPECT_EQ(r->repeats, 1);
   EXPECT_TRUE(r->converged);
+}
+
+// kFilter, mirror fork. The vehicle drives east along y = 0 and first converges on a pole
+// and a toilet abeam at x = 10; from x = 13 it sees a fence and an office whose line crosses
+// the road at x = 40. Near that line their two ranges cannot tell its sides apart, so the
+// candidate gets a twin mirrored across it -- the same distance to both nodes, the same
+// heading and score -- once for this pair; once the twins agree the better fit stays, and
+// the true candidate stays on the truth throughout (exact ranges).
+TEST(RelocTrackerFilterTest, CandidateOnThePairLineForksItsMirrorTwinOnce) {
+  const WorldPoint kA{10, 8}, kB{10, -8}, kL{20, 4}, kR{60, -4};
+  auto map = MakeMap({{"pole", kA}, {"toilet", kB}, {"fence", kL}, {"office", kR}});
+  auto at = [&](double x) {
+    if (x <= 12.0) {
+      return Obs("pole", std::hypot(kA.x - x, kA.y), "toilet", std::hypot(kB.x - x, kB.y));
+    }
+    return Obs("fence", std::hypot(kL.x - x, kL.y), "office", std::hypot(kR.x - x, kR.y));
+  };
+  // Reflection across the line L-R.
+  const double lx = kR.x - kL.x, ly = kR.y - kL.y, len = std::hypot(lx, ly);
+  const double nx = -ly / len, ny = lx / len;
+  auto mirror = [&](WorldPoint p) {
+    const double d = (p.x - kL.x) * nx + (p.y - kL.y) * ny;
+    return WorldPoint{p.x - 2 * d * nx, p.y - 2 * d * ny};
+  };
+  // The candidate's distance to the line in sigmas of its position across it.
+  auto sigmas_off_line = [&](const Candidate& c) {
+    const double d = (c.position.x - kL.x) * nx + (c.position.y - kL.y) * ny;
+    const auto& p = c.position_cov;
+    return std::abs(d) / std::sqrt(nx * nx * p[0] + 2 * nx * ny * p[1] + ny * ny * p[2]);
+  };
+  auto mirrored_pairs = [&](const std::vector<Candidate>& c) {
+    int n = 0;
+    for (std::size_t a = 0; a < c.size(); ++a) {
+      for (std::size_t b = a + 1; b < c.size(); ++b) {
+        const WorldPoint m = mirror(c[a].position);
+        if (std::hypot(m.x - c[b].position.x, m.y - c[b].position.y) < 1e-9 &&
+            std::hypot(c[a].position.x - c[b].position.x, c[a].position.y - c[b].position.y) >
+                1e-6) {
+          ++n;
+        }
+      }
+    }
+    return n;
+  };
+  for (const double fork_sigmas : {3.0, 0.0}) {
+    TrackerParams params;
+    params.spawn_every_step = false;
+    params.mirror_fork_sigmas = fork_sigmas;
+    auto t = RelocTracker::Create(map, params);
+    ASSERT_TRUE(t.ok());
+    ASSERT_TRUE(t->Step(std::nullopt, at(0.0)).ok());
+    int forks = 0, max_candidates = 0, two_steps = 0;
+    double worst = 0.0, fork_x = NAN, sigmas_before = NAN;
+    for (int s = 1; s <= 55; ++s) {
+      auto r = t->Step(Odometry{1.0, 0.0, 0.0}, at(s));
+      ASSERT_TRUE(r.ok());
+      if (s == 12) {
+        ASSERT_TRUE(r->converged) << r->num_candidates;
+      }
+      if (s < 12) continue;
+      const std::vector<Candidate> c = t->candidates();
+      max_candidates = std::max(max_candidates, r->num_candidates);
+      if (r->num_candidates == 2) ++two_steps;
+      if (const int m = mirrored_pairs(c); m > 0) {
+        ++forks;
+        ASSERT_EQ(c.size(), 2u);
+        if (std::isnan(fork_x)) {
+          fork_x = s;
+          // At the first step within 3 sigma of the line.
+          EXPECT_LE(sigmas_off_line(c[0]), 3.0);
+          EXPECT_GT(sigmas_before, 3.0);
+        }
+        for (const WorldPoint n : {kL, kR}) {  // the twins fit both ranges equally
+          EXPECT_NEAR(std::hypot(c[0].position.x - n.x, c[0].position.y - n.y),
+                      std::hypot(c[1].position.x - n.x, c[1].position.y - n.y), 1e-9);
+        }
+        EXPECT_EQ(c[0].score, c[1].score);
+        EXPECT_EQ(c[0].heading, c[1].heading);
+      }
+      if (c.size() == 1) sigmas_before = sigmas_off_line(c[0]);
+      double nearest = INFINITY;
+      for (const Candidate& k : c) {
+        nearest = std::min(nearest, std::hypot(k.position.x - s, k.position.y));
+      }
+      worst = std::max(worst, nearest);
+    }
+    // The merge weighs the wrong twin by its worse fit since the fork: 0.11 m at x = 48.
+    EXPECT_LT(worst, fork_sigmas > 0.0 ? 0.15 : 0.01) << fork_sigmas;
+    const std::vector<Candidate> c = t->candidates();
+    ASSERT_EQ(c.size(), 1u) << fork_sigmas;
+    EXPECT_NEAR(c[0].position.x, 55.0, 0.1);
+    EXPECT_NEAR(c[0].position.y, 0.0, 0.1);
+    if (fork_sigmas > 0.0) {
+      // Before the line (x = 40): 35, about 1 m from it at 0.4 m sigma. The twin lives
+      // until x = 48, where the two agree within 2 sigma and the better fit stays.
+      EXPECT_NEAR(fork_x, 35.0, 3.0);
+      EXPECT_EQ(forks, 1);  // exact mirrors only at the fork: then each twin is updated
+      EXPECT_GE(two_steps, 10);
+      EXPECT_EQ(max_candidates, 2);
+    } else {
+      EXPECT_EQ(forks, 0);
+      EXPECT_EQ(max_candidates, 1);
+    }
+  }
 }
 
 // The grid index must find exactly the pairs of the paper's all-pairs enumeration.
