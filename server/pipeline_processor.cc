@@ -168,6 +168,7 @@ absl::StatusOr<FlightData> PipelineProcessor::Process(const SiteSnapshot& site,
   if (surface)
     DIGMAP_RETURN_IF_ERROR(data.layers.Add(flight_layers::kSurface, std::move(*surface)));
   data.detections = std::move(perception.detections);
+  data.orthophoto = flight.ortho;
   return data;
 }
 

@@ -32,6 +32,50 @@ bool PolygonContains(const Polygon& polygon, WorldPoint p) {
   return inside;
 }
 
+void ForEachCellInPolygon(const SiteGrid& grid, const Polygon& polygon,
+                          absl::FunctionRef<void(std::int64_t)> f) {
+  const std::size_t n = polygon.size();
+  if (n < 3) return;
+  double ymin = polygon[0].y, ymax = polygon[0].y;
+  for (const WorldPoint& v : polygon) {
+    ymin = std::min(ymin, v.y);
+    ymax = std::max(ymax, v.y);
+  }
+  if (!std::isfinite(ymin) || !std::isfinite(ymax)) return;
+  // Rows whose centre y lies in [ymin, ymax] (centre y = origin_y + (rows - row - 0.5) cs).
+  const double cs = grid.cell_size;
+  // Clamped as doubles before the casts (far-away vertices must not overflow an int).
+  auto clamp_index = [](double v, int hi) {
+    return static_cast<int>(std::clamp(v, -1.0, static_cast<double>(hi)));
+  };
+  const int row0 =
+      std::max(0, clamp_index(std::floor(grid.rows - 0.5 - (ymax - grid.origin_y) / cs), grid.rows));
+  const int row1 = std::min(
+      grid.rows - 1, clamp_index(std::ceil(grid.rows - 0.5 - (ymin - grid.origin_y) / cs), grid.rows));
+  std::vector<double> xs;
+  for (int row = row0; row <= row1; ++row) {
+    const double y = grid.origin_y + (grid.rows - row - 0.5) * cs;
+    xs.clear();
+    // The same crossings as PolygonContains: a centre is inside when an odd number of them
+    // lie east of it, i.e. in [xs[2k], xs[2k + 1]) of the sorted crossings.
+    for (std::size_t i = 0, j = n - 1; i < n; j = i++) {
+      const WorldPoint& a = polygon[i];
+      const WorldPoint& b = polygon[j];
+      if ((a.y > y) != (b.y > y)) xs.push_back(a.x + (y - a.y) * (b.x - a.x) / (b.y - a.y));
+    }
+    std::sort(xs.begin(), xs.end());
+    for (std::size_t k = 0; k + 1 < xs.size(); k += 2) {
+      // Columns whose centre x = origin_x + (col + 0.5) cs lies in [xs[k], xs[k + 1]).
+      const double c0 = std::ceil((xs[k] - grid.origin_x) / cs - 0.5);
+      const double c1 = std::ceil((xs[k + 1] - grid.origin_x) / cs - 0.5) - 1.0;
+      const int col0 = std::max(0, clamp_index(c0, grid.cols));
+      const int col1 = std::min(grid.cols - 1, clamp_index(c1, grid.cols));
+      const std::int64_t base = static_cast<std::int64_t>(row) * grid.cols;
+      for (int col = col0; col <= col1; ++col) f(base + col);
+    }
+  }
+}
+
 Polygon ConvexHull(std::vector<WorldPoint> points) {
   std::sort(points.begin(), points.end(),
             [](const WorldPoint& a, const WorldPoint& b) { return a.x < b.x || (a.x == b.x && a.y < b.y); });

@@ -2,8 +2,10 @@
 #pragma once
 
 #include <array>
+#include <cstdint>
 #include <vector>
 
+#include "absl/functional/function_ref.h"
 #include "core/grid/site_grid.h"
 
 namespace digmap {
@@ -18,6 +20,11 @@ using Polygon = std::vector<WorldPoint>;
 
 // Even-odd point-in-polygon test.
 [[nodiscard]] bool PolygonContains(const Polygon& polygon, WorldPoint p);
+
+// Calls f(linear index) for every cell of `grid` whose centre PolygonContains, row by row
+// (north first), west to east; O(rows spanned x vertices + cells found).
+void ForEachCellInPolygon(const SiteGrid& grid, const Polygon& polygon,
+                          absl::FunctionRef<void(std::int64_t)> f);
 
 // Convex hull (counter-clockwise, no collinear points) of `points`; fewer than 3 distinct
 // points give those points. Computed relative to the first point for precision.

@@ -74,6 +74,21 @@ CREATE TABLE sparse_maps(
   site_id INTEGER PRIMARY KEY REFERENCES sites(id) ON DELETE CASCADE,
   map_text TEXT NOT NULL, created_unix INTEGER NOT NULL);
 )sql",
+    // 3: uploaded orthophotos, operator surface labels (tiles of a class layer), and the
+    // sites' surface models.
+    R"sql(
+CREATE TABLE orthophotos(
+  flight_id INTEGER PRIMARY KEY REFERENCES flights(id) ON DELETE CASCADE,
+  bytes BLOB NOT NULL);
+CREATE TABLE surface_label_tiles(
+  flight_id INTEGER NOT NULL REFERENCES flights(id) ON DELETE CASCADE,
+  tile_row INTEGER NOT NULL, tile_col INTEGER NOT NULL, data BLOB NOT NULL,
+  PRIMARY KEY(flight_id, tile_row, tile_col)) WITHOUT ROWID;
+CREATE TABLE surface_models(
+  id INTEGER PRIMARY KEY,
+  site_id INTEGER NOT NULL REFERENCES sites(id) ON DELETE CASCADE,
+  description TEXT NOT NULL, bytes BLOB NOT NULL, created_unix INTEGER NOT NULL);
+)sql",
 };
 static_assert(std::size(kMigrations) == kSchemaVersion);
 
@@ -451,6 +466,11 @@ class SqliteStore final : public Store {
         DIGMAP_RETURN_IF_ERROR(t.Run());
       }
     }
+    if (!flight.orthophoto.empty()) {
+      Stmt o(writer_.get(), "INSERT INTO orthophotos(flight_id, bytes) VALUES(?,?)");
+      o.Bind(1, rec.id).BindBlob(2, flight.orthophoto.data(), flight.orthophoto.size());
+      DIGMAP_RETURN_IF_ERROR(o.Run());
+    }
     {
       Stmt d(writer_.get(),
              "INSERT INTO detections(flight_id, id, object_class, confidence, probabilities, "
@@ -663,6 +683,97 @@ class SqliteStore final : public Store {
     });
   }
 
+  absl::StatusOr<std::optional<std::vector<std::uint8_t>>> LoadOrthophoto(
+      std::int64_t flight_id) override {
+    DIGMAP_RETURN_IF_ERROR(GetFlight(flight_id).status());
+    using Result = std::optional<std::vector<std::uint8_t>>;
+    return WithReader([&](sqlite3* db) -> absl::StatusOr<Result> {
+      Stmt s(db, "SELECT bytes FROM orthophotos WHERE flight_id = ?");
+      s.Bind(1, flight_id);
+      absl::Status st;
+      if (!s.Step(st)) {
+        DIGMAP_RETURN_IF_ERROR(st);
+        return Result();
+      }
+      return Result(s.Blob(0));
+    });
+  }
+
+  absl::Status ReplaceFlightLayer(std::int64_t flight_id, const std::string& name,
+                                  const Layer& layer) override {
+    return WriteLayerTiles(flight_id, layer, "DELETE FROM tiles WHERE flight_id = ? AND layer = ?",
+                           "INSERT INTO tiles(flight_id, layer, tile_row, tile_col, data) "
+                           "VALUES(?,?,?,?,?)",
+                           &name);
+  }
+
+  absl::Status SetSurfaceLabels(std::int64_t flight_id, const Layer* labels) override {
+    if (labels == nullptr) {
+      DIGMAP_RETURN_IF_ERROR(GetFlight(flight_id).status());
+      std::lock_guard lock(write_mu_);
+      Stmt d(writer_.get(), "DELETE FROM surface_label_tiles WHERE flight_id = ?");
+      d.Bind(1, flight_id);
+      return d.Run();
+    }
+    return WriteLayerTiles(flight_id, *labels,
+                           "DELETE FROM surface_label_tiles WHERE flight_id = ?",
+                           "INSERT INTO surface_label_tiles(flight_id, tile_row, tile_col, data) "
+                           "VALUES(?,?,?,?)",
+                           nullptr);
+  }
+
+  absl::StatusOr<std::optional<Layer>> LoadSurfaceLabels(std::int64_t flight_id) override {
+    DIGMAP_ASSIGN_OR_RETURN(auto flight, GetFlight(flight_id));
+    DIGMAP_ASSIGN_OR_RETURN(auto site, GetSite(flight.site_id));
+    return WithReader([&](sqlite3* db) -> absl::StatusOr<std::optional<Layer>> {
+      Stmt s(db, "SELECT tile_row, tile_col, data FROM surface_label_tiles WHERE flight_id = ?");
+      s.Bind(1, flight_id);
+      Layer out(site.grid.rows, site.grid.cols);
+      bool any = false;
+      absl::Status st;
+      while (s.Step(st)) {
+        any = true;
+        DIGMAP_RETURN_IF_ERROR(DecodeTile(s.Blob(2), static_cast<int>(s.Int(0)),
+                                          static_cast<int>(s.Int(1)), out));
+      }
+      DIGMAP_RETURN_IF_ERROR(st);
+      if (!any) return std::optional<Layer>();
+      return std::optional<Layer>(std::move(out));
+    });
+  }
+
+  absl::StatusOr<ModelRecord> SaveSurfaceModel(ModelRecord model) override {
+    std::lock_guard lock(write_mu_);
+    model.created_unix = NowUnix();
+    Stmt s(writer_.get(),
+           "INSERT INTO surface_models(site_id, description, bytes, created_unix) "
+           "VALUES(?,?,?,?)");
+    s.Bind(1, model.site_id).Bind(2, model.description);
+    s.BindBlob(3, model.bytes.data(), model.bytes.size()).Bind(4, model.created_unix);
+    auto st = s.Run();
+    if (absl::IsAlreadyExists(st)) {
+      return absl::NotFoundError(absl::StrCat("no site with id ", model.site_id));
+    }
+    DIGMAP_RETURN_IF_ERROR(st);
+    model.id = sqlite3_last_insert_rowid(writer_.get());
+    return model;
+  }
+
+  absl::StatusOr<std::optional<ModelRecord>> LoadSurfaceModel(std::int64_t site_id) override {
+    return WithReader([&](sqlite3* db) -> absl::StatusOr<std::optional<ModelRecord>> {
+      Stmt s(db,
+             "SELECT id, site_id, description, bytes, created_unix FROM surface_models "
+             "WHERE site_id = ? ORDER BY id DESC LIMIT 1");
+      s.Bind(1, site_id);
+      absl::Status st;
+      if (!s.Step(st)) {
+        DIGMAP_RETURN_IF_ERROR(st);
+        return std::optional<ModelRecord>();
+      }
+      return std::optional<ModelRecord>(ModelRecord{s.Int(0), s.Int(1), s.Text(2), s.Blob(3), s.Int(4)});
+    });
+  }
+
   absl::Status SaveSparseMap(std::int64_t site_id, const std::string& text) override {
     std::lock_guard lock(write_mu_);
     Stmt s(writer_.get(),
@@ -695,6 +806,45 @@ class SqliteStore final : public Store {
   }
 
  private:
+  // Replaces the tiles of one layer of a committed flight in one transaction: `remove`
+  // binds (flight_id[, name]); `insert` binds (flight_id, [name,] row, col, data). `name`
+  // null: the statements have no layer column. NOT_FOUND for an unknown flight,
+  // INVALID_ARGUMENT when the layer does not match its site's grid.
+  absl::Status WriteLayerTiles(std::int64_t flight_id, const Layer& layer, const char* remove,
+                               const char* insert, const std::string* name) {
+    DIGMAP_ASSIGN_OR_RETURN(auto flight, GetFlight(flight_id));
+    DIGMAP_ASSIGN_OR_RETURN(auto site, GetSite(flight.site_id));
+    if (layer.rows() != site.grid.rows || layer.cols() != site.grid.cols) {
+      return absl::InvalidArgumentError(absl::StrCat("layer of ", layer.rows(), " x ", layer.cols(),
+                                                     " cells for a site of ", site.grid.rows,
+                                                     " x ", site.grid.cols));
+    }
+    const auto tiles = EncodeLayerTiles(layer);  // outside the lock
+    const int tile_cols = TileCols(layer);
+    std::lock_guard lock(write_mu_);
+    Transaction tx(writer_.get());
+    DIGMAP_RETURN_IF_ERROR(tx.begin_status());
+    {
+      Stmt d(writer_.get(), remove);
+      d.Bind(1, flight_id);
+      if (name != nullptr) d.Bind(2, *name);
+      DIGMAP_RETURN_IF_ERROR(d.Run());
+    }
+    Stmt t(writer_.get(), insert);
+    for (std::size_t k = 0; k < tiles.size(); ++k) {
+      const int row = static_cast<int>(k) / tile_cols, col = static_cast<int>(k) % tile_cols;
+      t.Reset();
+      const int i = name != nullptr ? 3 : 2;  // first parameter after flight_id[, layer]
+      t.Bind(1, flight_id);
+      if (name != nullptr) t.Bind(2, *name);
+      t.Bind(i, row);
+      t.Bind(i + 1, col);
+      t.BindBlob(i + 2, tiles[k].data(), tiles[k].size());
+      DIGMAP_RETURN_IF_ERROR(t.Run());
+    }
+    return tx.Commit();
+  }
+
   absl::Status LoadVehicles(sqlite3* db, SiteRecord& r) {
     Stmt v(db,
            "SELECT name, object_class, length_m, width_m, margin_m, max_slope_deg FROM vehicles "

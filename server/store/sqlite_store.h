@@ -15,7 +15,7 @@ struct SqliteStoreOptions {
 };
 
 // The schema version this build writes; older stores are migrated on open.
-inline constexpr int kSchemaVersion = 2;
+inline constexpr int kSchemaVersion = 3;
 
 // Opens (creating if needed) the store at `path`, migrates it, and runs a quick integrity
 // check. FAILED_PRECONDITION for a store newer than this build, DATA_LOSS for a corrupt

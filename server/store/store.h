@@ -61,6 +61,9 @@ struct FlightData {
   // Optional: layers of `layers` whose tiles were already encoded (EncodeLayerTiles, e.g.
   // while perception ran); the commit encodes the others. Must match the layer's contents.
   std::map<std::string, std::vector<std::vector<std::uint8_t>>> encoded_tiles;
+  // The uploaded orthophoto's bytes (empty: none), kept so that surface labels drawn later
+  // can train the site's surface model.
+  std::vector<std::uint8_t> orthophoto;
 };
 
 // A trained classifier.
@@ -112,6 +115,28 @@ class Store {
   [[nodiscard]] virtual absl::StatusOr<ModelRecord> SaveModel(ModelRecord model) = 0;
   // The newest model of the site, else the newest global one; NOT_FOUND when none.
   [[nodiscard]] virtual absl::StatusOr<ModelRecord> LoadActiveModel(std::int64_t site_id) = 0;
+
+  // The orthophoto uploaded with a flight; nullopt when it had none. NOT_FOUND for an
+  // unknown flight.
+  [[nodiscard]] virtual absl::StatusOr<std::optional<std::vector<std::uint8_t>>> LoadOrthophoto(
+      std::int64_t flight_id) = 0;
+  // Replaces (or adds) layer `name` of a committed flight, atomically. NOT_FOUND for an
+  // unknown flight; INVALID_ARGUMENT when the layer does not match the site grid.
+  [[nodiscard]] virtual absl::Status ReplaceFlightLayer(std::int64_t flight_id,
+                                                        const std::string& name,
+                                                        const Layer& layer) = 0;
+  // Operator labels of a flight's orthophoto: a surface class index per cell (NaN:
+  // unlabelled) on the site grid, replacing earlier ones; null removes them. Errors as
+  // ReplaceFlightLayer. LoadSurfaceLabels: nullopt when there are none.
+  [[nodiscard]] virtual absl::Status SetSurfaceLabels(std::int64_t flight_id,
+                                                      const Layer* labels) = 0;
+  [[nodiscard]] virtual absl::StatusOr<std::optional<Layer>> LoadSurfaceLabels(
+      std::int64_t flight_id) = 0;
+  // A site's surface (colour+depth) models; the newest is active. NOT_FOUND when saving for
+  // an unknown site; nullopt when the site has none (the default model applies).
+  [[nodiscard]] virtual absl::StatusOr<ModelRecord> SaveSurfaceModel(ModelRecord model) = 0;
+  [[nodiscard]] virtual absl::StatusOr<std::optional<ModelRecord>> LoadSurfaceModel(
+      std::int64_t site_id) = 0;
 
   // The sparse node map imported for a site (the paper's text format), replacing the one
   // derived from its semantic regions; nullopt when none was imported.

@@ -5,6 +5,7 @@
 
 #include "core/sim/site_simulator.h"
 #include "core/surface/colour_depth.h"
+#include "core/surface/scores.h"
 #include "gtest/gtest.h"
 
 namespace digmap::surface {
@@ -49,43 +50,27 @@ struct Score {
   double accuracy = 0;   // right / all cells
   double undefined = 0;  // share labelled kUndefined
   std::vector<double> iou;
-  double mean_iou = 0;  // over the classes present in the truth
+  double mean_iou = 0;  // over the classes labelled or predicted
 };
 
 Score Evaluate(const ColourDepthClassifier& c, const std::vector<Day>& days) {
   const int k = static_cast<int>(kNames.size());
-  std::vector<double> inter(k, 0), uni(k, 0);
-  double right = 0, all = 0, undefined = 0;
+  SurfaceConfusion confusion(k);
+  double all = 0, undefined = 0;
   for (const Day& d : days) {
     auto out = c.Classify(View(d));
     EXPECT_TRUE(out.ok());
-    const auto& truth = d.flight.ortho->surface;
-    for (std::size_t i = 0; i < truth.size(); ++i) {
-      const int t = truth[i], p = (*out)[i];
+    EXPECT_TRUE(confusion.Add(*out, d.flight.ortho->surface).ok());
+    for (const std::uint8_t p : *out) {
       ++all;
       if (p == kUndefined) ++undefined;
-      if (p == t) {
-        ++right;
-        ++inter[t];
-        ++uni[t];
-      } else {
-        ++uni[t];
-        if (p != kUndefined) ++uni[p];
-      }
     }
   }
   Score s;
-  s.accuracy = right / all;
+  s.accuracy = confusion.accuracy();
   s.undefined = undefined / all;
-  int present = 0;
-  for (int j = 0; j < k; ++j) {
-    s.iou.push_back(uni[j] > 0 ? inter[j] / uni[j] : NAN);
-    if (uni[j] > 0) {
-      s.mean_iou += s.iou.back();
-      ++present;
-    }
-  }
-  s.mean_iou /= std::max(1, present);
+  for (int j = 0; j < k; ++j) s.iou.push_back(confusion.iou(j));
+  s.mean_iou = confusion.mean_iou();
   return s;
 }
 

@@ -417,6 +417,62 @@ TEST(SqliteStoreTest, SparseMapsPerSite) {
   std::filesystem::remove_all(dir);
 }
 
+// Orthophotos are kept with their flight; surface labels and replaced layers round-trip;
+// surface models are per site, the newest active; everything goes with its flight or site.
+TEST(SqliteStoreTest, OrthophotosSurfaceLabelsAndSurfaceModels) {
+  TempDir dir;
+  auto store = *OpenSqliteStore(dir.file("digmap.db"));
+  auto site = *store->CreateSite(TestSite());
+  FlightData with = TestFlight(site, "with-ortho");
+  with.orthophoto = {'I', 'I', 42, 0, 7, 255};
+  auto a = *store->CommitFlight(with);
+  auto b = *store->CommitFlight(TestFlight(site, "without"));
+  EXPECT_EQ(**store->LoadOrthophoto(a.id), with.orthophoto);
+  EXPECT_FALSE(store->LoadOrthophoto(b.id)->has_value());
+  EXPECT_EQ(store->LoadOrthophoto(999).status().code(), absl::StatusCode::kNotFound);
+
+  EXPECT_FALSE(store->LoadSurfaceLabels(a.id)->has_value());
+  Layer labels(site.grid.rows, site.grid.cols);  // NaN: unlabelled
+  for (int c = 0; c < 300; ++c) labels.at(17, c) = 1.0f;
+  labels.at(299, 519) = 3.0f;
+  ASSERT_TRUE(store->SetSurfaceLabels(a.id, &labels).ok());
+  labels.at(0, 0) = 2.0f;  // replaced as a whole
+  ASSERT_TRUE(store->SetSurfaceLabels(a.id, &labels).ok());
+  auto back = store->LoadSurfaceLabels(a.id);
+  ASSERT_TRUE(back.ok() && back->has_value()) << back.status();
+  EXPECT_TRUE(**back == labels);
+  EXPECT_FALSE(store->LoadSurfaceLabels(b.id)->has_value());
+  Layer wrong(10, 10);
+  EXPECT_EQ(store->SetSurfaceLabels(a.id, &wrong).code(), absl::StatusCode::kInvalidArgument);
+  EXPECT_EQ(store->SetSurfaceLabels(999, &labels).code(), absl::StatusCode::kNotFound);
+  EXPECT_TRUE(**store->LoadSurfaceLabels(a.id) == labels);  // the failed calls changed nothing
+
+  Layer surface(site.grid.rows, site.grid.cols, 4.0f);
+  ASSERT_TRUE(store->ReplaceFlightLayer(a.id, "surface", surface).ok());
+  ASSERT_TRUE(store->ReplaceFlightLayer(a.id, "ground", surface).ok());
+  auto layers = store->LoadLayers(a.id);
+  ASSERT_TRUE(layers.ok());
+  EXPECT_TRUE(layers->at("surface") == surface);
+  EXPECT_TRUE(layers->at("ground") == surface);
+  EXPECT_TRUE(layers->at("elevation") == with.layers.at("elevation"));
+
+  EXPECT_FALSE(store->LoadSurfaceModel(site.id)->has_value());
+  ASSERT_TRUE(store->SaveSurfaceModel({0, site.id, "first", {1, 2}, 0}).ok());
+  ASSERT_TRUE(store->SaveSurfaceModel({0, site.id, "second", {3}, 0}).ok());
+  EXPECT_EQ((*store->LoadSurfaceModel(site.id))->description, "second");
+  EXPECT_EQ((*store->LoadSurfaceModel(site.id))->bytes, std::vector<std::uint8_t>{3});
+  EXPECT_EQ(store->SaveSurfaceModel({0, 999, "x", {1}, 0}).status().code(),
+            absl::StatusCode::kNotFound);
+
+  ASSERT_TRUE(store->SetSurfaceLabels(a.id, nullptr).ok());
+  EXPECT_FALSE(store->LoadSurfaceLabels(a.id)->has_value());
+  ASSERT_TRUE(store->SetSurfaceLabels(a.id, &labels).ok());
+  ASSERT_TRUE(store->DeleteSite(site.id).ok());
+  EXPECT_EQ(store->LoadOrthophoto(a.id).status().code(), absl::StatusCode::kNotFound);
+  EXPECT_FALSE(store->LoadSurfaceModel(site.id)->has_value());
+  EXPECT_TRUE(store->Check().ok());
+}
+
 // A store written by schema version 1 (before sparse maps) is migrated on open.
 TEST(SqliteStoreTest, MigratesVersion1Store) {
   if (std::system("command -v sqlite3 >/dev/null") != 0) GTEST_SKIP() << "sqlite3 CLI missing";
@@ -428,9 +484,11 @@ TEST(SqliteStoreTest, MigratesVersion1Store) {
     auto store = *OpenSqliteStore(db);
     site_id = store->CreateSite(TestSite())->id;
   }
-  // Turn it back into a version-1 store: drop what migration 2 added.
+  // Turn it back into a version-1 store: drop what migrations 2 and 3 added.
   const std::string cmd = "sqlite3 " + db +
-                          " 'DROP TABLE sparse_maps; UPDATE schema_version SET version = 1'";
+                          " 'DROP TABLE sparse_maps; DROP TABLE orthophotos; "
+                          "DROP TABLE surface_label_tiles; DROP TABLE surface_models; "
+                          "UPDATE schema_version SET version = 1'";
   ASSERT_EQ(std::system(cmd.c_str()), 0);
   auto store = OpenSqliteStore(db);
   ASSERT_TRUE(store.ok()) << store.status();
