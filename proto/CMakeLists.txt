@@ -9,6 +9,7 @@ set(DIGMAP_PROTOS
   digmap/v1/semantic_map.proto
   digmap/v1/query.proto
   digmap/v1/reloc.proto
+  digmap/v1/surface.proto
   grpc/health/v1/health.proto)
 
 set(gen_dir ${CMAKE_CURRENT_BINARY_DIR}/gen)

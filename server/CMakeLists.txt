@@ -20,7 +20,7 @@ digmap_library(server
   SOURCES config.cc convert.cc daemon.cc detection_service.cc flight_service.cc
           ingest_queue.cc model_provider.cc pipeline_processor.cc query_service.cc
           reloc_service.cc semantic_map_service.cc server_info_service.cc site_models.cc
-          site_registry.cc site_service.cc
+          site_registry.cc site_service.cc surface_models.cc surface_service.cc
   DEPS digmap::proto digmap::common digmap::store digmap::fuse digmap::plan digmap::reloc
        digmap::render digmap::pipeline digmap::io gRPC::grpc++ gRPC::grpc++_reflection
        spdlog::spdlog absl::status absl::statusor absl::strings

@@ -26,6 +26,8 @@
 #include "server/site_registry.h"
 #include "server/site_service.h"
 #include "server/store/sqlite_store.h"
+#include "server/surface_models.h"
+#include "server/surface_service.h"
 
 namespace digmap::server {
 
@@ -35,7 +37,8 @@ class Daemon::Services {
            std::unique_ptr<reloc::SessionManager> sessions)
       : store(std::move(store_in)),
         model_provider(*store),
-        processor(*store, model_provider, PipelineOptions{}),
+        surface_models(*store),
+        processor(*store, model_provider, surface_models, PipelineOptions{}),
         queue(config.workers),
         server_info(config.data_dir),
         sites(*store, registry, models, SiteLimits{config.max_site_cells}),
@@ -47,11 +50,14 @@ class Daemon::Services {
         reloc(
             *store, registry, models,
             [this](std::int64_t site) -> std::mutex& { return flights.SiteMutex(site); },
-            std::move(sessions)) {}
+            std::move(sessions)),
+        surface(*store, registry, models, surface_models,
+                [this](std::int64_t site) -> std::mutex& { return flights.SiteMutex(site); }) {}
   std::unique_ptr<Store> store;
   SiteRegistry registry;
   SiteModels models;
   ModelProvider model_provider;
+  SurfaceModels surface_models;
   PipelineProcessor processor;
   IngestQueue queue;
   ProgressHub progress;
@@ -62,6 +68,7 @@ class Daemon::Services {
   SemanticMapService semantic;
   QueryService queries;
   RelocalizationService reloc;
+  SurfaceService surface;
 };
 
 Daemon::Daemon(ServerConfig config) : config_(std::move(config)) {}
@@ -134,6 +141,7 @@ absl::Status Daemon::Start() {
   builder.RegisterService(&services_->semantic);
   builder.RegisterService(&services_->queries);
   builder.RegisterService(&services_->reloc);
+  builder.RegisterService(&services_->surface);
   server_ = builder.BuildAndStart();
   if (!server_ || bound_port_ == 0) {
     server_.reset();

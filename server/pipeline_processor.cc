@@ -147,7 +147,8 @@ absl::StatusOr<FlightData> PipelineProcessor::Process(const SiteSnapshot& site,
     const auto t_ortho = std::chrono::steady_clock::now();
     DIGMAP_ASSIGN_OR_RETURN(auto decoded, ortho.get());
     DIGMAP_ASSIGN_OR_RETURN(surface,
-                            ClassifyOrthophoto(decoded, perception.segmented.height_above_ground));
+                            ClassifyOrthophoto(site.site.id, decoded,
+                                               perception.segmented.height_above_ground));
     spdlog::info(
         "flight of site {}: orthophoto (decoded alongside perception) classified {:.2f} s after it",
         site.site.id, secs(t_ortho, std::chrono::steady_clock::now()));
@@ -172,18 +173,6 @@ absl::StatusOr<FlightData> PipelineProcessor::Process(const SiteSnapshot& site,
   return data;
 }
 
-absl::StatusOr<const surface::ColourDepthClassifier*> PipelineProcessor::SurfaceModel() {
-  std::call_once(surface_once_, [&] {
-    const auto t0 = std::chrono::steady_clock::now();
-    surface_model_ = pipeline::TrainDefaultSurfaceModel();
-    spdlog::info("default surface model trained on the simulator in {:.2f} s: {}",
-                 std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count(),
-                 surface_model_.ok() ? "ok" : surface_model_.status().ToString());
-  });
-  if (!surface_model_.ok()) return surface_model_.status();
-  return &*surface_model_;
-}
-
 absl::StatusOr<io::OrthophotoRaster> PipelineProcessor::DecodeOrthophoto(
     const SiteGrid& grid, const UploadedFlight& flight) const {
   io::DemReadOptions opts;
@@ -197,10 +186,11 @@ absl::StatusOr<io::OrthophotoRaster> PipelineProcessor::DecodeOrthophoto(
   return ortho;
 }
 
-absl::StatusOr<Layer> PipelineProcessor::ClassifyOrthophoto(const io::OrthophotoRaster& ortho,
+absl::StatusOr<Layer> PipelineProcessor::ClassifyOrthophoto(std::int64_t site_id,
+                                                            const io::OrthophotoRaster& ortho,
                                                             const Layer& height_above_ground) {
-  DIGMAP_ASSIGN_OR_RETURN(const surface::ColourDepthClassifier* model, SurfaceModel());
-  return pipeline::ClassifySurface(*model, ortho.rgb, ortho.covered, height_above_ground);
+  DIGMAP_ASSIGN_OR_RETURN(const ActiveSurfaceModel model, surface_models_.Get(site_id));
+  return pipeline::ClassifySurface(*model.model, ortho.rgb, ortho.covered, height_above_ground);
 }
 
 }  // namespace digmap::server

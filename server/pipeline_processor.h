@@ -14,6 +14,7 @@
 #include "server/flight_processor.h"
 #include "server/model_provider.h"
 #include "server/store/store.h"
+#include "server/surface_models.h"
 
 namespace digmap::server {
 
@@ -25,8 +26,12 @@ struct PipelineOptions {
 
 class PipelineProcessor final : public FlightProcessor {
  public:
-  PipelineProcessor(Store& store, ModelProvider& models, PipelineOptions options = {})
-      : store_(store), models_(models), options_(std::move(options)) {}
+  PipelineProcessor(Store& store, ModelProvider& models, SurfaceModels& surface_models,
+                    PipelineOptions options = {})
+      : store_(store),
+        models_(models),
+        surface_models_(surface_models),
+        options_(std::move(options)) {}
 
   absl::StatusOr<FlightData> Process(const SiteSnapshot& site, const UploadedFlight& flight,
                                      const CancelToken& cancel,
@@ -38,22 +43,18 @@ class PipelineProcessor final : public FlightProcessor {
   std::unique_ptr<pipeline::PerceptionWorkspace> AcquireWorkspace();
   void ReleaseWorkspace(std::unique_ptr<pipeline::PerceptionWorkspace> ws);
 
-  // The default colour+depth surface model, trained on the simulator when the first
-  // orthophoto arrives (~0.5 s, once per process).
-  absl::StatusOr<const surface::ColourDepthClassifier*> SurfaceModel();
   // The upload's orthophoto on the site grid (INVALID_ARGUMENT for a bad one).
   absl::StatusOr<io::OrthophotoRaster> DecodeOrthophoto(const SiteGrid& grid,
                                                         const UploadedFlight& flight) const;
-  // Its surface layer, with the flight's heights above ground (from perception).
-  absl::StatusOr<Layer> ClassifyOrthophoto(const io::OrthophotoRaster& ortho,
+  // Its surface layer by the site's surface model, with the flight's heights above ground
+  // (from perception).
+  absl::StatusOr<Layer> ClassifyOrthophoto(std::int64_t site_id, const io::OrthophotoRaster& ortho,
                                            const Layer& height_above_ground);
 
   Store& store_;
   ModelProvider& models_;
+  SurfaceModels& surface_models_;
   PipelineOptions options_;
-  std::once_flag surface_once_;
-  absl::StatusOr<surface::ColourDepthClassifier> surface_model_ =
-      absl::UnavailableError("not trained yet");
   std::mutex workspaces_mu_;
   std::vector<std::unique_ptr<pipeline::PerceptionWorkspace>> workspaces_;
 };

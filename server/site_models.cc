@@ -44,15 +44,9 @@ absl::StatusOr<std::shared_ptr<LatestFlight>> MakeLatest(std::int64_t flight_id,
   auto latest = std::make_shared<LatestFlight>();
   latest->flight_id = flight_id;
   DIGMAP_ASSIGN_OR_RETURN(const Layer* ground, layers.Get(flight_layers::kGround));
-  const char* top = layers.Has("max") ? "max" : "elevation";
-  DIGMAP_ASSIGN_OR_RETURN(const Layer* surface, layers.Get(top));
+  DIGMAP_ASSIGN_OR_RETURN(const Layer* surface, layers.Get(layers.Has("max") ? "max" : "elevation"));
   latest->elevation = *surface;
-  // Height above ground = top surface - ground (not stored: derivable, and a sixth of the
-  // bytes of a flight).
-  latest->height_above_ground.Reset(ground->rows(), ground->cols());
-  for (std::int64_t i = 0; i < ground->size(); ++i) {
-    latest->height_above_ground.data()[i] = surface->data()[i] - ground->data()[i];
-  }
+  DIGMAP_ASSIGN_OR_RETURN(latest->height_above_ground, HeightAboveGround(layers));
   latest->slope_deg = plan::SmoothedSlopeDegrees(*ground, layers.grid().cell_size);
   if (auto surface_layer = layers.Get(flight_layers::kSurface); surface_layer.ok()) {
     latest->surface = **surface_layer;
@@ -62,6 +56,15 @@ absl::StatusOr<std::shared_ptr<LatestFlight>> MakeLatest(std::int64_t flight_id,
 }
 
 }  // namespace
+
+absl::StatusOr<Layer> HeightAboveGround(const LayeredRaster& layers) {
+  DIGMAP_ASSIGN_OR_RETURN(const Layer* ground, layers.Get(flight_layers::kGround));
+  DIGMAP_ASSIGN_OR_RETURN(const Layer* top, layers.Get(layers.Has("max") ? "max" : "elevation"));
+  // Not stored: derivable, and a sixth of the bytes of a flight.
+  Layer hag(ground->rows(), ground->cols());
+  for (std::int64_t i = 0; i < ground->size(); ++i) hag.data()[i] = top->data()[i] - ground->data()[i];
+  return hag;
+}
 
 absl::StatusOr<std::shared_ptr<const LatestFlight>> MakeLatestFlight(
     std::int64_t flight_id, const LayeredRaster& layers, std::vector<Detection> detections) {
@@ -306,6 +309,27 @@ absl::StatusOr<std::shared_ptr<const SiteSnapshot>> SiteModels::FlightRemoved(
     }
   }
   return Build(previous.site, *model, store, {});
+}
+
+absl::StatusOr<std::shared_ptr<const SiteSnapshot>> SiteModels::LatestSurfaceReplaced(
+    const SiteSnapshot& previous, std::int64_t flight_id, Layer surface) {
+  Model* model = Find(previous.site.id);
+  if (!model) return absl::NotFoundError(absl::StrCat("no model for site ", previous.site.id));
+  if (!model->latest || model->latest->flight_id != flight_id) {
+    return absl::FailedPreconditionError(
+        absl::StrCat("flight ", flight_id, " is no longer the latest of site ", previous.site.id));
+  }
+  auto latest = std::make_shared<LatestFlight>(*model->latest);
+  latest->surface = std::move(surface);
+  auto snap = std::make_shared<SiteSnapshot>(previous);
+  if (!model->imported_nodes) {
+    DIGMAP_ASSIGN_OR_RETURN(auto derived, Derive(*model, latest.get(), {}));
+    snap->sparse_map = std::move(derived.sparse_map);
+  }
+  model->latest = latest;
+  snap->latest = std::move(latest);
+  snap->costmaps = std::make_shared<CostmapCache>();  // roads changed
+  return std::shared_ptr<const SiteSnapshot>(std::move(snap));
 }
 
 absl::StatusOr<std::shared_ptr<const SiteSnapshot>> SiteModels::SparseMapImported(

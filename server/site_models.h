@@ -88,6 +88,11 @@ class SiteModels {
   // After flight `flight_id` was deleted from the store.
   [[nodiscard]] absl::StatusOr<std::shared_ptr<const SiteSnapshot>> FlightRemoved(
       const SiteSnapshot& previous, Store& store, std::int64_t flight_id);
+  // The latest flight `flight_id`'s surface layer replaced (its orthophoto re-classified by
+  // a new surface model): a snapshot with it and fresh costmaps; the derived sparse map's
+  // buildings follow. FAILED_PRECONDITION when that flight is no longer the latest.
+  [[nodiscard]] absl::StatusOr<std::shared_ptr<const SiteSnapshot>> LatestSurfaceReplaced(
+      const SiteSnapshot& previous, std::int64_t flight_id, Layer surface);
   // Replaces the node map built from the semantic regions by an imported one.
   [[nodiscard]] absl::StatusOr<std::shared_ptr<const SiteSnapshot>> SparseMapImported(
       const SiteSnapshot& previous, reloc::NodeMap map);
@@ -140,6 +145,10 @@ class SiteModels {
   std::mutex mu_;
   std::map<std::int64_t, std::unique_ptr<Model>> models_ ABSL_GUARDED_BY(mu_);
 };
+
+// Height above ground of a flight's layers: the top surface ("max", else "elevation") minus
+// "ground". NOT_FOUND when a layer is missing.
+[[nodiscard]] absl::StatusOr<Layer> HeightAboveGround(const LayeredRaster& layers);
 
 // LatestFlight from a committed flight's layers and detections.
 [[nodiscard]] absl::StatusOr<std::shared_ptr<const LatestFlight>> MakeLatestFlight(

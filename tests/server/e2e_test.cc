@@ -19,6 +19,7 @@
 #include "digmap/v1/reloc.grpc.pb.h"
 #include "digmap/v1/semantic_map.grpc.pb.h"
 #include "digmap/v1/site.grpc.pb.h"
+#include "digmap/v1/surface.grpc.pb.h"
 #include "tests/server/daemon_process.h"
 
 namespace digmap::server {
@@ -55,6 +56,29 @@ const SimData& Data() {
   return *data;
 }
 
+// The share of cells whose surface class a client got equals the truth, and the share of
+// true road cells found as road.
+struct SurfaceAgreement {
+  double all = 0.0;
+  double roads = 0.0;
+};
+SurfaceAgreement AgreeWithTruth(const v1::SurfaceClasses& got,
+                                const std::vector<std::uint8_t>& truth) {
+  EXPECT_EQ(got.classes().size(), truth.size());
+  if (got.classes().size() != truth.size()) return {};
+  std::size_t agree = 0, roads = 0, roads_found = 0;
+  for (std::size_t i = 0; i < truth.size(); ++i) {
+    const auto c = static_cast<std::uint8_t>(got.classes()[i]);
+    if (c == truth[i]) ++agree;
+    if (truth[i] == 1) {
+      ++roads;
+      if (c == 1) ++roads_found;
+    }
+  }
+  return {static_cast<double>(agree) / truth.size(),
+          static_cast<double>(roads_found) / std::max<std::size_t>(1, roads)};
+}
+
 class E2eTest : public ::testing::Test {
  protected:
   static void SetUpTestSuite() {
@@ -75,6 +99,27 @@ class E2eTest : public ::testing::Test {
     auto c = std::make_unique<grpc::ClientContext>();
     c->set_deadline(std::chrono::system_clock::now() + std::chrono::seconds(seconds));
     return c;
+  }
+
+  // A site with the simulated site's grid and entrance; 0 on failure.
+  std::int64_t CreateSimulatedSite(const std::string& name) {
+    const auto& site = Data().sim.site();
+    v1::CreateSiteRequest req;
+    req.set_name(name);
+    auto* g = req.mutable_grid();
+    g->set_crs(site.grid.crs);
+    g->set_origin_x(site.grid.origin_x);
+    g->set_origin_y(site.grid.origin_y);
+    g->set_cell_size(site.grid.cell_size);
+    g->set_rows(site.grid.rows);
+    g->set_cols(site.grid.cols);
+    req.mutable_entrance()->set_x(site.entrance.position.x);
+    req.mutable_entrance()->set_y(site.entrance.position.y);
+    req.mutable_entrance()->set_yaw(site.entrance.yaw);
+    v1::Site created;
+    auto st = v1::SiteService::NewStub(channel_)->CreateSite(Ctx().get(), req, &created);
+    EXPECT_TRUE(st.ok()) << st.error_message();
+    return st.ok() ? created.id() : 0;
   }
 
   grpc::Status Upload(std::int64_t site_id, const std::string& bytes, const std::string& time,
@@ -98,21 +143,8 @@ v1::SuggestParkingResponse E2eTest::parking_;
 TEST_F(E2eTest, Step1CreateSiteAndUploadDays) {
   StartDaemon();
   const auto& site = Data().sim.site();
-  v1::CreateSiteRequest req;
-  req.set_name("simulated");
-  auto* g = req.mutable_grid();
-  g->set_crs(site.grid.crs);
-  g->set_origin_x(site.grid.origin_x);
-  g->set_origin_y(site.grid.origin_y);
-  g->set_cell_size(site.grid.cell_size);
-  g->set_rows(site.grid.rows);
-  g->set_cols(site.grid.cols);
-  req.mutable_entrance()->set_x(site.entrance.position.x);
-  req.mutable_entrance()->set_y(site.entrance.position.y);
-  req.mutable_entrance()->set_yaw(site.entrance.yaw);
-  v1::Site created;
-  ASSERT_TRUE(v1::SiteService::NewStub(channel_)->CreateSite(Ctx().get(), req, &created).ok());
-  site_id_ = created.id();
+  site_id_ = CreateSimulatedSite("simulated");
+  ASSERT_GT(site_id_, 0);
   for (int k = 0; k < kDays; ++k) {
     v1::UploadFlightResponse resp;
     auto st = Upload(site_id_, Data().tiffs[k], site.dates[k], &resp, Data().orthos[k]);
@@ -236,21 +268,11 @@ TEST_F(E2eTest, Step4SemanticPathAvoidsOccupiedAreas) {
   ASSERT_EQ(smap.surface().scale(), 1);
   ASSERT_GT(smap.surface().class_names_size(), 1);
   EXPECT_EQ(smap.surface().class_names(1), "road");
-  const auto& truth = Data().days[kDays - 1].ortho->surface;
-  ASSERT_EQ(smap.surface().classes().size(), truth.size());
-  std::size_t agree = 0, roads = 0, roads_found = 0;
-  for (std::size_t i = 0; i < truth.size(); ++i) {
-    const auto got = static_cast<std::uint8_t>(smap.surface().classes()[i]);
-    if (got == truth[i]) ++agree;
-    if (truth[i] == 1) {
-      ++roads;
-      if (got == 1) ++roads_found;
-    }
-  }
+  const SurfaceAgreement agree = AgreeWithTruth(smap.surface(), Data().days[kDays - 1].ortho->surface);
   std::printf("e2e: surface classes agree with the truth on %.1f%% of the cells, roads %.1f%%\n",
-              100.0 * agree / truth.size(), 100.0 * roads_found / std::max<std::size_t>(1, roads));
-  EXPECT_GT(static_cast<double>(agree) / truth.size(), 0.9);
-  EXPECT_GT(static_cast<double>(roads_found) / roads, 0.9);
+              100.0 * agree.all, 100.0 * agree.roads);
+  EXPECT_GT(agree.all, 0.9);
+  EXPECT_GT(agree.roads, 0.9);
   // The orthophotos' roads: measured 35% of the semantic path on road, 11% of the other.
   EXPECT_GT(resp.path().road_share(), resp.obstacle_only().road_share() + 0.1);
   // Measured: 23% vs 44% of the length, 5% longer.
@@ -462,6 +484,155 @@ TEST_F(E2eTest, Step8LabelledDaysTrainTheSiteModel) {
   v1::ModelInfo active;
   ASSERT_TRUE(det->GetModelInfo(Ctx().get(), get, &active).ok());
   EXPECT_EQ(active.model_id(), info.model_id());
+}
+
+// A camera with another colour response (channels rotated, darker): the default surface
+// model, trained on the simulator's colours, no longer finds the roads. An operator labels
+// three flights' orthophotos (a rectangle first, then whole rasters), trains the site's
+// model, and the fourth flight -- never labelled -- is re-classified with it. Garbage gets
+// clear statuses and changes no labels.
+TEST_F(E2eTest, Step9OperatorSurfaceLabelsTrainTheSiteSurfaceModel) {
+  StartDaemon();
+  const std::int64_t site = CreateSimulatedSite("other-camera");
+  ASSERT_GT(site, 0);
+  const auto& grid = Data().sim.site().grid;
+  std::vector<std::int64_t> flights;
+  for (int k = 0; k < kDays; ++k) {
+    std::vector<std::uint8_t> rgb = Data().days[k].ortho->rgb;
+    for (std::size_t i = 0; i + 2 < rgb.size(); i += 3) {
+      const std::uint8_t r = rgb[i], g = rgb[i + 1], b = rgb[i + 2];
+      rgb[i] = static_cast<std::uint8_t>(20 + 0.75 * g);
+      rgb[i + 1] = static_cast<std::uint8_t>(20 + 0.75 * b);
+      rgb[i + 2] = static_cast<std::uint8_t>(20 + 0.75 * r);
+    }
+    auto ortho = exporting::EncodeRgbGeoTiff(grid, rgb);
+    ASSERT_TRUE(ortho.ok());
+    v1::UploadFlightResponse resp;
+    auto st = Upload(site, Data().tiffs[k], Data().sim.site().dates[k], &resp,
+                     std::string(ortho->begin(), ortho->end()));
+    ASSERT_TRUE(st.ok()) << st.error_message();
+    flights.push_back(resp.flight().id());
+  }
+  auto maps = v1::SemanticMapService::NewStub(channel_);
+  auto latest_surface = [&](SurfaceAgreement* out) {
+    v1::GetSemanticMapRequest req;
+    req.set_site_id(site);
+    req.set_with_surface(true);
+    v1::GetSemanticMapResponse resp;
+    auto st = maps->GetSemanticMap(Ctx().get(), req, &resp);
+    ASSERT_TRUE(st.ok()) << st.error_message();
+    EXPECT_EQ(resp.surface().flight_id(), flights.back());
+    *out = AgreeWithTruth(resp.surface(), Data().days[kDays - 1].ortho->surface);
+  };
+  SurfaceAgreement before;
+  latest_surface(&before);
+
+  auto surf = v1::SurfaceService::NewStub(channel_);
+  v1::SurfaceModelInfo info;
+  v1::GetSurfaceModelInfoRequest get;
+  get.set_site_id(site);
+  ASSERT_TRUE(surf->GetSurfaceModelInfo(Ctx().get(), get, &info).ok());
+  EXPECT_FALSE(info.site_model());
+  ASSERT_EQ(info.class_names_size(), 8);
+  EXPECT_EQ(info.class_names(1), "road");
+
+  // A 10 m x 5 m rectangle on cell edges: exactly 40 x 20 cells of road.
+  v1::LabelSurfaceRequest rect;
+  rect.set_flight_id(flights[0]);
+  auto* region = rect.add_regions();
+  region->set_surface_class("road");
+  const double x0 = grid.origin_x + 10.0, y0 = grid.origin_y + 10.0;
+  for (const auto& [x, y] : std::vector<std::pair<double, double>>{
+           {x0, y0}, {x0 + 10, y0}, {x0 + 10, y0 + 5}, {x0, y0 + 5}}) {
+    auto* v = region->mutable_polygon()->add_vertices();
+    v->set_x(x);
+    v->set_y(y);
+  }
+  v1::LabelSurfaceResponse labelled;
+  ASSERT_TRUE(surf->LabelSurface(Ctx().get(), rect, &labelled).ok());
+  EXPECT_EQ(labelled.labelled_cells(), static_cast<std::int64_t>(10 * 5 / (grid.cell_size * grid.cell_size)));
+  EXPECT_EQ(labelled.cells_per_class(1), labelled.labelled_cells());
+  // One labelled flight is too few.
+  v1::TrainSurfaceClassifierRequest train;
+  train.set_site_id(site);
+  EXPECT_EQ(surf->TrainSurfaceClassifier(Ctx(120).get(), train, &info).error_code(),
+            grpc::StatusCode::FAILED_PRECONDITION);
+
+  // Whole rasters (as painted in a GIS) on three flights, replacing the rectangle.
+  for (int k = 0; k < 3; ++k) {
+    v1::LabelSurfaceRequest req;
+    req.set_flight_id(flights[k]);
+    const auto& truth = Data().days[k].ortho->surface;
+    req.set_raster(std::string(truth.begin(), truth.end()));
+    ASSERT_TRUE(surf->LabelSurface(Ctx().get(), req, &labelled).ok());
+    EXPECT_EQ(labelled.labelled_cells(), grid.num_cells());
+  }
+
+  // Garbage: clear statuses.
+  auto code = [&](const v1::LabelSurfaceRequest& req) {
+    v1::LabelSurfaceResponse r;
+    return surf->LabelSurface(Ctx().get(), req, &r).error_code();
+  };
+  v1::LabelSurfaceRequest bad = rect;
+  bad.set_flight_id(987654);
+  EXPECT_EQ(code(bad), grpc::StatusCode::NOT_FOUND);
+  bad = rect;
+  bad.mutable_regions(0)->set_surface_class("lava");
+  EXPECT_EQ(code(bad), grpc::StatusCode::INVALID_ARGUMENT);
+  bad = rect;
+  bad.mutable_regions(0)->mutable_polygon()->mutable_vertices(1)->set_x(NAN);
+  EXPECT_EQ(code(bad), grpc::StatusCode::INVALID_ARGUMENT);
+  bad = rect;
+  for (auto& v : *bad.mutable_regions(0)->mutable_polygon()->mutable_vertices()) {
+    v.set_x(v.x() - 1e5);  // far outside the site
+  }
+  EXPECT_EQ(code(bad), grpc::StatusCode::INVALID_ARGUMENT);
+  bad = rect;
+  bad.set_raster("abc");
+  EXPECT_EQ(code(bad), grpc::StatusCode::INVALID_ARGUMENT);
+  bad.clear_regions();
+  bad.set_raster(std::string(grid.num_cells(), '\x09'));  // class 9 does not exist
+  EXPECT_EQ(code(bad), grpc::StatusCode::INVALID_ARGUMENT);
+  {  // A flight uploaded without an orthophoto (dated before the others: not the latest).
+    v1::UploadFlightResponse resp;
+    ASSERT_TRUE(Upload(site, Data().tiffs[0], "2026-01-01", &resp).ok());
+    bad = rect;
+    bad.set_flight_id(resp.flight().id());
+    EXPECT_EQ(code(bad), grpc::StatusCode::FAILED_PRECONDITION);
+  }
+
+  auto st = surf->TrainSurfaceClassifier(Ctx(300).get(), train, &info);
+  ASSERT_TRUE(st.ok()) << st.error_message() << "\n" << daemon_->log();
+  std::printf("e2e: site surface model: %s\n", info.description().c_str());
+  EXPECT_TRUE(info.site_model());
+  EXPECT_EQ(info.labelled_flights(), 3);
+  EXPECT_EQ(info.trained_cells(), 3 * grid.num_cells());
+  EXPECT_GT(info.held_out_accuracy(), 0.9);
+  EXPECT_EQ(info.classes(1).surface_class(), "road");
+  EXPECT_GT(info.classes(1).iou(), 0.9);
+  EXPECT_EQ(info.reclassified_flight_id(), flights.back());
+
+  SurfaceAgreement after;
+  latest_surface(&after);
+  std::printf(
+      "e2e: other camera, unlabelled latest flight: surface agrees with the truth on %.1f%% of "
+      "the cells (roads %.1f%%) with the default model, %.1f%% (roads %.1f%%) with the site's\n",
+      100 * before.all, 100 * before.roads, 100 * after.all, 100 * after.roads);
+  EXPECT_LT(before.roads, 0.5);
+  EXPECT_GT(after.all, 0.9);
+  EXPECT_GT(after.roads, 0.9);
+
+  // After a restart: the site's model is active and the re-classified surface is served.
+  EXPECT_EQ(daemon_->Stop(SIGKILL), 128 + SIGKILL);
+  StartDaemon();
+  surf = v1::SurfaceService::NewStub(channel_);
+  maps = v1::SemanticMapService::NewStub(channel_);
+  ASSERT_TRUE(surf->GetSurfaceModelInfo(Ctx().get(), get, &info).ok());
+  EXPECT_TRUE(info.site_model());
+  EXPECT_EQ(info.trained_cells(), 3 * grid.num_cells());
+  SurfaceAgreement restarted;
+  latest_surface(&restarted);
+  EXPECT_DOUBLE_EQ(restarted.all, after.all);
 }
 
 }  // namespace
