@@ -142,6 +142,36 @@ class PythonClientE2eTest(unittest.TestCase):
         resp, x, y = converged
         self.assertLess(math.hypot(resp.best.pose.x - x, resp.best.pose.y - y), 2.0)
 
+    def test_surface_labels_train_the_site_surface_model(self):
+        # Runs after the planning tests (alphabetical order): the site model it trains knows
+        # roads only, and re-classifies the latest flight with it.
+        import grpc
+        g = self.site_json["grid"]
+        cs = g["cell_size"]
+        road = self.site_json["roads"][0]
+        (x0, y), (x1, _) = road[0], road[1]
+        # A rectangle inside the first road, its edges on cell edges: known cell count.
+        snap = lambda v, o: o + round((v - o) / cs) * cs  # noqa: E731
+        left, right = snap(min(x0, x1) + 5.0, g["origin_x"]), snap(min(x0, x1) + 45.0, g["origin_x"])
+        low, high = snap(y - 1.0, g["origin_y"]), snap(y + 1.0, g["origin_y"])
+        rect = [(left, low), (right, low), (right, high), (left, high)]
+        expected = round((right - left) / cs) * round((high - low) / cs)
+        for flight in self.flights:
+            resp = self.client.label_surface(flight.id, regions=[("road", rect)])
+            self.assertEqual(resp.labelled_cells, expected)
+            self.assertEqual(resp.cells_per_class[1], expected)
+        with self.assertRaises(grpc.RpcError) as ctx:
+            self.client.label_surface(self.flights[0].id, regions=[("lava", rect)])
+        self.assertEqual(ctx.exception.code(), grpc.StatusCode.INVALID_ARGUMENT)
+        self.assertFalse(self.client.surface_model_info(self.site.id).site_model)
+        info = self.client.train_surface_classifier(self.site.id)
+        self.assertTrue(info.site_model)
+        self.assertEqual(info.labelled_flights, 2)
+        self.assertEqual(info.trained_cells, 2 * expected)
+        self.assertGreater(info.held_out_accuracy, 0.9)
+        self.assertEqual(info.reclassified_flight_id, self.flights[-1].id)
+        self.assertTrue(self.client.surface_model_info(self.site.id).site_model)
+
 
 if __name__ == "__main__":
     parser = argparse.ArgumentParser()

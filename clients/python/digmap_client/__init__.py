@@ -25,11 +25,11 @@ import grpc  # noqa: E402
 from digmap.v1 import (common_pb2, detection_pb2, detection_pb2_grpc, flight_pb2,  # noqa: E402
                        flight_pb2_grpc, query_pb2, query_pb2_grpc, reloc_pb2, reloc_pb2_grpc,
                        semantic_map_pb2, semantic_map_pb2_grpc, server_pb2, server_pb2_grpc,
-                       site_pb2, site_pb2_grpc)
+                       site_pb2, site_pb2_grpc, surface_pb2, surface_pb2_grpc)
 from grpc_health_v1 import health_pb2, health_pb2_grpc  # noqa: E402
 
 __all__ = ["Client", "common_pb2", "detection_pb2", "flight_pb2", "query_pb2", "reloc_pb2",
-           "semantic_map_pb2", "server_pb2", "site_pb2", "health_pb2"]
+           "semantic_map_pb2", "server_pb2", "site_pb2", "surface_pb2", "health_pb2"]
 
 CHUNK = 1 << 20
 
@@ -60,6 +60,7 @@ class Client:
         self.semantic = semantic_map_pb2_grpc.SemanticMapServiceStub(self.channel)
         self.queries = query_pb2_grpc.QueryServiceStub(self.channel)
         self.reloc = reloc_pb2_grpc.RelocalizationServiceStub(self.channel)
+        self.surface = surface_pb2_grpc.SurfaceServiceStub(self.channel)
 
     def __enter__(self):
         return self
@@ -146,3 +147,21 @@ class Client:
         if right:
             req.right.CopyFrom(reloc_pb2.SideObservation(category=right[0], distance_m=right[1]))
         return self.reloc.Observe(req, timeout=self.timeout)
+
+    def label_surface(self, flight_id, regions=(), raster=b""):
+        """regions: (surface class name, [(x, y), ...]) pairs in world coordinates; raster:
+        one byte per site cell (class index, 255 unlabelled). Replaces the flight's labels."""
+        req = surface_pb2.LabelSurfaceRequest(flight_id=flight_id, raster=raster)
+        for name, vertices in regions:
+            r = req.regions.add(surface_class=name)
+            for x, y in vertices:
+                r.polygon.vertices.add(x=x, y=y)
+        return self.surface.LabelSurface(req, timeout=self.timeout)
+
+    def train_surface_classifier(self, site_id):
+        return self.surface.TrainSurfaceClassifier(
+            surface_pb2.TrainSurfaceClassifierRequest(site_id=site_id), timeout=self.timeout)
+
+    def surface_model_info(self, site_id):
+        return self.surface.GetSurfaceModelInfo(
+            surface_pb2.GetSurfaceModelInfoRequest(site_id=site_id), timeout=self.timeout)

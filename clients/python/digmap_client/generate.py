@@ -8,7 +8,8 @@ HERE = os.path.dirname(os.path.abspath(__file__))
 GEN = os.environ.get("DIGMAP_CLIENT_GEN_DIR", os.path.join(HERE, "_gen"))
 PROTO_ROOT = os.environ.get("DIGMAP_PROTO_ROOT",
                             os.path.normpath(os.path.join(HERE, "..", "..", "..", "proto")))
-PROTOS = ["common", "server", "site", "flight", "detection", "semantic_map", "query", "reloc"]
+PROTOS = ["common", "server", "site", "flight", "detection", "semantic_map", "query", "reloc",
+          "surface"]
 
 
 def ensure_generated(force=False):
