@@ -23,6 +23,7 @@
 #include "digmap/v1/semantic_map.grpc.pb.h"
 #include "digmap/v1/server.grpc.pb.h"
 #include "digmap/v1/site.grpc.pb.h"
+#include "digmap/v1/surface.grpc.pb.h"
 #include "grpc/health/v1/health.grpc.pb.h"
 
 namespace {
@@ -272,6 +273,8 @@ int Usage() {
       "  detections --flight ID [--class C] [--min-confidence P]\n"
       "  label --flight ID DET=CLASS ...\n"
       "  train --site ID | model --site ID\n"
+      "  surface label --flight ID [--raster FILE] [CLASS=X,Y;X,Y;X,Y ...]\n"
+      "  surface train --site ID | surface model --site ID\n"
       "  map --site ID [--window N] [--half-life D] [--threshold T]\n"
       "  render --site ID --out FILE.png [--detections] [--window N]\n"
       "  park --site ID [--vehicle dump_truck] [--k 3] [--target X,Y] [--with-path]\n"
@@ -455,6 +458,54 @@ int Run(int argc, char** argv) {
       std::printf("model %lld (site %lld): %s, mean IoU %.3f\n",
                   static_cast<long long>(resp.model_id()), static_cast<long long>(resp.site_id()),
                   resp.description().c_str(), resp.mean_iou());
+    });
+  }
+  if (cmd == "surface") {
+    auto stub = v1::SurfaceService::NewStub(c.channel());
+    const std::string sub = a.pos.empty() ? "" : a.pos[0];
+    if (sub == "label") {
+      // Regions as CLASS=X,Y;X,Y;X,Y (world coordinates); a raster file: one byte per cell.
+      v1::LabelSurfaceRequest req;
+      req.set_flight_id(a.Int("flight"));
+      if (a.Has("raster")) req.set_raster(ReadFile(a.Get("raster")));
+      for (std::size_t k = 1; k < a.pos.size(); ++k) {
+        const std::string& p = a.pos[k];
+        const auto eq = p.find('=');
+        if (eq == std::string::npos) throw std::runtime_error("regions are CLASS=X,Y;X,Y;..., got " + p);
+        auto* r = req.add_regions();
+        r->set_surface_class(p.substr(0, eq));
+        std::size_t start = eq + 1;
+        while (start <= p.size()) {
+          const std::size_t end = std::min(p.find(';', start), p.size());
+          const auto [x, y] = ParsePair(p.substr(start, end - start));
+          auto* v = r->mutable_polygon()->add_vertices();
+          v->set_x(x);
+          v->set_y(y);
+          start = end + 1;
+        }
+      }
+      v1::LabelSurfaceResponse resp;
+      auto st = stub->LabelSurface(c.Ctx().get(), req, &resp);
+      return c.Print(st, resp, [&] {
+        std::printf("labelled %lld cells\n", static_cast<long long>(resp.labelled_cells()));
+      });
+    }
+    if (sub != "train" && sub != "model") return Usage();
+    v1::SurfaceModelInfo resp;
+    grpc::Status st;
+    if (sub == "train") {
+      v1::TrainSurfaceClassifierRequest req;
+      req.set_site_id(a.Int("site"));
+      st = stub->TrainSurfaceClassifier(c.Ctx().get(), req, &resp);
+    } else {
+      v1::GetSurfaceModelInfoRequest req;
+      req.set_site_id(a.Int("site"));
+      st = stub->GetSurfaceModelInfo(c.Ctx().get(), req, &resp);
+    }
+    return c.Print(st, resp, [&] {
+      std::printf("surface model of site %lld (%s): %s; %lld trained cells\n",
+                  static_cast<long long>(resp.site_id()), resp.site_model() ? "site" : "default",
+                  resp.description().c_str(), static_cast<long long>(resp.trained_cells()));
     });
   }
   if (cmd == "map" || cmd == "render") {

@@ -604,6 +604,14 @@ TEST_F(E2eTest, Step9OperatorSurfaceLabelsTrainTheSiteSurfaceModel) {
   auto st = surf->TrainSurfaceClassifier(Ctx(300).get(), train, &info);
   ASSERT_TRUE(st.ok()) << st.error_message() << "\n" << daemon_->log();
   std::printf("e2e: site surface model: %s\n", info.description().c_str());
+  {  // The daemon's timing of it.
+    std::istringstream log(daemon_->log());
+    for (std::string line; std::getline(log, line);) {
+      if (line.find("surface model trained in") != std::string::npos) {
+        std::printf("e2e: %s\n", line.c_str());
+      }
+    }
+  }
   EXPECT_TRUE(info.site_model());
   EXPECT_EQ(info.labelled_flights(), 3);
   EXPECT_EQ(info.trained_cells(), 3 * grid.num_cells());
