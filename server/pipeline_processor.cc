@@ -146,9 +146,8 @@ absl::StatusOr<FlightData> PipelineProcessor::Process(const SiteSnapshot& site,
   if (!flight.ortho.empty()) {
     const auto t_ortho = std::chrono::steady_clock::now();
     DIGMAP_ASSIGN_OR_RETURN(auto decoded, ortho.get());
-    DIGMAP_ASSIGN_OR_RETURN(surface,
-                            ClassifyOrthophoto(site.site.id, decoded,
-                                               perception.segmented.height_above_ground));
+    DIGMAP_ASSIGN_OR_RETURN(surface, ClassifyOrthophoto(site.site.id, decoded,
+                                                        perception.segmented.height_above_ground));
     spdlog::info(
         "flight of site {}: orthophoto (decoded alongside perception) classified {:.2f} s after it",
         site.site.id, secs(t_ortho, std::chrono::steady_clock::now()));

@@ -44,7 +44,8 @@ absl::StatusOr<std::shared_ptr<LatestFlight>> MakeLatest(std::int64_t flight_id,
   auto latest = std::make_shared<LatestFlight>();
   latest->flight_id = flight_id;
   DIGMAP_ASSIGN_OR_RETURN(const Layer* ground, layers.Get(flight_layers::kGround));
-  DIGMAP_ASSIGN_OR_RETURN(const Layer* surface, layers.Get(layers.Has("max") ? "max" : "elevation"));
+  DIGMAP_ASSIGN_OR_RETURN(const Layer* surface,
+                          layers.Get(layers.Has("max") ? "max" : "elevation"));
   latest->elevation = *surface;
   DIGMAP_ASSIGN_OR_RETURN(latest->height_above_ground, HeightAboveGround(layers));
   latest->slope_deg = plan::SmoothedSlopeDegrees(*ground, layers.grid().cell_size);
@@ -62,7 +63,8 @@ absl::StatusOr<Layer> HeightAboveGround(const LayeredRaster& layers) {
   DIGMAP_ASSIGN_OR_RETURN(const Layer* top, layers.Get(layers.Has("max") ? "max" : "elevation"));
   // Not stored: derivable, and a sixth of the bytes of a flight.
   Layer hag(ground->rows(), ground->cols());
-  for (std::int64_t i = 0; i < ground->size(); ++i) hag.data()[i] = top->data()[i] - ground->data()[i];
+  for (std::int64_t i = 0; i < ground->size(); ++i)
+    hag.data()[i] = top->data()[i] - ground->data()[i];
   return hag;
 }
 

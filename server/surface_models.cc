@@ -38,8 +38,9 @@ absl::StatusOr<ActiveSurfaceModel> SurfaceModels::Get(std::int64_t site_id) {
     return absl::DataLossError(absl::StrCat("stored surface model ", stored->id, " of site ",
                                             site_id, ": ", model.status().message()));
   }
-  return ActiveSurfaceModel{std::make_shared<const surface::ColourDepthClassifier>(std::move(*model)),
-                            true, stored->description};
+  return ActiveSurfaceModel{
+      std::make_shared<const surface::ColourDepthClassifier>(std::move(*model)), true,
+      stored->description};
 }
 
 absl::StatusOr<ActiveSurfaceModel> SurfaceModels::SetSiteModel(std::int64_t site_id,
@@ -51,8 +52,8 @@ absl::StatusOr<ActiveSurfaceModel> SurfaceModels::SetSiteModel(std::int64_t site
   rec.description = description;
   rec.bytes.assign(bytes.begin(), bytes.end());
   DIGMAP_RETURN_IF_ERROR(store_.SaveSurfaceModel(std::move(rec)).status());
-  return ActiveSurfaceModel{std::make_shared<const surface::ColourDepthClassifier>(std::move(model)),
-                            true, description};
+  return ActiveSurfaceModel{
+      std::make_shared<const surface::ColourDepthClassifier>(std::move(model)), true, description};
 }
 
 }  // namespace digmap::server

@@ -36,8 +36,8 @@ absl::StatusOr<io::OrthophotoRaster> StoredOrthophoto(Store& store, const SiteGr
   opts.max_site_cells = grid.num_cells();
   auto ortho = io::ReadOrthophotoFromBuffer(*bytes, grid, opts);
   if (!ortho.ok()) {
-    return absl::DataLossError(absl::StrCat("stored orthophoto of flight ", flight_id, ": ",
-                                            ortho.status().message()));
+    return absl::DataLossError(
+        absl::StrCat("stored orthophoto of flight ", flight_id, ": ", ortho.status().message()));
   }
   return ortho;
 }
@@ -46,8 +46,8 @@ absl::StatusOr<io::OrthophotoRaster> StoredOrthophoto(Store& store, const SiteGr
 struct LabelledSurface {
   std::int64_t flight_id = 0;
   io::OrthophotoRaster ortho;
-  Layer height;                       // above ground [m]
-  std::vector<std::uint8_t> labels;   // class index, or surface::kUndefined
+  Layer height;                      // above ground [m]
+  std::vector<std::uint8_t> labels;  // class index, or surface::kUndefined
   [[nodiscard]] surface::ColourDepthImage Image() const {
     return {ortho.rows, ortho.cols, ortho.rgb, &height};
   }
@@ -70,9 +70,11 @@ absl::StatusOr<LabelledSurface> LoadLabelledSurface(Store& store, const SiteGrid
 
 absl::StatusOr<surface::ColourDepthClassifier> TrainOn(
     const std::vector<const LabelledSurface*>& flights) {
-  DIGMAP_ASSIGN_OR_RETURN(auto model, surface::ColourDepthClassifier::Create(
-                                          surface::ColourDepthParams{}, pipeline::SurfaceClassNames()));
-  for (const LabelledSurface* f : flights) DIGMAP_RETURN_IF_ERROR(model.Train(f->Image(), f->labels));
+  DIGMAP_ASSIGN_OR_RETURN(auto model,
+                          surface::ColourDepthClassifier::Create(surface::ColourDepthParams{},
+                                                                 pipeline::SurfaceClassNames()));
+  for (const LabelledSurface* f : flights)
+    DIGMAP_RETURN_IF_ERROR(model.Train(f->Image(), f->labels));
   return model;
 }
 
@@ -108,8 +110,8 @@ grpc::Status SurfaceService::LabelSurface(grpc::ServerContext* /*context*/,
     std::int64_t vertices = 0;
     for (const auto& r : request->regions()) vertices += r.polygon().vertices_size();
     if (vertices > kMaxLabelVertices) {
-      return absl::InvalidArgumentError(absl::StrCat(
-          "regions have ", vertices, " vertices in all; at most ", kMaxLabelVertices));
+      return absl::InvalidArgumentError(
+          absl::StrCat("regions have ", vertices, " vertices in all; at most ", kMaxLabelVertices));
     }
     const SiteGrid& grid = site.grid;
     Layer labels(grid.rows, grid.cols);
@@ -117,14 +119,15 @@ grpc::Status SurfaceService::LabelSurface(grpc::ServerContext* /*context*/,
       const auto& r = request->regions(k);
       const auto it = std::find(names.begin(), names.end(), r.surface_class());
       if (it == names.end()) {
-        return absl::InvalidArgumentError(absl::StrCat("regions[", k, "].surface_class '",
-                                                       r.surface_class(), "' is not one of: ",
-                                                       absl::StrJoin(names, ", ")));
+        return absl::InvalidArgumentError(
+            absl::StrCat("regions[", k, "].surface_class '", r.surface_class(),
+                         "' is not one of: ", absl::StrJoin(names, ", ")));
       }
       const std::string field = absl::StrCat("regions[", k, "].polygon");
       DIGMAP_ASSIGN_OR_RETURN(Polygon polygon, FromProto(r.polygon(), field.c_str()));
       if (polygon.empty()) {
-        return absl::InvalidArgumentError(absl::StrCat(field, ": a polygon needs at least 3 vertices"));
+        return absl::InvalidArgumentError(
+            absl::StrCat(field, ": a polygon needs at least 3 vertices"));
       }
       const float value = static_cast<float>(it - names.begin());
       ForEachCellInPolygon(grid, polygon, [&](std::int64_t i) { labels.data()[i] = value; });
@@ -141,9 +144,9 @@ grpc::Status SurfaceService::LabelSurface(grpc::ServerContext* /*context*/,
         if (v == surface::kUndefined) continue;
         if (v >= num_classes) {
           const CellIndex c = grid.FromLinear(i);
-          return absl::InvalidArgumentError(absl::StrCat("raster cell (", c.row, ", ", c.col,
-                                                         ") holds ", v, ": neither a class index (< ",
-                                                         num_classes, ") nor 255"));
+          return absl::InvalidArgumentError(
+              absl::StrCat("raster cell (", c.row, ", ", c.col, ") holds ", v,
+                           ": neither a class index (< ", num_classes, ") nor 255"));
         }
         labels.data()[i] = static_cast<float>(v);
       }
@@ -184,9 +187,9 @@ grpc::Status SurfaceService::TrainSurfaceClassifier(
       flights.push_back(std::move(loaded));
     }
     if (flights.size() < 2) {
-      return absl::FailedPreconditionError(absl::StrCat(
-          "training needs surface labels on at least 2 flights; site ", snap->site.id, " has ",
-          flights.size()));
+      return absl::FailedPreconditionError(
+          absl::StrCat("training needs surface labels on at least 2 flights; site ", snap->site.id,
+                       " has ", flights.size()));
     }
     // Each labelled flight held out once: the model of the others classifies it.
     const auto& names = pipeline::SurfaceClassNames();
@@ -204,13 +207,14 @@ grpc::Status SurfaceService::TrainSurfaceClassifier(
     std::vector<const LabelledSurface*> all;
     for (const auto& f : flights) all.push_back(&f);
     DIGMAP_ASSIGN_OR_RETURN(auto model, TrainOn(all));
-    const std::string description = absl::StrCat(
-        "site: ", model.trained_cells(), " labelled cells of ", flights.size(),
-        " flights; held out one flight at a time: accuracy ",
-        absl::StrFormat("%.3f", confusion.accuracy()), ", mean IoU ",
-        absl::StrFormat("%.3f", confusion.mean_iou()));
-    DIGMAP_ASSIGN_OR_RETURN(const ActiveSurfaceModel active,
-                            surface_models_.SetSiteModel(snap->site.id, std::move(model), description));
+    const std::string description =
+        absl::StrCat("site: ", model.trained_cells(), " labelled cells of ", flights.size(),
+                     " flights; held out one flight at a time: accuracy ",
+                     absl::StrFormat("%.3f", confusion.accuracy()), ", mean IoU ",
+                     absl::StrFormat("%.3f", confusion.mean_iou()));
+    DIGMAP_ASSIGN_OR_RETURN(
+        const ActiveSurfaceModel active,
+        surface_models_.SetSiteModel(snap->site.id, std::move(model), description));
     FillInfo(snap->site.id, active, response);
     response->set_labelled_flights(static_cast<int>(flights.size()));
     response->set_held_out_accuracy(confusion.accuracy());
@@ -233,9 +237,10 @@ grpc::Status SurfaceService::TrainSurfaceClassifier(
         DIGMAP_ASSIGN_OR_RETURN(const Layer height, HeightAboveGround(layers));
         DIGMAP_ASSIGN_OR_RETURN(Layer surface, pipeline::ClassifySurface(*active.model, ortho->rgb,
                                                                          ortho->covered, height));
-        DIGMAP_RETURN_IF_ERROR(store_.ReplaceFlightLayer(latest_id, flight_layers::kSurface, surface));
-        DIGMAP_ASSIGN_OR_RETURN(auto next,
-                                models_.LatestSurfaceReplaced(*current, latest_id, std::move(surface)));
+        DIGMAP_RETURN_IF_ERROR(
+            store_.ReplaceFlightLayer(latest_id, flight_layers::kSurface, surface));
+        DIGMAP_ASSIGN_OR_RETURN(
+            auto next, models_.LatestSurfaceReplaced(*current, latest_id, std::move(surface)));
         registry_.Publish(std::move(next));
         response->set_reclassified_flight_id(latest_id);
       } else if (!absl::IsFailedPrecondition(ortho.status())) {

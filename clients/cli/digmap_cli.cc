@@ -471,7 +471,8 @@ int Run(int argc, char** argv) {
       for (std::size_t k = 1; k < a.pos.size(); ++k) {
         const std::string& p = a.pos[k];
         const auto eq = p.find('=');
-        if (eq == std::string::npos) throw std::runtime_error("regions are CLASS=X,Y;X,Y;..., got " + p);
+        if (eq == std::string::npos)
+          throw std::runtime_error("regions are CLASS=X,Y;X,Y;..., got " + p);
         auto* r = req.add_regions();
         r->set_surface_class(p.substr(0, eq));
         std::size_t start = eq + 1;

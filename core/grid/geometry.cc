@@ -48,10 +48,11 @@ void ForEachCellInPolygon(const SiteGrid& grid, const Polygon& polygon,
   auto clamp_index = [](double v, int hi) {
     return static_cast<int>(std::clamp(v, -1.0, static_cast<double>(hi)));
   };
-  const int row0 =
-      std::max(0, clamp_index(std::floor(grid.rows - 0.5 - (ymax - grid.origin_y) / cs), grid.rows));
-  const int row1 = std::min(
-      grid.rows - 1, clamp_index(std::ceil(grid.rows - 0.5 - (ymin - grid.origin_y) / cs), grid.rows));
+  const int row0 = std::max(
+      0, clamp_index(std::floor(grid.rows - 0.5 - (ymax - grid.origin_y) / cs), grid.rows));
+  const int row1 =
+      std::min(grid.rows - 1,
+               clamp_index(std::ceil(grid.rows - 0.5 - (ymin - grid.origin_y) / cs), grid.rows));
   std::vector<double> xs;
   for (int row = row0; row <= row1; ++row) {
     const double y = grid.origin_y + (grid.rows - row - 0.5) * cs;

@@ -10,8 +10,8 @@ namespace digmap::surface {
 absl::Status SurfaceConfusion::Add(std::span<const std::uint8_t> predicted,
                                    std::span<const std::uint8_t> labels) {
   if (predicted.size() != labels.size()) {
-    return absl::InvalidArgumentError(absl::StrCat(predicted.size(), " predictions for ",
-                                                   labels.size(), " labels"));
+    return absl::InvalidArgumentError(
+        absl::StrCat(predicted.size(), " predictions for ", labels.size(), " labels"));
   }
   const int k = num_classes_;
   for (std::size_t i = 0; i < labels.size(); ++i) {

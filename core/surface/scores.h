@@ -16,7 +16,8 @@ namespace digmap::surface {
 class SurfaceConfusion {
  public:
   explicit SurfaceConfusion(int num_classes)
-      : num_classes_(num_classes), counts_(static_cast<std::size_t>(num_classes) * (num_classes + 1)) {}
+      : num_classes_(num_classes),
+        counts_(static_cast<std::size_t>(num_classes) * (num_classes + 1)) {}
 
   // INVALID_ARGUMENT when the sizes differ.
   [[nodiscard]] absl::Status Add(std::span<const std::uint8_t> predicted,
@@ -24,8 +25,8 @@ class SurfaceConfusion {
 
   [[nodiscard]] int num_classes() const { return num_classes_; }
   [[nodiscard]] std::int64_t cells() const { return cells_; }  // labelled cells counted
-  [[nodiscard]] std::int64_t label_cells(int c) const;          // labelled as class c
-  [[nodiscard]] double accuracy() const;                         // NaN when no cells
+  [[nodiscard]] std::int64_t label_cells(int c) const;         // labelled as class c
+  [[nodiscard]] double accuracy() const;                       // NaN when no cells
   // |label c and predicted c| / |label c or predicted c|; NaN when both are empty.
   [[nodiscard]] double iou(int c) const;
   // Mean of iou(c) over the classes it is defined for (labelled or predicted); NaN if none.

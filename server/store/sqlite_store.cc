@@ -733,8 +733,8 @@ class SqliteStore final : public Store {
       absl::Status st;
       while (s.Step(st)) {
         any = true;
-        DIGMAP_RETURN_IF_ERROR(DecodeTile(s.Blob(2), static_cast<int>(s.Int(0)),
-                                          static_cast<int>(s.Int(1)), out));
+        DIGMAP_RETURN_IF_ERROR(
+            DecodeTile(s.Blob(2), static_cast<int>(s.Int(0)), static_cast<int>(s.Int(1)), out));
       }
       DIGMAP_RETURN_IF_ERROR(st);
       if (!any) return std::optional<Layer>();
@@ -770,7 +770,8 @@ class SqliteStore final : public Store {
         DIGMAP_RETURN_IF_ERROR(st);
         return std::optional<ModelRecord>();
       }
-      return std::optional<ModelRecord>(ModelRecord{s.Int(0), s.Int(1), s.Text(2), s.Blob(3), s.Int(4)});
+      return std::optional<ModelRecord>(
+          ModelRecord{s.Int(0), s.Int(1), s.Text(2), s.Blob(3), s.Int(4)});
     });
   }
 
@@ -816,8 +817,8 @@ class SqliteStore final : public Store {
     DIGMAP_ASSIGN_OR_RETURN(auto site, GetSite(flight.site_id));
     if (layer.rows() != site.grid.rows || layer.cols() != site.grid.cols) {
       return absl::InvalidArgumentError(absl::StrCat("layer of ", layer.rows(), " x ", layer.cols(),
-                                                     " cells for a site of ", site.grid.rows,
-                                                     " x ", site.grid.cols));
+                                                     " cells for a site of ", site.grid.rows, " x ",
+                                                     site.grid.cols));
     }
     const auto tiles = EncodeLayerTiles(layer);  // outside the lock
     const int tile_cols = TileCols(layer);

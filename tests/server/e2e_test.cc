@@ -268,7 +268,8 @@ TEST_F(E2eTest, Step4SemanticPathAvoidsOccupiedAreas) {
   ASSERT_EQ(smap.surface().scale(), 1);
   ASSERT_GT(smap.surface().class_names_size(), 1);
   EXPECT_EQ(smap.surface().class_names(1), "road");
-  const SurfaceAgreement agree = AgreeWithTruth(smap.surface(), Data().days[kDays - 1].ortho->surface);
+  const SurfaceAgreement agree =
+      AgreeWithTruth(smap.surface(), Data().days[kDays - 1].ortho->surface);
   std::printf("e2e: surface classes agree with the truth on %.1f%% of the cells, roads %.1f%%\n",
               100.0 * agree.all, 100.0 * agree.roads);
   EXPECT_GT(agree.all, 0.9);
@@ -550,7 +551,8 @@ TEST_F(E2eTest, Step9OperatorSurfaceLabelsTrainTheSiteSurfaceModel) {
   }
   v1::LabelSurfaceResponse labelled;
   ASSERT_TRUE(surf->LabelSurface(Ctx().get(), rect, &labelled).ok());
-  EXPECT_EQ(labelled.labelled_cells(), static_cast<std::int64_t>(10 * 5 / (grid.cell_size * grid.cell_size)));
+  EXPECT_EQ(labelled.labelled_cells(),
+            static_cast<std::int64_t>(10 * 5 / (grid.cell_size * grid.cell_size)));
   EXPECT_EQ(labelled.cells_per_class(1), labelled.labelled_cells());
   // One labelled flight is too few.
   v1::TrainSurfaceClassifierRequest train;

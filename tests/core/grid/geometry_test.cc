@@ -1,11 +1,11 @@
 // Tests for polygon and oriented-box geometry.
 #include "core/grid/geometry.h"
 
+#include <gtest/gtest.h>
+
 #include <cmath>
 #include <numbers>
 #include <vector>
-
-#include <gtest/gtest.h>
 
 namespace digmap {
 namespace {
@@ -33,8 +33,8 @@ TEST(GeometryTest, CellsInRectangleAreExactlyTheCoveredCells) {
   grid.cell_size = 0.5;
   grid.rows = 20;
   grid.cols = 40;
-  const Polygon rect = {{381002.0, 3951004.0}, {381012.0, 3951004.0},
-                        {381012.0, 3951009.0}, {381002.0, 3951009.0}};
+  const Polygon rect = {
+      {381002.0, 3951004.0}, {381012.0, 3951004.0}, {381012.0, 3951009.0}, {381002.0, 3951009.0}};
   std::vector<std::int64_t> cells;
   ForEachCellInPolygon(grid, rect, [&](std::int64_t i) { cells.push_back(i); });
   ASSERT_EQ(cells.size(), 200u);
