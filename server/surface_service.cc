@@ -30,7 +30,7 @@ absl::StatusOr<io::OrthophotoRaster> StoredOrthophoto(Store& store, const SiteGr
   DIGMAP_ASSIGN_OR_RETURN(auto bytes, store.LoadOrthophoto(flight_id));
   if (!bytes) {
     return absl::FailedPreconditionError(
-        absl::StrCat("flight ", flight_id, " was uploaded without an orthophoto"));
+        absl::StrCat("flight ", flight_id, " has no stored orthophoto (uploaded without one, or before digmapd kept them)"));
   }
   io::DemReadOptions opts;
   opts.max_site_cells = grid.num_cells();
@@ -97,7 +97,7 @@ grpc::Status SurfaceService::LabelSurface(grpc::ServerContext* /*context*/,
     DIGMAP_ASSIGN_OR_RETURN(auto ortho, store_.LoadOrthophoto(flight.id));
     if (!ortho) {
       return absl::FailedPreconditionError(
-          absl::StrCat("flight ", flight.id, " was uploaded without an orthophoto"));
+          absl::StrCat("flight ", flight.id, " has no stored orthophoto (uploaded without one, or before digmapd kept them)"));
     }
     const auto& names = pipeline::SurfaceClassNames();
     const int num_classes = static_cast<int>(names.size());
