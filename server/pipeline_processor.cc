@@ -188,8 +188,16 @@ absl::StatusOr<io::OrthophotoRaster> PipelineProcessor::DecodeOrthophoto(
 absl::StatusOr<Layer> PipelineProcessor::ClassifyOrthophoto(std::int64_t site_id,
                                                             const io::OrthophotoRaster& ortho,
                                                             const Layer& height_above_ground) {
-  DIGMAP_ASSIGN_OR_RETURN(const ActiveSurfaceModel model, surface_models_.Get(site_id));
-  return pipeline::ClassifySurface(*model.model, ortho.rgb, ortho.covered, height_above_ground);
+  auto model = surface_models_.Get(site_id);
+  if (absl::IsDataLoss(model.status())) {
+    // A corrupt site model must not stop uploads: the default classifies until the site's
+    // model is trained again (GetSurfaceModelInfo reports the corruption).
+    spdlog::error("site {}: {}; classifying with the default surface model", site_id,
+                  model.status().ToString());
+    model = surface_models_.Default();
+  }
+  DIGMAP_RETURN_IF_ERROR(model.status());
+  return pipeline::ClassifySurface(*model->model, ortho.rgb, ortho.covered, height_above_ground);
 }
 
 }  // namespace digmap::server

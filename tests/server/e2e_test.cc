@@ -643,6 +643,21 @@ TEST_F(E2eTest, Step9OperatorSurfaceLabelsTrainTheSiteSurfaceModel) {
   SurfaceAgreement restarted;
   latest_surface(&restarted);
   EXPECT_DOUBLE_EQ(restarted.all, after.all);
+
+  // A corrupted stored model: reported as DATA_LOSS, and uploads go on with the default.
+  if (std::system("command -v sqlite3 >/dev/null") != 0) GTEST_SKIP() << "sqlite3 CLI missing";
+  EXPECT_EQ(daemon_->Stop(SIGTERM), 0);
+  const std::string corrupt =
+      "sqlite3 " + data_dir_ + "/digmap.db \"UPDATE surface_models SET bytes = x'00ff'\"";
+  ASSERT_EQ(std::system(corrupt.c_str()), 0);
+  StartDaemon();
+  surf = v1::SurfaceService::NewStub(channel_);
+  EXPECT_EQ(surf->GetSurfaceModelInfo(Ctx().get(), get, &info).error_code(),
+            grpc::StatusCode::DATA_LOSS);
+  v1::UploadFlightResponse resp;
+  auto up = Upload(site, Data().tiffs[kDays - 1], "2026-12-01", &resp, Data().orthos[kDays - 1]);
+  EXPECT_TRUE(up.ok()) << up.error_message();
+  EXPECT_NE(daemon_->log().find("classifying with the default surface model"), std::string::npos);
 }
 
 }  // namespace
