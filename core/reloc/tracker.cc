@@ -636,16 +636,19 @@ bool RelocTracker::FilterRepeat(Track& t, std::optional<CategoryId> cl, double r
   const Sym3 pc = PredictedCovariance(t.ath, t.mx, t.my, t.qpos, t.qyaw,
                                       {t.pxx, t.pxy, t.pxt, t.pyy, t.pyt, t.ptt});
   const double reach = std::min(p.max_reach_m, std::sqrt(p.gate_chi2 * (pc[0] + pc[3] + sr2)));
-  const double side_slack = 0.5 * kPi + p.heading_gate_sigmas * t.sigma;
-  const double pos_3sigma = 3.0 * std::sqrt(std::max(pc[0], pc[3]));
-  // Nodes of the category at about the observed distance, on the observed side.
+  const double hc = std::cos(t.heading), hs = std::sin(t.heading);
+  // 3 sigma of the position across the heading (n = (-hs, hc)), and of the heading.
+  const double lateral_3sigma =
+      3.0 * std::sqrt(std::max(0.0, hs * hs * pc[0] - 2.0 * hs * hc * pc[1] + hc * hc * pc[3]));
+  const double heading_sin = std::sin(std::min(0.5 * kPi, p.heading_gate_sigmas * t.sigma));
+  // Nodes of the category at about the observed distance, on the observed side: some pose
+  // within 3 sigma (position moved sideways, heading turned) has the node on that side.
   auto gather = [&](CategoryId c, double r, bool left_side, std::vector<int>& out) {
     out.clear();
-    const double side = left_side ? -0.5 * kPi : 0.5 * kPi;
+    const double side = left_side ? 1.0 : -1.0;
     auto consider = [&](int n, double dx, double dy) {
-      // Near a node its bearing is as uncertain as the position (3 sigma) is wide.
-      const double slack = side_slack + std::atan2(pos_3sigma, Hypot(dx, dy));
-      if (std::abs(Wrap(t.heading - (std::atan2(dy, dx) + side))) <= slack) out.push_back(n);
+      const double along = hc * dx + hs * dy, lateral = hc * dy - hs * dx;  // left > 0
+      if (side * lateral >= -(lateral_3sigma + std::abs(along) * heading_sin)) out.push_back(n);
     };
     if (p.pair_search == PairSearch::kIndexed) {
       result.pairs_checked +=
