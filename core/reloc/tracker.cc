@@ -526,12 +526,12 @@ void RelocTracker::Apply(WorldPoint q, WorldPoint pl, double rl, WorldPoint pr, 
 }
 
 void RelocTracker::CollectPairs(CategoryId cl, double rl, CategoryId cr, double rr,
-                                StepResult& result) {
+                                StepResult& result, double extra_slack) {
   const TrackerParams& p = params_;
   const auto& nodes = map_->nodes();
   pairs_.clear();
-  const double lo = std::max(0.0, std::abs(rl - rr) - p.range_slack_m);
-  const double hi = rl + rr + p.range_slack_m;
+  const double lo = std::max(0.0, std::abs(rl - rr) - p.range_slack_m - extra_slack);
+  const double hi = rl + rr + p.range_slack_m + extra_slack;
   const std::vector<int>& left_nodes = map_->NodesOf(cl);
   if (p.pair_search == PairSearch::kIndexed && !spawn_allowed_) {
     // Tracking: positions that repeat no candidate are dropped, so only pairs with both
@@ -781,7 +781,10 @@ void RelocTracker::FilterSpawn(CategoryId cl, double rl, CategoryId cr, double r
                                StepResult& result) {
   const TrackerParams& p = params_;
   const auto& nodes = map_->nodes();
-  CollectPairs(cl, rl, cr, rr, result);
+  // Glancing seeds move each range by +-2 sigma: pairs whose circles miss by that much more
+  // than the slack may still hold the truth.
+  const double e = 2.0 * p.range_sigma_m;
+  CollectPairs(cl, rl, cr, rr, result, p.glancing_sin > 0.0 ? 2.0 * e : 0.0);
   result.pairs_kept += static_cast<std::int64_t>(pairs_.size());
   BuildHash(2.0 * p.merge_distance_m);
   const double sr2 = p.range_sigma_m * p.range_sigma_m;
@@ -803,12 +806,16 @@ void RelocTracker::FilterSpawn(CategoryId cl, double rl, CategoryId cr, double r
       if (k == 1 && ci.points[1] == ci.points[0]) break;  // tangent or slack: one point
       seeds[num_seeds++] = {ci.points[k], 0.0};
     }
-    if (num_seeds > 0 && p.glancing_sin > 0.0) {
+    if (p.glancing_sin > 0.0) {
+      // Glancing where the circles cross at a shallow angle, or miss each other altogether.
       double u1x, u1y, u2x, u2y, h;
-      const WorldPoint q = seeds[0].q;
-      if (RangeRow(q.x, q.y, pl, u1x, u1y, h) && RangeRow(q.x, q.y, pr, u2x, u2y, h) &&
-          std::abs(u1x * u2y - u1y * u2x) < p.glancing_sin) {
-        const double e = 2.0 * p.range_sigma_m;
+      bool glancing = num_seeds == 0;
+      if (num_seeds > 0) {
+        const WorldPoint q = seeds[0].q;
+        glancing = RangeRow(q.x, q.y, pl, u1x, u1y, h) && RangeRow(q.x, q.y, pr, u2x, u2y, h) &&
+                   std::abs(u1x * u2y - u1y * u2x) < p.glancing_sin;
+      }
+      if (glancing) {
         for (const auto& [a, b] : {std::pair{e, -e}, {-e, e}, {e, e}, {-e, -e}}) {
           const CircleIntersection cp = IntersectCircles(pl, rl + a, pr, rr + b, p.range_slack_m);
           for (int k = 0; k < cp.count; ++k) {

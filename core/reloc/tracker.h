@@ -312,8 +312,10 @@ class RelocTracker {
   // pair (a, b) when t lies within mirror_fork_sigmas of it and has no twin for that pair
   // (marking t as forked for it).
   void MaybeForkMirror(Track& t, WorldPoint a, WorldPoint b);
-  // Node pairs of the observed categories meeting the (slackened) triangle relation.
-  void CollectPairs(CategoryId cl, double rl, CategoryId cr, double rr, StepResult& result);
+  // Node pairs of the observed categories meeting the triangle relation, slackened by
+  // range_slack_m + extra_slack.
+  void CollectPairs(CategoryId cl, double rl, CategoryId cr, double rr, StepResult& result,
+                    double extra_slack = 0.0);
   // Calls f(track_index) for the hashed tracks in the cells within `radius` of q
   // (radius <= half the hash cell).
   template <typename F>
