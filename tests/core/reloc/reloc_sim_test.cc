@@ -286,7 +286,7 @@ TEST(RelocSimTest, SyntheticSiteFig14) {
   EXPECT_EQ(s.truth_dropped, 0);                              // measured 0 / 568
   EXPECT_GT(s.converged_within_2m, 0.9 * s.starts);           // measured 551 / 568
   EXPECT_LE(paper.truth_dropped, 3);                          // measured 0 / 568
-  EXPECT_GT(paper.converged_within_2m, 0.65 * paper.starts);  // measured 401 / 568
+  EXPECT_GT(paper.converged_within_2m, 0.65 * paper.starts);  // measured 400 / 568
   EXPECT_LT(s.truth_dropped, mm.truth_dropped);
 }
 
