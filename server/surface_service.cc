@@ -24,14 +24,17 @@ namespace {
 
 constexpr std::int64_t kMaxLabelVertices = 100000;
 
+absl::Status NoOrthophotoError(std::int64_t flight_id) {
+  return absl::FailedPreconditionError(absl::StrCat(
+      "flight ", flight_id,
+      " has no stored orthophoto (uploaded without one, or before digmapd kept them)"));
+}
+
 // A flight's orthophoto as uploaded, on the site grid. FAILED_PRECONDITION when it had none.
 absl::StatusOr<io::OrthophotoRaster> StoredOrthophoto(Store& store, const SiteGrid& grid,
                                                       std::int64_t flight_id) {
   DIGMAP_ASSIGN_OR_RETURN(auto bytes, store.LoadOrthophoto(flight_id));
-  if (!bytes) {
-    return absl::FailedPreconditionError(
-        absl::StrCat("flight ", flight_id, " has no stored orthophoto (uploaded without one, or before digmapd kept them)"));
-  }
+  if (!bytes) return NoOrthophotoError(flight_id);
   io::DemReadOptions opts;
   opts.max_site_cells = grid.num_cells();
   auto ortho = io::ReadOrthophotoFromBuffer(*bytes, grid, opts);
@@ -94,11 +97,8 @@ grpc::Status SurfaceService::LabelSurface(grpc::ServerContext* /*context*/,
   auto run = [&]() -> absl::Status {
     DIGMAP_ASSIGN_OR_RETURN(const FlightRecord flight, store_.GetFlight(request->flight_id()));
     DIGMAP_ASSIGN_OR_RETURN(const SiteRecord site, store_.GetSite(flight.site_id));
-    DIGMAP_ASSIGN_OR_RETURN(auto ortho, store_.LoadOrthophoto(flight.id));
-    if (!ortho) {
-      return absl::FailedPreconditionError(
-          absl::StrCat("flight ", flight.id, " has no stored orthophoto (uploaded without one, or before digmapd kept them)"));
-    }
+    DIGMAP_ASSIGN_OR_RETURN(const bool has_ortho, store_.HasOrthophoto(flight.id));
+    if (!has_ortho) return NoOrthophotoError(flight.id);
     const auto& names = pipeline::SurfaceClassNames();
     const int num_classes = static_cast<int>(names.size());
     if (request->regions().empty() && request->raster().empty()) {

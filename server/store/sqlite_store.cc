@@ -699,6 +699,18 @@ class SqliteStore final : public Store {
     });
   }
 
+  absl::StatusOr<bool> HasOrthophoto(std::int64_t flight_id) override {
+    DIGMAP_RETURN_IF_ERROR(GetFlight(flight_id).status());
+    return WithReader([&](sqlite3* db) -> absl::StatusOr<bool> {
+      Stmt s(db, "SELECT 1 FROM orthophotos WHERE flight_id = ?");
+      s.Bind(1, flight_id);
+      absl::Status st;
+      const bool found = s.Step(st);
+      DIGMAP_RETURN_IF_ERROR(st);
+      return found;
+    });
+  }
+
   absl::Status ReplaceFlightLayer(std::int64_t flight_id, const std::string& name,
                                   const Layer& layer) override {
     return WriteLayerTiles(flight_id, layer, "DELETE FROM tiles WHERE flight_id = ? AND layer = ?",

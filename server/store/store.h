@@ -120,6 +120,8 @@ class Store {
   // unknown flight.
   [[nodiscard]] virtual absl::StatusOr<std::optional<std::vector<std::uint8_t>>> LoadOrthophoto(
       std::int64_t flight_id) = 0;
+  // Whether a flight has a stored orthophoto, without reading it. NOT_FOUND as above.
+  [[nodiscard]] virtual absl::StatusOr<bool> HasOrthophoto(std::int64_t flight_id) = 0;
   // Replaces (or adds) layer `name` of a committed flight, atomically. NOT_FOUND for an
   // unknown flight; INVALID_ARGUMENT when the layer does not match the site grid.
   [[nodiscard]] virtual absl::Status ReplaceFlightLayer(std::int64_t flight_id,

@@ -18,7 +18,9 @@
 #include <thread>
 #include <vector>
 
+#include "core/grid/site_grid.h"
 #include "digmap/v1/flight.grpc.pb.h"
+#include "digmap/v1/site.grpc.pb.h"
 #include "grpc/health/v1/health.grpc.pb.h"
 
 extern char** environ;
@@ -144,6 +146,24 @@ inline std::string HealthCheck(const std::shared_ptr<grpc::Channel>& channel,
 
 // Streams `bytes` as a GeoTIFF flight upload in 1 MiB chunks, then `ortho` (an RGB
 // GeoTIFF; empty: none) the same way (deadline 120 s).
+// A CreateSite request for `grid` with its entrance at `entrance` heading `entrance_yaw`.
+inline digmap::v1::CreateSiteRequest SiteRequest(const std::string& name, const SiteGrid& grid,
+                                                 WorldPoint entrance, double entrance_yaw) {
+  digmap::v1::CreateSiteRequest req;
+  req.set_name(name);
+  auto* g = req.mutable_grid();
+  g->set_crs(grid.crs);
+  g->set_origin_x(grid.origin_x);
+  g->set_origin_y(grid.origin_y);
+  g->set_cell_size(grid.cell_size);
+  g->set_rows(grid.rows);
+  g->set_cols(grid.cols);
+  req.mutable_entrance()->set_x(entrance.x);
+  req.mutable_entrance()->set_y(entrance.y);
+  req.mutable_entrance()->set_yaw(entrance_yaw);
+  return req;
+}
+
 inline grpc::Status UploadGeoTiff(const std::shared_ptr<grpc::Channel>& channel,
                                   std::int64_t site_id, const std::string& bytes,
                                   const std::string& capture_time,

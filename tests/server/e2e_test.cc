@@ -104,18 +104,8 @@ class E2eTest : public ::testing::Test {
   // A site with the simulated site's grid and entrance; 0 on failure.
   std::int64_t CreateSimulatedSite(const std::string& name) {
     const auto& site = Data().sim.site();
-    v1::CreateSiteRequest req;
-    req.set_name(name);
-    auto* g = req.mutable_grid();
-    g->set_crs(site.grid.crs);
-    g->set_origin_x(site.grid.origin_x);
-    g->set_origin_y(site.grid.origin_y);
-    g->set_cell_size(site.grid.cell_size);
-    g->set_rows(site.grid.rows);
-    g->set_cols(site.grid.cols);
-    req.mutable_entrance()->set_x(site.entrance.position.x);
-    req.mutable_entrance()->set_y(site.entrance.position.y);
-    req.mutable_entrance()->set_yaw(site.entrance.yaw);
+    const v1::CreateSiteRequest req =
+        SiteRequest(name, site.grid, site.entrance.position, site.entrance.yaw);
     v1::Site created;
     auto st = v1::SiteService::NewStub(channel_)->CreateSite(Ctx().get(), req, &created);
     EXPECT_TRUE(st.ok()) << st.error_message();

@@ -190,17 +190,8 @@ int main(int argc, char** argv) {
   }
   auto ch = grpc::CreateChannel(daemon.address(), grpc::InsecureChannelCredentials());
   const auto& site = sim->site();
-  v1::CreateSiteRequest req;
-  req.set_name("bench");
-  auto* g = req.mutable_grid();
-  g->set_crs(site.grid.crs);
-  g->set_origin_x(site.grid.origin_x);
-  g->set_origin_y(site.grid.origin_y);
-  g->set_cell_size(site.grid.cell_size);
-  g->set_rows(site.grid.rows);
-  g->set_cols(site.grid.cols);
-  req.mutable_entrance()->set_x(site.entrance.position.x);
-  req.mutable_entrance()->set_y(site.entrance.position.y);
+  const v1::CreateSiteRequest req =
+      digmap::server::SiteRequest("bench", site.grid, site.entrance.position, site.entrance.yaw);
   v1::Site created;
   grpc::ClientContext cctx;
   if (!v1::SiteService::NewStub(ch)->CreateSite(&cctx, req, &created).ok()) return 1;

@@ -429,6 +429,9 @@ TEST(SqliteStoreTest, OrthophotosSurfaceLabelsAndSurfaceModels) {
   auto b = *store->CommitFlight(TestFlight(site, "without"));
   EXPECT_EQ(**store->LoadOrthophoto(a.id), with.orthophoto);
   EXPECT_FALSE(store->LoadOrthophoto(b.id)->has_value());
+  EXPECT_TRUE(*store->HasOrthophoto(a.id));
+  EXPECT_FALSE(*store->HasOrthophoto(b.id));
+  EXPECT_EQ(store->HasOrthophoto(999).status().code(), absl::StatusCode::kNotFound);
   EXPECT_EQ(store->LoadOrthophoto(999).status().code(), absl::StatusCode::kNotFound);
 
   EXPECT_FALSE(store->LoadSurfaceLabels(a.id)->has_value());
