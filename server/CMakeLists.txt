@@ -17,7 +17,7 @@ digmap_library(store
   PRIVATE_DEPS SQLite::SQLite3 digmap_libdeflate absl::strings)
 
 digmap_library(server
-  SOURCES config.cc convert.cc daemon.cc detection_service.cc flight_service.cc
+  SOURCES config.cc convert.cc daemon.cc detection_service.cc flight_service.cc model_files.cc
           ingest_queue.cc model_provider.cc pipeline_processor.cc query_service.cc
           reloc_service.cc semantic_map_service.cc server_info_service.cc site_models.cc
           site_registry.cc site_service.cc surface_models.cc surface_service.cc
@@ -27,16 +27,4 @@ digmap_library(server
   PRIVATE_DEPS OpenSSL::Crypto)
 
 digmap_executable(digmapd SOURCES main.cc DEPS digmap::server)
-digmap_executable(digmap-train-default SOURCES train_default_model.cc DEPS digmap::pipeline)
-
-# The default model, trained once at build time on the simulated site (a few seconds), so
-# a fresh daemon classifies out of the box without training on its first start.
-set(DIGMAP_DEFAULT_MODEL ${CMAKE_BINARY_DIR}/default_model.dm CACHE INTERNAL "default model")
-add_custom_command(OUTPUT ${DIGMAP_DEFAULT_MODEL}
-  COMMAND digmap-train-default ${DIGMAP_DEFAULT_MODEL}
-  DEPENDS digmap-train-default
-  COMMENT "Training the default model on the simulated site")
-add_custom_target(default_model ALL DEPENDS ${DIGMAP_DEFAULT_MODEL})
-
-install(TARGETS digmapd digmap-train-default RUNTIME DESTINATION bin)
-install(FILES ${DIGMAP_DEFAULT_MODEL} DESTINATION share/digmap)
+install(TARGETS digmapd RUNTIME DESTINATION bin)

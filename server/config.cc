@@ -65,6 +65,8 @@ absl::Status ApplySetting(ServerConfig& config, absl::string_view raw_key,
     config.log_level = absl::AsciiStrToLower(value);
   } else if (key == "default_model_file") {
     config.default_model_file = std::string(value);
+  } else if (key == "default_surface_model_file") {
+    config.default_surface_model_file = std::string(value);
   } else if (key == "port_file") {
     config.port_file = std::string(value);
   } else if (key == "workers") {
@@ -127,6 +129,7 @@ std::string UsageText() {
          "               [--log-level LEVEL] [--workers N] [--max-message-bytes N]\n"
          "               [--shutdown-grace-ms N] [--max-upload-bytes N]\n"
          "               [--max-site-cells N] [--default-model-file FILE]\n"
+         "               [--default-surface-model-file FILE]\n"
          "               [--port-file FILE] [--rpc-min-pollers N] [--rpc-max-pollers N]\n"
          "Flags override the config file. SIGINT/SIGTERM shut down gracefully.\n";
 }

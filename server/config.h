@@ -27,8 +27,10 @@ struct ServerConfig {
   // How long Shutdown waits for in-flight calls before cancelling them. Note: gRPC 1.51's
   // sync server also waits this long when a client that made a call keeps its channel open.
   int shutdown_grace_ms = 2000;
-  // A model file written by digmap-train-default; empty = train on first start.
+  // Model files written by digmap-train-default; empty = <exe_dir>/../<name> (build tree)
+  // or <exe_dir>/../share/digmap/<name> (install), see server/model_files.h.
   std::string default_model_file;
+  std::string default_surface_model_file;
   std::string port_file;  // if set, the bound port is written here once serving
 
   // INVALID_ARGUMENT naming the bad key.

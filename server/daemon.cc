@@ -26,6 +26,7 @@
 #include "server/site_registry.h"
 #include "server/site_service.h"
 #include "server/store/sqlite_store.h"
+#include "server/model_files.h"
 #include "server/surface_models.h"
 #include "server/surface_service.h"
 
@@ -103,8 +104,18 @@ absl::Status Daemon::Configure() {
   auto sessions = reloc::SessionManager::Create(session_params);
   if (!sessions.ok()) return sessions.status();
   auto services = std::make_unique<Services>(config_, std::move(*store), std::move(*sessions));
-  if (auto st = services->model_provider.Init(config_.default_model_file); !st.ok()) {
+  absl::StatusOr<std::string> model_file =
+      ResolveModelFile(config_.default_model_file, kDefaultModelFileName, "default_model_file");
+  if (!model_file.ok()) return model_file.status();
+  if (auto st = services->model_provider.Init(*model_file); !st.ok()) {
     return absl::Status(st.code(), absl::StrCat("default model: ", st.message()));
+  }
+  absl::StatusOr<std::string> surface_file = ResolveModelFile(
+      config_.default_surface_model_file, kDefaultSurfaceModelFileName,
+      "default_surface_model_file");
+  if (!surface_file.ok()) return surface_file.status();
+  if (auto st = services->surface_models.Init(*surface_file); !st.ok()) {
+    return absl::Status(st.code(), absl::StrCat("default surface model: ", st.message()));
   }
   if (auto st = services->registry.LoadAll(*services->store); !st.ok()) return st;
   if (auto st = services->models.LoadAll(*services->store, services->registry); !st.ok()) {

@@ -3,11 +3,10 @@
 
 #include <spdlog/spdlog.h>
 
-#include <chrono>
+#include <algorithm>
 
 #include "absl/strings/str_cat.h"
 #include "core/common/status_macros.h"
-#include "core/pipeline/training.h"
 
 namespace digmap::server {
 namespace {
@@ -23,47 +22,32 @@ absl::StatusOr<ActiveModel> Decode(ModelRecord record) {
 }  // namespace
 
 absl::Status ModelProvider::Init(const std::string& default_model_file) {
-  auto stored = store_.LoadActiveModel(0);
-  if (stored.ok() && stored->site_id == 0) {
-    auto active = Decode(std::move(*stored));
-    if (active.ok()) {
-      std::lock_guard lock(mu_);
-      active_[0] = std::move(*active);
-      spdlog::info("default model {} loaded from the store", active_[0].record.id);
-      return absl::OkStatus();
-    }
-    // A model from an older build (feature version): train a new default.
-    spdlog::warn("stored default model unusable ({}); training a new one",
-                 active.status().ToString());
-  } else if (!stored.ok() && !absl::IsNotFound(stored.status())) {
-    return stored.status();
+  if (default_model_file.empty()) {
+    return absl::InvalidArgumentError("no default model file given");
   }
-  const auto t0 = std::chrono::steady_clock::now();
-  absl::StatusOr<pipeline::PerceptionModel> trained;
-  std::string description = "default model trained on the simulated site (SimConfig::Default)";
-  if (!default_model_file.empty()) {
-    trained = pipeline::PerceptionModel::LoadFile(default_model_file);
-    if (!trained.ok()) {
-      return absl::Status(trained.status().code(),
-                          absl::StrCat("default model file '", default_model_file,
-                                       "': ", trained.status().message()));
-    }
-    description += " (from " + default_model_file + ")";
-  } else {
-    spdlog::info("training the default model on the simulated site (first start)...");
-    trained = pipeline::TrainDefaultModel();
-    if (!trained.ok()) return trained.status();
-  }
-  pipeline::PerceptionModel model = std::move(*trained);
+  DIGMAP_ASSIGN_OR_RETURN(pipeline::PerceptionModel model,
+                          pipeline::PerceptionModel::LoadFile(default_model_file));
   DIGMAP_ASSIGN_OR_RETURN(const std::string bytes, model.ToBytes());
+  // The file is the default; the store keeps the one in use so that detections name it. A
+  // file with other bytes than the stored default (a new build) becomes the new default.
+  auto stored = store_.LoadActiveModel(0);
+  if (!stored.ok() && !absl::IsNotFound(stored.status())) return stored.status();
+  if (stored.ok() && stored->site_id == 0 &&
+      std::equal(stored->bytes.begin(), stored->bytes.end(), bytes.begin(), bytes.end())) {
+    ModelRecord rec = std::move(*stored);
+    rec.bytes.clear();
+    spdlog::info("default model {} ({}) as stored", rec.id, default_model_file);
+    std::lock_guard lock(mu_);
+    active_[0] = {std::make_shared<const pipeline::PerceptionModel>(std::move(model)), rec};
+    return absl::OkStatus();
+  }
   ModelRecord rec;
   rec.site_id = 0;
-  rec.description = description;
+  rec.description = absl::StrCat("default model (", default_model_file, ")");
   rec.bytes.assign(bytes.begin(), bytes.end());
   DIGMAP_ASSIGN_OR_RETURN(rec, store_.SaveModel(std::move(rec)));
   rec.bytes.clear();
-  spdlog::info("default model {} ready in {:.1f} s", rec.id,
-               std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count());
+  spdlog::info("default model {} stored from {}", rec.id, default_model_file);
   std::lock_guard lock(mu_);
   active_[0] = {std::make_shared<const pipeline::PerceptionModel>(std::move(model)), rec};
   return absl::OkStatus();

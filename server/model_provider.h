@@ -1,6 +1,6 @@
 // The active perception model of every site: the site's own (trained from its labels) or the
-// default one. The default is read from the store, or trained on the simulator once and
-// stored when the store has none. Thread-safe.
+// default one, read from the default model file (digmap-train-default writes it at build
+// time) and recorded in the store. Thread-safe.
 #pragma once
 
 #include <cstdint>
@@ -24,9 +24,10 @@ class ModelProvider {
  public:
   explicit ModelProvider(Store& store) : store_(store) {}
 
-  // Loads the default model: from the store; else from `default_model_file` (stored then);
-  // else trains it on the simulator (a few seconds) and stores it. Call before serving.
-  [[nodiscard]] absl::Status Init(const std::string& default_model_file = "");
+  // Loads the default model from `default_model_file`; stores it as a new default record
+  // when its bytes differ from the stored default. Call before serving. Errors of the file
+  // (NOT_FOUND, DATA_LOSS, FAILED_PRECONDITION for another feature version) and the store.
+  [[nodiscard]] absl::Status Init(const std::string& default_model_file);
 
   // The model uploads of `site_id` are classified with.
   [[nodiscard]] absl::StatusOr<ActiveModel> Get(std::int64_t site_id);

@@ -1,33 +1,33 @@
 // Site and default surface models.
 #include "server/surface_models.h"
 
-#include <chrono>
+#include <fstream>
+#include <sstream>
 
 #include "absl/strings/str_cat.h"
 #include "core/common/status_macros.h"
-#include "core/pipeline/surface_training.h"
 #include "spdlog/spdlog.h"
 
 namespace digmap::server {
 
-absl::StatusOr<ActiveSurfaceModel> SurfaceModels::Default() {
-  std::call_once(default_once_, [&] {
-    const auto t0 = std::chrono::steady_clock::now();
-    auto trained = pipeline::TrainDefaultSurfaceModel();
-    const double secs =
-        std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
-    spdlog::info("default surface model trained on the simulator in {:.2f} s: {}", secs,
-                 trained.ok() ? "ok" : trained.status().ToString());
-    if (!trained.ok()) {
-      default_ = trained.status();
-      return;
-    }
-    default_ = ActiveSurfaceModel{
-        std::make_shared<const surface::ColourDepthClassifier>(std::move(*trained)), false,
-        "default: trained on the simulated site's orthophotos"};
-  });
-  return default_;
+absl::Status SurfaceModels::Init(const std::string& file) {
+  std::ifstream in(file, std::ios::binary);
+  if (!in) return absl::NotFoundError(absl::StrCat("cannot open '", file, "'"));
+  std::stringstream bytes;
+  bytes << in.rdbuf();
+  auto model = surface::ColourDepthClassifier::Deserialize(bytes.str());
+  if (!model.ok()) {
+    return absl::Status(model.status().code(),
+                        absl::StrCat("'", file, "': ", model.status().message()));
+  }
+  default_ = ActiveSurfaceModel{
+      std::make_shared<const surface::ColourDepthClassifier>(std::move(*model)), false,
+      absl::StrCat("default (", file, ")")};
+  spdlog::info("default surface model read from {}", file);
+  return absl::OkStatus();
 }
+
+absl::StatusOr<ActiveSurfaceModel> SurfaceModels::Default() const { return default_; }
 
 absl::StatusOr<ActiveSurfaceModel> SurfaceModels::Get(std::int64_t site_id) {
   DIGMAP_ASSIGN_OR_RETURN(auto stored, store_.LoadSurfaceModel(site_id));

@@ -1,6 +1,6 @@
 // The surface (colour+depth) model of every site: the site's own, trained from its
-// operators' surface labels, else the default one, trained on the simulator on first use.
-// Thread-safe.
+// operators' surface labels, else the default one, read from the default surface model file
+// (digmap-train-default writes it at build time). Thread-safe after Init.
 #pragma once
 
 #include <cstdint>
@@ -27,16 +27,19 @@ class SurfaceModels {
   // The site's newest stored model (read from the store on every call: uploads and info
   // calls are rare next to its size), else the default. DATA_LOSS for a corrupt stored one.
   [[nodiscard]] absl::StatusOr<ActiveSurfaceModel> Get(std::int64_t site_id);
-  // The default model (trained on the simulator on the first call, ~0.2 s, then kept).
-  [[nodiscard]] absl::StatusOr<ActiveSurfaceModel> Default();
+  // Reads the default model from `file`. Call before serving. NOT_FOUND / INVALID_ARGUMENT
+  // for a missing or unreadable file.
+  [[nodiscard]] absl::Status Init(const std::string& file);
+  // The default model (FAILED_PRECONDITION before Init).
+  [[nodiscard]] absl::StatusOr<ActiveSurfaceModel> Default() const;
   // Stores `model` as the site's; later Get calls return it.
   [[nodiscard]] absl::StatusOr<ActiveSurfaceModel> SetSiteModel(
       std::int64_t site_id, surface::ColourDepthClassifier model, const std::string& description);
 
  private:
   Store& store_;
-  std::once_flag default_once_;
-  absl::StatusOr<ActiveSurfaceModel> default_ = absl::UnavailableError("not trained yet");
+  absl::StatusOr<ActiveSurfaceModel> default_ =
+      absl::FailedPreconditionError("the default surface model is not loaded");
 };
 
 }  // namespace digmap::server

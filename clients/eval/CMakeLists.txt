@@ -2,7 +2,7 @@
 # folder written by digmap-sim).
 digmap_executable(digmap-eval
   SOURCES eval_main.cc folder_input.cc
-  DEPS digmap::pipeline digmap::classify digmap::sim digmap::io absl::strings
+  DEPS digmap::pipeline digmap::simdata digmap::classify digmap::sim digmap::io absl::strings
        absl::str_format)
 
 if(DIGMAP_BUILD_TESTS)

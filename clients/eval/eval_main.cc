@@ -15,6 +15,7 @@
 #include "absl/strings/str_format.h"
 #include "absl/strings/str_join.h"
 #include "clients/eval/folder_input.h"
+#include "clients/simdata/default_models.h"
 #include "core/classify/birdseye.h"
 #include "core/pipeline/evaluation.h"
 #include "core/pipeline/perception.h"
@@ -285,7 +286,7 @@ absl::StatusOr<Site> MakeSite(const sim::SimConfig& config, const pl::Perception
   for (int d = 0; d < config.num_days; ++d) {
     absl::StatusOr<sim::DayFlight> day = s->Day(d);
     if (!day.ok()) return day.status();
-    truths.push_back(pl::TruthFromSim(*day, params.clusters.min_height_m));
+    truths.push_back(digmap::simdata::TruthFromSim(*day, params.clusters.min_height_m));
     dems.push_back(std::move(day->dem));
   }
   return SiteFromData(std::move(dems), truths, params);
@@ -313,10 +314,10 @@ int main(int argc, char** argv) {
   train.fragments_as_noise = opt.fragments;
 
   if (!opt.train_default.empty()) {
-    sim::SimConfig config = pl::DefaultModelSimConfig();
+    sim::SimConfig config = digmap::simdata::DefaultModelSimConfig();
     config.seed = opt.seed;
     const double t0 = Now();
-    absl::StatusOr<pl::PerceptionModel> model = pl::TrainDefaultModel(config, params, train);
+    absl::StatusOr<pl::PerceptionModel> model = digmap::simdata::TrainDefaultModel(config, params, train);
     if (!model.ok()) {
       std::fprintf(stderr, "training failed: %s\n", std::string(model.status().message()).c_str());
       return 1;

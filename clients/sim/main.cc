@@ -12,7 +12,7 @@
 #include "absl/strings/str_format.h"
 #include "core/export/geotiff_writer.h"
 #include "core/export/point_cloud_writer.h"
-#include "core/export/truth_json.h"
+#include "clients/simdata/truth_json.h"
 #include "core/render/render.h"
 #include "core/sim/site_simulator.h"
 

@@ -1,5 +1,5 @@
-// Surface classes of orthophoto cells: the default colour+depth model and classification
-// of an uploaded orthophoto with the flight's heights above ground.
+// Surface classes of orthophoto cells: classification of an uploaded orthophoto with the
+// flight's heights above ground (the default model is trained in clients/simdata).
 #pragma once
 
 #include <cstdint>
@@ -9,26 +9,16 @@
 
 #include "absl/status/statusor.h"
 #include "core/grid/layer.h"
-#include "core/sim/site_simulator.h"
+#include "core/common/surface_class.h"
 #include "core/surface/colour_depth.h"
 
 namespace digmap::pipeline {
 
-// Surface class names by index: sim::Surface's values ("soil", "road", "vegetation",
+// Surface class names by index: SurfaceClass's values ("soil", "road", "vegetation",
 // "building", "vehicle", "material", "sediment", "other").
 [[nodiscard]] const std::vector<std::string>& SurfaceClassNames();
-inline constexpr int kRoadSurface = static_cast<int>(sim::Surface::kRoad);
-inline constexpr int kBuildingSurface = static_cast<int>(sim::Surface::kBuilding);
-
-// The simulated site the default surface model learns from: the default site with
-// orthophotos, 4 days.
-[[nodiscard]] sim::SimConfig DefaultSurfaceSimConfig();
-
-// Trains a colour+depth model on every day of `config` (which must render orthophotos),
-// with heights above the true ground. Deterministic; ~0.5 s on the default config.
-[[nodiscard]] absl::StatusOr<surface::ColourDepthClassifier> TrainDefaultSurfaceModel(
-    const sim::SimConfig& config = DefaultSurfaceSimConfig(),
-    const surface::ColourDepthParams& params = {});
+inline constexpr int kRoadSurface = ToIndex(SurfaceClass::kRoad);
+inline constexpr int kBuildingSurface = ToIndex(SurfaceClass::kBuilding);
 
 // Surface class per cell (as float; NaN where undefined or not covered) of an orthophoto
 // (rows x cols x 3 bytes, `covered` rows x cols) given the heights above ground.

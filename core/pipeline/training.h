@@ -1,5 +1,5 @@
-// Training a perception model from labelled flights, and the default model trained on
-// simulated days so a fresh server classifies out of the box.
+// Training a perception model from labelled flights (the site's own, or any other source of
+// labelled DEMs such as the simulator: see clients/simdata for the default model).
 #pragma once
 
 #include <span>
@@ -11,7 +11,6 @@
 #include "core/common/cancel.h"
 #include "core/pipeline/evaluation.h"
 #include "core/pipeline/perception.h"
-#include "core/sim/site_simulator.h"
 
 namespace digmap::pipeline {
 
@@ -21,10 +20,6 @@ struct LabelledFlight {
   FlightTruth truth;
   NodeMatches matches;
 };
-
-// The truth of a simulated day: objects with their visible footprint, i.e. their cells
-// whose top surface stands more than `min_height_m` above the day's true ground.
-[[nodiscard]] FlightTruth TruthFromSim(const sim::DayFlight& day, double min_height_m = 0.5);
 
 // Segments the days of one site in order; day k sees the grounds of days 0..k-1 as its
 // previous days (as the server does), then matches each against its truth.
@@ -50,18 +45,6 @@ struct TrainParams {
 [[nodiscard]] absl::StatusOr<PerceptionModel> TrainModel(
     std::span<const LabelledFlight* const> train,
     std::span<const LabelledFlight* const> validation, const TrainParams& params = {},
-    const CancelToken& cancel = {});
-
-// The simulated site the default model learns from: SimConfig::Default() (layout 0,
-// 6 days, seed 1). The hold-out layout (1) is never used.
-[[nodiscard]] sim::SimConfig DefaultModelSimConfig();
-
-// Simulates `config`, segments its days, trains the forest on all days but the last and
-// fits the class weights on the last. Deterministic for a config. Takes a few seconds on
-// the default config (see docs/evaluation.md).
-[[nodiscard]] absl::StatusOr<PerceptionModel> TrainDefaultModel(
-    const sim::SimConfig& config = DefaultModelSimConfig(),
-    const PerceptionParams& params = {}, const TrainParams& train = {},
     const CancelToken& cancel = {});
 
 }  // namespace digmap::pipeline

@@ -10,6 +10,7 @@
 
 #include "absl/status/statusor.h"
 #include "core/common/object_class.h"
+#include "core/common/surface_class.h"
 #include "core/grid/geometry.h"
 #include "core/grid/layer.h"
 #include "core/grid/raster.h"
@@ -105,24 +106,15 @@ struct DayTruth {
   Layer ground;  // true ground of that day (terrain + ruts/mud changes) [m]
 };
 
-// Added: what an orthophoto cell shows (truth for the colour+depth pixel classifier).
-enum class Surface : std::uint8_t {
-  kSoil = 0,
-  kRoad = 1,        // gravel site road
-  kVegetation = 2,  // grass border, bushes
-  kBuilding = 3,    // site office, toilets
-  kVehicle = 4,     // backhoes, dump trucks, construction and personal vehicles
-  kMaterial = 5,    // construction material
-  kSediment = 6,    // sediment piles
-  kOther = 7,       // people, poles, fences, spikes
-};
+// What an orthophoto cell shows (truth for the colour+depth pixel classifier).
+using Surface = SurfaceClass;
 
 // An RGB orthophoto on the site grid, row-major, 3 bytes per cell (r, g, b).
 struct Orthophoto {
   int rows = 0;
   int cols = 0;
   std::vector<std::uint8_t> rgb;
-  std::vector<std::uint8_t> surface;  // added: rows x cols Surface values
+  std::vector<std::uint8_t> surface;  // rows x cols Surface values
 };
 
 struct DayFlight {

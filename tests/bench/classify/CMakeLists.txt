@@ -1,3 +1,3 @@
 digmap_benchmark(classify_bench
   SOURCES classify_bench.cc
-  DEPS digmap::pipeline digmap::classify digmap::sim)
+  DEPS digmap::pipeline digmap::simdata digmap::classify digmap::sim)

@@ -9,6 +9,7 @@
 #include "core/classify/features.h"
 #include "core/classify/forest.h"
 #include "core/pipeline/perception.h"
+#include "clients/simdata/default_models.h"
 #include "core/pipeline/training.h"
 #include "core/sim/site_simulator.h"
 
@@ -18,7 +19,7 @@ namespace {
 // The default model (100 trees, trained on SimConfig::Default()), built once.
 const pipeline::PerceptionModel& Model() {
   static const pipeline::PerceptionModel* m = [] {
-    absl::StatusOr<pipeline::PerceptionModel> model = pipeline::TrainDefaultModel();
+    absl::StatusOr<pipeline::PerceptionModel> model = simdata::TrainDefaultModel();
     if (!model.ok()) {
       std::fprintf(stderr, "TrainDefaultModel: %s\n", std::string(model.status().message()).c_str());
       std::abort();

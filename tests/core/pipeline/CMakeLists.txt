@@ -1,3 +1,3 @@
 digmap_test(pipeline_test
   SOURCES pipeline_test.cc surface_training_test.cc
-  DEPS digmap::pipeline digmap::sim)
+  DEPS digmap::pipeline digmap::simdata digmap::sim)

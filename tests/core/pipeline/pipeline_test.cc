@@ -4,6 +4,7 @@
 #include <set>
 
 #include "absl/strings/str_replace.h"
+#include "clients/simdata/default_models.h"
 #include "core/pipeline/evaluation.h"
 #include "core/pipeline/perception.h"
 #include "core/pipeline/training.h"
@@ -13,6 +14,9 @@
 
 namespace digmap::pipeline {
 namespace {
+
+using simdata::TrainDefaultModel;
+using simdata::TruthFromSim;
 
 // Six simulated days of the default site (layout 0) and one hold-out day (layout 1),
 // segmented once for all tests.

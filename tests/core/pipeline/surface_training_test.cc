@@ -1,12 +1,16 @@
 // The default surface model and orthophoto classification into layers.
 #include "core/pipeline/surface_training.h"
 
+#include "clients/simdata/default_models.h"
+
 #include <cmath>
 
 #include "gtest/gtest.h"
 
 namespace digmap::pipeline {
 namespace {
+
+using simdata::TrainDefaultSurfaceModel;
 
 TEST(SurfaceTrainingTest, TinySiteModelLabelsAnUnseenDay) {
   sim::SimConfig cfg = sim::SimConfig::Tiny();

@@ -1,5 +1,5 @@
 // Ground-truth JSON and drive CSV text.
-#include "core/export/truth_json.h"
+#include "clients/simdata/truth_json.h"
 
 #include <gtest/gtest.h>
 

@@ -1,5 +1,5 @@
 // JSON / CSV text for the simulator's ground truth (hand-written, no JSON library).
-#include "core/export/truth_json.h"
+#include "clients/simdata/truth_json.h"
 
 #include <algorithm>
 #include <climits>
