@@ -6,6 +6,9 @@ project(digmap VERSION 0.1.0 LANGUAGES C CXX)
 option(DIGMAP_BUILD_TESTS "Build the tests" ON)
 option(DIGMAP_BUILD_BENCHMARKS "Build the benchmarks" ON)
 option(DIGMAP_WERROR "Treat warnings as errors (CI sets this)" OFF)
+option(DIGMAP_SANITIZER_TESTS
+       "Also build the server libraries and their stress test with ASan and TSan (CI sets this)"
+       OFF)
 
 if(NOT CMAKE_BUILD_TYPE AND NOT CMAKE_CONFIGURATION_TYPES)
   set(CMAKE_BUILD_TYPE RelWithDebInfo CACHE STRING "Build type" FORCE)

@@ -1,4 +1,5 @@
 # Helpers that give every digmap target the same language level and warnings.
+include(GoogleTest)
 
 # digmap_warnings(<target>): -Wall -Wextra -Wpedantic, -Werror when DIGMAP_WERROR.
 function(digmap_warnings target)
@@ -30,17 +31,24 @@ function(digmap_executable name)
   target_link_libraries(${name} PRIVATE ${ARG_DEPS})
 endfunction()
 
-# digmap_test(<name> SOURCES ... [DEPS ...] [LABELS ...])
-# A GoogleTest binary registered with CTest as one test, run from the build dir.
+# digmap_test(<name> SOURCES ... [DEPS ...] [LABELS ...] [TIMEOUT seconds])
+# A GoogleTest binary whose cases ctest lists one by one (gtest_discover_tests, named
+# "<name>.<Suite>.<Case>", each run in its own process from the build dir) with a timeout
+# per case (default 300 s).
 function(digmap_test name)
-  cmake_parse_arguments(ARG "" "" "SOURCES;DEPS;LABELS" ${ARGN})
+  cmake_parse_arguments(ARG "" "TIMEOUT" "SOURCES;DEPS;LABELS" ${ARGN})
   digmap_executable(${name} SOURCES ${ARG_SOURCES} DEPS ${ARG_DEPS} GTest::gtest GTest::gmock
                     GTest::gtest_main)
-  add_test(NAME ${name} COMMAND ${name} --gtest_brief=1)
-  set_tests_properties(${name} PROPERTIES TIMEOUT 600)
-  if(ARG_LABELS)
-    set_tests_properties(${name} PROPERTIES LABELS "${ARG_LABELS}")
+  if(NOT ARG_TIMEOUT)
+    set(ARG_TIMEOUT 300)
   endif()
+  set(properties TIMEOUT ${ARG_TIMEOUT})
+  if(ARG_LABELS)
+    list(APPEND properties LABELS "${ARG_LABELS}")
+  endif()
+  gtest_discover_tests(${name} TEST_PREFIX "${name}." EXTRA_ARGS --gtest_brief=1
+                       WORKING_DIRECTORY ${CMAKE_CURRENT_BINARY_DIR} DISCOVERY_TIMEOUT 60
+                       PROPERTIES ${properties})
 endfunction()
 
 # digmap_benchmark(<name> SOURCES ... [DEPS ...])

@@ -4,7 +4,7 @@ find_package(OpenCV REQUIRED COMPONENTS core imgproc imgcodecs ml ximgproc)
 find_package(GDAL CONFIG REQUIRED)
 
 # Modules in dependency order.
-set(DIGMAP_CORE_MODULES common grid objects render export io sim ground segment classify surface pipeline fuse plan reloc CACHE INTERNAL "core modules")
+set(DIGMAP_CORE_MODULES common grid objects render export io sim ground segment classify surface pipeline fuse plan reloc sitemap CACHE INTERNAL "core modules")
 # DIGMAP_SKIP_MODULES: modules to leave out of this build tree (development aid).
 set(DIGMAP_SKIP_MODULES "" CACHE STRING "core modules to leave out (development aid)")
 foreach(module ${DIGMAP_CORE_MODULES})

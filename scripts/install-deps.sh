@@ -9,7 +9,7 @@ build_pkgs=(
   libgrpc++-dev protobuf-compiler-grpc libprotobuf-dev protobuf-compiler
   libabsl-dev libpcl-dev libeigen3-dev libopencv-dev libopencv-contrib-dev
   libsqlite3-dev sqlite3 zlib1g-dev libdeflate-dev libssl-dev libspdlog-dev libfmt-dev libgdal-dev gdal-bin
-  libgtest-dev libgmock-dev libbenchmark-dev
+  libgtest-dev libgmock-dev libbenchmark-dev clang-14
   python3-grpcio python3-protobuf python3-numpy python3-skimage python3-pil
 )
 runtime_pkgs=(

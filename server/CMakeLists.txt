@@ -11,20 +11,42 @@ target_include_directories(digmap_libdeflate SYSTEM INTERFACE ${LIBDEFLATE_INCLU
 target_link_libraries(digmap_libdeflate INTERFACE ${LIBDEFLATE_LIBRARY})
 find_package(OpenSSL REQUIRED)
 
-digmap_library(store
-  SOURCES store/sqlite_store.cc store/tile_codec.cc
-  DEPS digmap::grid digmap::objects digmap::common absl::status absl::statusor
-  PRIVATE_DEPS SQLite::SQLite3 digmap_libdeflate absl::strings)
+# digmap_server_libs(<suffix> [FLAGS ...]): digmap_store<suffix> and digmap_server<suffix>
+# (aliases digmap::store<suffix>, digmap::server<suffix>) from the server's sources, compiled
+# with FLAGS; an executable linking them links with FLAGS too. The plain ones have no
+# suffix; DIGMAP_SANITIZER_TESTS adds _asan and _tsan builds of just these two for the
+# stress test (the core libraries they link stay as they are).
+function(digmap_server_libs suffix)
+  cmake_parse_arguments(ARG "" "" "FLAGS" ${ARGN})
+  digmap_library(store${suffix}
+    SOURCES store/sqlite_store.cc store/tile_codec.cc
+    DEPS digmap::grid digmap::objects digmap::common absl::status absl::statusor
+         absl::synchronization absl::time
+    PRIVATE_DEPS SQLite::SQLite3 digmap_libdeflate absl::strings)
+  digmap_library(server${suffix}
+    SOURCES call_context.cc config.cc convert.cc daemon.cc detection_service.cc
+            flight_service.cc ingest_queue.cc model_files.cc model_provider.cc
+            pipeline_processor.cc query_service.cc reloc_service.cc semantic_map_service.cc
+            server_info_service.cc site_model.cc site_service.cc site_snapshot.cc site_state.cc
+            surface_models.cc surface_service.cc
+    DEPS digmap::proto digmap::common digmap::store${suffix} digmap::fuse digmap::plan
+         digmap::reloc digmap::render digmap::pipeline digmap::io digmap::sitemap gRPC::grpc++
+         gRPC::grpc++_reflection spdlog::spdlog absl::status absl::statusor absl::strings
+         absl::synchronization absl::time
+    PRIVATE_DEPS OpenSSL::Crypto)
+  if(ARG_FLAGS)
+    foreach(target digmap_store${suffix} digmap_server${suffix})
+      target_compile_options(${target} PRIVATE ${ARG_FLAGS})
+      target_link_options(${target} INTERFACE ${ARG_FLAGS})
+    endforeach()
+  endif()
+endfunction()
 
-digmap_library(server
-  SOURCES config.cc convert.cc daemon.cc detection_service.cc flight_service.cc model_files.cc
-          ingest_queue.cc model_provider.cc pipeline_processor.cc query_service.cc
-          reloc_service.cc semantic_map_service.cc server_info_service.cc site_models.cc
-          site_registry.cc site_service.cc surface_models.cc surface_service.cc
-  DEPS digmap::proto digmap::common digmap::store digmap::fuse digmap::plan digmap::reloc
-       digmap::render digmap::pipeline digmap::io gRPC::grpc++ gRPC::grpc++_reflection
-       spdlog::spdlog absl::status absl::statusor absl::strings
-  PRIVATE_DEPS OpenSSL::Crypto)
+digmap_server_libs("")
+if(DIGMAP_SANITIZER_TESTS)
+  digmap_server_libs(_asan FLAGS -fsanitize=address -fno-omit-frame-pointer)
+  digmap_server_libs(_tsan FLAGS -fsanitize=thread)
+endif()
 
 digmap_executable(digmapd SOURCES main.cc DEPS digmap::server)
 install(TARGETS digmapd RUNTIME DESTINATION bin)

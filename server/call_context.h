@@ -1,33 +1,76 @@
-// Helpers shared by the services: the call's deadline as a CancelToken, site lookup.
+// The life of a call as a CancelToken: it expires at the call's deadline and is cancelled
+// soon after the client cancels the call or disconnects, so long work (an upload's
+// pipeline, a training, a costmap) stops instead of running for nobody.
 #pragma once
 
 #include <grpcpp/server_context.h>
 
 #include <chrono>
-#include <memory>
+#include <cstdint>
+#include <map>
+#include <thread>
 
-#include "absl/strings/str_cat.h"
+#include "absl/base/thread_annotations.h"
+#include "absl/synchronization/mutex.h"
 #include "core/common/cancel.h"
-#include "server/site_registry.h"
+#include "server/clock.h"
 
 namespace digmap::server {
 
-// A token that expires at the call's deadline (none when the client set none).
-// Client cancellation is noticed by the deadline poll of long core calls through
-// `context->IsCancelled()` where the service checks it.
-[[nodiscard]] inline CancelToken TokenFor(const grpc::ServerContext* context) {
-  const auto remaining = context->deadline() - std::chrono::system_clock::now();
-  if (remaining > std::chrono::hours(24 * 365)) return CancelToken();
-  return CancelToken::WithTimeout(
-      std::chrono::duration_cast<CancelToken::Clock::duration>(remaining));
-}
+// A token that expires at the call's deadline as `clock` tells time (none when the client
+// set none). Client cancellation is not seen by it: see CallWatcher.
+[[nodiscard]] CancelToken DeadlineToken(const grpc::ServerContext& context, const Clock& clock);
 
-// The site's snapshot, or NOT_FOUND.
-[[nodiscard]] inline absl::StatusOr<std::shared_ptr<const SiteSnapshot>> FindSite(
-    const SiteRegistry& registry, std::int64_t site_id) {
-  auto snap = registry.Get(site_id);
-  if (!snap) return absl::NotFoundError(absl::StrCat("no site with id ", site_id));
-  return snap;
-}
+// Polls the calls it watches and cancels their tokens once gRPC reports them cancelled
+// (client cancel, disconnect, deadline). One thread for all calls. Thread-safe.
+class CallWatcher {
+ public:
+  // `poll`: how often the watched calls are looked at (the latency of a cancel).
+  explicit CallWatcher(const Clock& clock,
+                       std::chrono::milliseconds poll = std::chrono::milliseconds(100));
+  ~CallWatcher();  // stops the thread; no Watch may outlive it
+  CallWatcher(const CallWatcher&) = delete;
+  CallWatcher& operator=(const CallWatcher&) = delete;
+
+  // A call's token for its scope. Destroy it before the handler returns.
+  class Watch {
+   public:
+    Watch(Watch&& other) noexcept;
+    Watch& operator=(Watch&&) = delete;
+    ~Watch();
+    [[nodiscard]] const CancelToken& token() const { return token_; }
+
+   private:
+    friend class CallWatcher;
+    Watch(CallWatcher* watcher, std::uint64_t id, CancelToken token)
+        : watcher_(watcher), id_(id), token_(std::move(token)) {}
+    CallWatcher* watcher_;
+    std::uint64_t id_;
+    CancelToken token_;
+  };
+
+  // Starts watching `context` (which must outlive the Watch): its token expires at the
+  // call's deadline and is cancelled within about `poll` of the call's cancellation.
+  [[nodiscard]] Watch Begin(grpc::ServerContext* context);
+
+  [[nodiscard]] const Clock& clock() const { return clock_; }
+
+ private:
+  struct Watched {
+    grpc::ServerContext* context;
+    CancelToken token;
+  };
+  void Run();
+  void End(std::uint64_t id);
+  [[nodiscard]] bool Stopping() const ABSL_EXCLUSIVE_LOCKS_REQUIRED(mu_) { return stopping_; }
+
+  const Clock& clock_;
+  const std::chrono::milliseconds poll_;
+  absl::Mutex mu_;
+  std::map<std::uint64_t, Watched> watched_ ABSL_GUARDED_BY(mu_);
+  std::uint64_t next_id_ ABSL_GUARDED_BY(mu_) = 1;
+  bool stopping_ ABSL_GUARDED_BY(mu_) = false;
+  std::thread thread_;
+};
 
 }  // namespace digmap::server

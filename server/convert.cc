@@ -4,6 +4,7 @@
 #include <cmath>
 
 #include "absl/strings/str_cat.h"
+#include "absl/strings/str_join.h"
 
 namespace digmap::server {
 
@@ -128,28 +129,55 @@ v1::Site ToProto(const SiteRecord& site, int num_flights) {
   return out;
 }
 
-v1::FlightFormat FormatToProto(const std::string& format) {
-  if (format == "geotiff") return v1::FLIGHT_FORMAT_GEOTIFF;
-  if (format == "pcd") return v1::FLIGHT_FORMAT_PCD;
-  if (format == "ply") return v1::FLIGHT_FORMAT_PLY;
-  if (format == "las") return v1::FLIGHT_FORMAT_LAS;
+v1::FlightFormat ToProto(InputFormat format) {
+  switch (format) {
+    case InputFormat::kGeoTiff:
+      return v1::FLIGHT_FORMAT_GEOTIFF;
+    case InputFormat::kPcd:
+      return v1::FLIGHT_FORMAT_PCD;
+    case InputFormat::kPly:
+      return v1::FLIGHT_FORMAT_PLY;
+    case InputFormat::kLas:
+      return v1::FLIGHT_FORMAT_LAS;
+  }
   return v1::FLIGHT_FORMAT_UNSPECIFIED;
 }
 
-absl::StatusOr<std::string> FormatFromProto(v1::FlightFormat f) {
+absl::StatusOr<InputFormat> FromProto(v1::FlightFormat f) {
   switch (f) {
     case v1::FLIGHT_FORMAT_GEOTIFF:
-      return std::string("geotiff");
+      return InputFormat::kGeoTiff;
     case v1::FLIGHT_FORMAT_PCD:
-      return std::string("pcd");
+      return InputFormat::kPcd;
     case v1::FLIGHT_FORMAT_PLY:
-      return std::string("ply");
+      return InputFormat::kPly;
     case v1::FLIGHT_FORMAT_LAS:
-      return std::string("las");
+      return InputFormat::kLas;
     default:
       return absl::InvalidArgumentError(
           absl::StrCat("format: ", static_cast<int>(f), " is not a supported flight format"));
   }
+}
+
+absl::StatusOr<sitemap::SurfaceRegion> FromProto(const v1::SurfaceLabelRegion& r,
+                                                 const std::string& field) {
+  const std::optional<SurfaceClass> cls = SurfaceClassFromName(r.surface_class());
+  if (!cls) {
+    return absl::InvalidArgumentError(
+        absl::StrCat(field, ".surface_class '", r.surface_class(), "' is not one of: ",
+                     absl::StrJoin(SurfaceClassNames(), ", ",
+                                   [](std::string* out, std::string_view name) {
+                                     out->append(name.data(), name.size());
+                                   })));
+  }
+  const std::string polygon_field = absl::StrCat(field, ".polygon");
+  auto polygon = FromProto(r.polygon(), polygon_field.c_str());
+  if (!polygon.ok()) return polygon.status();
+  if (polygon->empty()) {
+    return absl::InvalidArgumentError(
+        absl::StrCat(polygon_field, ": a polygon needs at least 3 vertices"));
+  }
+  return sitemap::SurfaceRegion{*cls, std::move(*polygon)};
 }
 
 v1::Flight ToProto(const FlightRecord& flight) {
@@ -158,7 +186,7 @@ v1::Flight ToProto(const FlightRecord& flight) {
   out.set_site_id(flight.site_id);
   out.set_capture_time(flight.capture_time);
   out.set_content_hash(flight.content_hash);
-  out.set_format(FormatToProto(flight.format));
+  out.set_format(ToProto(flight.format));
   switch (flight.state) {
     case FlightState::kProcessing:
       out.set_state(v1::FLIGHT_STATE_PROCESSING);

@@ -3,14 +3,17 @@
 #pragma once
 
 #include "absl/status/statusor.h"
+#include "core/common/input_format.h"
 #include "core/common/object_class.h"
 #include "core/grid/geometry.h"
 #include "core/grid/site_grid.h"
 #include "core/objects/detection.h"
+#include "core/sitemap/surface_labels.h"
 #include "digmap/v1/common.pb.h"
 #include "digmap/v1/detection.pb.h"
 #include "digmap/v1/flight.pb.h"
 #include "digmap/v1/site.pb.h"
+#include "digmap/v1/surface.pb.h"
 #include "server/store/store.h"
 
 namespace digmap::server {
@@ -38,8 +41,14 @@ namespace digmap::server {
 
 [[nodiscard]] v1::Site ToProto(const SiteRecord& site, int num_flights);
 [[nodiscard]] v1::Flight ToProto(const FlightRecord& flight);
-[[nodiscard]] v1::FlightFormat FormatToProto(const std::string& format);
-[[nodiscard]] absl::StatusOr<std::string> FormatFromProto(v1::FlightFormat f);
+[[nodiscard]] v1::FlightFormat ToProto(InputFormat format);
+// INVALID_ARGUMENT for UNSPECIFIED or an unknown value.
+[[nodiscard]] absl::StatusOr<InputFormat> FromProto(v1::FlightFormat format);
+
+// `field` names the region in errors ("regions[2]"): INVALID_ARGUMENT for a class name that
+// is no SurfaceClass (listing them) or a polygon of fewer than 3 finite vertices.
+[[nodiscard]] absl::StatusOr<sitemap::SurfaceRegion> FromProto(const v1::SurfaceLabelRegion& r,
+                                                               const std::string& field);
 
 // The footprint polygon is the convex hull of the footprint cells' corners.
 [[nodiscard]] v1::Detection ToProto(const Detection& d, const SiteGrid& grid,

@@ -3,10 +3,10 @@
 
 #include <chrono>
 #include <memory>
-#include <mutex>
 
 #include "absl/base/thread_annotations.h"
 #include "absl/status/status.h"
+#include "absl/synchronization/mutex.h"
 #include "server/config.h"
 
 namespace grpc {
@@ -25,11 +25,13 @@ class Daemon {
   Daemon(const Daemon&) = delete;
   Daemon& operator=(const Daemon&) = delete;
 
-  // Prepares the data dir (creates it, checks it is writable). FAILED_PRECONDITION when not.
+  // Prepares the data dir (creates it, checks it is writable; FAILED_PRECONDITION when
+  // not), opens and migrates the store, loads the default models and opens every site
+  // (SiteState::Open: a site whose data is corrupt is served degraded, not fatal).
   [[nodiscard]] absl::Status Configure();
 
-  // Binds and starts serving. Health is NOT_SERVING until the data dir is checked, then
-  // SERVING. UNAVAILABLE when the address cannot be bound.
+  // Binds and starts serving; health (the server's and each service's by its full name) is
+  // SERVING from then until Shutdown. UNAVAILABLE when the address cannot be bound.
   [[nodiscard]] absl::Status Start();
 
   // The port actually bound (after Start); useful with port 0.
@@ -49,7 +51,7 @@ class Daemon {
   std::unique_ptr<Services> services_;
   std::unique_ptr<grpc::Server> server_;
   int bound_port_ = 0;
-  std::mutex mu_;
+  absl::Mutex mu_;
   bool shut_down_ ABSL_GUARDED_BY(mu_) = false;
 };
 

@@ -2,22 +2,15 @@
 // site's classifier from them.
 #pragma once
 
-#include <functional>
-#include <mutex>
-
 #include "digmap/v1/detection.grpc.pb.h"
-#include "server/model_provider.h"
-#include "server/pipeline_processor.h"
-#include "server/site_registry.h"
-#include "server/store/store.h"
+#include "server/call_context.h"
+#include "server/site_state.h"
 
 namespace digmap::server {
 
 class DetectionService final : public v1::DetectionService::Service {
  public:
-  DetectionService(Store& store, SiteRegistry& registry, ModelProvider& models,
-                   PipelineOptions options)
-      : store_(store), registry_(registry), models_(models), options_(std::move(options)) {}
+  DetectionService(SiteState& sites, CallWatcher& calls) : sites_(sites), calls_(calls) {}
 
   grpc::Status ListDetections(grpc::ServerContext* context,
                               const v1::ListDetectionsRequest* request,
@@ -25,8 +18,7 @@ class DetectionService final : public v1::DetectionService::Service {
   grpc::Status LabelDetections(grpc::ServerContext* context,
                                const v1::LabelDetectionsRequest* request,
                                v1::LabelDetectionsResponse* response) override;
-  // Train on all labelled flights but the newest, validate (class weights, evaluation) on
-  // the newest. Unlabelled detections of a labelled flight count as confirmed.
+  // SiteState::TrainClassifier (pipeline::TrainSiteClassifier's protocol).
   grpc::Status TrainClassifier(grpc::ServerContext* context,
                                const v1::TrainClassifierRequest* request,
                                v1::ModelInfo* response) override;
@@ -34,11 +26,8 @@ class DetectionService final : public v1::DetectionService::Service {
                             v1::ModelInfo* response) override;
 
  private:
-  Store& store_;
-  SiteRegistry& registry_;
-  ModelProvider& models_;
-  PipelineOptions options_;
-  std::mutex train_mu_;  // one training at a time
+  SiteState& sites_;
+  CallWatcher& calls_;
 };
 
 }  // namespace digmap::server

@@ -9,13 +9,14 @@
 
 #include "absl/status/statusor.h"
 #include "core/common/cancel.h"
-#include "server/site_registry.h"
+#include "core/common/input_format.h"
+#include "server/site_snapshot.h"
 #include "server/store/store.h"
 
 namespace digmap::server {
 
 struct UploadedFlight {
-  std::string format;        // "geotiff", "pcd", "ply", "las"
+  InputFormat format = InputFormat::kGeoTiff;
   std::string capture_time;  // ISO 8601
   std::string content_hash;  // hex SHA-256 over main file + orthophoto
   std::vector<std::uint8_t> bytes;
@@ -29,7 +30,8 @@ class FlightProcessor {
  public:
   virtual ~FlightProcessor() = default;
   // INVALID_ARGUMENT for undecodable input (with the reason), CANCELLED/DEADLINE_EXCEEDED
-  // from `cancel`. The result's record has site, time, hash and format filled in.
+  // from `cancel`. The result's record has site, time, hash and format filled in (its id
+  // is left 0). Called with the site's lock held (SiteState), so `site` is the newest.
   [[nodiscard]] virtual absl::StatusOr<FlightData> Process(const SiteSnapshot& site,
                                                            const UploadedFlight& flight,
                                                            const CancelToken& cancel,

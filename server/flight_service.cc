@@ -1,5 +1,4 @@
-// FlightService: receives the stream, hashes it, runs the processor on the ingest queue,
-// commits atomically, publishes the new snapshot.
+// FlightService: receives the stream, hashes it, hands it to SiteState::AddFlight.
 #include "server/flight_service.h"
 
 #include <openssl/evp.h>
@@ -7,10 +6,9 @@
 
 #include <chrono>
 #include <cstdio>
-#include <future>
 
 #include "absl/strings/str_cat.h"
-#include "server/call_context.h"
+#include "core/sitemap/capture_time.h"
 #include "server/convert.h"
 #include "server/status_util.h"
 
@@ -45,43 +43,26 @@ grpc::Status Error(grpc::StatusCode code, const std::string& msg) { return {code
 
 }  // namespace
 
-FlightService::FlightService(Store& store, SiteRegistry& registry, SiteModels& models,
-                             FlightProcessor& processor, IngestQueue& queue, ProgressHub& progress,
-                             FlightLimits limits)
-    : store_(store),
-      registry_(registry),
-      models_(models),
-      processor_(processor),
-      queue_(queue),
-      progress_(progress),
-      limits_(limits) {}
-
-std::mutex& FlightService::SiteMutex(std::int64_t site_id) {
-  std::lock_guard lock(site_mus_mu_);
-  auto& m = site_mus_[site_id];
-  if (!m) m = std::make_unique<std::mutex>();
-  return *m;
-}
-
 grpc::Status FlightService::UploadFlight(grpc::ServerContext* context,
                                          grpc::ServerReader<v1::UploadFlightRequest>* reader,
                                          v1::UploadFlightResponse* response) {
   const auto t0 = std::chrono::steady_clock::now();
+  const CallWatcher::Watch call = calls_.Begin(context);
   v1::UploadFlightRequest msg;
   if (!reader->Read(&msg) || !msg.has_header()) {
     return Error(grpc::StatusCode::INVALID_ARGUMENT, "the first message must carry the header");
   }
   const v1::UploadHeader header = msg.header();
-  auto site = registry_.Get(header.site_id());
-  if (!site) {
-    return Error(grpc::StatusCode::NOT_FOUND, absl::StrCat("no site with id ", header.site_id()));
-  }
-  auto format = FormatFromProto(header.format());
+  const std::int64_t site_id = header.site_id();
+  if (auto site = sites_.Get(site_id); !site.ok()) return ToGrpc(site.status());
+  auto format = FromProto(header.format());
   if (!format.ok()) return ToGrpc(format.status());
   if (header.capture_time().size() > 64) {
     return Error(grpc::StatusCode::INVALID_ARGUMENT, "capture_time is too long");
   }
-  if (auto days = CaptureTimeDays(header.capture_time()); !days.ok()) return ToGrpc(days.status());
+  if (auto days = sitemap::CaptureTimeDays(header.capture_time()); !days.ok()) {
+    return ToGrpc(days.status());
+  }
   if (header.total_bytes() <= 0 || header.ortho_bytes() < 0) {
     return Error(grpc::StatusCode::INVALID_ARGUMENT,
                  "total_bytes must be > 0 and ortho_bytes >= 0");
@@ -92,8 +73,8 @@ grpc::Status FlightService::UploadFlight(grpc::ServerContext* context,
                               " bytes exceeds the limit of ", limits_.max_upload_bytes));
   }
   const std::string upload_id = absl::StrCat("u", next_upload_.fetch_add(1));
-  auto report = [&, site_id = header.site_id()](int stage, double fraction, const std::string& m,
-                                                std::int64_t flight_id = 0) {
+  const UploadProgressFn report = [&](int stage, double fraction, const std::string& m,
+                                      std::int64_t flight_id) {
     progress_.Publish({site_id, upload_id, stage, fraction, m, flight_id});
   };
 
@@ -134,7 +115,7 @@ grpc::Status FlightService::UploadFlight(grpc::ServerContext* context,
       report(v1::STAGE_RECEIVING,
              0.2 * static_cast<double>(got) /
                  static_cast<double>(header.total_bytes() + header.ortho_bytes()),
-             "receiving");
+             "receiving", 0);
     }
   }
   if (context->IsCancelled()) return Error(grpc::StatusCode::CANCELLED, "upload cancelled");
@@ -146,92 +127,28 @@ grpc::Status FlightService::UploadFlight(grpc::ServerContext* context,
                               " of ", header.ortho_bytes(), ")"));
   }
   flight.content_hash = sha.HexDigest();
+  const std::size_t num_bytes = flight.bytes.size();
 
-  // Idempotency: the same bytes for the same site return the stored flight.
-  auto existing = store_.FindFlightByHash(header.site_id(), flight.content_hash);
-  if (!existing.ok()) return ToGrpc(existing.status());
-  if (existing->has_value()) {
-    *response->mutable_flight() = ToProto(**existing);
-    response->set_duplicate(true);
-    return grpc::Status::OK;
+  auto added = sites_.AddFlight(site_id, std::move(flight), call.token(), report);
+  if (!added.ok()) {
+    report(v1::STAGE_DONE, 1.0, absl::StrCat("failed: ", added.status().message()), 0);
+    spdlog::warn("upload {} to site {} failed: {}", upload_id, site_id, added.status().ToString());
+    return ToGrpc(added.status());
   }
-
-  const CancelToken cancel = TokenFor(context);
-  const std::int64_t site_id = header.site_id();
-  auto done = queue_.Submit([&]() -> absl::Status {
-    std::lock_guard site_lock(SiteMutex(site_id));
-    // Re-read under the site lock: the site may have been deleted, or a concurrent upload of
-    // the same bytes may have finished first.
-    auto current = registry_.Get(site_id);
-    if (!current) return absl::NotFoundError(absl::StrCat("site ", site_id, " was deleted"));
-    auto again = store_.FindFlightByHash(site_id, flight.content_hash);
-    if (!again.ok()) return again.status();
-    if (again->has_value()) {
-      *response->mutable_flight() = ToProto(**again);
-      response->set_duplicate(true);
-      return absl::OkStatus();
-    }
-    const auto t_process = std::chrono::steady_clock::now();
-    auto data = processor_.Process(
-        *current, flight, cancel,
-        [&](int stage, double f, const std::string& m) { report(stage, 0.2 + 0.7 * f, m); });
-    if (!data.ok()) return data.status();
-    if (auto st = cancel.Check(); !st.ok()) return st;
-    const auto t_store = std::chrono::steady_clock::now();
-    report(v1::STAGE_STORING, 0.9, "storing");
-    // The commit (tile compression, SQLite, fsync) runs on a second thread while this one
-    // fuses the day into the site model. Nothing is published before the commit returned
-    // OK: a failed commit takes the day out of the model again, and a crash loses only
-    // memory (the restart rebuilds the model from the store).
-    auto commit = std::async(std::launch::async, [&] { return store_.CommitFlight(*data); });
-    auto pending = models_.PrepareFlight(*current, *data);
-    const auto t_fused = std::chrono::steady_clock::now();
-    auto rec = commit.get();
-    const auto t_committed = std::chrono::steady_clock::now();
-    if (!rec.ok()) {
-      if (pending.ok()) models_.AbortFlight(*pending);
-      return rec.status();
-    }
-    report(v1::STAGE_FUSING, 0.95, "fusing", rec->id);
-    auto snap = pending.ok()
-                    ? models_.FinishFlight(std::move(*pending), *current, store_, *rec)
-                    : absl::StatusOr<std::shared_ptr<const SiteSnapshot>>(pending.status());
-    const auto t_done = std::chrono::steady_clock::now();
-    auto secs = [](auto a, auto b) { return std::chrono::duration<double>(b - a).count(); };
-    spdlog::info(
-        "upload {}: process {:.2f} s, store {:.2f} s in parallel with fuse + regions + "
-        "sparse map {:.2f} s, snapshot {:.2f} s",
-        upload_id, secs(t_process, t_store), secs(t_store, t_committed), secs(t_store, t_fused),
-        secs(t_committed, t_done));
-    if (!snap.ok()) {
-      // The flight is durable; the snapshot is rebuilt at the next change or restart.
-      spdlog::error("site {}: snapshot rebuild failed after flight {}: {}", site_id, rec->id,
-                    snap.status().ToString());
-      return snap.status();
-    }
-    registry_.Publish(*snap);
-    *response->mutable_flight() = ToProto(*rec);
-    return absl::OkStatus();
-  });
-  const absl::Status st = done.get();
-  if (!st.ok()) {
-    report(v1::STAGE_DONE, 1.0, absl::StrCat("failed: ", st.message()));
-    spdlog::warn("upload {} to site {} failed: {}", upload_id, site_id, st.ToString());
-    return ToGrpc(st);
-  }
+  *response->mutable_flight() = ToProto(added->flight);
+  response->set_duplicate(added->duplicate);
   const double secs = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
-  response->set_processing_seconds(secs);
-  report(v1::STAGE_DONE, 1.0, "done", response->flight().id());
+  if (!added->duplicate) response->set_processing_seconds(secs);
+  report(v1::STAGE_DONE, 1.0, "done", added->flight.id);
   spdlog::info("upload {}: site {} flight {} ({} bytes, {} detections, {:.2f} s{})", upload_id,
-               site_id, response->flight().id(), flight.bytes.size(),
-               response->flight().num_detections(), secs,
-               response->duplicate() ? ", duplicate" : "");
+               site_id, added->flight.id, num_bytes, added->flight.num_detections, secs,
+               added->duplicate ? ", duplicate" : "");
   return grpc::Status::OK;
 }
 
 grpc::Status FlightService::GetFlight(grpc::ServerContext* /*context*/,
                                       const v1::GetFlightRequest* request, v1::Flight* response) {
-  auto rec = store_.GetFlight(request->flight_id());
+  auto rec = sites_.GetFlight(request->flight_id());
   if (!rec.ok()) return ToGrpc(rec.status());
   *response = ToProto(*rec);
   return grpc::Status::OK;
@@ -240,36 +157,22 @@ grpc::Status FlightService::GetFlight(grpc::ServerContext* /*context*/,
 grpc::Status FlightService::ListFlights(grpc::ServerContext* /*context*/,
                                         const v1::ListFlightsRequest* request,
                                         v1::ListFlightsResponse* response) {
-  auto site = registry_.Get(request->site_id());
-  if (!site) {
-    return Error(grpc::StatusCode::NOT_FOUND, absl::StrCat("no site with id ", request->site_id()));
-  }
-  for (const auto& f : site->flights) *response->add_flights() = ToProto(f);
+  auto site = sites_.Get(request->site_id());
+  if (!site.ok()) return ToGrpc(site.status());
+  for (const auto& f : (*site)->flights) *response->add_flights() = ToProto(f);
   return grpc::Status::OK;
 }
 
 grpc::Status FlightService::DeleteFlight(grpc::ServerContext* /*context*/,
                                          const v1::DeleteFlightRequest* request,
                                          v1::DeleteFlightResponse* /*response*/) {
-  auto rec = store_.GetFlight(request->flight_id());
-  if (!rec.ok()) return ToGrpc(rec.status());
-  std::lock_guard site_lock(SiteMutex(rec->site_id));
-  if (auto st = store_.DeleteFlight(rec->id); !st.ok()) return ToGrpc(st);
-  if (auto current = registry_.Get(rec->site_id)) {
-    auto snap = models_.FlightRemoved(*current, store_, rec->id);
-    if (!snap.ok()) return ToGrpc(snap.status());
-    registry_.Publish(*snap);
-  }
-  spdlog::info("deleted flight {} of site {}", rec->id, rec->site_id);
-  return grpc::Status::OK;
+  return ToGrpc(sites_.DeleteFlight(request->flight_id()));
 }
 
 grpc::Status FlightService::WatchUploads(grpc::ServerContext* context,
                                          const v1::WatchUploadsRequest* request,
                                          grpc::ServerWriter<v1::UploadProgress>* writer) {
-  if (!registry_.Get(request->site_id())) {
-    return Error(grpc::StatusCode::NOT_FOUND, absl::StrCat("no site with id ", request->site_id()));
-  }
+  if (auto site = sites_.Get(request->site_id()); !site.ok()) return ToGrpc(site.status());
   std::uint64_t cursor = progress_.Latest();
   while (!context->IsCancelled()) {
     for (const auto& ev :

@@ -1,18 +1,15 @@
 // digmap.v1.FlightService: streamed uploads (idempotent by content hash), flight records,
-// deletion, and upload progress.
+// deletion, and upload progress. Transport only: receiving and hashing the stream; the
+// add-flight transaction is SiteState::AddFlight.
 #pragma once
 
+#include <atomic>
 #include <cstdint>
-#include <map>
-#include <memory>
-#include <mutex>
 
 #include "digmap/v1/flight.grpc.pb.h"
-#include "server/flight_processor.h"
+#include "server/call_context.h"
 #include "server/ingest_queue.h"
-#include "server/site_models.h"
-#include "server/site_registry.h"
-#include "server/store/store.h"
+#include "server/site_state.h"
 
 namespace digmap::server {
 
@@ -22,13 +19,8 @@ struct FlightLimits {
 
 class FlightService final : public v1::FlightService::Service {
  public:
-  FlightService(Store& store, SiteRegistry& registry, SiteModels& models,
-                FlightProcessor& processor, IngestQueue& queue, ProgressHub& progress,
-                FlightLimits limits);
-
-  // Serializes changes per site so snapshots are rebuilt in commit order. Other services
-  // that change a site's derived state take it too.
-  std::mutex& SiteMutex(std::int64_t site_id);
+  FlightService(SiteState& sites, ProgressHub& progress, CallWatcher& calls, FlightLimits limits)
+      : sites_(sites), progress_(progress), calls_(calls), limits_(limits) {}
 
   grpc::Status UploadFlight(grpc::ServerContext* context,
                             grpc::ServerReader<v1::UploadFlightRequest>* reader,
@@ -43,15 +35,10 @@ class FlightService final : public v1::FlightService::Service {
                             grpc::ServerWriter<v1::UploadProgress>* writer) override;
 
  private:
-  Store& store_;
-  SiteRegistry& registry_;
-  SiteModels& models_;
-  FlightProcessor& processor_;
-  IngestQueue& queue_;
+  SiteState& sites_;
   ProgressHub& progress_;
+  CallWatcher& calls_;
   FlightLimits limits_;
-  std::mutex site_mus_mu_;
-  std::map<std::int64_t, std::unique_ptr<std::mutex>> site_mus_;
   std::atomic<std::uint64_t> next_upload_{1};
 };
 

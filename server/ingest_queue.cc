@@ -7,24 +7,27 @@
 #include <sys/syscall.h>
 #include <unistd.h>
 
+#include "server/sync.h"
+
 namespace digmap::server {
 
 void ProgressHub::Publish(ProgressEvent event) {
-  std::lock_guard lock(mu_);
+  MutexLock lock(&mu_);
   events_.emplace_back(next_seq_++, std::move(event));
   if (events_.size() > kHistory) events_.pop_front();
-  cv_.notify_all();
 }
 
 std::uint64_t ProgressHub::Latest() const {
-  std::lock_guard lock(mu_);
+  MutexLock lock(&mu_);
   return next_seq_ - 1;
 }
 
 std::vector<ProgressEvent> ProgressHub::WaitForEvents(std::int64_t site_id, std::uint64_t* cursor,
                                                       std::chrono::milliseconds timeout) {
-  std::unique_lock lock(mu_);
-  cv_.wait_for(lock, timeout, [&] { return next_seq_ - 1 > *cursor; });
+  MutexLock lock(&mu_);
+  const std::uint64_t seen = *cursor;
+  auto newer = [this, seen]() ABSL_EXCLUSIVE_LOCKS_REQUIRED(mu_) { return next_seq_ - 1 > seen; };
+  (void)AwaitWithTimeout(mu_, absl::Condition(&newer), timeout);
   std::vector<ProgressEvent> out;
   for (const auto& [seq, ev] : events_) {
     if (seq > *cursor && ev.site_id == site_id) out.push_back(ev);
@@ -42,27 +45,23 @@ IngestQueue::~IngestQueue() { Stop(); }
 std::future<absl::Status> IngestQueue::Submit(std::function<absl::Status()> job) {
   Job j{std::move(job), {}};
   auto future = j.done.get_future();
-  {
-    std::lock_guard lock(mu_);
-    if (stopping_) {
-      j.done.set_value(absl::UnavailableError("server is shutting down"));
-      return future;
-    }
-    jobs_.push_back(std::move(j));
+  MutexLock lock(&mu_);
+  if (stopping_) {
+    j.done.set_value(absl::UnavailableError("server is shutting down"));
+    return future;
   }
-  cv_.notify_one();
+  jobs_.push_back(std::move(j));
   return future;
 }
 
 void IngestQueue::Stop() {
+  MutexLock stop(&stop_mu_);
   std::deque<Job> dropped;
   {
-    std::lock_guard lock(mu_);
-    if (stopping_ && workers_.empty()) return;
+    MutexLock lock(&mu_);
     stopping_ = true;
     dropped.swap(jobs_);
   }
-  cv_.notify_all();
   for (auto& t : workers_) {
     if (t.joinable()) t.join();
   }
@@ -89,8 +88,8 @@ void IngestQueue::Run() {
   while (true) {
     Job job;
     {
-      std::unique_lock lock(mu_);
-      cv_.wait(lock, [&] { return stopping_ || !jobs_.empty(); });
+      MutexLock lock(&mu_);
+      Await(mu_, absl::Condition(this, &IngestQueue::HasWork));
       if (stopping_ || jobs_.empty()) return;
       job = std::move(jobs_.front());
       jobs_.pop_front();

@@ -2,19 +2,19 @@
 // reporting to watchers. Thread-safe.
 #pragma once
 
-#include <condition_variable>
+#include <chrono>
 #include <cstdint>
 #include <deque>
 #include <functional>
 #include <future>
 #include <map>
-#include <mutex>
 #include <string>
 #include <thread>
 #include <vector>
 
 #include "absl/base/thread_annotations.h"
 #include "absl/status/status.h"
+#include "absl/synchronization/mutex.h"
 
 namespace digmap::server {
 
@@ -42,8 +42,7 @@ class ProgressHub {
 
  private:
   static constexpr std::size_t kHistory = 1024;
-  mutable std::mutex mu_;
-  std::condition_variable cv_;
+  mutable absl::Mutex mu_;
   std::deque<std::pair<std::uint64_t, ProgressEvent>> events_ ABSL_GUARDED_BY(mu_);
   std::uint64_t next_seq_ ABSL_GUARDED_BY(mu_) = 1;
 };
@@ -66,16 +65,19 @@ class IngestQueue {
 
  private:
   void Run();
+  [[nodiscard]] bool HasWork() const ABSL_EXCLUSIVE_LOCKS_REQUIRED(mu_) {
+    return stopping_ || !jobs_.empty();
+  }
 
-  std::mutex mu_;
-  std::condition_variable cv_;
+  absl::Mutex mu_;
   struct Job {
     std::function<absl::Status()> run;
     std::promise<absl::Status> done;
   };
   std::deque<Job> jobs_ ABSL_GUARDED_BY(mu_);
   bool stopping_ ABSL_GUARDED_BY(mu_) = false;
-  std::vector<std::thread> workers_;
+  std::vector<std::thread> workers_;  // touched by the constructor and Stop only
+  absl::Mutex stop_mu_;               // one Stop joins the workers
 };
 
 }  // namespace digmap::server

@@ -7,6 +7,7 @@
 
 #include "absl/strings/str_cat.h"
 #include "core/common/status_macros.h"
+#include "server/sync.h"
 
 namespace digmap::server {
 namespace {
@@ -37,7 +38,7 @@ absl::Status ModelProvider::Init(const std::string& default_model_file) {
     ModelRecord rec = std::move(*stored);
     rec.bytes.clear();
     spdlog::info("default model {} ({}) as stored", rec.id, default_model_file);
-    std::lock_guard lock(mu_);
+    MutexLock lock(&mu_);
     active_[0] = {std::make_shared<const pipeline::PerceptionModel>(std::move(model)), rec};
     return absl::OkStatus();
   }
@@ -48,18 +49,18 @@ absl::Status ModelProvider::Init(const std::string& default_model_file) {
   DIGMAP_ASSIGN_OR_RETURN(rec, store_.SaveModel(std::move(rec)));
   rec.bytes.clear();
   spdlog::info("default model {} stored from {}", rec.id, default_model_file);
-  std::lock_guard lock(mu_);
+  MutexLock lock(&mu_);
   active_[0] = {std::make_shared<const pipeline::PerceptionModel>(std::move(model)), rec};
   return absl::OkStatus();
 }
 
 absl::StatusOr<ActiveModel> ModelProvider::Get(std::int64_t site_id) {
   {
-    std::lock_guard lock(mu_);
+    MutexLock lock(&mu_);
     if (auto it = active_.find(site_id); it != active_.end()) return it->second;
   }
   auto stored = store_.LoadActiveModel(site_id);
-  std::lock_guard lock(mu_);
+  MutexLock lock(&mu_);
   if (stored.ok() && stored->site_id == site_id) {
     DIGMAP_ASSIGN_OR_RETURN(auto active, Decode(std::move(*stored)));
     active_[site_id] = active;
@@ -81,9 +82,15 @@ absl::StatusOr<ActiveModel> ModelProvider::SetSiteModel(std::int64_t site_id,
   DIGMAP_ASSIGN_OR_RETURN(rec, store_.SaveModel(std::move(rec)));
   rec.bytes.clear();
   ActiveModel active{std::make_shared<const pipeline::PerceptionModel>(model), rec};
-  std::lock_guard lock(mu_);
+  MutexLock lock(&mu_);
   active_[site_id] = active;
   return active;
+}
+
+void ModelProvider::Forget(std::int64_t site_id) {
+  if (site_id == 0) return;  // the default
+  MutexLock lock(&mu_);
+  active_.erase(site_id);
 }
 
 }  // namespace digmap::server

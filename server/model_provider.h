@@ -6,10 +6,10 @@
 #include <cstdint>
 #include <map>
 #include <memory>
-#include <mutex>
 
 #include "absl/base/thread_annotations.h"
 #include "absl/status/statusor.h"
+#include "absl/synchronization/mutex.h"
 #include "core/pipeline/perception.h"
 #include "server/store/store.h"
 
@@ -37,9 +37,12 @@ class ModelProvider {
                                                          const pipeline::PerceptionModel& model,
                                                          const std::string& description);
 
+  // Drops what is cached for `site_id` (its site was deleted).
+  void Forget(std::int64_t site_id);
+
  private:
   Store& store_;
-  std::mutex mu_;
+  absl::Mutex mu_;
   std::map<std::int64_t, ActiveModel> active_ ABSL_GUARDED_BY(mu_);  // by site; 0 = default
 };
 

@@ -11,44 +11,31 @@
 
 #include "absl/strings/str_cat.h"
 #include "core/common/status_macros.h"
-#include "core/io/dem_reader.h"
-#include "core/io/point_cloud.h"
-#include "core/pipeline/surface_training.h"
+#include "core/io/flight_input.h"
 #include "digmap/v1/flight.pb.h"
-#include "server/site_models.h"
 #include "server/store/tile_codec.h"
+#include "server/sync.h"
 
 namespace digmap::server {
-namespace {
 
-absl::StatusOr<LayeredRaster> Decode(const UploadedFlight& flight, const SiteGrid& grid,
-                                     std::int64_t max_source_cells) {
-  const std::span<const std::uint8_t> bytes(flight.bytes);
-  if (flight.format == "geotiff") {
-    io::DemReadOptions opts;
-    opts.max_source_cells = max_source_cells;
-    opts.max_site_cells = grid.num_cells();
-    return io::ReadDemFromBuffer(bytes, grid, opts);
+absl::StatusOr<io::OrthophotoRaster> DecodeOrthophoto(std::span<const std::uint8_t> bytes,
+                                                      const SiteGrid& grid,
+                                                      std::int64_t max_source_cells,
+                                                      absl::StatusCode code,
+                                                      const std::string& what) {
+  io::DemReadOptions opts;
+  opts.max_source_cells = max_source_cells;
+  opts.max_site_cells = grid.num_cells();
+  auto ortho = io::ReadOrthophotoFromBuffer(bytes, grid, opts);
+  if (!ortho.ok() && !absl::IsResourceExhausted(ortho.status())) {
+    return absl::Status(code,
+                        absl::StrCat("cannot decode ", what, ": ", ortho.status().message()));
   }
-  io::PointCloudFormat format;
-  if (flight.format == "pcd") {
-    format = io::PointCloudFormat::kPcd;
-  } else if (flight.format == "ply") {
-    format = io::PointCloudFormat::kPly;
-  } else if (flight.format == "las") {
-    format = io::PointCloudFormat::kLas;
-  } else {
-    return absl::InvalidArgumentError(absl::StrCat("unsupported format '", flight.format, "'"));
-  }
-  DIGMAP_ASSIGN_OR_RETURN(auto cloud, io::ReadPointCloudFromBuffer(bytes, format, grid));
-  cloud.raster.Remove("count");
-  return std::move(cloud.raster);
+  return ortho;
 }
 
-}  // namespace
-
 std::unique_ptr<pipeline::PerceptionWorkspace> PipelineProcessor::AcquireWorkspace() {
-  std::lock_guard lock(workspaces_mu_);
+  MutexLock lock(&workspaces_mu_);
   if (workspaces_.empty()) return std::make_unique<pipeline::PerceptionWorkspace>();
   auto ws = std::move(workspaces_.back());
   workspaces_.pop_back();
@@ -56,8 +43,29 @@ std::unique_ptr<pipeline::PerceptionWorkspace> PipelineProcessor::AcquireWorkspa
 }
 
 void PipelineProcessor::ReleaseWorkspace(std::unique_ptr<pipeline::PerceptionWorkspace> ws) {
-  std::lock_guard lock(workspaces_mu_);
+  MutexLock lock(&workspaces_mu_);
   workspaces_.push_back(std::move(ws));
+}
+
+absl::StatusOr<std::vector<std::shared_ptr<const Layer>>> PipelineProcessor::PreviousGrounds(
+    const SiteSnapshot& site, const UploadedFlight& flight, int* from_store) {
+  std::vector<std::shared_ptr<const Layer>> newest_first;
+  for (auto it = site.flights.rbegin();
+       it != site.flights.rend() &&
+       static_cast<int>(newest_first.size()) < options_.max_previous_days;
+       ++it) {
+    if (it->capture_time > flight.capture_time) continue;
+    if (auto cached = site.day_grounds->find(it->id); cached != site.day_grounds->end()) {
+      newest_first.push_back(cached->second);
+      continue;
+    }
+    DIGMAP_ASSIGN_OR_RETURN(auto stored,
+                            store_.LoadLayers(it->id, {std::string(layers::kDayGround)}));
+    newest_first.push_back(
+        std::make_shared<const Layer>(std::move(stored.at(layers::kDayGround))));
+    ++*from_store;
+  }
+  return std::vector<std::shared_ptr<const Layer>>(newest_first.rbegin(), newest_first.rend());
 }
 
 absl::StatusOr<FlightData> PipelineProcessor::Process(const SiteSnapshot& site,
@@ -66,12 +74,15 @@ absl::StatusOr<FlightData> PipelineProcessor::Process(const SiteSnapshot& site,
                                                       const ProgressFn& progress) {
   progress(v1::STAGE_DECODING, 0.0, "decoding");
   const auto t0 = std::chrono::steady_clock::now();
-  auto dem = Decode(flight, site.site.grid, options_.max_source_cells);
+  io::FlightInputOptions input;
+  input.max_source_cells = options_.max_source_cells;
+  auto dem = io::ReadFlightInput(flight.bytes, flight.format, site.site.grid, input);
   if (!dem.ok()) {
     // Every decode failure is the upload's fault except resource limits.
     if (absl::IsResourceExhausted(dem.status())) return dem.status();
-    return absl::InvalidArgumentError(
-        absl::StrCat("cannot decode the ", flight.format, " upload: ", dem.status().message()));
+    return absl::InvalidArgumentError(absl::StrCat("cannot decode the ",
+                                                   std::string(InputFormatName(flight.format)),
+                                                   " upload: ", dem.status().message()));
   }
   DIGMAP_RETURN_IF_ERROR(cancel.Check());
 
@@ -93,31 +104,17 @@ absl::StatusOr<FlightData> PipelineProcessor::Process(const SiteSnapshot& site,
   // The orthophoto decodes alongside perception too (its classification needs the ground).
   std::future<absl::StatusOr<io::OrthophotoRaster>> ortho;
   if (!flight.ortho.empty()) {
-    ortho =
-        std::async(std::launch::async, [&] { return DecodeOrthophoto(site.site.grid, flight); });
+    ortho = std::async(std::launch::async, [&] {
+      return DecodeOrthophoto(flight.ortho, site.site.grid, options_.max_source_cells,
+                              absl::StatusCode::kInvalidArgument, "the orthophoto");
+    });
   }
 
-  // The newest earlier flights' day grounds feed the multi-day consistency check: from the
-  // snapshot's in-memory cache, else from the store.
   const auto t_previous = std::chrono::steady_clock::now();
-  std::vector<std::shared_ptr<const Layer>> previous;
   int from_store = 0;
-  for (auto it = site.flights.rbegin();
-       it != site.flights.rend() && static_cast<int>(previous.size()) < options_.max_previous_days;
-       ++it) {
-    if (it->capture_time > flight.capture_time) continue;
-    if (auto cached = site.day_grounds->find(it->id); cached != site.day_grounds->end()) {
-      previous.push_back(cached->second);
-      continue;
-    }
-    auto layers = store_.LoadLayers(it->id, {flight_layers::kDayGround});
-    if (!layers.ok()) return layers.status();
-    previous.push_back(
-        std::make_shared<const Layer>(std::move(layers->at(flight_layers::kDayGround))));
-    ++from_store;
-  }
+  DIGMAP_ASSIGN_OR_RETURN(const auto previous, PreviousGrounds(site, flight, &from_store));
   std::vector<const Layer*> previous_ptrs;
-  for (auto it = previous.rbegin(); it != previous.rend(); ++it) previous_ptrs.push_back(it->get());
+  for (const auto& p : previous) previous_ptrs.push_back(p.get());
 
   const auto t1 = std::chrono::steady_clock::now();
   progress(v1::STAGE_GROUND, 0.1, "ground and objects");
@@ -146,8 +143,9 @@ absl::StatusOr<FlightData> PipelineProcessor::Process(const SiteSnapshot& site,
   if (!flight.ortho.empty()) {
     const auto t_ortho = std::chrono::steady_clock::now();
     DIGMAP_ASSIGN_OR_RETURN(auto decoded, ortho.get());
-    DIGMAP_ASSIGN_OR_RETURN(surface, ClassifyOrthophoto(site.site.id, decoded,
-                                                        perception.segmented.height_above_ground));
+    DIGMAP_ASSIGN_OR_RETURN(surface, surface_models_.Classify(
+                                         site.site.id, decoded,
+                                         perception.segmented.height_above_ground));
     spdlog::info(
         "flight of site {}: orthophoto (decoded alongside perception) classified {:.2f} s after it",
         site.site.id, secs(t_ortho, std::chrono::steady_clock::now()));
@@ -162,42 +160,13 @@ absl::StatusOr<FlightData> PipelineProcessor::Process(const SiteSnapshot& site,
   data.record.state = FlightState::kReady;
   data.layers = std::move(*dem);
   DIGMAP_RETURN_IF_ERROR(
-      data.layers.Add(flight_layers::kDayGround, std::move(perception.segmented.day_ground)));
+      data.layers.Add(layers::kDayGround, std::move(perception.segmented.day_ground)));
   DIGMAP_RETURN_IF_ERROR(
-      data.layers.Add(flight_layers::kGround, std::move(perception.segmented.ground)));
-  if (surface)
-    DIGMAP_RETURN_IF_ERROR(data.layers.Add(flight_layers::kSurface, std::move(*surface)));
+      data.layers.Add(layers::kGround, std::move(perception.segmented.ground)));
+  if (surface) DIGMAP_RETURN_IF_ERROR(data.layers.Add(layers::kSurface, std::move(*surface)));
   data.detections = std::move(perception.detections);
   data.orthophoto = flight.ortho;
   return data;
-}
-
-absl::StatusOr<io::OrthophotoRaster> PipelineProcessor::DecodeOrthophoto(
-    const SiteGrid& grid, const UploadedFlight& flight) const {
-  io::DemReadOptions opts;
-  opts.max_source_cells = options_.max_source_cells;
-  opts.max_site_cells = grid.num_cells();
-  auto ortho = io::ReadOrthophotoFromBuffer(flight.ortho, grid, opts);
-  if (!ortho.ok() && !absl::IsResourceExhausted(ortho.status())) {
-    return absl::InvalidArgumentError(
-        absl::StrCat("cannot decode the orthophoto: ", ortho.status().message()));
-  }
-  return ortho;
-}
-
-absl::StatusOr<Layer> PipelineProcessor::ClassifyOrthophoto(std::int64_t site_id,
-                                                            const io::OrthophotoRaster& ortho,
-                                                            const Layer& height_above_ground) {
-  auto model = surface_models_.Get(site_id);
-  if (absl::IsDataLoss(model.status())) {
-    // A corrupt site model must not stop uploads: the default classifies until the site's
-    // model is trained again (GetSurfaceModelInfo reports the corruption).
-    spdlog::error("site {}: {}; classifying with the default surface model", site_id,
-                  model.status().ToString());
-    model = surface_models_.Default();
-  }
-  DIGMAP_RETURN_IF_ERROR(model.status());
-  return pipeline::ClassifySurface(*model->model, ortho.rgb, ortho.covered, height_above_ground);
 }
 
 }  // namespace digmap::server

@@ -5,12 +5,12 @@
 
 #include <cstdint>
 #include <memory>
-#include <mutex>
 #include <vector>
 
+#include "absl/base/thread_annotations.h"
+#include "absl/synchronization/mutex.h"
 #include "core/io/dem_reader.h"
 #include "core/pipeline/perception.h"
-#include "core/surface/colour_depth.h"
 #include "server/flight_processor.h"
 #include "server/model_provider.h"
 #include "server/store/store.h"
@@ -24,6 +24,7 @@ struct PipelineOptions {
   pipeline::PerceptionParams perception;
 };
 
+// Thread-safe: flights of different sites run in parallel.
 class PipelineProcessor final : public FlightProcessor {
  public:
   PipelineProcessor(Store& store, ModelProvider& models, SurfaceModels& surface_models,
@@ -43,20 +44,25 @@ class PipelineProcessor final : public FlightProcessor {
   std::unique_ptr<pipeline::PerceptionWorkspace> AcquireWorkspace();
   void ReleaseWorkspace(std::unique_ptr<pipeline::PerceptionWorkspace> ws);
 
-  // The upload's orthophoto on the site grid (INVALID_ARGUMENT for a bad one).
-  absl::StatusOr<io::OrthophotoRaster> DecodeOrthophoto(const SiteGrid& grid,
-                                                        const UploadedFlight& flight) const;
-  // Its surface layer by the site's surface model, with the flight's heights above ground
-  // (from perception).
-  absl::StatusOr<Layer> ClassifyOrthophoto(std::int64_t site_id, const io::OrthophotoRaster& ortho,
-                                           const Layer& height_above_ground);
+  // The newest earlier flights' day grounds (oldest first) for the multi-day consistency
+  // check: from the snapshot's in-memory cache, else from the store.
+  absl::StatusOr<std::vector<std::shared_ptr<const Layer>>> PreviousGrounds(
+      const SiteSnapshot& site, const UploadedFlight& flight, int* from_store);
 
   Store& store_;
   ModelProvider& models_;
   SurfaceModels& surface_models_;
-  PipelineOptions options_;
-  std::mutex workspaces_mu_;
-  std::vector<std::unique_ptr<pipeline::PerceptionWorkspace>> workspaces_;
+  const PipelineOptions options_;
+  absl::Mutex workspaces_mu_;
+  std::vector<std::unique_ptr<pipeline::PerceptionWorkspace>> workspaces_
+      ABSL_GUARDED_BY(workspaces_mu_);
 };
+
+// An orthophoto's bytes on the site grid (io::ReadOrthophotoFromBuffer); `what` names it in
+// errors ("the orthophoto", "stored orthophoto of flight 3"). Errors of the reader, with
+// RESOURCE_EXHAUSTED kept and every other one as `code`.
+[[nodiscard]] absl::StatusOr<io::OrthophotoRaster> DecodeOrthophoto(
+    std::span<const std::uint8_t> bytes, const SiteGrid& grid, std::int64_t max_source_cells,
+    absl::StatusCode code, const std::string& what);
 
 }  // namespace digmap::server

@@ -1,27 +1,21 @@
-// QueryService: vehicle profile resolution, costmap cache, core planner calls.
+// QueryService: request conversion, the snapshot's costmap cache, the core site queries.
 #include "server/query_service.h"
-
-#include <cmath>
-#include <limits>
 
 #include "absl/strings/str_cat.h"
 #include "core/common/status_macros.h"
-#include "core/grid/region.h"
-#include "core/pipeline/surface_training.h"
 #include "core/plan/costmap.h"
-#include "core/plan/parking.h"
-#include "core/plan/path_planner.h"
-#include "server/call_context.h"
+#include "core/sitemap/site_queries.h"
 #include "server/convert.h"
 #include "server/status_util.h"
+#include "server/sync.h"
 
 namespace digmap::server {
 namespace {
 
 // The snapshot with a fused map and a latest flight, or FAILED_PRECONDITION.
-absl::StatusOr<std::shared_ptr<const SiteSnapshot>> ReadySite(const SiteRegistry& registry,
+absl::StatusOr<std::shared_ptr<const SiteSnapshot>> ReadySite(const SiteState& sites,
                                                               std::int64_t site_id) {
-  DIGMAP_ASSIGN_OR_RETURN(auto snap, FindSite(registry, site_id));
+  DIGMAP_ASSIGN_OR_RETURN(auto snap, sites.Get(site_id));
   if (!snap->latest || !snap->semantic) {
     return absl::FailedPreconditionError(
         absl::StrCat("site ", site_id, " has no processed flight yet: upload one first"));
@@ -29,11 +23,18 @@ absl::StatusOr<std::shared_ptr<const SiteSnapshot>> ReadySite(const SiteRegistry
   return snap;
 }
 
-// The named profile of the site, or the explicit one; INVALID_ARGUMENT / NOT_FOUND.
-absl::StatusOr<VehicleProfile> ResolveVehicle(const SiteSnapshot& snap, const std::string& name,
-                                              const v1::VehicleProfile* explicit_profile) {
-  if (explicit_profile && !explicit_profile->name().empty()) return FromProto(*explicit_profile);
-  const std::string wanted = name.empty() ? "dump_truck" : name;
+sitemap::SiteView ViewOf(const SiteSnapshot& snap) {
+  return {&snap.site.grid, snap.site.entrance, snap.latest.get(), snap.semantic.get()};
+}
+
+// The request's vehicle profile: the explicit one, else the site's profile of that name
+// (default "dump_truck"). INVALID_ARGUMENT / NOT_FOUND.
+template <typename Request>
+absl::StatusOr<VehicleProfile> VehicleOf(const SiteSnapshot& snap, const Request& request) {
+  if (request.has_profile() && !request.profile().name().empty()) {
+    return FromProto(request.profile());
+  }
+  const std::string wanted = request.vehicle().empty() ? "dump_truck" : request.vehicle();
   for (const auto& v : snap.site.vehicles) {
     if (v.name == wanted) return v;
   }
@@ -41,90 +42,33 @@ absl::StatusOr<VehicleProfile> ResolveVehicle(const SiteSnapshot& snap, const st
       absl::StrCat("site ", snap.site.id, " has no vehicle profile '", wanted, "'"));
 }
 
-// `semantic_weight`: 0 = the core default, < 0 = obstacles only.
+// The snapshot's costmap for `vehicle` (built once per snapshot and parameters).
 absl::StatusOr<std::shared_ptr<const plan::Costmap>> CostmapFor(const SiteSnapshot& snap,
-                                                                const VehicleProfile& v,
+                                                                const VehicleProfile& vehicle,
                                                                 double semantic_weight,
                                                                 const CancelToken& cancel) {
-  plan::CostmapParams params;
-  params.inflation_radius_m = 0.5 * v.width_m + v.margin_m;
-  params.max_slope_deg = v.max_slope_deg;
-  if (semantic_weight < 0) {
-    params.semantic_weight = 0.0;
-  } else if (semantic_weight > 0) {
-    params.semantic_weight = semantic_weight;
-  }
-  if (!std::isfinite(semantic_weight) || params.semantic_weight > 1000) {
-    return absl::InvalidArgumentError("semantic_weight must be finite and at most 1000");
-  }
+  DIGMAP_ASSIGN_OR_RETURN(
+      const plan::CostmapParams params,
+      sitemap::VehicleCostmapParams(vehicle.width_m, vehicle.margin_m, vehicle.max_slope_deg,
+                                    semantic_weight));
   const std::string key = absl::StrCat(params.inflation_radius_m, "/", params.max_slope_deg, "/",
                                        params.semantic_weight);
   return snap.costmaps->GetOrBuild(
       key, [&]() -> absl::StatusOr<std::shared_ptr<const plan::Costmap>> {
-        plan::ObstacleInputs inputs;
-        inputs.objects = &snap.latest->height_above_ground;
-        inputs.object_threshold = 0.5f;
-        inputs.slope_deg = &snap.latest->slope_deg;
-        if (!snap.latest->surface.empty()) {
-          inputs.surface = &snap.latest->surface;
-          inputs.road_class = static_cast<float>(pipeline::kRoadSurface);
-        }
-        DIGMAP_ASSIGN_OR_RETURN(
-            auto costmap,
-            plan::Costmap::Build(snap.site.grid, inputs, snap.semantic.get(), params, cancel));
+        DIGMAP_ASSIGN_OR_RETURN(auto costmap,
+                                sitemap::BuildSiteCostmap(ViewOf(snap), params, cancel));
         return std::make_shared<const plan::Costmap>(std::move(costmap));
       });
 }
 
-absl::StatusOr<WorldPoint> PointIn(const SiteSnapshot& snap, const v1::Pose2D& pose,
-                                   const char* field) {
-  DIGMAP_ASSIGN_OR_RETURN(const WorldPoint p, FromProto(
-                                                  [&] {
-                                                    v1::WorldPoint w;
-                                                    w.set_x(pose.x());
-                                                    w.set_y(pose.y());
-                                                    return w;
-                                                  }(),
-                                                  field));
-  if (!snap.site.grid.Contains(p)) {
-    return absl::OutOfRangeError(
-        absl::StrCat(field, " (", p.x, ", ", p.y, ") is outside site ", snap.site.id));
-  }
-  return p;
-}
-
-// The site entrance usually lies on the site edge, inside the inflated border: the default
-// start is the nearest free cell within `radius_m` of it. Explicit starts are not moved.
-WorldPoint SnapToFree(const plan::Costmap& costmap, WorldPoint p, double radius_m) {
-  const SiteGrid& g = costmap.grid();
-  auto cell = g.CellAt(p);
-  if (cell && !costmap.IsLethal(*cell)) return p;
-  double best = std::numeric_limits<double>::infinity();
-  WorldPoint out = p;
-  ForEachCellInCircle(g, p, radius_m, [&](CellIndex c) {
-    if (costmap.IsLethal(c)) return;
-    const WorldPoint q = g.CellCenter(c);
-    const double d = std::hypot(q.x - p.x, q.y - p.y);
-    if (d < best) {
-      best = d;
-      out = q;
-    }
-  });
-  return out;
-}
-
-// The request's start, or the free cell nearest the site entrance.
-absl::StatusOr<WorldPoint> StartOf(const SiteSnapshot& snap, const plan::Costmap& costmap,
-                                   const v1::Pose2D* start) {
-  if (start) return PointIn(snap, *start, "start");
-  return SnapToFree(costmap, snap.site.entrance, 15.0);
-}
-
-// The request's vehicle profile (by name, or the explicit one).
-template <typename Request>
-absl::StatusOr<VehicleProfile> VehicleOf(const SiteSnapshot& snap, const Request& request) {
-  return ResolveVehicle(snap, request.vehicle(),
-                        request.has_profile() ? &request.profile() : nullptr);
+absl::StatusOr<std::optional<WorldPoint>> PointOf(bool has, const v1::Pose2D& pose,
+                                                  const char* field) {
+  if (!has) return std::optional<WorldPoint>();
+  v1::WorldPoint w;
+  w.set_x(pose.x());
+  w.set_y(pose.y());
+  DIGMAP_ASSIGN_OR_RETURN(const WorldPoint p, FromProto(w, field));
+  return std::optional<WorldPoint>(p);
 }
 
 void FillPath(const plan::PlannedPath& p, v1::PathResult* out) {
@@ -140,7 +84,7 @@ void FillPath(const plan::PlannedPath& p, v1::PathResult* out) {
 }  // namespace
 
 std::unique_ptr<plan::PlannerWorkspace> QueryService::WorkspacePool::Acquire() {
-  std::lock_guard lock(mu_);
+  MutexLock lock(&mu_);
   if (free_.empty()) return std::make_unique<plan::PlannerWorkspace>();
   auto ws = std::move(free_.back());
   free_.pop_back();
@@ -148,40 +92,35 @@ std::unique_ptr<plan::PlannerWorkspace> QueryService::WorkspacePool::Acquire() {
 }
 
 void QueryService::WorkspacePool::Release(std::unique_ptr<plan::PlannerWorkspace> ws) {
-  std::lock_guard lock(mu_);
+  MutexLock lock(&mu_);
   if (free_.size() < 8) free_.push_back(std::move(ws));
 }
 
 grpc::Status QueryService::SuggestParking(grpc::ServerContext* context,
                                           const v1::SuggestParkingRequest* request,
                                           v1::SuggestParkingResponse* response) {
+  const CallWatcher::Watch call = calls_.Begin(context);
   auto run = [&]() -> absl::Status {
-    const CancelToken cancel = TokenFor(context);
-    DIGMAP_ASSIGN_OR_RETURN(auto snap, ReadySite(registry_, request->site_id()));
+    DIGMAP_ASSIGN_OR_RETURN(auto snap, ReadySite(sites_, request->site_id()));
     DIGMAP_ASSIGN_OR_RETURN(const VehicleProfile vehicle, VehicleOf(*snap, *request));
     if (request->k() < 0 || request->k() > 50) {
       return absl::InvalidArgumentError("k must be in [0, 50] (0 = 3)");
     }
-    DIGMAP_ASSIGN_OR_RETURN(auto costmap, CostmapFor(*snap, vehicle, 0.0, cancel));
-    DIGMAP_ASSIGN_OR_RETURN(
-        const WorldPoint start,
-        StartOf(*snap, *costmap, request->has_start() ? &request->start() : nullptr));
-    plan::ParkingRequest req;
-    req.vehicle = {vehicle.object_class, vehicle.length_m, vehicle.width_m, vehicle.margin_m};
-    req.start = start;
-    req.max_results = request->k() == 0 ? 3 : request->k();
+    sitemap::ParkingQuery query;
+    query.vehicle = {vehicle.object_class, vehicle.length_m, vehicle.width_m, vehicle.margin_m};
+    DIGMAP_ASSIGN_OR_RETURN(query.start, PointOf(request->has_start(), request->start(), "start"));
     if (request->has_target()) {
-      DIGMAP_ASSIGN_OR_RETURN(const WorldPoint t, FromProto(request->target(), "target"));
-      if (!snap->site.grid.Contains(t)) return absl::OutOfRangeError("target is outside the site");
-      req.target = t;
+      DIGMAP_ASSIGN_OR_RETURN(query.target, FromProto(request->target(), "target"));
     }
-    DIGMAP_ASSIGN_OR_RETURN(auto result,
-                            plan::SuggestParking(*costmap, *snap->semantic, req, cancel));
-    response->set_reason(result.explanation);
-    if (result.outcome == plan::ParkingOutcome::kStartBlocked) {
-      return absl::FailedPreconditionError(result.explanation);
-    }
-    for (const auto& p : result.poses) {
+    query.max_results = request->k() == 0 ? 3 : request->k();
+    query.with_path = request->with_path();
+    DIGMAP_ASSIGN_OR_RETURN(auto costmap, CostmapFor(*snap, vehicle, 0.0, call.token()));
+    auto ws = workspaces_.Acquire();
+    auto answer = sitemap::SuggestParking(ViewOf(*snap), *costmap, query, *ws, call.token());
+    workspaces_.Release(std::move(ws));
+    if (!answer.ok()) return answer.status();
+    response->set_reason(answer->result.explanation);
+    for (const auto& p : answer->result.poses) {
       auto* s = response->add_suggestions();
       s->mutable_pose()->set_x(p.position.x);
       s->mutable_pose()->set_y(p.position.y);
@@ -191,17 +130,7 @@ grpc::Status QueryService::SuggestParking(grpc::ServerContext* context,
       s->set_distance_to_target_m(p.distance_to_target_m);
       s->set_reason(p.reasons);
     }
-    if (request->with_path() && !result.poses.empty()) {
-      auto ws = workspaces_.Acquire();
-      plan::PathRequest path_req;
-      path_req.start = start;
-      path_req.goal = result.poses.front().position;
-      path_req.compare_obstacle_only = false;
-      auto report = plan::PlanPath(*costmap, path_req, *ws, cancel);
-      workspaces_.Release(std::move(ws));
-      if (!report.ok()) return report.status();
-      FillPath(report->semantic, response->mutable_path());
-    }
+    if (answer->path) FillPath(*answer->path, response->mutable_path());
     return absl::OkStatus();
   };
   return ToGrpc(run());
@@ -210,23 +139,20 @@ grpc::Status QueryService::SuggestParking(grpc::ServerContext* context,
 grpc::Status QueryService::PlanPath(grpc::ServerContext* context,
                                     const v1::PlanPathRequest* request,
                                     v1::PlanPathResponse* response) {
+  const CallWatcher::Watch call = calls_.Begin(context);
   auto run = [&]() -> absl::Status {
-    const CancelToken cancel = TokenFor(context);
-    DIGMAP_ASSIGN_OR_RETURN(auto snap, ReadySite(registry_, request->site_id()));
+    DIGMAP_ASSIGN_OR_RETURN(auto snap, ReadySite(sites_, request->site_id()));
     DIGMAP_ASSIGN_OR_RETURN(const VehicleProfile vehicle, VehicleOf(*snap, *request));
     if (!request->has_goal()) return absl::InvalidArgumentError("goal is required");
-    DIGMAP_ASSIGN_OR_RETURN(const WorldPoint goal, PointIn(*snap, request->goal(), "goal"));
-    DIGMAP_ASSIGN_OR_RETURN(auto costmap,
-                            CostmapFor(*snap, vehicle, request->semantic_weight(), cancel));
+    sitemap::PathQuery query;
+    DIGMAP_ASSIGN_OR_RETURN(auto goal, PointOf(true, request->goal(), "goal"));
+    query.goal = *goal;
+    DIGMAP_ASSIGN_OR_RETURN(query.start, PointOf(request->has_start(), request->start(), "start"));
+    query.compare_obstacle_only = request->compare_obstacle_only();
     DIGMAP_ASSIGN_OR_RETURN(
-        const WorldPoint start,
-        StartOf(*snap, *costmap, request->has_start() ? &request->start() : nullptr));
-    plan::PathRequest req;
-    req.start = start;
-    req.goal = goal;
-    req.compare_obstacle_only = request->compare_obstacle_only();
+        auto costmap, CostmapFor(*snap, vehicle, request->semantic_weight(), call.token()));
     auto ws = workspaces_.Acquire();
-    auto report = plan::PlanPath(*costmap, req, *ws, cancel);
+    auto report = sitemap::PlanPath(ViewOf(*snap), *costmap, query, *ws, call.token());
     workspaces_.Release(std::move(ws));
     if (!report.ok()) return report.status();
     FillPath(report->semantic, response->mutable_path());

@@ -2,19 +2,20 @@
 #pragma once
 
 #include <memory>
-#include <mutex>
 #include <vector>
 
 #include "absl/base/thread_annotations.h"
+#include "absl/synchronization/mutex.h"
 #include "core/plan/astar.h"
 #include "digmap/v1/query.grpc.pb.h"
-#include "server/site_registry.h"
+#include "server/call_context.h"
+#include "server/site_state.h"
 
 namespace digmap::server {
 
 class QueryService final : public v1::QueryService::Service {
  public:
-  explicit QueryService(SiteRegistry& registry) : registry_(registry) {}
+  QueryService(SiteState& sites, CallWatcher& calls) : sites_(sites), calls_(calls) {}
 
   grpc::Status SuggestParking(grpc::ServerContext* context,
                               const v1::SuggestParkingRequest* request,
@@ -30,11 +31,12 @@ class QueryService final : public v1::QueryService::Service {
     void Release(std::unique_ptr<plan::PlannerWorkspace> ws);
 
    private:
-    std::mutex mu_;
+    absl::Mutex mu_;
     std::vector<std::unique_ptr<plan::PlannerWorkspace>> free_ ABSL_GUARDED_BY(mu_);
   };
 
-  SiteRegistry& registry_;
+  SiteState& sites_;
+  CallWatcher& calls_;
   WorkspacePool workspaces_;
 };
 

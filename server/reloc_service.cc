@@ -1,7 +1,6 @@
 // RelocalizationService.
 #include "server/reloc_service.h"
 
-#include <spdlog/spdlog.h>
 
 #include <algorithm>
 #include <cmath>
@@ -10,7 +9,6 @@
 #include "absl/strings/str_cat.h"
 #include "core/common/status_macros.h"
 #include "core/reloc/map_file.h"
-#include "server/call_context.h"
 #include "server/convert.h"
 #include "server/status_util.h"
 
@@ -56,20 +54,10 @@ absl::StatusOr<std::optional<reloc::SideObservation>> SideFrom(const v1::Observe
 
 }  // namespace
 
-RelocalizationService::RelocalizationService(Store& store, SiteRegistry& registry,
-                                             SiteModels& models,
-                                             std::function<std::mutex&(std::int64_t)> site_mutex,
-                                             std::unique_ptr<reloc::SessionManager> sessions)
-    : store_(store),
-      registry_(registry),
-      models_(models),
-      site_mutex_(std::move(site_mutex)),
-      sessions_(std::move(sessions)) {}
-
 grpc::Status RelocalizationService::GetSparseMap(grpc::ServerContext* /*context*/,
                                                  const v1::GetSparseMapRequest* request,
                                                  v1::SparseMap* response) {
-  auto snap = FindSite(registry_, request->site_id());
+  auto snap = sites_.Get(request->site_id());
   if (!snap.ok()) return ToGrpc(snap.status());
   FillSparseMap(**snap, response);
   return grpc::Status::OK;
@@ -79,7 +67,7 @@ grpc::Status RelocalizationService::ExportSparseMap(grpc::ServerContext* /*conte
                                                     const v1::GetSparseMapRequest* request,
                                                     v1::ExportSparseMapResponse* response) {
   auto run = [&]() -> absl::Status {
-    DIGMAP_ASSIGN_OR_RETURN(auto snap, FindSite(registry_, request->site_id()));
+    DIGMAP_ASSIGN_OR_RETURN(auto snap, sites_.Get(request->site_id()));
     DIGMAP_ASSIGN_OR_RETURN(auto map, SparseMapOf(*snap));
     response->set_map_file(reloc::ExportMapText(map->map()));
     return absl::OkStatus();
@@ -94,17 +82,9 @@ grpc::Status RelocalizationService::ImportSparseMap(grpc::ServerContext* /*conte
     if (request->map_file().size() > kMaxMapFileBytes) {
       return absl::ResourceExhaustedError("map file larger than 16 MiB");
     }
-    DIGMAP_ASSIGN_OR_RETURN(auto snap, FindSite(registry_, request->site_id()));
-    DIGMAP_ASSIGN_OR_RETURN(reloc::NodeMap nodes, reloc::ImportMapText(request->map_file()));
-    std::lock_guard lock(site_mutex_(request->site_id()));
-    DIGMAP_RETURN_IF_ERROR(store_.SaveSparseMap(request->site_id(), request->map_file()));
-    auto current = registry_.Get(request->site_id());
-    if (!current) return absl::NotFoundError("site was deleted");
-    DIGMAP_ASSIGN_OR_RETURN(auto next, models_.SparseMapImported(*current, std::move(nodes)));
-    registry_.Publish(next);
+    DIGMAP_ASSIGN_OR_RETURN(auto next,
+                            sites_.ImportSparseMap(request->site_id(), request->map_file()));
     FillSparseMap(*next, response);
-    spdlog::info("site {}: imported a sparse map of {} nodes", request->site_id(),
-                 response->nodes_size());
     return absl::OkStatus();
   };
   return ToGrpc(run());
@@ -114,7 +94,7 @@ grpc::Status RelocalizationService::StartRelocalization(
     grpc::ServerContext* /*context*/, const v1::StartRelocalizationRequest* request,
     v1::StartRelocalizationResponse* response) {
   auto run = [&]() -> absl::Status {
-    DIGMAP_ASSIGN_OR_RETURN(auto snap, FindSite(registry_, request->site_id()));
+    DIGMAP_ASSIGN_OR_RETURN(auto snap, sites_.Get(request->site_id()));
     DIGMAP_ASSIGN_OR_RETURN(auto map, SparseMapOf(*snap));
     static thread_local std::mt19937_64 rng(std::random_device{}());
     const std::string id = absl::StrCat("s", request->site_id(), "-", next_session_.fetch_add(1),

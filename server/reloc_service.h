@@ -6,18 +6,14 @@
 
 #include "core/reloc/session_manager.h"
 #include "digmap/v1/reloc.grpc.pb.h"
-#include "server/site_models.h"
-#include "server/site_registry.h"
-#include "server/store/store.h"
+#include "server/site_state.h"
 
 namespace digmap::server {
 
 class RelocalizationService final : public v1::RelocalizationService::Service {
  public:
-  // `site_mutex` serializes snapshot changes with the ingest path.
-  RelocalizationService(Store& store, SiteRegistry& registry, SiteModels& models,
-                        std::function<std::mutex&(std::int64_t)> site_mutex,
-                        std::unique_ptr<reloc::SessionManager> sessions);
+  RelocalizationService(SiteState& sites, std::unique_ptr<reloc::SessionManager> sessions)
+      : sites_(sites), sessions_(std::move(sessions)) {}
 
   grpc::Status GetSparseMap(grpc::ServerContext* context, const v1::GetSparseMapRequest* request,
                             v1::SparseMap* response) override;
@@ -41,10 +37,7 @@ class RelocalizationService final : public v1::RelocalizationService::Service {
  private:
   [[nodiscard]] absl::Status Step(const v1::ObserveRequest& request, v1::ObserveResponse* response);
 
-  Store& store_;
-  SiteRegistry& registry_;
-  SiteModels& models_;
-  std::function<std::mutex&(std::int64_t)> site_mutex_;
+  SiteState& sites_;
   std::unique_ptr<reloc::SessionManager> sessions_;
   std::atomic<std::uint64_t> next_session_{1};
 };

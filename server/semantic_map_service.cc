@@ -6,9 +6,9 @@
 
 #include "absl/strings/str_cat.h"
 #include "core/common/status_macros.h"
-#include "core/pipeline/surface_training.h"
+#include "core/common/surface_class.h"
 #include "core/render/site_image.h"
-#include "server/call_context.h"
+#include "core/sitemap/views.h"
 #include "server/convert.h"
 #include "server/status_util.h"
 
@@ -33,46 +33,33 @@ std::vector<render::ClassRegion> RegionsOf(const fuse::SemanticMap& map) {
   return out;
 }
 
-}  // namespace
-
-absl::StatusOr<std::shared_ptr<const fuse::SemanticMap>> SemanticMapService::MapFor(
-    const SiteSnapshot& snap, const v1::FusionOptions& options, const CancelToken& cancel) {
+// The site's map for the request's fusion options (validated here).
+absl::StatusOr<std::pair<std::shared_ptr<const SiteSnapshot>,
+                         std::shared_ptr<const fuse::SemanticMap>>>
+MapFor(const SiteState& sites, std::int64_t site_id, const v1::FusionOptions& options,
+       const CancelToken& cancel) {
   DIGMAP_RETURN_IF_ERROR(CheckOptions(options));
-  if (!snap.semantic) {
-    return absl::FailedPreconditionError(
-        absl::StrCat("site ", snap.site.id, " has no processed flight yet"));
-  }
-  if (options.window_days() == 0 && options.half_life_days() == 0 &&
-      options.region_threshold() == 0) {
-    return snap.semantic;
-  }
-  fuse::FusionParams fusion = params_.fusion;
-  fusion.window_days = options.window_days();
-  fusion.half_life_days = options.half_life_days();
-  fuse::RegionParams regions = params_.regions;
-  if (options.region_threshold() > 0) regions.threshold = options.region_threshold();
-  DIGMAP_ASSIGN_OR_RETURN(auto fused, fuse::FusedMap::Create(snap.site.grid, fusion));
-  for (const auto& f : snap.flights) {
-    DIGMAP_ASSIGN_OR_RETURN(const double days, CaptureTimeDays(f.capture_time));
-    DIGMAP_ASSIGN_OR_RETURN(auto detections, store_.LoadDetections(f.id));
-    DIGMAP_RETURN_IF_ERROR(fused.AddDay(static_cast<int>(f.id), days, detections, cancel));
-  }
-  DIGMAP_ASSIGN_OR_RETURN(auto map, fuse::BuildSemanticMap(fused, regions, cancel));
-  return std::make_shared<const fuse::SemanticMap>(std::move(map));
+  return sites.SemanticMap(
+      site_id, {options.window_days(), options.half_life_days(), options.region_threshold()},
+      cancel);
 }
+
+}  // namespace
 
 grpc::Status SemanticMapService::GetSemanticMap(grpc::ServerContext* context,
                                                 const v1::GetSemanticMapRequest* request,
                                                 v1::GetSemanticMapResponse* response) {
+  const CallWatcher::Watch call = calls_.Begin(context);
   auto run = [&]() -> absl::Status {
-    DIGMAP_ASSIGN_OR_RETURN(auto snap, FindSite(registry_, request->site_id()));
-    DIGMAP_ASSIGN_OR_RETURN(auto map, MapFor(*snap, request->options(), TokenFor(context)));
     std::vector<bool> wanted(kNumObjectClasses, request->classes().empty());
     for (int c : request->classes()) {
       DIGMAP_ASSIGN_OR_RETURN(const ObjectClass cls,
                               FromProto(static_cast<v1::ObjectClass>(c), "classes"));
       wanted[ToIndex(cls)] = true;
     }
+    DIGMAP_ASSIGN_OR_RETURN(auto found,
+                            MapFor(sites_, request->site_id(), request->options(), call.token()));
+    const auto& [snap, map] = found;
     response->set_days_used(map->num_days);
     for (const auto& r : map->regions) {
       if (!wanted[ToIndex(r.object_class)]) continue;
@@ -84,60 +71,34 @@ grpc::Status SemanticMapService::GetSemanticMap(grpc::ServerContext* context,
       out->set_max_potential(r.max_potential);
       out->set_days_observed(r.days_observed);
     }
-    const std::int64_t budget =
-        request->max_field_pixels() > 0 ? request->max_field_pixels() : 4 << 20;
-    const SiteGrid& g = snap->site.grid;
-    int scale = 1;
-    while (static_cast<std::int64_t>((g.rows + scale - 1) / scale) *
-               ((g.cols + scale - 1) / scale) >
-           budget) {
-      ++scale;
-    }
-    const int rows = (g.rows + scale - 1) / scale, cols = (g.cols + scale - 1) / scale;
+    const sitemap::ViewSize view = sitemap::ViewFor(snap->site.grid, request->max_field_pixels());
     if (request->with_surface() && snap->latest && !snap->latest->surface.empty()) {
-      const Layer& surface = snap->latest->surface;
       auto* out = response->mutable_surface();
       out->set_flight_id(snap->latest->flight_id);
-      for (const auto& name : pipeline::SurfaceClassNames()) out->add_class_names(name);
-      out->set_rows(rows);
-      out->set_cols(cols);
-      out->set_scale(scale);
-      std::string bytes(static_cast<std::size_t>(rows) * cols, '\xff');
-      for (int r = 0; r < rows; ++r) {
-        for (int c = 0; c < cols; ++c) {
-          const float v = surface.at(r * scale, c * scale);
-          if (!std::isnan(v)) bytes[static_cast<std::size_t>(r) * cols + c] = static_cast<char>(v);
-        }
-      }
-      out->set_classes(std::move(bytes));
+      for (const auto name : SurfaceClassNames()) out->add_class_names(std::string(name));
+      out->set_rows(view.rows);
+      out->set_cols(view.cols);
+      out->set_scale(view.scale);
+      const std::vector<std::uint8_t> classes = sitemap::ClassView(snap->latest->surface, view);
+      out->set_classes(std::string(classes.begin(), classes.end()));
     }
     if (request->field_format() == v1::GetSemanticMapRequest::FIELD_FORMAT_NONE) {
       return absl::OkStatus();
     }
     for (ObjectClass c : kAllObjectClasses) {
       if (!wanted[ToIndex(c)]) continue;
-      const fuse::FusedField& field = map->field(c);
-      // Max over each scale x scale block: a small area stays visible when downsampled.
-      cv::Mat u8(rows, cols, CV_8UC1, cv::Scalar(0));
-      for (int r = 0; r < g.rows; ++r) {
-        auto* out = u8.ptr<std::uint8_t>(r / scale);
-        for (int col = 0; col < g.cols; ++col) {
-          const auto v = static_cast<std::uint8_t>(
-              std::lround(255.0f * std::clamp(field.At(r, col), 0.0f, 1.0f)));
-          std::uint8_t& o = out[col / scale];
-          if (v > o) o = v;
-        }
-      }
+      std::vector<std::uint8_t> u8 = sitemap::FieldView(map->field(c), view);
       auto* f = response->add_fields();
       f->set_object_class(ToProto(c));
-      f->set_rows(rows);
-      f->set_cols(cols);
-      f->set_scale(scale);
+      f->set_rows(view.rows);
+      f->set_cols(view.cols);
+      f->set_scale(view.scale);
       if (request->field_format() == v1::GetSemanticMapRequest::FIELD_FORMAT_PNG) {
-        DIGMAP_ASSIGN_OR_RETURN(auto png, render::EncodePng(u8));
+        DIGMAP_ASSIGN_OR_RETURN(auto png,
+                                render::EncodePng(cv::Mat(view.rows, view.cols, CV_8UC1, u8.data())));
         f->set_png(std::string(png.begin(), png.end()));
       } else {
-        f->set_values_u8(std::string(reinterpret_cast<const char*>(u8.data), u8.total()));
+        f->set_values_u8(std::string(u8.begin(), u8.end()));
       }
     }
     return absl::OkStatus();
@@ -148,9 +109,11 @@ grpc::Status SemanticMapService::GetSemanticMap(grpc::ServerContext* context,
 grpc::Status SemanticMapService::RenderMap(grpc::ServerContext* context,
                                            const v1::RenderMapRequest* request,
                                            v1::RenderMapResponse* response) {
+  const CallWatcher::Watch call = calls_.Begin(context);
   auto run = [&]() -> absl::Status {
-    DIGMAP_ASSIGN_OR_RETURN(auto snap, FindSite(registry_, request->site_id()));
-    DIGMAP_ASSIGN_OR_RETURN(auto map, MapFor(*snap, request->options(), TokenFor(context)));
+    DIGMAP_ASSIGN_OR_RETURN(auto found,
+                            MapFor(sites_, request->site_id(), request->options(), call.token()));
+    const auto& [snap, map] = found;
     if (!snap->latest || snap->latest->elevation.empty()) {
       return absl::FailedPreconditionError("the latest flight has no elevation layer");
     }
@@ -162,7 +125,7 @@ grpc::Status SemanticMapService::RenderMap(grpc::ServerContext* context,
     if (request->with_detections()) image.detections = &snap->latest->detections;
     if (!snap->latest->surface.empty()) {
       image.surface = &snap->latest->surface;
-      image.road_class = static_cast<float>(pipeline::kRoadSurface);
+      image.road_class = static_cast<float>(ToIndex(SurfaceClass::kRoad));
     }
     if (request->poses_size() > 100 || request->paths_size() > 10) {
       return absl::InvalidArgumentError("at most 100 poses and 10 paths can be drawn");

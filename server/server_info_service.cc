@@ -6,15 +6,15 @@
 
 namespace digmap::server {
 
-ServerInfoService::ServerInfoService(std::string data_dir)
-    : data_dir_(std::move(data_dir)), started_(std::chrono::steady_clock::now()) {}
+ServerInfoService::ServerInfoService(std::string data_dir, const Clock& clock)
+    : data_dir_(std::move(data_dir)), clock_(clock), started_(clock.SteadyNow()) {}
 
 grpc::Status ServerInfoService::GetServerInfo(grpc::ServerContext* /*context*/,
                                               const digmap::v1::GetServerInfoRequest* /*request*/,
                                               digmap::v1::GetServerInfoResponse* response) {
   response->set_version(std::string(kVersion));
   response->set_uptime_seconds(
-      std::chrono::duration_cast<std::chrono::seconds>(std::chrono::steady_clock::now() - started_)
+      std::chrono::duration_cast<std::chrono::seconds>(clock_.SteadyNow() - started_)
           .count());
   response->set_data_dir(data_dir_);
   for (ObjectClass c : kAllObjectClasses)

@@ -5,12 +5,13 @@
 #include <string>
 
 #include "digmap/v1/server.grpc.pb.h"
+#include "server/clock.h"
 
 namespace digmap::server {
 
 class ServerInfoService final : public digmap::v1::ServerInfo::Service {
  public:
-  explicit ServerInfoService(std::string data_dir);
+  ServerInfoService(std::string data_dir, const Clock& clock);
 
   grpc::Status GetServerInfo(grpc::ServerContext* context,
                              const digmap::v1::GetServerInfoRequest* request,
@@ -18,6 +19,7 @@ class ServerInfoService final : public digmap::v1::ServerInfo::Service {
 
  private:
   std::string data_dir_;
+  const Clock& clock_;
   std::chrono::steady_clock::time_point started_;
 };
 

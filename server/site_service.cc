@@ -1,34 +1,26 @@
-// SiteService: validation, store, snapshot publication.
+// SiteService: request conversion and SiteState calls.
 #include "server/site_service.h"
-
-#include <spdlog/spdlog.h>
 
 #include <cmath>
 #include <numbers>
 #include <set>
 
 #include "absl/strings/str_cat.h"
+#include "core/common/status_macros.h"
 #include "server/convert.h"
 #include "server/status_util.h"
 
 namespace digmap::server {
 namespace {
 
-absl::StatusOr<SiteRecord> SiteFromRequest(const v1::CreateSiteRequest& req,
-                                           const SiteLimits& limits) {
+absl::StatusOr<SiteRecord> SiteFromRequest(const v1::CreateSiteRequest& req) {
   SiteRecord site;
   if (req.name().empty() || req.name().size() > 128) {
     return absl::InvalidArgumentError("name must have 1-128 characters");
   }
   site.name = req.name();
   if (!req.has_grid()) return absl::InvalidArgumentError("grid is required");
-  auto grid = FromProto(req.grid());
-  if (!grid.ok()) return grid.status();
-  if (grid->num_cells() > limits.max_site_cells) {
-    return absl::InvalidArgumentError(absl::StrCat(
-        "site has ", grid->num_cells(), " cells, more than the limit of ", limits.max_site_cells));
-  }
-  site.grid = *grid;
+  DIGMAP_ASSIGN_OR_RETURN(site.grid, FromProto(req.grid()));
   if (req.has_entrance()) {
     const auto& e = req.entrance();
     if (!std::isfinite(e.yaw())) return absl::InvalidArgumentError("entrance: yaw must be finite");
@@ -46,13 +38,11 @@ absl::StatusOr<SiteRecord> SiteFromRequest(const v1::CreateSiteRequest& req,
   }
   std::set<std::string> names;
   for (const auto& v : req.vehicles()) {
-    auto profile = FromProto(v);
-    if (!profile.ok()) return profile.status();
-    if (!names.insert(profile->name).second) {
-      return absl::InvalidArgumentError(
-          absl::StrCat("vehicle profile '", profile->name, "' twice"));
+    DIGMAP_ASSIGN_OR_RETURN(VehicleProfile profile, FromProto(v));
+    if (!names.insert(profile.name).second) {
+      return absl::InvalidArgumentError(absl::StrCat("vehicle profile '", profile.name, "' twice"));
     }
-    site.vehicles.push_back(*profile);
+    site.vehicles.push_back(std::move(profile));
   }
   if (site.vehicles.empty()) site.vehicles = DefaultVehicleProfiles();
   return site;
@@ -62,48 +52,34 @@ absl::StatusOr<SiteRecord> SiteFromRequest(const v1::CreateSiteRequest& req,
 
 grpc::Status SiteService::CreateSite(grpc::ServerContext* /*context*/,
                                      const v1::CreateSiteRequest* request, v1::Site* response) {
-  auto site = SiteFromRequest(*request, limits_);
-  if (!site.ok()) return ToGrpc(site.status());
-  auto stored = store_.CreateSite(*site);
-  if (!stored.ok()) return ToGrpc(stored.status());
-  if (auto st = models_.AddSite(*stored); !st.ok()) return ToGrpc(st);
-  auto snap = std::make_shared<SiteSnapshot>();
-  snap->site = *stored;
-  registry_.Publish(snap);
-  spdlog::info("created site {} '{}' ({} x {} cells)", stored->id, stored->name, stored->grid.rows,
-               stored->grid.cols);
-  *response = ToProto(*stored, 0);
-  return grpc::Status::OK;
+  auto run = [&]() -> absl::Status {
+    DIGMAP_ASSIGN_OR_RETURN(SiteRecord site, SiteFromRequest(*request));
+    DIGMAP_ASSIGN_OR_RETURN(auto snap, sites_.CreateSite(std::move(site)));
+    *response = ToProto(snap->site, 0);
+    return absl::OkStatus();
+  };
+  return ToGrpc(run());
 }
 
 grpc::Status SiteService::GetSite(grpc::ServerContext* /*context*/,
                                   const v1::GetSiteRequest* request, v1::Site* response) {
-  auto snap = registry_.Get(request->site_id());
-  if (!snap) {
-    return grpc::Status(grpc::StatusCode::NOT_FOUND,
-                        absl::StrCat("no site with id ", request->site_id()));
-  }
-  *response = ToProto(snap->site, static_cast<int>(snap->flights.size()));
+  auto snap = sites_.Get(request->site_id());
+  if (!snap.ok()) return ToGrpc(snap.status());
+  *response = ToProto((*snap)->site, static_cast<int>((*snap)->flights.size()));
   return grpc::Status::OK;
 }
 
 grpc::Status SiteService::ListSites(grpc::ServerContext* /*context*/,
                                     const v1::ListSitesRequest* /*request*/,
                                     v1::ListSitesResponse* response) {
-  for (const auto& snap : registry_.All()) {
-    *response->add_sites() = ToProto(snap->site, static_cast<int>(snap->flights.size()));
-  }
+  for (const SiteListing& s : sites_.List()) *response->add_sites() = ToProto(s.site, s.num_flights);
   return grpc::Status::OK;
 }
 
 grpc::Status SiteService::DeleteSite(grpc::ServerContext* /*context*/,
                                      const v1::DeleteSiteRequest* request,
                                      v1::DeleteSiteResponse* /*response*/) {
-  if (auto st = store_.DeleteSite(request->site_id()); !st.ok()) return ToGrpc(st);
-  registry_.Remove(request->site_id());
-  models_.RemoveSite(request->site_id());
-  spdlog::info("deleted site {}", request->site_id());
-  return grpc::Status::OK;
+  return ToGrpc(sites_.DeleteSite(request->site_id()));
 }
 
 }  // namespace digmap::server

@@ -6,6 +6,7 @@
 
 #include "absl/strings/str_cat.h"
 #include "core/common/status_macros.h"
+#include "core/pipeline/surface_training.h"
 #include "spdlog/spdlog.h"
 
 namespace digmap::server {
@@ -54,6 +55,19 @@ absl::StatusOr<ActiveSurfaceModel> SurfaceModels::SetSiteModel(std::int64_t site
   DIGMAP_RETURN_IF_ERROR(store_.SaveSurfaceModel(std::move(rec)).status());
   return ActiveSurfaceModel{
       std::make_shared<const surface::ColourDepthClassifier>(std::move(model)), true, description};
+}
+
+absl::StatusOr<Layer> SurfaceModels::Classify(std::int64_t site_id,
+                                              const io::OrthophotoRaster& ortho,
+                                              const Layer& height_above_ground) {
+  auto model = Get(site_id);
+  if (absl::IsDataLoss(model.status())) {
+    spdlog::error("site {}: {}; classifying with the default surface model", site_id,
+                  model.status().ToString());
+    model = Default();
+  }
+  DIGMAP_RETURN_IF_ERROR(model.status());
+  return pipeline::ClassifySurface(*model->model, ortho.rgb, ortho.covered, height_above_ground);
 }
 
 }  // namespace digmap::server

@@ -5,10 +5,11 @@
 
 #include <cstdint>
 #include <memory>
-#include <mutex>
 #include <string>
 
 #include "absl/status/statusor.h"
+#include "core/grid/layer.h"
+#include "core/io/dem_reader.h"
 #include "core/surface/colour_depth.h"
 #include "server/store/store.h"
 
@@ -35,6 +36,15 @@ class SurfaceModels {
   // Stores `model` as the site's; later Get calls return it.
   [[nodiscard]] absl::StatusOr<ActiveSurfaceModel> SetSiteModel(
       std::int64_t site_id, surface::ColourDepthClassifier model, const std::string& description);
+
+  // The surface classes of an orthophoto on the site grid (pipeline::ClassifySurface with
+  // the flight's heights above ground) by the site's model. A corrupt stored site model
+  // does not stop uploads: the default classifies until the site's model is trained again
+  // (logged; GetSurfaceModelInfo reports the corruption). The one place uploads and
+  // re-classifications classify orthophotos.
+  [[nodiscard]] absl::StatusOr<Layer> Classify(std::int64_t site_id,
+                                               const io::OrthophotoRaster& ortho,
+                                               const Layer& height_above_ground);
 
  private:
   Store& store_;

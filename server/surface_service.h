@@ -2,28 +2,15 @@
 // the site's colour+depth model from them.
 #pragma once
 
-#include <cstdint>
-#include <functional>
-#include <mutex>
-
 #include "digmap/v1/surface.grpc.pb.h"
-#include "server/site_models.h"
-#include "server/site_registry.h"
-#include "server/store/store.h"
-#include "server/surface_models.h"
+#include "server/call_context.h"
+#include "server/site_state.h"
 
 namespace digmap::server {
 
 class SurfaceService final : public v1::SurfaceService::Service {
  public:
-  // `site_mutex` serializes snapshot changes with the ingest path.
-  SurfaceService(Store& store, SiteRegistry& registry, SiteModels& models,
-                 SurfaceModels& surface_models, std::function<std::mutex&(std::int64_t)> site_mutex)
-      : store_(store),
-        registry_(registry),
-        models_(models),
-        surface_models_(surface_models),
-        site_mutex_(std::move(site_mutex)) {}
+  SurfaceService(SiteState& sites, CallWatcher& calls) : sites_(sites), calls_(calls) {}
 
   grpc::Status LabelSurface(grpc::ServerContext* context, const v1::LabelSurfaceRequest* request,
                             v1::LabelSurfaceResponse* response) override;
@@ -35,12 +22,8 @@ class SurfaceService final : public v1::SurfaceService::Service {
                                    v1::SurfaceModelInfo* response) override;
 
  private:
-  Store& store_;
-  SiteRegistry& registry_;
-  SiteModels& models_;
-  SurfaceModels& surface_models_;
-  std::function<std::mutex&(std::int64_t)> site_mutex_;
-  std::mutex train_mu_;  // one training at a time
+  SiteState& sites_;
+  CallWatcher& calls_;
 };
 
 }  // namespace digmap::server

@@ -27,7 +27,7 @@ struct SparseTiles8 {
 };
 
 struct DayRecord {
-  int id = 0;
+  DayId id;
   double time = 0.0;
   std::array<SparseTiles8, kNumObjectClasses> fields;
 };
@@ -44,7 +44,7 @@ struct FusedMap::Impl {
   FusionParams params;
   int tiles_x = 0, tiles_y = 0;
   std::vector<DayRecord> days;
-  std::vector<int> active;  // day ids, oldest first
+  std::vector<DayId> active;  // oldest first
   std::array<ClassSums, kNumObjectClasses> sums;
   double t_ref = 0.0;
   bool has_ref = false;
@@ -62,7 +62,7 @@ struct FusedMap::Impl {
   [[nodiscard]] double Weight(double t) const {
     return params.half_life_days > 0.0 ? std::exp2((t - t_ref) / params.half_life_days) : 1.0;
   }
-  [[nodiscard]] const DayRecord* FindDay(int id) const {
+  [[nodiscard]] const DayRecord* FindDay(DayId id) const {
     for (const DayRecord& d : days)
       if (d.id == id) return &d;
     return nullptr;
@@ -168,7 +168,7 @@ struct FusedMap::Impl {
     weight_sum = 0.0;
   }
 
-  [[nodiscard]] std::vector<int> ComputeActive() const {
+  [[nodiscard]] std::vector<DayId> ComputeActive() const {
     std::vector<const DayRecord*> order;
     for (const DayRecord& d : days) order.push_back(&d);
     std::sort(order.begin(), order.end(), [](const DayRecord* a, const DayRecord* b) {
@@ -177,21 +177,21 @@ struct FusedMap::Impl {
     std::size_t first = 0;
     if (params.window_days > 0 && order.size() > static_cast<std::size_t>(params.window_days))
       first = order.size() - static_cast<std::size_t>(params.window_days);
-    std::vector<int> ids;
+    std::vector<DayId> ids;
     for (std::size_t i = first; i < order.size(); ++i) ids.push_back(order[i]->id);
     return ids;
   }
 
   // Brings the sums from the `active` set to the newly computed one.
   void Reactivate() {
-    const std::vector<int> next = ComputeActive();
+    const std::vector<DayId> next = ComputeActive();
     bool rebase = false;
     if (params.half_life_days > 0.0 && !next.empty()) {
       if (!has_ref) {
         t_ref = FindDay(next.back())->time;
         has_ref = true;
       }
-      for (int id : next) {
+      for (const DayId id : next) {
         const double e = (FindDay(id)->time - t_ref) / params.half_life_days;
         if (std::abs(e) > kRebaseExponent) rebase = true;
       }
@@ -199,11 +199,11 @@ struct FusedMap::Impl {
     if (rebase) {
       ClearSums();
       t_ref = FindDay(next.back())->time;
-      for (int id : next) Apply(*FindDay(id), +1);
+      for (const DayId id : next) Apply(*FindDay(id), +1);
     } else {
-      for (int id : active)
+      for (const DayId id : active)
         if (std::find(next.begin(), next.end(), id) == next.end()) Apply(*FindDay(id), -1);
-      for (int id : next)
+      for (const DayId id : next)
         if (std::find(active.begin(), active.end(), id) == active.end()) Apply(*FindDay(id), +1);
     }
     active = next;
@@ -283,11 +283,11 @@ FusedMap::FusedMap(FusedMap&&) noexcept = default;
 FusedMap& FusedMap::operator=(FusedMap&&) noexcept = default;
 FusedMap::~FusedMap() = default;
 
-absl::Status FusedMap::AddDay(int day_id, double time_days,
+absl::Status FusedMap::AddDay(DayId day_id, double time_days,
                               const std::vector<Detection>& detections,
                               const CancelToken& cancel) {
   if (!std::isfinite(time_days))
-    return absl::InvalidArgumentError(absl::StrCat("AddDay: time_days not finite for day ", day_id));
+    return absl::InvalidArgumentError(absl::StrCat("AddDay: time_days not finite for day ", day_id.value));
   DayRecord rec;
   rec.id = day_id;
   rec.time = time_days;
@@ -308,10 +308,10 @@ absl::Status FusedMap::AddDay(int day_id, double time_days,
   return absl::OkStatus();
 }
 
-absl::Status FusedMap::RemoveDay(int day_id) {
+absl::Status FusedMap::RemoveDay(DayId day_id) {
   auto& days = impl_->days;
   auto it = std::find_if(days.begin(), days.end(), [&](const DayRecord& d) { return d.id == day_id; });
-  if (it == days.end()) return absl::NotFoundError(absl::StrCat("RemoveDay: no day ", day_id));
+  if (it == days.end()) return absl::NotFoundError(absl::StrCat("RemoveDay: no day ", day_id.value));
   auto a = std::find(impl_->active.begin(), impl_->active.end(), day_id);
   if (a != impl_->active.end()) {
     impl_->Apply(*it, -1);
@@ -325,11 +325,11 @@ absl::Status FusedMap::RemoveDay(int day_id) {
 const SiteGrid& FusedMap::grid() const { return impl_->grid; }
 const FusionParams& FusedMap::params() const { return impl_->params; }
 int FusedMap::num_days() const { return static_cast<int>(impl_->days.size()); }
-std::vector<int> FusedMap::active_days() const { return impl_->active; }
+std::vector<DayId> FusedMap::active_days() const { return impl_->active; }
 
 std::vector<double> FusedMap::active_weights() const {
   std::vector<double> w;
-  for (int id : impl_->active) w.push_back(impl_->Weight(impl_->FindDay(id)->time) / impl_->weight_sum);
+  for (const DayId id : impl_->active) w.push_back(impl_->Weight(impl_->FindDay(id)->time) / impl_->weight_sum);
   return w;
 }
 
@@ -366,7 +366,7 @@ FusedField FusedMap::Field(ObjectClass c) const {
   return f;
 }
 
-float FusedMap::DayPotential(int day_id, ObjectClass c, CellIndex cell) const {
+float FusedMap::DayPotential(DayId day_id, ObjectClass c, CellIndex cell) const {
   const DayRecord* d = impl_->FindDay(day_id);
   if (!d || !impl_->grid.Contains(cell)) return 0.0f;
   const std::uint32_t tid =
@@ -378,7 +378,7 @@ float FusedMap::DayPotential(int day_id, ObjectClass c, CellIndex cell) const {
 
 int FusedMap::DaysObserved(ObjectClass c, const std::vector<CellIndex>& cells) const {
   int n = 0;
-  for (int id : impl_->active) {
+  for (const DayId id : impl_->active) {
     const SparseTiles8& f = impl_->FindDay(id)->fields[ToIndex(c)];
     if (f.ids.empty()) continue;
     std::uint32_t last_tid = UINT32_MAX;

@@ -17,6 +17,13 @@
 
 namespace digmap::fuse {
 
+// The id of a fused day: unique within one FusedMap (digmapd uses the flight id, tools any
+// distinct numbers).
+struct DayId {
+  std::int64_t value = 0;
+  friend auto operator<=>(const DayId&, const DayId&) = default;
+};
+
 // Fields are stored in square tiles of kTileSize x kTileSize cells; absent tiles are 0.
 inline constexpr int kTileSize = 64;
 inline constexpr int kTileCells = kTileSize * kTileSize;
@@ -90,17 +97,17 @@ class FusedMap {
   // since the first flight). Detections whose footprint lies outside the grid contribute
   // nothing. INVALID_ARGUMENT for a non-finite time; CANCELLED / DEADLINE_EXCEEDED leaves
   // the map unchanged.
-  absl::Status AddDay(int day_id, double time_days, const std::vector<Detection>& detections,
+  absl::Status AddDay(DayId day_id, double time_days, const std::vector<Detection>& detections,
                       const CancelToken& cancel = {});
   // NOT_FOUND when the day is unknown.
-  absl::Status RemoveDay(int day_id);
+  absl::Status RemoveDay(DayId day_id);
 
   [[nodiscard]] const SiteGrid& grid() const;
   [[nodiscard]] const FusionParams& params() const;
   [[nodiscard]] int num_days() const;
   // Ids of the days that are fused now (all of them unless window_days limits it), oldest
   // first.
-  [[nodiscard]] std::vector<int> active_days() const;
+  [[nodiscard]] std::vector<DayId> active_days() const;
   // Normalized weight of each active day (same order as active_days(); sums to 1).
   [[nodiscard]] std::vector<double> active_weights() const;
 
@@ -109,7 +116,7 @@ class FusedMap {
   // Snapshot of the fused field of `c`.
   [[nodiscard]] FusedField Field(ObjectClass c) const;
   // One stored day's (quantized) field; 0 for an unknown day.
-  [[nodiscard]] float DayPotential(int day_id, ObjectClass c, CellIndex cell) const;
+  [[nodiscard]] float DayPotential(DayId day_id, ObjectClass c, CellIndex cell) const;
   // Number of active days whose field of `c` is positive at one or more of `cells`.
   [[nodiscard]] int DaysObserved(ObjectClass c, const std::vector<CellIndex>& cells) const;
 

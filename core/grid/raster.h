@@ -12,14 +12,19 @@
 
 namespace digmap {
 
-// Common layer names.
+// The layer schema: every layer name digmap reads or writes is defined here, once.
 namespace layers {
+// A DEM as uploaded: one band, or three (max, min, mean) like a rasterized point cloud.
 inline constexpr std::string_view kElevation = "elevation";  // [m], one band DEM or mean
 inline constexpr std::string_view kMax = "max";              // [m]
 inline constexpr std::string_view kMin = "min";              // [m]
 inline constexpr std::string_view kMean = "mean";            // [m]
 inline constexpr std::string_view kCount = "count";          // points per cell
-inline constexpr std::string_view kGround = "ground";        // [m]
+// What perception adds to a flight (digmapd stores them with the DEM's layers).
+inline constexpr std::string_view kDayGround = "day_ground";  // this day's ground [m] (NaN off)
+inline constexpr std::string_view kGround = "ground";  // day ground, else the fused one [m]
+inline constexpr std::string_view kSurface = "surface";  // orthophoto SurfaceClass per cell
+// Derived, never stored: top surface - ground.
 inline constexpr std::string_view kHeightAboveGround = "height_above_ground";  // [m]
 }  // namespace layers
 

@@ -78,10 +78,31 @@ struct ParkingResult {
 
 [[nodiscard]] std::string_view ParkingOutcomeName(ParkingOutcome o);
 
-// Candidates on a lattice inside the class's regions (semantic.RegionsOf), yaw along each
-// region's main axis; kept when the vehicle+margin box has no object and no too-steep cell
-// and its centre is in the start's reachability component of `costmap` (built for this
-// vehicle: inflation >= half-width). Ranked by score, then separated by min_separation_m.
+// Parking in three steps (SuggestParking runs them; another ranking can reuse the first):
+//  1. FreeReachablePoses: candidates on a lattice inside the class's regions, yaw along each
+//     region's main axis, kept when the vehicle+margin box (inset inside the region when
+//     footprint_inside_region) has no object and no too-steep cell and its centre is in the
+//     start's reachability component;
+//  2. RankPoses: by score, then clearance; poses closer than the separation to a better one
+//     dropped;
+//  3. the reasons of each pose, or the explanation of why there is none.
+//
+// Step 1 on `regions` (the vehicle class's, largest first) from `request.start` (in the
+// grid, not lethal): the valid poses (reasons empty), counting every candidate and
+// rejection in `counts`. CANCELLED / DEADLINE_EXCEEDED.
+[[nodiscard]] absl::StatusOr<std::vector<ParkingPose>> FreeReachablePoses(
+    const Costmap& costmap, const fuse::SemanticMap& semantic,
+    const std::vector<const fuse::SemanticRegion*>& regions, const ParkingRequest& request,
+    ParkingResult& counts, const CancelToken& cancel = {});
+
+// Step 2: best first, at most `max_results`, each at least `min_separation_m` from every
+// better one kept.
+[[nodiscard]] std::vector<ParkingPose> RankPoses(std::vector<ParkingPose> candidates,
+                                                 double min_separation_m, int max_results);
+
+// The three steps on `costmap` (built for this vehicle: inflation >= half-width), with the
+// separation min_separation_m (0: the footprint width). kNoRegion / kStartBlocked /
+// kNoFreePose / kNoReachablePose with an explanation when there is no pose.
 // INVALID_ARGUMENT for bad requests or mismatched grids; CANCELLED / DEADLINE_EXCEEDED.
 [[nodiscard]] absl::StatusOr<ParkingResult> SuggestParking(const Costmap& costmap,
                                                            const fuse::SemanticMap& semantic,

@@ -10,14 +10,14 @@
 #include <algorithm>
 #include <atomic>
 #include <chrono>
-#include <condition_variable>
 #include <cstring>
-#include <mutex>
 #include <thread>
 
 #include "absl/base/thread_annotations.h"
 #include "absl/strings/str_cat.h"
+#include "absl/synchronization/mutex.h"
 #include "core/common/status_macros.h"
+#include "server/sync.h"
 #include "server/store/tile_codec.h"
 
 namespace digmap::server {
@@ -89,14 +89,52 @@ CREATE TABLE surface_models(
   site_id INTEGER NOT NULL REFERENCES sites(id) ON DELETE CASCADE,
   description TEXT NOT NULL, bytes BLOB NOT NULL, created_unix INTEGER NOT NULL);
 )sql",
+    // 4: ids are never reused (AUTOINCREMENT): a client holding the id of a deleted site,
+    // flight or model never addresses a new one. SQLite adds AUTOINCREMENT only by
+    // rebuilding the table (foreign keys are off while migrations run; the rows, their ids
+    // and the references to them are kept).
+    R"sql(
+CREATE TABLE sites_v4(
+  id INTEGER PRIMARY KEY AUTOINCREMENT,
+  name TEXT NOT NULL UNIQUE,
+  crs TEXT NOT NULL,
+  origin_x REAL NOT NULL, origin_y REAL NOT NULL, cell_size REAL NOT NULL,
+  rows INTEGER NOT NULL, cols INTEGER NOT NULL,
+  entrance_x REAL NOT NULL, entrance_y REAL NOT NULL, entrance_yaw REAL NOT NULL,
+  created_unix INTEGER NOT NULL);
+INSERT INTO sites_v4 SELECT id, name, crs, origin_x, origin_y, cell_size, rows, cols,
+  entrance_x, entrance_y, entrance_yaw, created_unix FROM sites;
+DROP TABLE sites;
+ALTER TABLE sites_v4 RENAME TO sites;
+CREATE TABLE flights_v4(
+  id INTEGER PRIMARY KEY AUTOINCREMENT,
+  site_id INTEGER NOT NULL REFERENCES sites(id) ON DELETE CASCADE,
+  capture_time TEXT NOT NULL, content_hash TEXT NOT NULL, format TEXT NOT NULL,
+  state INTEGER NOT NULL, num_detections INTEGER NOT NULL, created_unix INTEGER NOT NULL,
+  error TEXT NOT NULL DEFAULT '',
+  UNIQUE(site_id, content_hash));
+INSERT INTO flights_v4 SELECT id, site_id, capture_time, content_hash, format, state,
+  num_detections, created_unix, error FROM flights;
+DROP TABLE flights;
+ALTER TABLE flights_v4 RENAME TO flights;
+CREATE INDEX flights_by_site ON flights(site_id, capture_time, id);
+CREATE TABLE models_v4(
+  id INTEGER PRIMARY KEY AUTOINCREMENT, site_id INTEGER NOT NULL, description TEXT NOT NULL,
+  bytes BLOB NOT NULL, created_unix INTEGER NOT NULL);
+INSERT INTO models_v4 SELECT id, site_id, description, bytes, created_unix FROM models;
+DROP TABLE models;
+ALTER TABLE models_v4 RENAME TO models;
+CREATE TABLE surface_models_v4(
+  id INTEGER PRIMARY KEY AUTOINCREMENT,
+  site_id INTEGER NOT NULL REFERENCES sites(id) ON DELETE CASCADE,
+  description TEXT NOT NULL, bytes BLOB NOT NULL, created_unix INTEGER NOT NULL);
+INSERT INTO surface_models_v4 SELECT id, site_id, description, bytes, created_unix
+  FROM surface_models;
+DROP TABLE surface_models;
+ALTER TABLE surface_models_v4 RENAME TO surface_models;
+)sql",
 };
 static_assert(std::size(kMigrations) == kSchemaVersion);
-
-std::int64_t NowUnix() {
-  return std::chrono::duration_cast<std::chrono::seconds>(
-             std::chrono::system_clock::now().time_since_epoch())
-      .count();
-}
 
 struct DbCloser {
   void operator()(sqlite3* db) const { sqlite3_close_v2(db); }
@@ -105,6 +143,8 @@ using DbPtr = std::unique_ptr<sqlite3, DbCloser>;
 
 absl::Status SqlError(sqlite3* db, int rc, const std::string& what) {
   const std::string msg = absl::StrCat(what, ": ", db ? sqlite3_errmsg(db) : sqlite3_errstr(rc));
+  // A row that refers to a deleted or never created one (site, flight, detection).
+  if (rc == SQLITE_CONSTRAINT_FOREIGNKEY) return absl::NotFoundError(msg);
   switch (rc & 0xff) {
     case SQLITE_CORRUPT:
     case SQLITE_NOTADB:
@@ -254,13 +294,19 @@ constexpr const char* kSiteColumns =
     "id, name, crs, origin_x, origin_y, cell_size, rows, cols, entrance_x, entrance_y, "
     "entrance_yaw, created_unix";
 
-FlightRecord ReadFlight(const Stmt& s) {
+absl::StatusOr<FlightRecord> ReadFlight(const Stmt& s) {
   FlightRecord f;
   f.id = s.Int(0);
   f.site_id = s.Int(1);
   f.capture_time = s.Text(2);
   f.content_hash = s.Text(3);
-  f.format = s.Text(4);
+  const std::string format = s.Text(4);
+  const std::optional<InputFormat> parsed = InputFormatFromName(format);
+  if (!parsed) {
+    return absl::DataLossError(
+        absl::StrCat("flight ", f.id, ": stored format '", format, "' is not a known format"));
+  }
+  f.format = *parsed;
   f.state = static_cast<FlightState>(s.Int(5));
   f.num_detections = s.Int(6);
   f.created_unix = s.Int(7);
@@ -272,9 +318,14 @@ constexpr const char* kFlightColumns =
 
 class SqliteStore final : public Store {
  public:
-  SqliteStore(std::string path, DbPtr writer, std::vector<DbPtr> readers)
-      : path_(std::move(path)), writer_(std::move(writer)), readers_(std::move(readers)) {
-    reader_mus_ = std::make_unique<std::mutex[]>(readers_.size());
+  SqliteStore(std::string path, DbPtr writer, std::vector<DbPtr> readers, Clock& clock,
+              std::int64_t next_flight_id)
+      : path_(std::move(path)),
+        clock_(clock),
+        writer_(std::move(writer)),
+        next_flight_id_(next_flight_id),
+        readers_(std::move(readers)) {
+    reader_mus_ = std::make_unique<absl::Mutex[]>(readers_.size());
     if (!readers_.empty()) {
       // WAL checkpoints run on a background thread instead of inside the commit that
       // crosses the threshold: a flight's commit would otherwise copy its ~40 MB from the
@@ -287,10 +338,9 @@ class SqliteStore final : public Store {
   }
   ~SqliteStore() override {
     {
-      std::lock_guard lock(checkpoint_mu_);
+      MutexLock lock(&checkpoint_mu_);
       stopping_ = true;
     }
-    checkpoint_cv_.notify_all();
     if (checkpointer_.joinable()) checkpointer_.join();
   }
   SqliteStore(const SqliteStore&) = delete;
@@ -299,10 +349,10 @@ class SqliteStore final : public Store {
   absl::StatusOr<SiteRecord> CreateSite(SiteRecord site) override {
     DIGMAP_RETURN_IF_ERROR(site.grid.Validate());
     if (site.name.empty()) return absl::InvalidArgumentError("site name is empty");
-    std::lock_guard lock(write_mu_);
+    MutexLock lock(&write_mu_);
     Transaction tx(writer_.get());
     DIGMAP_RETURN_IF_ERROR(tx.begin_status());
-    site.created_unix = NowUnix();
+    site.created_unix = clock_.NowUnix();
     {
       Stmt s(writer_.get(),
              "INSERT INTO sites(name, crs, origin_x, origin_y, cell_size, rows, cols, entrance_x, "
@@ -363,7 +413,7 @@ class SqliteStore final : public Store {
   }
 
   absl::Status DeleteSite(std::int64_t site_id) override {
-    std::lock_guard lock(write_mu_);
+    MutexLock lock(&write_mu_);
     Transaction tx(writer_.get());
     DIGMAP_RETURN_IF_ERROR(tx.begin_status());
     {
@@ -388,7 +438,10 @@ class SqliteStore final : public Store {
                      .c_str());
       s.Bind(1, site_id).Bind(2, content_hash);
       absl::Status st;
-      if (s.Step(st)) return std::optional<FlightRecord>(ReadFlight(s));
+      if (s.Step(st)) {
+        DIGMAP_ASSIGN_OR_RETURN(FlightRecord f, ReadFlight(s));
+        return std::optional<FlightRecord>(std::move(f));
+      }
       DIGMAP_RETURN_IF_ERROR(st);
       return std::optional<FlightRecord>();
     });
@@ -397,7 +450,7 @@ class SqliteStore final : public Store {
   absl::StatusOr<FlightRecord> CommitFlight(const FlightData& flight) override {
     FlightRecord rec = flight.record;
     rec.num_detections = static_cast<std::int64_t>(flight.detections.size());
-    rec.created_unix = NowUnix();
+    rec.created_unix = clock_.NowUnix();
     // Encode tiles outside the lock: compression is the expensive part.
     struct EncodedTile {
       std::string layer;
@@ -436,26 +489,27 @@ class SqliteStore final : public Store {
     }
     encode();
     for (auto& t : pool) t.join();
-    std::lock_guard lock(write_mu_);
+    MutexLock lock(&write_mu_);
+    if (rec.id == 0) rec.id = next_flight_id_++;
     Transaction tx(writer_.get());
     DIGMAP_RETURN_IF_ERROR(tx.begin_status());
     {
       Stmt s(writer_.get(),
-             "INSERT INTO flights(site_id, capture_time, content_hash, format, state, "
-             "num_detections, created_unix, error) VALUES(?,?,?,?,?,?,?,?)");
-      s.Bind(1, rec.site_id).Bind(2, rec.capture_time).Bind(3, rec.content_hash);
-      s.Bind(4, rec.format).Bind(5, static_cast<int>(rec.state)).Bind(6, rec.num_detections);
-      s.Bind(7, rec.created_unix).Bind(8, rec.error);
+             "INSERT INTO flights(id, site_id, capture_time, content_hash, format, state, "
+             "num_detections, created_unix, error) VALUES(?,?,?,?,?,?,?,?,?)");
+      s.Bind(1, rec.id).Bind(2, rec.site_id).Bind(3, rec.capture_time).Bind(4, rec.content_hash);
+      s.Bind(5, std::string(InputFormatName(rec.format))).Bind(6, static_cast<int>(rec.state));
+      s.Bind(7, rec.num_detections).Bind(8, rec.created_unix).Bind(9, rec.error);
       auto st = s.Run();
+      if (absl::IsNotFound(st)) {
+        return absl::NotFoundError(absl::StrCat("no site with id ", rec.site_id));
+      }
       if (absl::IsAlreadyExists(st)) {
-        // Either a repeated hash or an unknown site (foreign key).
-        return absl::AlreadyExistsError(absl::StrCat(
-            "flight with content hash ", rec.content_hash, " already stored for site ",
-            rec.site_id, " (or the site does not exist): ", st.message()));
+        return absl::AlreadyExistsError(absl::StrCat("flight with content hash ", rec.content_hash,
+                                                     " already stored for site ", rec.site_id));
       }
       DIGMAP_RETURN_IF_ERROR(st);
     }
-    rec.id = sqlite3_last_insert_rowid(writer_.get());
     {
       Stmt t(writer_.get(),
              "INSERT INTO tiles(flight_id, layer, tile_row, tile_col, data) VALUES(?,?,?,?,?)");
@@ -495,6 +549,11 @@ class SqliteStore final : public Store {
     return rec;
   }
 
+  absl::StatusOr<std::int64_t> ReserveFlightId() override {
+    MutexLock lock(&write_mu_);
+    return next_flight_id_++;
+  }
+
   absl::StatusOr<FlightRecord> GetFlight(std::int64_t flight_id) override {
     return WithReader([&](sqlite3* db) -> absl::StatusOr<FlightRecord> {
       Stmt s(db, absl::StrCat("SELECT ", kFlightColumns, " FROM flights WHERE id = ?").c_str());
@@ -514,7 +573,10 @@ class SqliteStore final : public Store {
       s.Bind(1, site_id);
       std::vector<FlightRecord> out;
       absl::Status st;
-      while (s.Step(st)) out.push_back(ReadFlight(s));
+      while (s.Step(st)) {
+        DIGMAP_ASSIGN_OR_RETURN(FlightRecord f, ReadFlight(s));
+        out.push_back(std::move(f));
+      }
       DIGMAP_RETURN_IF_ERROR(st);
       return out;
     });
@@ -535,8 +597,12 @@ class SqliteStore final : public Store {
         while (s.Step(st)) {
           const std::string layer = s.Text(0);
           if (!out.Has(layer)) out.Add(layer);
-          DIGMAP_RETURN_IF_ERROR(DecodeTile(s.Blob(3), static_cast<int>(s.Int(1)),
-                                            static_cast<int>(s.Int(2)), out.at(layer)));
+          const int row = static_cast<int>(s.Int(1)), col = static_cast<int>(s.Int(2));
+          if (auto decoded = DecodeTile(s.Blob(3), row, col, out.at(layer)); !decoded.ok()) {
+            return absl::DataLossError(absl::StrCat("flight ", flight_id, ": layer '", layer,
+                                                    "' tile (", row, ", ", col,
+                                                    "): ", decoded.message()));
+          }
         }
         return st;
       };
@@ -579,13 +645,17 @@ class SqliteStore final : public Store {
         Detection d;
         d.id = s.Int(0);
         auto cls = ObjectClassFromInt(static_cast<int>(s.Int(1)));
-        if (!cls) return absl::DataLossError(absl::StrCat("detection ", d.id, ": bad class"));
+        if (!cls) {
+          return absl::DataLossError(
+              absl::StrCat("flight ", flight_id, ": detection ", d.id, ": bad class"));
+        }
         d.object_class = *cls;
         d.confidence = static_cast<float>(s.Real(2));
         const auto probs = s.Blob(3);
         const auto cells = s.Blob(4);
         if (probs.size() != sizeof(d.probabilities) || cells.size() % sizeof(CellIndex) != 0) {
-          return absl::DataLossError(absl::StrCat("detection ", d.id, ": corrupt blobs"));
+          return absl::DataLossError(
+              absl::StrCat("flight ", flight_id, ": detection ", d.id, ": corrupt blobs"));
         }
         std::memcpy(d.probabilities.data(), probs.data(), probs.size());
         d.footprint.cells.resize(cells.size() / sizeof(CellIndex));
@@ -600,7 +670,7 @@ class SqliteStore final : public Store {
   }
 
   absl::Status DeleteFlight(std::int64_t flight_id) override {
-    std::lock_guard lock(write_mu_);
+    MutexLock lock(&write_mu_);
     Transaction tx(writer_.get());
     DIGMAP_RETURN_IF_ERROR(tx.begin_status());
     Stmt s(writer_.get(), "DELETE FROM flights WHERE id = ?");
@@ -614,7 +684,7 @@ class SqliteStore final : public Store {
 
   absl::Status SetLabels(std::int64_t flight_id,
                          const std::vector<std::pair<std::int64_t, ObjectClass>>& labels) override {
-    std::lock_guard lock(write_mu_);
+    MutexLock lock(&write_mu_);
     Transaction tx(writer_.get());
     DIGMAP_RETURN_IF_ERROR(tx.begin_status());
     Stmt exists(writer_.get(), "SELECT 1 FROM detections WHERE flight_id = ? AND id = ?");
@@ -655,8 +725,8 @@ class SqliteStore final : public Store {
   }
 
   absl::StatusOr<ModelRecord> SaveModel(ModelRecord model) override {
-    std::lock_guard lock(write_mu_);
-    model.created_unix = NowUnix();
+    MutexLock lock(&write_mu_);
+    model.created_unix = clock_.NowUnix();
     Stmt s(writer_.get(),
            "INSERT INTO models(site_id, description, bytes, created_unix) VALUES(?,?,?,?)");
     s.Bind(1, model.site_id).Bind(2, model.description);
@@ -722,7 +792,7 @@ class SqliteStore final : public Store {
   absl::Status SetSurfaceLabels(std::int64_t flight_id, const Layer* labels) override {
     if (labels == nullptr) {
       DIGMAP_RETURN_IF_ERROR(GetFlight(flight_id).status());
-      std::lock_guard lock(write_mu_);
+      MutexLock lock(&write_mu_);
       Stmt d(writer_.get(), "DELETE FROM surface_label_tiles WHERE flight_id = ?");
       d.Bind(1, flight_id);
       return d.Run();
@@ -755,15 +825,15 @@ class SqliteStore final : public Store {
   }
 
   absl::StatusOr<ModelRecord> SaveSurfaceModel(ModelRecord model) override {
-    std::lock_guard lock(write_mu_);
-    model.created_unix = NowUnix();
+    MutexLock lock(&write_mu_);
+    model.created_unix = clock_.NowUnix();
     Stmt s(writer_.get(),
            "INSERT INTO surface_models(site_id, description, bytes, created_unix) "
            "VALUES(?,?,?,?)");
     s.Bind(1, model.site_id).Bind(2, model.description);
     s.BindBlob(3, model.bytes.data(), model.bytes.size()).Bind(4, model.created_unix);
     auto st = s.Run();
-    if (absl::IsAlreadyExists(st)) {
+    if (absl::IsNotFound(st)) {
       return absl::NotFoundError(absl::StrCat("no site with id ", model.site_id));
     }
     DIGMAP_RETURN_IF_ERROR(st);
@@ -788,12 +858,12 @@ class SqliteStore final : public Store {
   }
 
   absl::Status SaveSparseMap(std::int64_t site_id, const std::string& text) override {
-    std::lock_guard lock(write_mu_);
+    MutexLock lock(&write_mu_);
     Stmt s(writer_.get(),
            "INSERT OR REPLACE INTO sparse_maps(site_id, map_text, created_unix) VALUES(?,?,?)");
-    s.Bind(1, site_id).Bind(2, text).Bind(3, NowUnix());
+    s.Bind(1, site_id).Bind(2, text).Bind(3, clock_.NowUnix());
     auto st = s.Run();
-    if (absl::IsAlreadyExists(st)) return absl::NotFoundError(absl::StrCat("no site with id ", site_id));
+    if (absl::IsNotFound(st)) return absl::NotFoundError(absl::StrCat("no site with id ", site_id));
     return st;
   }
 
@@ -809,7 +879,7 @@ class SqliteStore final : public Store {
   }
 
   absl::Status Check() override {
-    std::lock_guard lock(write_mu_);
+    MutexLock lock(&write_mu_);
     Stmt s(writer_.get(), "PRAGMA quick_check");
     absl::Status st;
     if (!s.Step(st)) return st.ok() ? absl::DataLossError("quick_check returned nothing") : st;
@@ -834,7 +904,7 @@ class SqliteStore final : public Store {
     }
     const auto tiles = EncodeLayerTiles(layer);  // outside the lock
     const int tile_cols = TileCols(layer);
-    std::lock_guard lock(write_mu_);
+    MutexLock lock(&write_mu_);
     Transaction tx(writer_.get());
     DIGMAP_RETURN_IF_ERROR(tx.begin_status());
     {
@@ -876,17 +946,16 @@ class SqliteStore final : public Store {
   template <typename Fn>
   auto WithReader(Fn&& fn) -> decltype(fn(static_cast<sqlite3*>(nullptr))) {
     if (readers_.empty()) {
-      std::lock_guard lock(write_mu_);
+      MutexLock lock(&write_mu_);
       return fn(writer_.get());
     }
     const std::size_t n = readers_.size();
     const std::size_t start = next_reader_.fetch_add(1) % n;
     for (std::size_t k = 0; k < n; ++k) {
       const std::size_t i = (start + k) % n;
-      std::unique_lock lock(reader_mus_[i], std::try_to_lock);
-      if (lock.owns_lock()) return fn(readers_[i].get());
+      if (TryMutexLock lock(&reader_mus_[i]); lock.held()) return fn(readers_[i].get());
     }
-    std::lock_guard lock(reader_mus_[start]);
+    MutexLock lock(&reader_mus_[start]);
     return fn(readers_[start].get());
   }
 
@@ -894,11 +963,8 @@ class SqliteStore final : public Store {
     // Called by the committing thread (write lock held): hand the checkpoint over.
     if (pages >= kCheckpointPages) {
       auto* store = static_cast<SqliteStore*>(self);
-      {
-        std::lock_guard lock(store->checkpoint_mu_);
-        store->checkpoint_wanted_ = true;
-      }
-      store->checkpoint_cv_.notify_one();
+      MutexLock lock(&store->checkpoint_mu_);
+      store->checkpoint_wanted_ = true;
     }
     return SQLITE_OK;
   }
@@ -907,33 +973,37 @@ class SqliteStore final : public Store {
     // Nice 19, not SCHED_IDLE: the thread takes the write lock, and a SCHED_IDLE holder
     // could starve a writer RPC on a busy machine.
     (void)setpriority(PRIO_PROCESS, static_cast<id_t>(syscall(SYS_gettid)), 19);
-    std::unique_lock lock(checkpoint_mu_);
     while (true) {
-      checkpoint_cv_.wait(lock, [&] { return stopping_ || checkpoint_wanted_; });
-      if (stopping_) return;
-      checkpoint_wanted_ = false;
-      lock.unlock();
       {
-        std::lock_guard write_lock(write_mu_);
-        // PASSIVE: copies what no reader still needs; the next commit after a complete
-        // checkpoint restarts the WAL from its beginning.
-        (void)sqlite3_wal_checkpoint_v2(writer_.get(), nullptr, SQLITE_CHECKPOINT_PASSIVE,
-                                        nullptr, nullptr);
+        MutexLock lock(&checkpoint_mu_);
+        Await(checkpoint_mu_, absl::Condition(this, &SqliteStore::CheckpointDue));
+        if (stopping_) return;
+        checkpoint_wanted_ = false;
       }
-      lock.lock();
+      MutexLock write_lock(&write_mu_);
+      // PASSIVE: copies what no reader still needs; the next commit after a complete
+      // checkpoint restarts the WAL from its beginning.
+      (void)sqlite3_wal_checkpoint_v2(writer_.get(), nullptr, SQLITE_CHECKPOINT_PASSIVE,
+                                      nullptr, nullptr);
     }
+  }
+
+  bool CheckpointDue() const ABSL_EXCLUSIVE_LOCKS_REQUIRED(checkpoint_mu_) {
+    return stopping_ || checkpoint_wanted_;
   }
 
   static constexpr int kCheckpointPages = 1000;  // SQLite's default autocheckpoint size
 
   std::string path_;
-  std::mutex write_mu_;
+  Clock& clock_;
+  // Every write and checkpoint (one writer connection; see sqlite_store.h).
+  absl::Mutex write_mu_;
   DbPtr writer_ ABSL_GUARDED_BY(write_mu_);
+  std::int64_t next_flight_id_ ABSL_GUARDED_BY(write_mu_);
   std::vector<DbPtr> readers_;
-  std::unique_ptr<std::mutex[]> reader_mus_;
+  std::unique_ptr<absl::Mutex[]> reader_mus_;  // one per reader connection
   std::atomic<std::size_t> next_reader_{0};
-  std::mutex checkpoint_mu_;
-  std::condition_variable checkpoint_cv_;
+  absl::Mutex checkpoint_mu_;
   bool checkpoint_wanted_ ABSL_GUARDED_BY(checkpoint_mu_) = false;
   bool stopping_ ABSL_GUARDED_BY(checkpoint_mu_) = false;
   std::thread checkpointer_;
@@ -946,7 +1016,10 @@ absl::StatusOr<std::unique_ptr<Store>> OpenSqliteStore(const std::string& path,
   auto writer = OpenConnection(path, /*writer=*/true, options.busy_timeout_ms);
   if (!writer.ok()) return writer.status();
   sqlite3* db = writer->get();
-  // Version check and migrations in one transaction.
+  // Version check and migrations in one transaction, with foreign keys off: a migration that
+  // rebuilds a table drops the old one, which must not cascade (SQLite's recipe; the check
+  // before the commit proves every reference still holds).
+  DIGMAP_RETURN_IF_ERROR(Exec(db, "PRAGMA foreign_keys = OFF"));
   {
     Transaction tx(db);
     DIGMAP_RETURN_IF_ERROR(tx.begin_status());
@@ -971,10 +1044,33 @@ absl::StatusOr<std::unique_ptr<Store>> OpenSqliteStore(const std::string& path,
       }
     }
     DIGMAP_RETURN_IF_ERROR(Exec(db, "DELETE FROM schema_version"));
-    Stmt s(db, "INSERT INTO schema_version(version) VALUES(?)");
-    s.Bind(1, kSchemaVersion);
-    DIGMAP_RETURN_IF_ERROR(s.Run());
+    {
+      Stmt s(db, "INSERT INTO schema_version(version) VALUES(?)");
+      s.Bind(1, kSchemaVersion);
+      DIGMAP_RETURN_IF_ERROR(s.Run());
+    }
+    {
+      Stmt fk(db, "PRAGMA foreign_key_check");
+      absl::Status st;
+      if (fk.Step(st)) {
+        return absl::DataLossError(absl::StrCat("store '", path, "': table ", fk.Text(0), " row ",
+                                                fk.Int(1), " refers to a missing ", fk.Text(2)));
+      }
+      DIGMAP_RETURN_IF_ERROR(st);
+    }
     DIGMAP_RETURN_IF_ERROR(tx.Commit());
+  }
+  DIGMAP_RETURN_IF_ERROR(Exec(db, "PRAGMA foreign_keys = ON"));
+  // Flight ids are reserved before their commit (Store::ReserveFlightId): the next one
+  // follows every id ever used (AUTOINCREMENT keeps that in sqlite_sequence).
+  std::int64_t next_flight_id = 1;
+  {
+    Stmt s(db,
+           "SELECT MAX(COALESCE((SELECT seq FROM sqlite_sequence WHERE name = 'flights'), 0), "
+           "COALESCE((SELECT MAX(id) FROM flights), 0))");
+    absl::Status st;
+    if (s.Step(st)) next_flight_id = s.Int(0) + 1;
+    DIGMAP_RETURN_IF_ERROR(st);
   }
   std::vector<DbPtr> readers;
   if (path != ":memory:" && path.rfind("file::memory:", 0) != 0) {
@@ -984,7 +1080,9 @@ absl::StatusOr<std::unique_ptr<Store>> OpenSqliteStore(const std::string& path,
       readers.push_back(std::move(*r));
     }
   }
-  auto store = std::make_unique<SqliteStore>(path, std::move(*writer), std::move(readers));
+  Clock& clock = options.clock != nullptr ? *options.clock : RealClock();
+  auto store = std::make_unique<SqliteStore>(path, std::move(*writer), std::move(readers), clock,
+                                             next_flight_id);
   if (auto st = store->Check(); !st.ok()) return st;
   return store;
 }

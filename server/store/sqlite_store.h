@@ -5,6 +5,7 @@
 #include <string>
 
 #include "absl/status/statusor.h"
+#include "server/clock.h"
 #include "server/store/store.h"
 
 namespace digmap::server {
@@ -12,13 +13,14 @@ namespace digmap::server {
 struct SqliteStoreOptions {
   int reader_connections = 4;  // concurrent read connections
   int busy_timeout_ms = 5000;
+  Clock* clock = nullptr;      // created_unix of new records; null: RealClock()
 };
 
 // The schema version this build writes; older stores are migrated on open.
-inline constexpr int kSchemaVersion = 3;
+inline constexpr int kSchemaVersion = 4;
 
 // Opens (creating if needed) the store at `path`, migrates it, and runs a quick integrity
-// check. FAILED_PRECONDITION for a store newer than this build, DATA_LOSS for a corrupt
+// check. ":memory:" is a private in-memory store (one connection; for tests). FAILED_PRECONDITION for a store newer than this build, DATA_LOSS for a corrupt
 // file, UNAVAILABLE when it cannot be opened.
 //
 // Debian 12's SQLite 3.40 has a WAL-reset bug when two connections write or checkpoint at

@@ -1,5 +1,8 @@
 // The persistence interface of digmapd: sites, flights (raw layers as tiles), detections,
-// labels and models. Implementations: SQLite (sqlite_store.h). Thread-safe.
+// labels and models. Implementations: SQLite (sqlite_store.h; on ":memory:" for tests).
+// Thread-safe. Ids of sites, flights and models are never reused, not even after deletion.
+// A stored value that cannot be decoded is DATA_LOSS naming the flight (and layer,
+// detection or model) it belongs to.
 #pragma once
 
 #include <cstdint>
@@ -12,6 +15,7 @@
 
 #include "absl/status/status.h"
 #include "absl/status/statusor.h"
+#include "core/common/input_format.h"
 #include "core/common/object_class.h"
 #include "core/grid/raster.h"
 #include "core/grid/site_grid.h"
@@ -30,7 +34,7 @@ struct VehicleProfile {
 };
 
 struct SiteRecord {
-  std::int64_t id = 0;  // assigned by the store
+  std::int64_t id = 0;  // assigned by the store, never reused
   std::string name;     // unique
   SiteGrid grid;
   WorldPoint entrance;
@@ -42,11 +46,11 @@ struct SiteRecord {
 enum class FlightState : int { kProcessing = 0, kReady = 1, kFailed = 2 };
 
 struct FlightRecord {
-  std::int64_t id = 0;  // assigned by the store
+  std::int64_t id = 0;  // Store::ReserveFlightId, never reused
   std::int64_t site_id = 0;
   std::string capture_time;  // ISO 8601 as given by the operator
   std::string content_hash;  // hex SHA-256 of the uploaded bytes (idempotency key)
-  std::string format;        // "geotiff", "pcd", "ply", "las"
+  InputFormat format = InputFormat::kGeoTiff;
   FlightState state = FlightState::kReady;
   std::int64_t num_detections = 0;
   std::int64_t created_unix = 0;
@@ -90,9 +94,14 @@ class Store {
   // The flight of `site_id` with this content hash, if any (idempotent uploads).
   [[nodiscard]] virtual absl::StatusOr<std::optional<FlightRecord>> FindFlightByHash(
       std::int64_t site_id, const std::string& content_hash) = 0;
+  // An id for a flight about to be committed: never the id of a committed or deleted
+  // flight, nor one this store object handed out before. (An id reserved but never
+  // committed may be handed out again after a restart: nobody saw it.)
+  [[nodiscard]] virtual absl::StatusOr<std::int64_t> ReserveFlightId() = 0;
   // Stores the flight, its layers (as compressed tiles) and detections atomically: when this
   // returns OK all of it is durable; on any error or crash none of it is visible.
-  // Returns the record with its id. ALREADY_EXISTS for a repeated content hash.
+  // `flight.record.id` is a reserved id (0: the store reserves one). Returns the record as
+  // stored. ALREADY_EXISTS for a repeated content hash; NOT_FOUND for an unknown site.
   [[nodiscard]] virtual absl::StatusOr<FlightRecord> CommitFlight(const FlightData& flight) = 0;
   [[nodiscard]] virtual absl::StatusOr<FlightRecord> GetFlight(std::int64_t flight_id) = 0;
   // Flights of a site ordered by capture time, then id.

@@ -1,15 +1,47 @@
 digmap_test(server_config_test SOURCES config_test.cc DEPS digmap::server)
 digmap_test(site_service_test SOURCES site_service_test.cc DEPS digmap::server)
 digmap_test(flight_service_test SOURCES flight_service_test.cc DEPS digmap::server)
+digmap_test(site_state_test SOURCES site_state_test.cc DEPS digmap::server)
+target_compile_definitions(site_state_test PRIVATE DIGMAP_DEFAULT_MODEL="${DIGMAP_DEFAULT_MODEL}")
+add_dependencies(site_state_test default_model)
+digmap_test(services_test SOURCES services_test.cc DEPS digmap::server)
+target_compile_definitions(services_test PRIVATE DIGMAP_DEFAULT_MODEL="${DIGMAP_DEFAULT_MODEL}"
+                           DIGMAP_DEFAULT_SURFACE_MODEL="${DIGMAP_DEFAULT_SURFACE_MODEL}")
+add_dependencies(services_test default_model)
+digmap_test(pipeline_processor_test SOURCES pipeline_processor_test.cc
+            DEPS digmap::server digmap::sim digmap::export)
+target_compile_definitions(pipeline_processor_test PRIVATE
+                           DIGMAP_DEFAULT_MODEL="${DIGMAP_DEFAULT_MODEL}"
+                           DIGMAP_DEFAULT_SURFACE_MODEL="${DIGMAP_DEFAULT_SURFACE_MODEL}")
+add_dependencies(pipeline_processor_test default_model)
+
+# The server under concurrent load for 30 s (stress_test.cc), plain and, with
+# DIGMAP_SANITIZER_TESTS, on the ASan and TSan builds of the server libraries.
+function(digmap_stress_test name server_lib)
+  cmake_parse_arguments(ARG "" "" "FLAGS;ENVIRONMENT" ${ARGN})
+  digmap_test(${name} SOURCES stress_test.cc TIMEOUT 240
+              DEPS ${server_lib} digmap::sim digmap::export gRPC::grpc++)
+  target_compile_definitions(${name} PRIVATE DIGMAP_DEFAULT_MODEL="${DIGMAP_DEFAULT_MODEL}"
+                             DIGMAP_DEFAULT_SURFACE_MODEL="${DIGMAP_DEFAULT_SURFACE_MODEL}")
+  target_compile_options(${name} PRIVATE ${ARG_FLAGS})
+  add_dependencies(${name} default_model)
+endfunction()
+digmap_stress_test(server_stress_test digmap::server)
+if(DIGMAP_SANITIZER_TESTS)
+  digmap_stress_test(server_stress_test_asan digmap::server_asan
+                     FLAGS -fsanitize=address -fno-omit-frame-pointer)
+  digmap_stress_test(server_stress_test_tsan digmap::server_tsan FLAGS -fsanitize=thread)
+endif()
 digmap_test(store_test SOURCES store/sqlite_store_test.cc DEPS digmap::store ZLIB::ZLIB)
-digmap_test(daemon_test SOURCES daemon_test.cc DEPS digmap::server)
+digmap_test(daemon_test SOURCES daemon_test.cc DEPS digmap::server digmap::sim digmap::export)
 add_dependencies(daemon_test digmapd)
 target_compile_definitions(daemon_test PRIVATE DIGMAPD_PATH="$<TARGET_FILE:digmapd>")
 digmap_test(e2e_test SOURCES e2e_test.cc DEPS digmap::proto digmap::sim digmap::export digmap::reloc
             gRPC::grpc++)
 add_dependencies(e2e_test digmapd default_model)
 target_compile_definitions(e2e_test PRIVATE DIGMAPD_PATH="$<TARGET_FILE:digmapd>"
-                           DIGMAP_DEFAULT_MODEL="${DIGMAP_DEFAULT_MODEL}")
+                           DIGMAP_DEFAULT_MODEL="${DIGMAP_DEFAULT_MODEL}"
+                           E2E_BASE_DIR="${CMAKE_CURRENT_BINARY_DIR}/e2e_base")
 target_compile_definitions(daemon_test PRIVATE DIGMAP_DEFAULT_MODEL="${DIGMAP_DEFAULT_MODEL}")
 add_dependencies(daemon_test default_model)
 
@@ -27,3 +59,14 @@ add_test(NAME python_e2e_test
           --client-root ${PROJECT_SOURCE_DIR}/clients/python)
 set_tests_properties(python_e2e_test PROPERTIES TIMEOUT 300
   ENVIRONMENT DIGMAP_PROTO_ROOT=${PROJECT_SOURCE_DIR}/proto)
+
+# The locking contracts of server/ checked by clang's thread-safety analysis (GCC, which
+# builds everything, ignores the annotations).
+find_program(DIGMAP_CLANGXX NAMES clang++-14 clang++)
+if(DIGMAP_CLANGXX)
+  add_test(NAME server_thread_safety
+    COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/thread_safety_check.py
+            --build-dir ${CMAKE_BINARY_DIR} --source-dir ${PROJECT_SOURCE_DIR}
+            --clang ${DIGMAP_CLANGXX})
+  set_tests_properties(server_thread_safety PROPERTIES TIMEOUT 600)
+endif()

@@ -3,6 +3,11 @@
 #include <grpcpp/grpcpp.h>
 #include <gtest/gtest.h>
 
+#include "absl/strings/str_cat.h"
+#include "core/export/geotiff_writer.h"
+#include "core/sim/site_simulator.h"
+#include "digmap/v1/flight.grpc.pb.h"
+#include "digmap/v1/query.grpc.pb.h"
 #include "digmap/v1/server.grpc.pb.h"
 #include "digmap/v1/site.grpc.pb.h"
 #include "tests/server/daemon_process.h"
@@ -103,6 +108,232 @@ TEST(DaemonTest, FailsWhenDataDirIsAFile) {
   EXPECT_EQ(d.RunToExit(), 1);
   EXPECT_NE(d.log().find("cannot create data dir"), std::string::npos) << d.log();
   std::filesystem::remove(file);
+}
+
+// A simulated site of `size_m` x `size_m` and its first day as GeoTIFF bytes.
+struct SimSite {
+  SiteGrid grid;
+  sim::Pose2D entrance;
+  std::string capture_time;
+  std::string tiff;
+};
+
+SimSite MakeSimSite(double size_m) {
+  auto cfg = sim::SimConfig::Tiny();
+  cfg.width_m = size_m;
+  cfg.height_m = size_m;
+  cfg.num_days = 1;
+  auto s = sim::SiteSimulator::Create(cfg);
+  EXPECT_TRUE(s.ok());
+  auto day = s->Day(0);
+  EXPECT_TRUE(day.ok());
+  auto tiff = exporting::EncodeDemGeoTiff(day->dem);
+  EXPECT_TRUE(tiff.ok());
+  return {s->site().grid, {s->site().entrance.position, s->site().entrance.yaw},
+          s->site().dates[0], std::string(tiff->begin(), tiff->end())};
+}
+
+const SimSite& TinySite() {
+  static const SimSite* site = new SimSite(MakeSimSite(60.0));
+  return *site;
+}
+
+std::unique_ptr<grpc::ClientContext> Ctx(int seconds = 60) {
+  auto c = std::make_unique<grpc::ClientContext>();
+  c->set_deadline(std::chrono::system_clock::now() + std::chrono::seconds(seconds));
+  return c;
+}
+
+std::int64_t CreateSite(const std::shared_ptr<grpc::Channel>& channel, const std::string& name,
+                        const SimSite& sim) {
+  digmap::v1::Site site;
+  auto st = digmap::v1::SiteService::NewStub(channel)->CreateSite(
+      Ctx().get(), SiteRequest(name, sim.grid, sim.entrance.position, sim.entrance.yaw), &site);
+  EXPECT_TRUE(st.ok()) << st.error_message();
+  return site.id();
+}
+
+// grpc.health.v1 answers for the server and for each of its services by full name.
+TEST(DaemonTest, HealthAnswersPerServiceName) {
+  DaemonProcess d(DIGMAPD_PATH);
+  ASSERT_TRUE(d.Start()) << d.log();
+  auto channel = grpc::CreateChannel(d.address(), grpc::InsecureChannelCredentials());
+  for (const char* name :
+       {"", "digmap.v1.ServerInfo", "digmap.v1.SiteService", "digmap.v1.FlightService",
+        "digmap.v1.DetectionService", "digmap.v1.SemanticMapService", "digmap.v1.QueryService",
+        "digmap.v1.RelocalizationService", "digmap.v1.SurfaceService"}) {
+    EXPECT_EQ(HealthCheck(channel, name), "SERVING") << name;
+  }
+  EXPECT_NE(HealthCheck(channel, "digmap.v1.NoSuchService"), "SERVING");
+  EXPECT_EQ(d.Stop(SIGTERM), 0) << d.log();
+}
+
+// A client holding the id of a deleted site never addresses a new one.
+TEST(DaemonTest, SiteIdsAreNeverReused) {
+  char tmpl[] = "/tmp/digmapd_ids_XXXXXX";
+  const std::string root = mkdtemp(tmpl);
+  std::int64_t first = 0, second = 0;
+  {
+    DaemonProcess d(DIGMAPD_PATH, {}, root + "/data");
+    ASSERT_TRUE(d.Start()) << d.log();
+    auto channel = grpc::CreateChannel(d.address(), grpc::InsecureChannelCredentials());
+    first = CreateSite(channel, "a", TinySite());
+    second = CreateSite(channel, "b", TinySite());
+    auto stub = digmap::v1::SiteService::NewStub(channel);
+    digmap::v1::DeleteSiteRequest del;
+    del.set_site_id(second);
+    digmap::v1::DeleteSiteResponse resp;
+    ASSERT_TRUE(stub->DeleteSite(Ctx().get(), del, &resp).ok());
+    EXPECT_EQ(d.Stop(SIGTERM), 0);
+  }
+  DaemonProcess d(DIGMAPD_PATH, {}, root + "/data");
+  ASSERT_TRUE(d.Start()) << d.log();
+  auto channel = grpc::CreateChannel(d.address(), grpc::InsecureChannelCredentials());
+  const std::int64_t third = CreateSite(channel, "b", TinySite());
+  EXPECT_GT(third, second) << "site " << second << " was deleted; its id is not handed out again";
+  EXPECT_GT(second, first);
+  digmap::v1::GetSiteRequest get;
+  get.set_site_id(second);
+  digmap::v1::Site site;
+  EXPECT_EQ(digmap::v1::SiteService::NewStub(channel)->GetSite(Ctx().get(), get, &site).error_code(),
+            grpc::StatusCode::NOT_FOUND);
+  EXPECT_EQ(d.Stop(SIGTERM), 0);
+  std::filesystem::remove_all(root);
+}
+
+// One corrupt site must not keep the others down: a bad tile of one site's latest flight,
+// a bad detection blob of another's, rows = 0 of a third (written with the sqlite3 CLI while
+// the daemon is stopped). After a restart the fourth site serves normally; the corrupt
+// ones answer DATA_LOSS naming the site and the flight; deleting the flight named serves
+// the site again.
+TEST(DaemonTest, CorruptSitesAreServedDegradedTheOthersNormally) {
+  if (std::system("command -v sqlite3 >/dev/null") != 0) GTEST_SKIP() << "sqlite3 CLI missing";
+  char tmpl[] = "/tmp/digmapd_degraded_XXXXXX";
+  const std::string root = mkdtemp(tmpl);
+  const std::string data_dir = root + "/data";
+  std::int64_t sites[4] = {0, 0, 0, 0}, flights[4] = {0, 0, 0, 0};
+  {
+    DaemonProcess d(DIGMAPD_PATH, {}, data_dir);
+    ASSERT_TRUE(d.Start()) << d.log();
+    auto channel = grpc::CreateChannel(d.address(), grpc::InsecureChannelCredentials());
+    for (int k = 0; k < 4; ++k) {
+      sites[k] = CreateSite(channel, absl::StrCat("site-", k), TinySite());
+      digmap::v1::UploadFlightResponse resp;
+      auto st = UploadGeoTiff(channel, sites[k], TinySite().tiff, TinySite().capture_time, &resp);
+      ASSERT_TRUE(st.ok()) << st.error_message() << d.log();
+      flights[k] = resp.flight().id();
+    }
+    EXPECT_EQ(d.Stop(SIGTERM), 0);
+  }
+  const std::string corrupt = absl::StrCat(
+      "sqlite3 ", data_dir, "/digmap.db \"",
+      "UPDATE tiles SET data = x'00ff' WHERE flight_id = ", flights[0], " AND layer = 'ground';",
+      "UPDATE detections SET cells = x'010203' WHERE flight_id = ", flights[1], ";",
+      "UPDATE sites SET rows = 0 WHERE id = ", sites[2], ";\"");
+  ASSERT_EQ(std::system(corrupt.c_str()), 0) << corrupt;
+
+  DaemonProcess d(DIGMAPD_PATH, {}, data_dir);
+  ASSERT_TRUE(d.Start()) << "one corrupt site kept the daemon down:\n" << d.log();
+  auto channel = grpc::CreateChannel(d.address(), grpc::InsecureChannelCredentials());
+  EXPECT_EQ(HealthCheck(channel, ""), "SERVING");
+  auto site_stub = digmap::v1::SiteService::NewStub(channel);
+  auto flight_stub = digmap::v1::FlightService::NewStub(channel);
+  auto get = [&](std::int64_t id) {
+    digmap::v1::GetSiteRequest req;
+    req.set_site_id(id);
+    digmap::v1::Site site;
+    return site_stub->GetSite(Ctx().get(), req, &site);
+  };
+  // The healthy site serves, queries included.
+  EXPECT_TRUE(get(sites[3]).ok());
+  digmap::v1::SuggestParkingRequest park;
+  park.set_site_id(sites[3]);
+  digmap::v1::SuggestParkingResponse parked;
+  auto pst = digmap::v1::QueryService::NewStub(channel)->SuggestParking(Ctx().get(), park, &parked);
+  EXPECT_TRUE(pst.ok()) << pst.error_message();
+  // The corrupt ones say which site and which flight.
+  for (int k = 0; k < 3; ++k) {
+    const grpc::Status st = get(sites[k]);
+    EXPECT_EQ(st.error_code(), grpc::StatusCode::DATA_LOSS) << k << ": " << st.error_message();
+    EXPECT_NE(st.error_message().find(absl::StrCat("site ", sites[k])), std::string::npos)
+        << st.error_message();
+    if (k < 2) {
+      EXPECT_NE(st.error_message().find(absl::StrCat("flight ", flights[k])), std::string::npos)
+          << st.error_message();
+    }
+    digmap::v1::ListFlightsRequest list;
+    list.set_site_id(sites[k]);
+    digmap::v1::ListFlightsResponse listed;
+    EXPECT_EQ(flight_stub->ListFlights(Ctx().get(), list, &listed).error_code(),
+              grpc::StatusCode::DATA_LOSS);
+  }
+  digmap::v1::ListSitesResponse all;
+  ASSERT_TRUE(site_stub->ListSites(Ctx().get(), {}, &all).ok());
+  EXPECT_EQ(all.sites_size(), 4);
+  // Deleting the flight named serves its site again.
+  digmap::v1::DeleteFlightRequest del;
+  del.set_flight_id(flights[0]);
+  digmap::v1::DeleteFlightResponse deleted;
+  ASSERT_TRUE(flight_stub->DeleteFlight(Ctx().get(), del, &deleted).ok());
+  EXPECT_TRUE(get(sites[0]).ok());
+  EXPECT_EQ(d.Stop(SIGTERM), 0) << d.log();
+  std::filesystem::remove_all(root);
+}
+
+// A client that disconnects mid-upload stops the upload's pipeline within a second (the
+// call's token is cancelled when gRPC reports the call cancelled), and nothing is stored.
+TEST(DaemonTest, DisconnectedUploadStopsItsPipelineWithinASecond) {
+  static const SimSite* big = new SimSite(MakeSimSite(400.0));
+  DaemonProcess d(DIGMAPD_PATH);
+  ASSERT_TRUE(d.Start()) << d.log();
+  auto channel = grpc::CreateChannel(d.address(), grpc::InsecureChannelCredentials());
+  const std::int64_t site = CreateSite(channel, "big", *big);
+  auto stub = digmap::v1::FlightService::NewStub(channel);
+  grpc::ClientContext watch_ctx;
+  digmap::v1::WatchUploadsRequest watch;
+  watch.set_site_id(site);
+  auto events = stub->WatchUploads(&watch_ctx, watch);
+  std::this_thread::sleep_for(std::chrono::milliseconds(300));
+  grpc::ClientContext upload_ctx;
+  digmap::v1::UploadFlightResponse resp;
+  auto writer = stub->UploadFlight(&upload_ctx, &resp);
+  digmap::v1::UploadFlightRequest msg;
+  msg.mutable_header()->set_site_id(site);
+  msg.mutable_header()->set_capture_time(big->capture_time);
+  msg.mutable_header()->set_format(digmap::v1::FLIGHT_FORMAT_GEOTIFF);
+  msg.mutable_header()->set_total_bytes(static_cast<std::int64_t>(big->tiff.size()));
+  writer->Write(msg);
+  for (std::size_t off = 0; off < big->tiff.size(); off += 1 << 20) {
+    msg.set_chunk(big->tiff.substr(off, 1 << 20));
+    writer->Write(msg);
+  }
+  writer->WritesDone();
+  // Wait until the pipeline runs (its ground stage), then drop the call.
+  digmap::v1::UploadProgress p;
+  bool running = false;
+  while (!running && events->Read(&p)) running = p.stage() == digmap::v1::STAGE_GROUND;
+  ASSERT_TRUE(running);
+  const auto t0 = std::chrono::steady_clock::now();
+  upload_ctx.TryCancel();
+  bool failed = false;
+  while (!failed && events->Read(&p)) {
+    failed = p.stage() == digmap::v1::STAGE_DONE;
+    if (failed) {
+      EXPECT_NE(p.message().find("cancel"), std::string::npos) << p.message();
+    }
+  }
+  const double seconds =
+      std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  ASSERT_TRUE(failed);
+  std::printf("daemon: the disconnected upload stopped %.3f s after the disconnect\n", seconds);
+  EXPECT_LT(seconds, 1.0);
+  watch_ctx.TryCancel();
+  digmap::v1::ListFlightsRequest list;
+  list.set_site_id(site);
+  digmap::v1::ListFlightsResponse listed;
+  ASSERT_TRUE(stub->ListFlights(Ctx().get(), list, &listed).ok());
+  EXPECT_EQ(listed.flights_size(), 0);
+  EXPECT_EQ(d.Stop(SIGTERM), 0) << d.log();
 }
 
 }  // namespace

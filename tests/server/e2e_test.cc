@@ -1,8 +1,15 @@
 // End to end: the real digmapd on loopback, driven through gRPC like its users: create a
 // site, upload simulated days, check detections / parking / paths / relocalization against
 // the simulator's truth, restart the daemon, feed it garbage.
+//
+// ctest runs every case in its own process. Step1 uploads the days; every other case starts
+// its daemon on a copy of that site's data dir, built once per build of the daemon and the
+// test (under a file lock, so concurrent cases build it once) and kept in the build tree.
+#include <fcntl.h>
 #include <grpcpp/grpcpp.h>
 #include <gtest/gtest.h>
+#include <sys/file.h>
+#include <sys/stat.h>
 
 #include <filesystem>
 #include <fstream>
@@ -79,20 +86,127 @@ SurfaceAgreement AgreeWithTruth(const v1::SurfaceClasses& got,
           static_cast<double>(roads_found) / std::max<std::size_t>(1, roads)};
 }
 
+// What a build of the daemon and of this test is: their sizes and modification times.
+std::string BuildStamp() {
+  std::string stamp;
+  for (const char* path : {DIGMAPD_PATH, DIGMAP_DEFAULT_MODEL, "/proc/self/exe"}) {
+    struct stat st {};
+    stat(path, &st);
+    stamp += std::to_string(st.st_size) + "." + std::to_string(st.st_mtim.tv_sec) + "." +
+             std::to_string(st.st_mtim.tv_nsec) + " ";
+  }
+  return stamp;
+}
+
 class E2eTest : public ::testing::Test {
  protected:
-  static void SetUpTestSuite() {
+  void SetUp() override {
     char tmpl[] = "/tmp/digmap_e2e_XXXXXX";
-    data_dir_ = std::string(mkdtemp(tmpl)) + "/data";
+    work_dir_ = mkdtemp(tmpl);
+    data_dir_ = work_dir_ + "/data";
   }
-  static void TearDownTestSuite() {
-    std::filesystem::remove_all(std::filesystem::path(data_dir_).parent_path());
+  void TearDown() override {
+    daemon_.reset();
+    std::filesystem::remove_all(work_dir_);
   }
 
   void StartDaemon() {
     daemon_ = std::make_unique<DaemonProcess>(DIGMAPD_PATH, std::vector<std::string>{}, data_dir_);
     ASSERT_TRUE(daemon_->Start()) << daemon_->log();
     channel_ = grpc::CreateChannel(daemon_->address(), grpc::InsecureChannelCredentials());
+  }
+
+  // Step 1's work on this case's data dir: the site created, every day uploaded (with its
+  // orthophoto), one day again (idempotent). Stops the daemon.
+  void UploadDays() {
+    StartDaemon();
+    const auto& site = Data().sim.site();
+    site_id_ = CreateSimulatedSite("simulated");
+    ASSERT_GT(site_id_, 0);
+    for (int k = 0; k < kDays; ++k) {
+      v1::UploadFlightResponse resp;
+      auto st = Upload(site_id_, Data().tiffs[k], site.dates[k], &resp, Data().orthos[k]);
+      ASSERT_TRUE(st.ok()) << st.error_message() << "\n" << daemon_->log();
+      EXPECT_FALSE(resp.duplicate());
+      EXPECT_GT(resp.flight().num_detections(), 10);
+      flight_ids_.push_back(resp.flight().id());
+    }
+    // The same bytes again: idempotent.
+    v1::UploadFlightResponse again;
+    ASSERT_TRUE(Upload(site_id_, Data().tiffs[1], site.dates[1], &again, Data().orthos[1]).ok());
+    EXPECT_TRUE(again.duplicate());
+    EXPECT_EQ(again.flight().id(), flight_ids_[1]);
+    EXPECT_EQ(daemon_->Stop(SIGTERM), 0) << daemon_->log();
+  }
+
+  // The uploaded site's copy in the build tree: a lock file beside it serializes the cases
+  // that build or read it; its stamp names the build it was made by.
+  class BaseLock {
+   public:
+    BaseLock() {
+      std::filesystem::create_directories(kBase);
+      fd_ = open((std::string(kBase) + ".lock").c_str(), O_CREAT | O_RDWR, 0644);
+      if (fd_ >= 0) flock(fd_, LOCK_EX);
+    }
+    ~BaseLock() {
+      if (fd_ < 0) return;
+      flock(fd_, LOCK_UN);
+      close(fd_);
+    }
+    // The site and flight ids of a base made by this build; false when there is none.
+    bool Read(std::int64_t& site, std::vector<std::int64_t>& flights) const {
+      std::ifstream in(std::string(kBase) + "/stamp");
+      std::string stamp, ids;
+      std::getline(in, stamp);
+      std::getline(in, ids);
+      if (stamp != BuildStamp()) return false;
+      std::istringstream parse(ids);
+      parse >> site;
+      for (std::int64_t f; parse >> f;) flights.push_back(f);
+      return true;
+    }
+    // Makes `data_dir` (the daemon stopped) the base.
+    void Write(const std::string& data_dir, std::int64_t site,
+               const std::vector<std::int64_t>& flights) const {
+      std::filesystem::remove_all(std::string(kBase) + "/data");
+      std::filesystem::copy(data_dir, std::string(kBase) + "/data",
+                            std::filesystem::copy_options::recursive);
+      std::ofstream out(std::string(kBase) + "/stamp");
+      out << BuildStamp() << "\n" << site;
+      for (std::int64_t f : flights) out << " " << f;
+      out << "\n";
+    }
+
+   private:
+    static constexpr const char* kBase = E2E_BASE_DIR;
+    int fd_ = -1;
+  };
+
+  // Step 1's work, published as the base when this build has none yet.
+  void UploadDaysAndPublish() {
+    BaseLock lock;
+    UploadDays();
+    std::int64_t site = 0;
+    std::vector<std::int64_t> flights;
+    if (!HasFailure() && !lock.Read(site, flights)) lock.Write(data_dir_, site_id_, flight_ids_);
+  }
+
+  // Starts the daemon on a copy of the uploaded site (made by the first case that needs it
+  // in this build).
+  void StartOnUploadedSite() {
+    {
+      BaseLock lock;
+      if (lock.Read(site_id_, flight_ids_)) {
+        std::filesystem::remove_all(data_dir_);
+        std::filesystem::copy(std::string(E2E_BASE_DIR) + "/data", data_dir_,
+                              std::filesystem::copy_options::recursive);
+      } else {
+        UploadDays();
+        if (!HasFailure()) lock.Write(data_dir_, site_id_, flight_ids_);
+      }
+    }
+    ASSERT_EQ(flight_ids_.size(), static_cast<std::size_t>(kDays));
+    StartDaemon();
   }
 
   static std::unique_ptr<grpc::ClientContext> Ctx(int seconds = 60) {
@@ -117,41 +231,47 @@ class E2eTest : public ::testing::Test {
     return UploadGeoTiff(channel_, site_id, bytes, time, resp, ortho);
   }
 
-  static std::string data_dir_;
-  static std::int64_t site_id_;
-  static std::vector<std::int64_t> flight_ids_;
-  static v1::SuggestParkingResponse parking_;
+  // The dump-truck parking suggestions (with the path to the best), 3 of them.
+  v1::SuggestParkingResponse DumpTruckParking() {
+    v1::SuggestParkingRequest req;
+    req.set_site_id(site_id_);
+    req.set_vehicle("dump_truck");
+    req.set_k(3);
+    req.set_with_path(true);
+    v1::SuggestParkingResponse resp;
+    auto st = v1::QueryService::NewStub(channel_)->SuggestParking(Ctx().get(), req, &resp);
+    EXPECT_TRUE(st.ok()) << st.error_message();
+    return resp;
+  }
+
+  // The simulator's landmarks imported as the site's sparse map (the paper's format).
+  void ImportLandmarkMap() {
+    std::vector<reloc::Landmark> landmarks;
+    for (const auto& l : Data().sim.site().landmarks) landmarks.push_back({l.category, l.position});
+    auto built = reloc::BuildNodeMap({}, landmarks);
+    ASSERT_TRUE(built.ok());
+    v1::ImportSparseMapRequest imp;
+    imp.set_site_id(site_id_);
+    imp.set_map_file(reloc::ExportMapText(built->map));
+    v1::SparseMap imported;
+    ASSERT_TRUE(v1::RelocalizationService::NewStub(channel_)
+                    ->ImportSparseMap(Ctx().get(), imp, &imported)
+                    .ok());
+    EXPECT_TRUE(imported.imported());
+  }
+
+  std::string work_dir_;
+  std::string data_dir_;
+  std::int64_t site_id_ = 0;
+  std::vector<std::int64_t> flight_ids_;
   std::unique_ptr<DaemonProcess> daemon_;
   std::shared_ptr<grpc::Channel> channel_;
 };
-std::string E2eTest::data_dir_;
-std::int64_t E2eTest::site_id_ = 0;
-std::vector<std::int64_t> E2eTest::flight_ids_;
-v1::SuggestParkingResponse E2eTest::parking_;
 
-// The tests run in order and share the data dir: 1 builds the state the others read.
-TEST_F(E2eTest, Step1CreateSiteAndUploadDays) {
-  StartDaemon();
-  const auto& site = Data().sim.site();
-  site_id_ = CreateSimulatedSite("simulated");
-  ASSERT_GT(site_id_, 0);
-  for (int k = 0; k < kDays; ++k) {
-    v1::UploadFlightResponse resp;
-    auto st = Upload(site_id_, Data().tiffs[k], site.dates[k], &resp, Data().orthos[k]);
-    ASSERT_TRUE(st.ok()) << st.error_message() << "\n" << daemon_->log();
-    EXPECT_FALSE(resp.duplicate());
-    EXPECT_GT(resp.flight().num_detections(), 10);
-    flight_ids_.push_back(resp.flight().id());
-  }
-  // The same bytes again: idempotent.
-  v1::UploadFlightResponse again;
-  ASSERT_TRUE(Upload(site_id_, Data().tiffs[1], site.dates[1], &again, Data().orthos[1]).ok());
-  EXPECT_TRUE(again.duplicate());
-  EXPECT_EQ(again.flight().id(), flight_ids_[1]);
-}
+TEST_F(E2eTest, Step1CreateSiteAndUploadDays) { UploadDaysAndPublish(); }
 
 TEST_F(E2eTest, Step2DetectionsMatchTheTruth) {
-  StartDaemon();
+  StartOnUploadedSite();
   ASSERT_FALSE(flight_ids_.empty());
   const auto& grid = Data().sim.site().grid;
   v1::ListDetectionsRequest req;
@@ -202,14 +322,8 @@ TEST_F(E2eTest, Step2DetectionsMatchTheTruth) {
 }
 
 TEST_F(E2eTest, Step3ParkingLandsInTheTrueDumpTruckArea) {
-  StartDaemon();
-  v1::SuggestParkingRequest req;
-  req.set_site_id(site_id_);
-  req.set_vehicle("dump_truck");
-  req.set_k(3);
-  req.set_with_path(true);
-  auto st = v1::QueryService::NewStub(channel_)->SuggestParking(Ctx().get(), req, &parking_);
-  ASSERT_TRUE(st.ok()) << st.error_message();
+  StartOnUploadedSite();
+  const v1::SuggestParkingResponse parking_ = DumpTruckParking();
   ASSERT_FALSE(parking_.suggestions().empty()) << parking_.reason();
   const int last = kDays - 1;
   for (const auto& s : parking_.suggestions()) {
@@ -226,7 +340,8 @@ TEST_F(E2eTest, Step3ParkingLandsInTheTrueDumpTruckArea) {
 }
 
 TEST_F(E2eTest, Step4SemanticPathAvoidsOccupiedAreas) {
-  StartDaemon();
+  StartOnUploadedSite();
+  const v1::SuggestParkingResponse parking_ = DumpTruckParking();
   ASSERT_FALSE(parking_.suggestions().empty());
   v1::PlanPathRequest req;
   req.set_site_id(site_id_);
@@ -272,19 +387,9 @@ TEST_F(E2eTest, Step4SemanticPathAvoidsOccupiedAreas) {
 }
 
 TEST_F(E2eTest, Step5RelocalizationConvergesOnTheDrive) {
-  StartDaemon();
-  // The simulator's landmarks as the site's sparse map (imported in the paper's format).
-  std::vector<reloc::Landmark> landmarks;
-  for (const auto& l : Data().sim.site().landmarks) landmarks.push_back({l.category, l.position});
-  auto built = reloc::BuildNodeMap({}, landmarks);
-  ASSERT_TRUE(built.ok());
+  StartOnUploadedSite();
+  ImportLandmarkMap();
   auto stub = v1::RelocalizationService::NewStub(channel_);
-  v1::ImportSparseMapRequest imp;
-  imp.set_site_id(site_id_);
-  imp.set_map_file(reloc::ExportMapText(built->map));
-  v1::SparseMap imported;
-  ASSERT_TRUE(stub->ImportSparseMap(Ctx().get(), imp, &imported).ok());
-  EXPECT_TRUE(imported.imported());
 
   v1::StartRelocalizationRequest start;
   start.set_site_id(site_id_);
@@ -335,7 +440,9 @@ TEST_F(E2eTest, Step5RelocalizationConvergesOnTheDrive) {
 }
 
 TEST_F(E2eTest, Step6RestartGivesTheSameAnswers) {
-  StartDaemon();
+  StartOnUploadedSite();
+  ImportLandmarkMap();
+  const v1::SuggestParkingResponse parking_ = DumpTruckParking();
   EXPECT_EQ(daemon_->Stop(SIGKILL), 128 + SIGKILL);
   StartDaemon();
   v1::ListFlightsRequest lf;
@@ -364,7 +471,7 @@ TEST_F(E2eTest, Step6RestartGivesTheSameAnswers) {
 }
 
 TEST_F(E2eTest, Step7GarbageGetsClearStatusesAndLosesNothing) {
-  StartDaemon();
+  StartOnUploadedSite();
   v1::UploadFlightResponse resp;
   auto st = Upload(site_id_, std::string(5000, '\x42'), "2026-05-01", &resp);
   EXPECT_EQ(st.error_code(), grpc::StatusCode::INVALID_ARGUMENT) << st.error_message();
@@ -425,7 +532,7 @@ TEST_F(E2eTest, Step7GarbageGetsClearStatusesAndLosesNothing) {
 // truth (the class of the true object whose box holds the detection's centre, else noise),
 // train the site's classifier, and find it active.
 TEST_F(E2eTest, Step8LabelledDaysTrainTheSiteModel) {
-  StartDaemon();
+  StartOnUploadedSite();
   auto det = v1::DetectionService::NewStub(channel_);
   for (int k = 0; k < kDays; ++k) {
     v1::ListDetectionsRequest lreq;
@@ -483,7 +590,7 @@ TEST_F(E2eTest, Step8LabelledDaysTrainTheSiteModel) {
 // model, and the fourth flight -- never labelled -- is re-classified with it. Garbage gets
 // clear statuses and changes no labels.
 TEST_F(E2eTest, Step9OperatorSurfaceLabelsTrainTheSiteSurfaceModel) {
-  StartDaemon();
+  StartOnUploadedSite();
   const std::int64_t site = CreateSimulatedSite("other-camera");
   ASSERT_GT(site, 0);
   const auto& grid = Data().sim.site().grid;

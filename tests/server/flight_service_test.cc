@@ -1,6 +1,7 @@
-// FlightService's upload protocol through a real gRPC channel to an in-process server.
-// The processor here is a test double (it makes layers from the bytes) so this test covers
-// the protocol, idempotency, limits and atomicity; the end-to-end tests run the real one.
+// FlightService's upload protocol through a real gRPC channel to an in-process server on a
+// SiteState over an in-memory store. The processor is a test double (it makes layers from
+// the bytes) so this test covers the protocol, idempotency, limits, cancellation and
+// atomicity; the end-to-end tests run the real one.
 #include "server/flight_service.h"
 
 #include <filesystem>
@@ -9,54 +10,16 @@
 #include <grpcpp/grpcpp.h>
 #include <gtest/gtest.h>
 
-#include "server/store/sqlite_store.h"
+#include "tests/server/test_sites.h"
 
 namespace digmap::server {
 namespace {
 
-class BytesProcessor final : public FlightProcessor {
- public:
-  absl::StatusOr<FlightData> Process(const SiteSnapshot& site, const UploadedFlight& flight,
-                                     const CancelToken& cancel, const ProgressFn& progress) override {
-    if (flight.bytes.size() >= 3 && flight.bytes[0] == 'B' && flight.bytes[1] == 'A' &&
-        flight.bytes[2] == 'D') {
-      return absl::InvalidArgumentError("not a GeoTIFF: bad magic");
-    }
-    progress(3, 0.5, "ground");
-    if (auto st = cancel.Check(); !st.ok()) return st;
-    FlightData d;
-    d.record = {0, site.site.id, flight.capture_time, flight.content_hash, flight.format,
-                FlightState::kReady, 0, 0, ""};
-    d.layers = LayeredRaster(site.site.grid);
-    Layer& e = d.layers.Add("elevation");
-    for (std::size_t i = 0; i < static_cast<std::size_t>(e.size()); ++i) {
-      e.data()[i] = flight.bytes[i % flight.bytes.size()];
-    }
-    d.layers.Add(flight_layers::kGround, 0.0f);
-    for (std::size_t i = 0; i < flight.bytes.size() / 1000; ++i) {
-      Detection det;
-      det.id = static_cast<std::int64_t>(i + 1);
-      det.footprint.cells = {{1, static_cast<int>(i)}};
-      d.detections.push_back(det);
-    }
-    return d;
-  }
-};
-
 class FlightServiceTest : public ::testing::Test {
  protected:
   void SetUp() override {
-    char tmpl[] = "/tmp/digmap_flight_svc_XXXXXX";
-    dir_ = mkdtemp(tmpl);
-    store_ = *OpenSqliteStore(dir_ + "/digmap.db");
-    SiteRecord site;
-    site.name = "s";
-    site.grid = {"EPSG:6691", 381000.0, 3951000.0, 0.25, 64, 96};
-    site_ = *store_->CreateSite(site);
-    ASSERT_TRUE(registry_.LoadAll(*store_).ok());
-    ASSERT_TRUE(models_.LoadAll(*store_, registry_).ok());
-    service_ = std::make_unique<FlightService>(*store_, registry_, models_, processor_, queue_,
-                                               hub_, FlightLimits{1 << 20});
+    site_ = (*sites_.state->CreateSite(testing::SmallSite("s")))->site;
+    service_ = std::make_unique<FlightService>(*sites_.state, hub_, calls_, FlightLimits{1 << 20});
     grpc::ServerBuilder b;
     int port = 0;
     b.AddListeningPort("127.0.0.1:0", grpc::InsecureServerCredentials(), &port);
@@ -67,15 +30,16 @@ class FlightServiceTest : public ::testing::Test {
     stub_ = v1::FlightService::NewStub(channel_);
   }
   void TearDown() override {
+    sites_.processor.Release();
     server_->Shutdown(std::chrono::system_clock::now());
-    queue_.Stop();
-    std::filesystem::remove_all(dir_);
   }
 
   // Sends a header claiming `claimed` bytes (default: the real size) and `bytes` in chunks.
   grpc::Status Upload(const std::string& bytes, v1::UploadFlightResponse* resp,
-                      std::int64_t claimed = -1, std::int64_t site_id = -1, bool header = true) {
-    grpc::ClientContext ctx;
+                      std::int64_t claimed = -1, std::int64_t site_id = -1, bool header = true,
+                      grpc::ClientContext* context = nullptr) {
+    grpc::ClientContext own;
+    grpc::ClientContext& ctx = context != nullptr ? *context : own;
     auto writer = stub_->UploadFlight(&ctx, resp);
     v1::UploadFlightRequest msg;
     if (header) {
@@ -94,16 +58,14 @@ class FlightServiceTest : public ::testing::Test {
     return writer->Finish();
   }
 
-  std::size_t NumFlights() { return store_->ListFlights(site_.id).value().size(); }
+  std::size_t NumFlights() { return sites_.store->ListFlights(site_.id).value().size(); }
+  std::shared_ptr<const SiteSnapshot> Snapshot() { return sites_.state->Get(site_.id).value(); }
 
-  std::string dir_;
-  std::unique_ptr<Store> store_;
+  testing::TestSites sites_;
   SiteRecord site_;
-  SiteRegistry registry_;
-  SiteModels models_;
-  BytesProcessor processor_;
-  IngestQueue queue_{2};
   ProgressHub hub_;
+  ManualClock clock_;  // the time the calls' deadlines are measured against
+  CallWatcher calls_{clock_, std::chrono::milliseconds(20)};
   std::unique_ptr<FlightService> service_;
   std::unique_ptr<grpc::Server> server_;
   std::shared_ptr<grpc::Channel> channel_;
@@ -118,12 +80,12 @@ TEST_F(FlightServiceTest, UploadStoresAndPublishes) {
   EXPECT_FALSE(resp.duplicate());
   EXPECT_EQ(resp.flight().num_detections(), 5);
   EXPECT_EQ(resp.flight().content_hash().size(), 64u);
-  EXPECT_EQ(registry_.Get(site_.id)->flights.size(), 1u);
-  ASSERT_NE(registry_.Get(site_.id)->latest, nullptr);
-  EXPECT_EQ(registry_.Get(site_.id)->latest->flight_id, resp.flight().id());
-  ASSERT_NE(registry_.Get(site_.id)->semantic, nullptr);
-  EXPECT_EQ(registry_.Get(site_.id)->semantic->num_days, 1);
-  auto layers = store_->LoadLayers(resp.flight().id());
+  EXPECT_EQ(Snapshot()->flights.size(), 1u);
+  ASSERT_NE(Snapshot()->latest, nullptr);
+  EXPECT_EQ(Snapshot()->latest->flight_id, resp.flight().id());
+  ASSERT_NE(Snapshot()->semantic, nullptr);
+  EXPECT_EQ(Snapshot()->semantic->num_days, 1);
+  auto layers = sites_.store->LoadLayers(resp.flight().id());
   ASSERT_TRUE(layers.ok());
   EXPECT_FLOAT_EQ(layers->at("elevation").at(0, 0), 'x');
 
@@ -184,39 +146,50 @@ TEST_F(FlightServiceTest, DeleteFlightRefreshesSnapshot) {
   del.set_flight_id(resp.flight().id());
   v1::DeleteFlightResponse out;
   ASSERT_TRUE(stub_->DeleteFlight(&ctx, del, &out).ok());
-  EXPECT_TRUE(registry_.Get(site_.id)->flights.empty());
-  EXPECT_EQ(registry_.Get(site_.id)->latest, nullptr);
-  // The day left the fusion too (it was fused under a provisional id before its commit).
-  EXPECT_EQ(registry_.Get(site_.id)->semantic, nullptr);
+  EXPECT_TRUE(Snapshot()->flights.empty());
+  EXPECT_EQ(Snapshot()->latest, nullptr);
+  EXPECT_EQ(Snapshot()->semantic, nullptr);
   grpc::ClientContext ctx2;
   EXPECT_EQ(stub_->DeleteFlight(&ctx2, del, &out).error_code(), grpc::StatusCode::NOT_FOUND);
 }
 
-// Fusion runs alongside the commit under provisional day ids; deleting one of two flights
-// takes exactly its day out, and a restart (day ids = flight ids) rebuilds the same days.
-TEST_F(FlightServiceTest, DeleteOneOfTwoFusedFlights) {
-  v1::UploadFlightResponse first, second;
-  ASSERT_TRUE(Upload(std::string(3000, 'a'), &first).ok());
-  ASSERT_TRUE(Upload(std::string(4000, 'b'), &second).ok());
-  ASSERT_NE(registry_.Get(site_.id)->semantic, nullptr);
-  EXPECT_EQ(registry_.Get(site_.id)->semantic->num_days, 2);
-  EXPECT_EQ(registry_.Get(site_.id)->latest->flight_id, second.flight().id());
+// A client that gives up (cancels, or its connection drops) stops the upload's pipeline:
+// the processor sees the call's token cancelled within the watcher's poll, and nothing is
+// stored.
+TEST_F(FlightServiceTest, CancelledCallStopsItsPipeline) {
+  sites_.processor.Hold();
   grpc::ClientContext ctx;
-  v1::DeleteFlightRequest del;
-  del.set_flight_id(first.flight().id());
-  v1::DeleteFlightResponse out;
-  ASSERT_TRUE(stub_->DeleteFlight(&ctx, del, &out).ok());
-  ASSERT_NE(registry_.Get(site_.id)->semantic, nullptr);
-  EXPECT_EQ(registry_.Get(site_.id)->semantic->num_days, 1);
-  EXPECT_EQ(registry_.Get(site_.id)->latest->flight_id, second.flight().id());
+  v1::UploadFlightResponse resp;
+  grpc::Status st;
+  std::thread upload([&] { st = Upload(std::string(3000, 'k'), &resp, -1, -1, true, &ctx); });
+  ASSERT_TRUE(sites_.processor.WaitEntered(1));
+  const auto t0 = std::chrono::steady_clock::now();
+  ctx.TryCancel();
+  upload.join();
+  EXPECT_EQ(st.error_code(), grpc::StatusCode::CANCELLED);
+  // The held processor gives up once the call's token is cancelled: with the processor
+  // still held, the next upload passes it only if the first one left.
+  std::thread second([&] {
+    v1::UploadFlightResponse next;
+    EXPECT_TRUE(Upload(std::string(2000, 'n'), &next).ok());
+  });
+  ASSERT_TRUE(sites_.processor.WaitEntered(2));
+  EXPECT_LT(std::chrono::steady_clock::now() - t0, std::chrono::seconds(1));
+  sites_.processor.Release();
+  second.join();
+  EXPECT_EQ(NumFlights(), 1u) << "the cancelled upload stored nothing";
+}
 
-  SiteRegistry registry;
-  SiteModels models;
-  ASSERT_TRUE(registry.LoadAll(*store_).ok());
-  ASSERT_TRUE(models.LoadAll(*store_, registry).ok());
-  ASSERT_NE(registry.Get(site_.id)->semantic, nullptr);
-  EXPECT_EQ(registry.Get(site_.id)->semantic->num_days, 1);
-  EXPECT_EQ(registry.Get(site_.id)->latest->flight_id, second.flight().id());
+// Call deadlines are measured against the injected clock: moved past a call's deadline, the
+// upload's work is refused as expired.
+TEST_F(FlightServiceTest, ADeadlinePassedOnTheClockStopsTheUpload) {
+  clock_.Advance(std::chrono::hours(1));
+  grpc::ClientContext ctx;
+  ctx.set_deadline(std::chrono::system_clock::now() + std::chrono::seconds(60));
+  v1::UploadFlightResponse resp;
+  EXPECT_EQ(Upload(std::string(2000, 'd'), &resp, -1, -1, true, &ctx).error_code(),
+            grpc::StatusCode::DEADLINE_EXCEEDED);
+  EXPECT_EQ(NumFlights(), 0u);
 }
 
 TEST_F(FlightServiceTest, WatchUploadsSeesStagesOfAnUpload) {

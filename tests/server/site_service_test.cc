@@ -1,12 +1,11 @@
-// SiteService through a real gRPC channel to an in-process server on loopback.
+// SiteService through a real gRPC channel to an in-process server on loopback, on a
+// SiteState over an in-memory store.
 #include "server/site_service.h"
-
-#include <filesystem>
 
 #include <grpcpp/grpcpp.h>
 #include <gtest/gtest.h>
 
-#include "server/store/sqlite_store.h"
+#include "tests/server/test_sites.h"
 
 namespace digmap::server {
 namespace {
@@ -14,10 +13,7 @@ namespace {
 class SiteServiceTest : public ::testing::Test {
  protected:
   void SetUp() override {
-    char tmpl[] = "/tmp/digmap_site_svc_XXXXXX";
-    dir_ = mkdtemp(tmpl);
-    store_ = *OpenSqliteStore(dir_ + "/digmap.db");
-    service_ = std::make_unique<SiteService>(*store_, registry_, models_, SiteLimits{1 << 24});
+    service_ = std::make_unique<SiteService>(*sites_.state);
     grpc::ServerBuilder b;
     int port = 0;
     b.AddListeningPort("127.0.0.1:0", grpc::InsecureServerCredentials(), &port);
@@ -27,10 +23,7 @@ class SiteServiceTest : public ::testing::Test {
     stub_ = v1::SiteService::NewStub(
         grpc::CreateChannel("127.0.0.1:" + std::to_string(port), grpc::InsecureChannelCredentials()));
   }
-  void TearDown() override {
-    server_->Shutdown(std::chrono::system_clock::now());
-    std::filesystem::remove_all(dir_);
-  }
+  void TearDown() override { server_->Shutdown(std::chrono::system_clock::now()); }
 
   static v1::CreateSiteRequest ValidRequest(const std::string& name = "sanbongi") {
     v1::CreateSiteRequest r;
@@ -50,10 +43,7 @@ class SiteServiceTest : public ::testing::Test {
     return stub_->CreateSite(&ctx, req, out);
   }
 
-  std::string dir_;
-  std::unique_ptr<Store> store_;
-  SiteRegistry registry_;
-  SiteModels models_;
+  testing::TestSites sites_;
   std::unique_ptr<SiteService> service_;
   std::unique_ptr<grpc::Server> server_;
   std::unique_ptr<v1::SiteService::Stub> stub_;

@@ -20,7 +20,7 @@ struct Fixture {
   Fixture() {
     for (int d = 0; d <= kDays; ++d) days.push_back(bench::MakeSyntheticDay(site, d));
     map = std::make_unique<fuse::FusedMap>(std::move(*fuse::FusedMap::Create(site.grid)));
-    for (int d = 0; d < kDays; ++d) (void)map->AddDay(d, d, days[d]);
+    for (int d = 0; d < kDays; ++d) (void)map->AddDay(fuse::DayId{d}, d, days[d]);
   }
 };
 
@@ -34,10 +34,10 @@ Fixture& F() {
 void BM_FusionAddOneDay(benchmark::State& state) {
   Fixture& f = F();
   for (auto _ : state) {
-    const absl::Status st = f.map->AddDay(kDays, kDays, f.days[kDays]);
+    const absl::Status st = f.map->AddDay(fuse::DayId{kDays}, kDays, f.days[kDays]);
     benchmark::DoNotOptimize(st);
     state.PauseTiming();
-    (void)f.map->RemoveDay(kDays);
+    (void)f.map->RemoveDay(fuse::DayId{kDays});
     state.ResumeTiming();
   }
   state.counters["objects"] = static_cast<double>(f.days[kDays].size());
@@ -49,10 +49,10 @@ BENCHMARK(BM_FusionAddOneDay)->Unit(benchmark::kMillisecond)->Iterations(10);
 void BM_FusionRemoveOneDay(benchmark::State& state) {
   Fixture& f = F();
   for (auto _ : state) {
-    const absl::Status st = f.map->RemoveDay(3);
+    const absl::Status st = f.map->RemoveDay(fuse::DayId{3});
     benchmark::DoNotOptimize(st);
     state.PauseTiming();
-    (void)f.map->AddDay(3, 3, f.days[3]);
+    (void)f.map->AddDay(fuse::DayId{3}, 3, f.days[3]);
     state.ResumeTiming();
   }
 }
@@ -63,7 +63,7 @@ void BM_FusionRecomputeAllDays(benchmark::State& state) {
   Fixture& f = F();
   for (auto _ : state) {
     auto m = fuse::FusedMap::Create(f.site.grid);
-    for (int d = 0; d <= kDays; ++d) (void)m->AddDay(d, d, f.days[d]);
+    for (int d = 0; d <= kDays; ++d) (void)m->AddDay(fuse::DayId{d}, d, f.days[d]);
     benchmark::DoNotOptimize(m->num_days());
   }
 }

@@ -22,7 +22,7 @@ inline std::unique_ptr<PlanScene> MakePlanScene(int side, double inflation_m = 1
   auto s = std::make_unique<PlanScene>();
   s->site = MakeSyntheticSite(side, side);
   auto fm = fuse::FusedMap::Create(s->site.grid);
-  for (int d = 0; d < 10; ++d) (void)fm->AddDay(d, d, MakeSyntheticDay(s->site, d));
+  for (int d = 0; d < 10; ++d) (void)fm->AddDay(fuse::DayId{d}, d, MakeSyntheticDay(s->site, d));
   s->semantic = std::make_unique<fuse::SemanticMap>(std::move(*fuse::BuildSemanticMap(*fm)));
   s->objects = MakeObjectLayer(s->site, MakeSyntheticDay(s->site, 10), 77);
   plan::CostmapParams p;

@@ -52,9 +52,9 @@ void RunSteps(benchmark::State& state, PairSearch search, bool spawn_every_step,
               RepeatUpdate update = RepeatUpdate::kFilter) {
   const Scenario& sc = GetScenario(static_cast<int>(state.range(0)));
   TrackerParams params;
-  params.pair_search = search;
-  params.spawn_every_step = spawn_every_step;
   params.update = update;
+  params.candidates().pair_search = search;
+  params.candidates().spawn_every_step = spawn_every_step;
   auto tracker = *RelocTracker::Create(sc.map, params);
   std::size_t k = 0;
   double candidates = 0, kept = 0, checked = 0, steps = 0;

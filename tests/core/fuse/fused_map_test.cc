@@ -43,9 +43,9 @@ std::vector<Detection> RandomDay(std::mt19937& rng, const SiteGrid& g, int n) {
 TEST(FusedMapTest, MeanOverDays) {
   auto m = FusedMap::Create(Grid(40, 80));
   ASSERT_TRUE(m.ok());
-  ASSERT_TRUE(m->AddDay(0, 0.0, {Obj(ObjectClass::kDumpTruck, {{20, 30}})}).ok());
-  ASSERT_TRUE(m->AddDay(1, 2.0, {}).ok());
-  ASSERT_TRUE(m->AddDay(2, 4.0, {Obj(ObjectClass::kDumpTruck, {{20, 30}})}).ok());
+  ASSERT_TRUE(m->AddDay(DayId{0}, 0.0, {Obj(ObjectClass::kDumpTruck, {{20, 30}})}).ok());
+  ASSERT_TRUE(m->AddDay(DayId{1}, 2.0, {}).ok());
+  ASSERT_TRUE(m->AddDay(DayId{2}, 4.0, {Obj(ObjectClass::kDumpTruck, {{20, 30}})}).ok());
   const float third = 1.0f / 3.0f;
   EXPECT_NEAR(m->Potential(ObjectClass::kDumpTruck, {20, 30}), 2 * third, 1e-6);
   EXPECT_NEAR(m->Potential(ObjectClass::kDumpTruck, {20, 45}), 2 * third * 0.5f, kQ);
@@ -53,7 +53,7 @@ TEST(FusedMapTest, MeanOverDays) {
   EXPECT_EQ(m->Potential(ObjectClass::kBackhoe, {20, 30}), 0.0f);
   EXPECT_EQ(m->num_days(), 3);
   EXPECT_EQ(m->DaysObserved(ObjectClass::kDumpTruck, {{20, 31}}), 2);
-  EXPECT_NEAR(m->DayPotential(0, ObjectClass::kDumpTruck, {20, 45}), 0.5f, kQ);
+  EXPECT_NEAR(m->DayPotential(DayId{0}, ObjectClass::kDumpTruck, {20, 45}), 0.5f, kQ);
 }
 
 TEST(FusedMapTest, HalfLifeWeightsNewerDays) {
@@ -61,14 +61,14 @@ TEST(FusedMapTest, HalfLifeWeightsNewerDays) {
   p.half_life_days = 1.0;
   auto m = FusedMap::Create(Grid(40, 80), p);
   ASSERT_TRUE(m.ok());
-  ASSERT_TRUE(m->AddDay(0, 10.0, {Obj(ObjectClass::kSediment, {{20, 30}})}).ok());
-  ASSERT_TRUE(m->AddDay(1, 11.0, {}).ok());
+  ASSERT_TRUE(m->AddDay(DayId{0}, 10.0, {Obj(ObjectClass::kSediment, {{20, 30}})}).ok());
+  ASSERT_TRUE(m->AddDay(DayId{1}, 11.0, {}).ok());
   // Weights 0.5 and 1 -> 1/3 and 2/3.
   EXPECT_NEAR(m->Potential(ObjectClass::kSediment, {20, 30}), 1.0f / 3.0f, 1e-6);
   const auto w = m->active_weights();
   ASSERT_EQ(w.size(), 2u);
   EXPECT_NEAR(w[0], 1.0 / 3.0, 1e-12);
-  ASSERT_TRUE(m->AddDay(2, 13.0, {}).ok());
+  ASSERT_TRUE(m->AddDay(DayId{2}, 13.0, {}).ok());
   // Ages 3, 2, 0 -> 1/8, 1/4, 1 -> day 0 has 0.125 / 1.375.
   EXPECT_NEAR(m->Potential(ObjectClass::kSediment, {20, 30}), 0.125 / 1.375, 1e-6);
 }
@@ -78,10 +78,10 @@ TEST(FusedMapTest, HalfLifeSurvivesLongSpans) {
   p.half_life_days = 0.5;
   auto m = FusedMap::Create(Grid(30, 30), p);
   ASSERT_TRUE(m.ok());
-  ASSERT_TRUE(m->AddDay(0, 0.0, {Obj(ObjectClass::kSediment, {{15, 15}})}).ok());
-  ASSERT_TRUE(m->AddDay(1, 100.0, {Obj(ObjectClass::kSediment, {{15, 15}})}).ok());  // 2^200
+  ASSERT_TRUE(m->AddDay(DayId{0}, 0.0, {Obj(ObjectClass::kSediment, {{15, 15}})}).ok());
+  ASSERT_TRUE(m->AddDay(DayId{1}, 100.0, {Obj(ObjectClass::kSediment, {{15, 15}})}).ok());  // 2^200
   EXPECT_NEAR(m->Potential(ObjectClass::kSediment, {15, 15}), 1.0f, 1e-6);
-  ASSERT_TRUE(m->AddDay(2, 100.5, {}).ok());
+  ASSERT_TRUE(m->AddDay(DayId{2}, 100.5, {}).ok());
   EXPECT_NEAR(m->Potential(ObjectClass::kSediment, {15, 15}), 0.5f / 1.5f, 1e-5);
 }
 
@@ -90,16 +90,16 @@ TEST(FusedMapTest, WindowKeepsRecentDaysAndRestoresOnDelete) {
   p.window_days = 2;
   auto m = FusedMap::Create(Grid(40, 80), p);
   ASSERT_TRUE(m.ok());
-  ASSERT_TRUE(m->AddDay(0, 0.0, {Obj(ObjectClass::kBackhoe, {{10, 10}})}).ok());
-  ASSERT_TRUE(m->AddDay(1, 1.0, {Obj(ObjectClass::kBackhoe, {{30, 60}})}).ok());
-  ASSERT_TRUE(m->AddDay(2, 2.0, {Obj(ObjectClass::kBackhoe, {{30, 60}})}).ok());
-  EXPECT_EQ(m->active_days(), (std::vector<int>{1, 2}));
+  ASSERT_TRUE(m->AddDay(DayId{0}, 0.0, {Obj(ObjectClass::kBackhoe, {{10, 10}})}).ok());
+  ASSERT_TRUE(m->AddDay(DayId{1}, 1.0, {Obj(ObjectClass::kBackhoe, {{30, 60}})}).ok());
+  ASSERT_TRUE(m->AddDay(DayId{2}, 2.0, {Obj(ObjectClass::kBackhoe, {{30, 60}})}).ok());
+  EXPECT_EQ(m->active_days(), (std::vector<DayId>{{1}, {2}}));
   EXPECT_EQ(m->Potential(ObjectClass::kBackhoe, {10, 10}), 0.0f);  // moved away
   EXPECT_NEAR(m->Potential(ObjectClass::kBackhoe, {30, 60}), 1.0f, 1e-6);
-  ASSERT_TRUE(m->RemoveDay(2).ok());
-  EXPECT_EQ(m->active_days(), (std::vector<int>{0, 1}));
+  ASSERT_TRUE(m->RemoveDay(DayId{2}).ok());
+  EXPECT_EQ(m->active_days(), (std::vector<DayId>{{0}, {1}}));
   EXPECT_NEAR(m->Potential(ObjectClass::kBackhoe, {10, 10}), 0.5f, 1e-6);
-  EXPECT_EQ(m->RemoveDay(7).code(), absl::StatusCode::kNotFound);
+  EXPECT_EQ(m->RemoveDay(DayId{7}).code(), absl::StatusCode::kNotFound);
 }
 
 void ExpectSameFields(const FusedMap& a, const FusedMap& b, const SiteGrid& g) {
@@ -121,14 +121,14 @@ TEST_P(IncrementalTest, AddDeleteReplaceEqualsFullRecompute) {
   for (int i = 0; i < 7; ++i) days.push_back(RandomDay(rng, g, 12));
   auto inc = FusedMap::Create(g, p);
   ASSERT_TRUE(inc.ok());
-  for (int i = 0; i < 6; ++i) ASSERT_TRUE(inc->AddDay(i, 2.0 * i, days[i]).ok());
-  ASSERT_TRUE(inc->RemoveDay(2).ok());
-  ASSERT_TRUE(inc->AddDay(4, 8.0, days[6]).ok());  // replace day 4's detections
-  ASSERT_TRUE(inc->RemoveDay(0).ok());
+  for (int i = 0; i < 6; ++i) ASSERT_TRUE(inc->AddDay(DayId{i}, 2.0 * i, days[i]).ok());
+  ASSERT_TRUE(inc->RemoveDay(DayId{2}).ok());
+  ASSERT_TRUE(inc->AddDay(DayId{4}, 8.0, days[6]).ok());  // replace day 4's detections
+  ASSERT_TRUE(inc->RemoveDay(DayId{0}).ok());
   auto full = FusedMap::Create(g, p);
   ASSERT_TRUE(full.ok());
-  for (int i : {1, 3, 5}) ASSERT_TRUE(full->AddDay(i, 2.0 * i, days[i]).ok());
-  ASSERT_TRUE(full->AddDay(4, 8.0, days[6]).ok());
+  for (int i : {1, 3, 5}) ASSERT_TRUE(full->AddDay(DayId{i}, 2.0 * i, days[i]).ok());
+  ASSERT_TRUE(full->AddDay(DayId{4}, 8.0, days[6]).ok());
   ExpectSameFields(*inc, *full, g);
 }
 
@@ -142,7 +142,7 @@ TEST(FusedMapTest, MatchesDenseReferenceWithinQuantization) {
   std::vector<Layer> dense;
   for (int i = 0; i < 4; ++i) {
     auto d = RandomDay(rng, g, 10);
-    ASSERT_TRUE(m->AddDay(i, i, d).ok());
+    ASSERT_TRUE(m->AddDay(DayId{i}, i, d).ok());
     auto f = DayClassField(g, d, ObjectClass::kSediment);
     ASSERT_TRUE(f.ok());
     dense.push_back(*f);
@@ -160,8 +160,8 @@ TEST(FusedMapTest, MatchesDenseReferenceWithinQuantization) {
 TEST(FusedMapTest, RemovingEveryDayGivesZero) {
   auto m = FusedMap::Create(Grid(30, 30));
   ASSERT_TRUE(m.ok());
-  ASSERT_TRUE(m->AddDay(0, 0.0, {Obj(ObjectClass::kSediment, {{15, 15}})}).ok());
-  ASSERT_TRUE(m->RemoveDay(0).ok());
+  ASSERT_TRUE(m->AddDay(DayId{0}, 0.0, {Obj(ObjectClass::kSediment, {{15, 15}})}).ok());
+  ASSERT_TRUE(m->RemoveDay(DayId{0}).ok());
   EXPECT_EQ(m->Potential(ObjectClass::kSediment, {15, 15}), 0.0f);
   EXPECT_TRUE(m->Field(ObjectClass::kSediment).empty());
 }
@@ -172,10 +172,10 @@ TEST(FusedMapTest, CancelledAddLeavesMapUnchanged) {
   std::mt19937 rng(1);
   CancelToken t;
   t.Cancel();
-  EXPECT_EQ(m->AddDay(0, 0.0, RandomDay(rng, m->grid(), 200), t).code(),
+  EXPECT_EQ(m->AddDay(DayId{0}, 0.0, RandomDay(rng, m->grid(), 200), t).code(),
             absl::StatusCode::kCancelled);
   EXPECT_EQ(m->num_days(), 0);
-  EXPECT_FALSE(m->AddDay(0, NAN, {}).ok());
+  EXPECT_FALSE(m->AddDay(DayId{0}, NAN, {}).ok());
 }
 
 TEST(FusedMapTest, RejectsBadParams) {

@@ -113,9 +113,9 @@ TEST(SemanticRegionsTest, RegionsFromFusedDaysCountDaysObserved) {
       for (int dc = 0; dc < 30; ++dc) d.footprint.cells.push_back({r + dr, c + dc});
     return d;
   };
-  ASSERT_TRUE(m->AddDay(0, 0, {truck(40, 30)}).ok());
-  ASSERT_TRUE(m->AddDay(1, 1, {truck(44, 34)}).ok());
-  ASSERT_TRUE(m->AddDay(2, 2, {}).ok());
+  ASSERT_TRUE(m->AddDay(DayId{0}, 0, {truck(40, 30)}).ok());
+  ASSERT_TRUE(m->AddDay(DayId{1}, 1, {truck(44, 34)}).ok());
+  ASSERT_TRUE(m->AddDay(DayId{2}, 2, {}).ok());
   RegionParams p;
   p.threshold = 0.3f;
   auto regs = ExtractRegions(*m, ObjectClass::kDumpTruck, p);

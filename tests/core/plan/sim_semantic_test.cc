@@ -99,7 +99,7 @@ absl::StatusOr<fuse::FusedMap> FuseDays(const SimWorld& w, int first, int last,
   auto fm = fuse::FusedMap::Create(w.grid, p);
   if (!fm.ok()) return fm.status();
   for (int k = first; k <= last; ++k) {
-    absl::Status st = fm->AddDay(k, k, ToDetections(w.days[k].truth));
+    absl::Status st = fm->AddDay(fuse::DayId{k}, k, ToDetections(w.days[k].truth));
     if (!st.ok()) return st;
   }
   return fm;
@@ -117,7 +117,7 @@ TEST(SimSemanticTest, RegionIoUAgainstTrueAreas) {
   for (float t : thresholds) std::printf("  %.2f", t);
   std::printf("\n");
   for (int n = 1; n <= n_all; ++n) {
-    ASSERT_TRUE(fm->AddDay(n - 1, n - 1, ToDetections(w.days[n - 1].truth)).ok());
+    ASSERT_TRUE(fm->AddDay(fuse::DayId{n - 1}, n - 1, ToDetections(w.days[n - 1].truth)).ok());
     if (n != 1 && n != 6 && n != 10 && n != n_all) continue;
     std::printf("%4d ", n);
     for (float t : thresholds) {

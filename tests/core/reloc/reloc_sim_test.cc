@@ -260,15 +260,16 @@ const std::vector<std::uint64_t> kSeeds = {42, 1, 2, 3, 4, 5, 6, 7};
 TrackerParams PaperParams() { return TrackerParams{}; }
 TrackerParams TrackingParams() {
   TrackerParams p;
-  p.spawn_every_step = false;
+  p.filter.candidates.spawn_every_step = false;
   return p;
 }
 
 // The paper's mean-merge update (with its gates and heading fit), candidates spawned when
 // none remain: the update the filter replaced, measured in the same run for comparison.
-TrackerParams MeanMergeParams() {
-  TrackerParams p = TrackingParams();
+TrackerParams MeanMergeTrackingParams() {
+  TrackerParams p;
   p.update = RepeatUpdate::kMeanMerge;
+  p.mean_merge.candidates.spawn_every_step = false;
   return p;
 }
 
@@ -281,7 +282,7 @@ TEST(RelocSimTest, SyntheticSiteFig14) {
   Report("synthetic, filter, spawn every step (paper rule)", log, paper);
   const RunStats s = RunFig14(log, TrackingParams(), kSeeds, 0.3, 0.05, 80);
   Report("synthetic, filter, spawn when empty (digmapd)", log, s);
-  const RunStats mm = RunFig14(log, MeanMergeParams(), kSeeds, 0.3, 0.05, 80);
+  const RunStats mm = RunFig14(log, MeanMergeTrackingParams(), kSeeds, 0.3, 0.05, 80);
   Report("synthetic, mean-merge, spawn when empty", log, mm);
   EXPECT_EQ(s.truth_dropped, 0);                              // measured 0 / 568
   EXPECT_GT(s.converged_within_2m, 0.9 * s.starts);           // measured 551 / 568
@@ -311,7 +312,7 @@ TEST(RelocSimTest, SimulatorDriveFig14) {
   Report("simulator, filter, spawn every step (paper rule)", log, paper);
   const RunStats s = RunFig14(log, TrackingParams(), kSeeds, 0.3, 0.05, 80);
   Report("simulator, filter, spawn when empty (digmapd)", log, s);
-  const RunStats mm = RunFig14(log, MeanMergeParams(), kSeeds, 0.3, 0.05, 80);
+  const RunStats mm = RunFig14(log, MeanMergeTrackingParams(), kSeeds, 0.3, 0.05, 80);
   Report("simulator, mean-merge, spawn when empty", log, mm);
   // Along the pole-lined road the vehicle crosses the line through its two nodes; without
   // the mirror fork 4 of 160 starts followed the mirror branch 6.3-6.7 m sideways

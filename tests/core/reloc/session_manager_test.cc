@@ -24,8 +24,8 @@ Observation Obs() { return {SideObservation{"pole", 4.0}, SideObservation{"toile
 // One candidate per intersection (the tangent point of Obs()), so a step converges.
 SessionParams OneCandidateParams() {
   SessionParams p;
-  p.tracker.max_heading_slice_rad = 0.0;
-  p.tracker.glancing_sin = 0.0;
+  p.tracker.filter.max_heading_slice_rad = 0.0;
+  p.tracker.filter.glancing_sin = 0.0;
   return p;
 }
 

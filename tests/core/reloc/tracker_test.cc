@@ -29,8 +29,8 @@ Observation Obs(const std::string& lc, double ld, const std::string& rc, double 
 // left/right arc), with the default filter update.
 TrackerParams PaperCreation() {
   TrackerParams p;
-  p.max_heading_slice_rad = 0.0;
-  p.glancing_sin = 0.0;
+  p.filter.max_heading_slice_rad = 0.0;
+  p.filter.glancing_sin = 0.0;
   return p;
 }
 
@@ -168,11 +168,11 @@ TEST(RelocTrackerTest, ScoringMatchesHandComputedTable) {
                       {"toilet", {6, -5}}});
   TrackerParams params;
   params.update = RepeatUpdate::kMeanMerge;
-  params.range_slack_m = 0.0;
-  params.max_match_distance_m = 0.0;
-  params.repeat_band_m = 0.0;
-  params.heading_gate_sigmas = 1e-12;
-  params.heading_memory = 0.0;
+  params.mean_merge.candidates.range_slack_m = 0.0;
+  params.mean_merge.max_match_distance_m = 0.0;
+  params.mean_merge.repeat_band_m = 0.0;
+  params.mean_merge.candidates.heading_gate_sigmas = 1e-12;
+  params.mean_merge.heading_memory = 0.0;
   auto t = RelocTracker::Create(map, params);
   ASSERT_TRUE(t.ok());
   struct Row {
@@ -249,7 +249,7 @@ TEST(RelocTrackerTest, OneSidedObservationConfirmsOrDrops) {
                       {"toilet", {100, -4}},
                       {"cone", {103, 3}}});
   TrackerParams params = PaperCreation();
-  params.heading_gate_sigmas = 1e-9;  // trust the headings: no turn of the travel allowed
+  params.filter.candidates.heading_gate_sigmas = 1e-9;  // trust the headings: no turn of the travel allowed
   auto t = RelocTracker::Create(map, params);
   ASSERT_TRUE(t.ok());
   ASSERT_TRUE(t->Step(std::nullopt, Obs("pole", 4, "toilet", 4)).ok());
@@ -276,10 +276,10 @@ TEST(RelocTrackerTest, RejectsBadInput) {
   auto map = MakeMap({{"pole", {0, 4}}});
   EXPECT_FALSE(RelocTracker::Create(nullptr).ok());
   TrackerParams bad;
-  bad.merge_distance_m = -1;
+  bad.filter.candidates.merge_distance_m = -1;
   EXPECT_FALSE(RelocTracker::Create(map, bad).ok());
   TrackerParams bad_fork;
-  bad_fork.mirror_fork_sigmas = NAN;
+  bad_fork.filter.mirror_fork_sigmas = NAN;
   EXPECT_FALSE(RelocTracker::Create(map, bad_fork).ok());
   auto t = RelocTracker::Create(map);
   ASSERT_TRUE(t.ok());
@@ -297,7 +297,7 @@ TEST(RelocTrackerTest, RejectsBadInput) {
 TEST(RelocTrackerFilterTest, HeadingSlicesCoverTheArc) {
   auto map = MakeMap({{"pole", {0, 10}}, {"toilet", {0, -10}}});
   TrackerParams params;
-  params.glancing_sin = 0.0;
+  params.filter.glancing_sin = 0.0;
   auto t = RelocTracker::Create(map, params);
   ASSERT_TRUE(t.ok());
   ASSERT_TRUE(t->Step(std::nullopt, Obs("pole", 10.0, "toilet", 10.0)).ok());
@@ -318,7 +318,7 @@ TEST(RelocTrackerFilterTest, HeadingSlicesCoverTheArc) {
 TEST(RelocTrackerFilterTest, GlancingPairSeedsAlongTheCircles) {
   auto map = MakeMap({{"pole", {0, 4}}, {"toilet", {0, -4}}});
   TrackerParams params;
-  params.max_heading_slice_rad = 0.0;
+  params.filter.max_heading_slice_rad = 0.0;
   auto t = RelocTracker::Create(map, params);
   ASSERT_TRUE(t.ok());
   ASSERT_TRUE(t->Step(std::nullopt, Obs("pole", 4.0, "toilet", 4.0)).ok());
@@ -345,7 +345,7 @@ class FilterTrackingTest : public ::testing::Test {
   }
   static TrackerParams Tracking() {
     TrackerParams p;
-    p.spawn_every_step = false;
+    p.filter.candidates.spawn_every_step = false;
     return p;
   }
 };
@@ -443,8 +443,8 @@ TEST(RelocTrackerFilterTest, CandidateOnThePairLineForksItsMirrorTwinOnce) {
   };
   for (const double fork_sigmas : {3.0, 0.0}) {
     TrackerParams params;
-    params.spawn_every_step = false;
-    params.mirror_fork_sigmas = fork_sigmas;
+    params.filter.candidates.spawn_every_step = false;
+    params.filter.mirror_fork_sigmas = fork_sigmas;
     auto t = RelocTracker::Create(map, params);
     ASSERT_TRUE(t.ok());
     ASSERT_TRUE(t->Step(std::nullopt, at(0.0)).ok());
@@ -514,8 +514,9 @@ TEST(RelocTrackerTest, IndexedSearchEqualsAllPairs) {
   auto map = *RelocMap::Create(m);
   for (bool spawn_every_step : {true, false}) {
     TrackerParams pi, pa;
-    pa.pair_search = PairSearch::kAllPairs;
-    pi.spawn_every_step = pa.spawn_every_step = spawn_every_step;
+    pa.filter.candidates.pair_search = PairSearch::kAllPairs;
+    pi.filter.candidates.spawn_every_step = pa.filter.candidates.spawn_every_step =
+        spawn_every_step;
     auto ti = *RelocTracker::Create(map, pi);
     auto ta = *RelocTracker::Create(map, pa);
     std::uniform_real_distribution<double> r(2.0, 40.0);

@@ -49,7 +49,7 @@ FlightData TestFlight(const SiteRecord& site, const std::string& hash, std::uint
   f.record.site_id = site.id;
   f.record.capture_time = "2026-04-01T10:00:00Z";
   f.record.content_hash = hash;
-  f.record.format = "geotiff";
+  f.record.format = InputFormat::kGeoTiff;
   f.layers = LayeredRaster(site.grid);
   std::mt19937 rng(seed);
   std::normal_distribution<float> noise(0.0f, 0.03f);
@@ -248,8 +248,69 @@ TEST(SqliteStoreTest, FlightForUnknownSiteIsRejectedAndNothingStored) {
   auto site = *store->CreateSite(TestSite());
   SiteRecord ghost = site;
   ghost.id = 42;
-  EXPECT_FALSE(store->CommitFlight(TestFlight(ghost, "h")).ok());
+  // A site that does not exist is NOT_FOUND, not a misleading ALREADY_EXISTS.
+  auto st = store->CommitFlight(TestFlight(ghost, "h")).status();
+  EXPECT_EQ(st.code(), absl::StatusCode::kNotFound) << st;
+  EXPECT_NE(st.message().find("no site with id 42"), std::string_view::npos) << st;
   EXPECT_TRUE(store->ListFlights(42)->empty());
+  EXPECT_EQ(store->SaveSparseMap(42, "pole, 0, 0: 0\n").code(), absl::StatusCode::kNotFound);
+}
+
+// Ids of deleted sites, flights and models are never handed out again (AUTOINCREMENT), also
+// after a reopen: a client holding an old id never addresses a new object.
+TEST(SqliteStoreTest, IdsAreNeverReused) {
+  TempDir dir;
+  std::int64_t site_a = 0, flight_a = 0, model_a = 0, surface_a = 0;
+  {
+    auto store = *OpenSqliteStore(dir.file("digmap.db"));
+    auto site = *store->CreateSite(TestSite("a"));
+    site_a = site.id;
+    flight_a = store->CommitFlight(TestFlight(site, "fa"))->id;
+    model_a = store->SaveModel({0, site.id, "m", {1}, 0})->id;
+    surface_a = store->SaveSurfaceModel({0, site.id, "s", {1}, 0})->id;
+    ASSERT_TRUE(store->DeleteFlight(flight_a).ok());
+    ASSERT_TRUE(store->DeleteSite(site_a).ok());
+  }
+  auto store = *OpenSqliteStore(dir.file("digmap.db"));
+  auto site = *store->CreateSite(TestSite("b"));
+  EXPECT_GT(site.id, site_a);
+  const std::int64_t reserved = *store->ReserveFlightId();
+  EXPECT_GT(reserved, flight_a);
+  FlightData f = TestFlight(site, "fb");
+  f.record.id = reserved;
+  auto committed = store->CommitFlight(f);
+  ASSERT_TRUE(committed.ok()) << committed.status();
+  EXPECT_EQ(committed->id, reserved);
+  EXPECT_EQ(store->GetFlight(reserved)->content_hash, "fb");
+  // A flight committed without a reserved id gets a fresh one too.
+  EXPECT_GT(store->CommitFlight(TestFlight(site, "fc"))->id, reserved);
+  EXPECT_GT(store->SaveModel({0, site.id, "m", {1}, 0})->id, model_a);
+  EXPECT_GT(store->SaveSurfaceModel({0, site.id, "s", {1}, 0})->id, surface_a);
+  EXPECT_EQ(store->GetFlight(flight_a).status().code(), absl::StatusCode::kNotFound);
+}
+
+// The in-memory store (":memory:") is the SQLite adapter on one connection: the unit tests
+// of the site state and the services run on it.
+TEST(SqliteStoreTest, InMemoryStoreWorks) {
+  auto store = OpenSqliteStore(":memory:");
+  ASSERT_TRUE(store.ok()) << store.status();
+  auto site = *(*store)->CreateSite(TestSite());
+  auto rec = (*store)->CommitFlight(TestFlight(site, "mem"));
+  ASSERT_TRUE(rec.ok()) << rec.status();
+  EXPECT_EQ((*store)->LoadDetections(rec->id)->size(), 3u);
+  EXPECT_EQ((*store)->ListFlights(site.id)->size(), 1u);
+}
+
+// Created times come from the injected clock.
+TEST(SqliteStoreTest, TimestampsComeFromTheClock) {
+  ManualClock clock(std::chrono::system_clock::time_point(std::chrono::seconds(1'800'000'000)));
+  SqliteStoreOptions options;
+  options.clock = &clock;
+  auto store = *OpenSqliteStore(":memory:", options);
+  EXPECT_EQ(store->CreateSite(TestSite())->created_unix, 1'800'000'000);
+  clock.Advance(std::chrono::seconds(60));
+  auto site = *store->GetSite(1);
+  EXPECT_EQ(store->CommitFlight(TestFlight(site, "t"))->created_unix, 1'800'000'060);
 }
 
 TEST(SqliteStoreTest, DuplicateDetectionIdRollsBackWholeFlight) {
@@ -474,6 +535,82 @@ TEST(SqliteStoreTest, OrthophotosSurfaceLabelsAndSurfaceModels) {
   EXPECT_EQ(store->LoadOrthophoto(a.id).status().code(), absl::StatusCode::kNotFound);
   EXPECT_FALSE(store->LoadSurfaceModel(site.id)->has_value());
   EXPECT_TRUE(store->Check().ok());
+}
+
+// A store of schema version 3 (ids without AUTOINCREMENT) is migrated: rows, ids and the
+// references between them are kept, deletes still cascade, and no id is reused afterwards.
+TEST(SqliteStoreTest, MigratesVersion3StoreToIdsNeverReused) {
+  if (std::system("command -v sqlite3 >/dev/null") != 0) GTEST_SKIP() << "sqlite3 CLI missing";
+  TempDir dir;
+  const std::string db = dir.file("digmap.db");
+  std::int64_t flight = 0, site_id = 0;
+  {
+    auto store = *OpenSqliteStore(db);
+    auto site = *store->CreateSite(TestSite());
+    site_id = site.id;
+    flight = store->CommitFlight(TestFlight(site, "v3"))->id;
+    ASSERT_TRUE(store->SetLabels(flight, {{1, ObjectClass::kNoise}}).ok());
+  }
+  // Back to version 3: the same tables without AUTOINCREMENT.
+  const std::string cmd =
+      "sqlite3 " + db +
+      " 'PRAGMA foreign_keys = OFF; "
+      "CREATE TABLE s3 AS SELECT * FROM sites; DROP TABLE sites; "
+      "CREATE TABLE sites(id INTEGER PRIMARY KEY, name TEXT NOT NULL UNIQUE, crs TEXT NOT NULL, "
+      "origin_x REAL NOT NULL, origin_y REAL NOT NULL, cell_size REAL NOT NULL, rows INTEGER NOT "
+      "NULL, cols INTEGER NOT NULL, entrance_x REAL NOT NULL, entrance_y REAL NOT NULL, "
+      "entrance_yaw REAL NOT NULL, created_unix INTEGER NOT NULL); "
+      "INSERT INTO sites SELECT * FROM s3; DROP TABLE s3; "
+      "CREATE TABLE f3 AS SELECT * FROM flights; DROP TABLE flights; "
+      "CREATE TABLE flights(id INTEGER PRIMARY KEY, site_id INTEGER NOT NULL REFERENCES "
+      "sites(id) ON DELETE CASCADE, capture_time TEXT NOT NULL, content_hash TEXT NOT NULL, "
+      "format TEXT NOT NULL, state INTEGER NOT NULL, num_detections INTEGER NOT NULL, "
+      "created_unix INTEGER NOT NULL, error TEXT NOT NULL, UNIQUE(site_id, "
+      "content_hash)); INSERT INTO flights SELECT * FROM f3; DROP TABLE f3; "
+      "CREATE INDEX flights_by_site ON flights(site_id, capture_time, id); "
+      "DELETE FROM sqlite_sequence; UPDATE schema_version SET version = 3'";
+  ASSERT_EQ(std::system(cmd.c_str()), 0) << cmd;
+  auto store = OpenSqliteStore(db);
+  ASSERT_TRUE(store.ok()) << store.status();
+  EXPECT_EQ((*store)->GetSite(site_id)->name, "sanbongi");
+  EXPECT_EQ((*store)->LoadLayers(flight)->LayerNames().size(), 2u);
+  EXPECT_EQ((*store)->GetLabels(flight)->size(), 1u);
+  // The newest flight deleted, a new one gets a new id.
+  ASSERT_TRUE((*store)->DeleteFlight(flight).ok());
+  auto site = *(*store)->GetSite(site_id);
+  EXPECT_GT((*store)->CommitFlight(TestFlight(site, "after"))->id, flight);
+  // Deletes still cascade through the rebuilt tables.
+  ASSERT_TRUE((*store)->DeleteSite(site_id).ok());
+  EXPECT_TRUE((*store)->ListFlights(site_id)->empty());
+  EXPECT_GT((*store)->CreateSite(TestSite("next"))->id, site_id);
+}
+
+// Corrupt rows are DATA_LOSS naming the flight (and the layer or detection).
+TEST(SqliteStoreTest, CorruptRowsNameTheirFlight) {
+  if (std::system("command -v sqlite3 >/dev/null") != 0) GTEST_SKIP() << "sqlite3 CLI missing";
+  TempDir dir;
+  const std::string db = dir.file("digmap.db");
+  std::int64_t flight = 0;
+  {
+    auto store = *OpenSqliteStore(db);
+    auto site = *store->CreateSite(TestSite());
+    flight = store->CommitFlight(TestFlight(site, "c"))->id;
+  }
+  const std::string cmd = "sqlite3 " + db +
+                          " \"UPDATE tiles SET data = x'00ff' WHERE layer = 'ground'; "
+                          "UPDATE detections SET probabilities = x'01' WHERE id = 2\"";
+  ASSERT_EQ(std::system(cmd.c_str()), 0);
+  auto store = *OpenSqliteStore(db);
+  auto layers = store->LoadLayers(flight);
+  EXPECT_EQ(layers.status().code(), absl::StatusCode::kDataLoss);
+  EXPECT_NE(layers.status().message().find("flight " + std::to_string(flight) + ": layer 'ground'"),
+            std::string_view::npos)
+      << layers.status();
+  auto dets = store->LoadDetections(flight);
+  EXPECT_EQ(dets.status().code(), absl::StatusCode::kDataLoss);
+  EXPECT_NE(dets.status().message().find("flight " + std::to_string(flight) + ": detection 2"),
+            std::string_view::npos)
+      << dets.status();
 }
 
 // A store written by schema version 1 (before sparse maps) is migrated on open.

@@ -1,0 +1,474 @@
+// SiteState: per-site serialized changes, published snapshots, degraded sites.
+#include "server/site_state.h"
+
+#include <spdlog/spdlog.h>
+
+#include <algorithm>
+#include <chrono>
+#include <future>
+
+#include "absl/strings/str_cat.h"
+#include "core/common/status_macros.h"
+#include "core/reloc/map_file.h"
+#include "core/sitemap/fusion.h"
+#include "core/sitemap/latest_flight.h"
+#include "digmap/v1/flight.pb.h"
+#include "server/pipeline_processor.h"
+#include "server/sync.h"
+
+namespace digmap::server {
+namespace {
+
+double Seconds(std::chrono::steady_clock::time_point a, std::chrono::steady_clock::time_point b) {
+  return std::chrono::duration<double>(b - a).count();
+}
+
+// Errors that say the store or the call failed, not the site's data: they are returned,
+// never turned into a degraded site.
+bool IsOperational(const absl::Status& st) {
+  return absl::IsUnavailable(st) || absl::IsCancelled(st) || absl::IsDeadlineExceeded(st) ||
+         absl::IsResourceExhausted(st);
+}
+
+// Stored orthophotos passed the upload's limits; only the reader's own bound applies.
+constexpr std::int64_t kStoredOrthophotoCells = io::DemReadOptions().max_source_cells;
+
+absl::Status NoOrthophotoError(std::int64_t flight_id) {
+  return absl::FailedPreconditionError(absl::StrCat(
+      "flight ", flight_id,
+      " has no stored orthophoto (uploaded without one, or before digmapd kept them)"));
+}
+
+std::vector<sitemap::FusionDay> DaysOf(const std::vector<FlightRecord>& flights) {
+  std::vector<sitemap::FusionDay> days;
+  for (const auto& f : flights) days.push_back({fuse::DayId{f.id}, f.capture_time});
+  return days;
+}
+
+}  // namespace
+
+absl::StatusOr<std::unique_ptr<SiteState>> SiteState::Open(
+    Store& store, FlightProcessor& processor, ModelProvider& models,
+    SurfaceModels& surface_models, IngestQueue& queue, SiteStateOptions options,
+    const CancelToken& cancel) {
+  DIGMAP_RETURN_IF_ERROR(options.model.fusion.Validate());
+  DIGMAP_RETURN_IF_ERROR(options.model.maps.Validate());
+  DIGMAP_RETURN_IF_ERROR(options.classifier.Validate());
+  std::unique_ptr<SiteState> state(
+      new SiteState(store, processor, models, surface_models, queue, std::move(options)));
+  DIGMAP_ASSIGN_OR_RETURN(const std::vector<SiteRecord> sites, store.ListSites());
+  for (const SiteRecord& site : sites) {
+    auto entry = std::make_shared<SiteEntry>(site.id);
+    {
+      MutexLock lock(&state->mu_);
+      state->sites_[site.id] = Slot{entry, site, nullptr, absl::UnavailableError("loading")};
+    }
+    MutexLock lock(&entry->mu);
+    DIGMAP_RETURN_IF_ERROR(state->Reload(*entry, site, cancel));
+  }
+  return state;
+}
+
+absl::Status SiteState::Reload(SiteEntry& entry, const SiteRecord& site,
+                               const CancelToken& cancel) {
+  const auto t0 = std::chrono::steady_clock::now();
+  std::size_t num_flights = 0;
+  auto loaded = [&]() -> absl::StatusOr<std::pair<SiteModel, std::shared_ptr<const SiteSnapshot>>> {
+    DIGMAP_ASSIGN_OR_RETURN(const std::vector<FlightRecord> flights, store_.ListFlights(site.id));
+    num_flights = flights.size();
+    DIGMAP_ASSIGN_OR_RETURN(SiteModel model,
+                            SiteModel::Load(site, flights, store_, options_.model, cancel));
+    DIGMAP_ASSIGN_OR_RETURN(auto snapshot, model.Snapshot(store_));
+    return std::make_pair(std::move(model), std::move(snapshot));
+  }();
+  if (loaded.ok()) {
+    entry.model = std::move(loaded->first);
+    Publish(entry, std::move(loaded->second));
+    spdlog::info("site {}: fused {} flights in {:.2f} s", site.id, num_flights,
+                 Seconds(t0, std::chrono::steady_clock::now()));
+    return absl::OkStatus();
+  }
+  if (IsOperational(loaded.status())) return loaded.status();
+  entry.model.reset();
+  const absl::Status degraded = absl::DataLossError(
+      absl::StrCat("site ", site.id, " ('", site.name, "') is degraded, its stored data cannot be "
+                   "read: ", loaded.status().message(),
+                   " (delete that flight or the site to serve it again)"));
+  spdlog::error("{}", std::string(degraded.message()));
+  MutexLock lock(&mu_);
+  if (auto it = sites_.find(entry.id); it != sites_.end() && it->second.entry.get() == &entry) {
+    it->second.snapshot = nullptr;
+    it->second.degraded = degraded;
+  }
+  return absl::OkStatus();
+}
+
+absl::StatusOr<std::shared_ptr<const SiteSnapshot>> SiteState::Get(std::int64_t site_id) const {
+  ReaderMutexLock lock(&mu_);
+  auto it = sites_.find(site_id);
+  if (it == sites_.end()) return absl::NotFoundError(absl::StrCat("no site with id ", site_id));
+  if (!it->second.degraded.ok()) return it->second.degraded;
+  return it->second.snapshot;
+}
+
+std::vector<SiteListing> SiteState::List() const {
+  ReaderMutexLock lock(&mu_);
+  std::vector<SiteListing> out;
+  out.reserve(sites_.size());
+  for (const auto& [id, slot] : sites_) {
+    out.push_back({slot.snapshot ? slot.snapshot->site : slot.record,
+                   slot.snapshot ? static_cast<int>(slot.snapshot->flights.size()) : 0,
+                   slot.degraded});
+  }
+  return out;
+}
+
+std::size_t SiteState::size() const {
+  ReaderMutexLock lock(&mu_);
+  return sites_.size();
+}
+
+absl::StatusOr<std::shared_ptr<SiteState::SiteEntry>> SiteState::Entry(std::int64_t site_id) const {
+  ReaderMutexLock lock(&mu_);
+  auto it = sites_.find(site_id);
+  if (it == sites_.end()) return absl::NotFoundError(absl::StrCat("no site with id ", site_id));
+  return it->second.entry;
+}
+
+absl::StatusOr<std::shared_ptr<const SiteSnapshot>> SiteState::Current(
+    const SiteEntry& entry) const {
+  if (entry.deleted) return absl::NotFoundError(absl::StrCat("site ", entry.id, " was deleted"));
+  return Get(entry.id);
+}
+
+void SiteState::Publish(const SiteEntry& entry, std::shared_ptr<const SiteSnapshot> snapshot) {
+  MutexLock lock(&mu_);
+  auto it = sites_.find(entry.id);
+  if (it == sites_.end() || it->second.entry.get() != &entry) return;
+  it->second.record = snapshot->site;
+  it->second.snapshot = std::move(snapshot);
+  it->second.degraded = absl::OkStatus();
+}
+
+absl::StatusOr<FlightRecord> SiteState::GetFlight(std::int64_t flight_id) const {
+  DIGMAP_ASSIGN_OR_RETURN(FlightRecord flight, store_.GetFlight(flight_id));
+  DIGMAP_RETURN_IF_ERROR(Get(flight.site_id).status());
+  return flight;
+}
+
+absl::StatusOr<std::pair<FlightRecord, std::shared_ptr<SiteState::SiteEntry>>>
+SiteState::FlightEntry(std::int64_t flight_id) const {
+  DIGMAP_ASSIGN_OR_RETURN(FlightRecord flight, store_.GetFlight(flight_id));
+  DIGMAP_ASSIGN_OR_RETURN(auto entry, Entry(flight.site_id));
+  return std::make_pair(std::move(flight), std::move(entry));
+}
+
+absl::StatusOr<FlightDetections> SiteState::Detections(std::int64_t flight_id) const {
+  FlightDetections out;
+  DIGMAP_ASSIGN_OR_RETURN(out.flight, GetFlight(flight_id));
+  DIGMAP_ASSIGN_OR_RETURN(out.site, Get(out.flight.site_id));
+  DIGMAP_ASSIGN_OR_RETURN(out.detections, store_.LoadDetections(flight_id));
+  DIGMAP_ASSIGN_OR_RETURN(out.labels, store_.GetLabels(flight_id));
+  return out;
+}
+
+absl::StatusOr<std::pair<std::shared_ptr<const SiteSnapshot>,
+                         std::shared_ptr<const fuse::SemanticMap>>>
+SiteState::SemanticMap(std::int64_t site_id, const FusionOverrides& overrides,
+                       const CancelToken& cancel) const {
+  DIGMAP_ASSIGN_OR_RETURN(auto snap, Get(site_id));
+  if (!snap->semantic) {
+    return absl::FailedPreconditionError(
+        absl::StrCat("site ", site_id, " has no processed flight yet"));
+  }
+  if (overrides.none()) return std::make_pair(snap, snap->semantic);
+  fuse::FusionParams fusion = options_.model.fusion;
+  fusion.window_days = overrides.window_days;
+  fusion.half_life_days = overrides.half_life_days;
+  fuse::RegionParams regions = options_.model.maps.regions;
+  if (overrides.region_threshold > 0) regions.threshold = static_cast<float>(overrides.region_threshold);
+  const std::vector<sitemap::FusionDay> days = DaysOf(snap->flights);
+  DIGMAP_ASSIGN_OR_RETURN(
+      auto fused,
+      sitemap::FuseDays(
+          snap->site.grid, fusion, days,
+          [&](const sitemap::FusionDay& day) { return store_.LoadDetections(day.id.value); },
+          cancel));
+  DIGMAP_ASSIGN_OR_RETURN(auto map, fuse::BuildSemanticMap(fused, regions, cancel));
+  return std::make_pair(snap, std::make_shared<const fuse::SemanticMap>(std::move(map)));
+}
+
+absl::StatusOr<ActiveModel> SiteState::Classifier(std::int64_t site_id) const {
+  DIGMAP_RETURN_IF_ERROR(Get(site_id).status());
+  return models_.Get(site_id);
+}
+
+absl::StatusOr<ActiveSurfaceModel> SiteState::SurfaceModel(std::int64_t site_id) const {
+  DIGMAP_RETURN_IF_ERROR(Get(site_id).status());
+  return surface_models_.Get(site_id);
+}
+
+absl::StatusOr<std::shared_ptr<const SiteSnapshot>> SiteState::CreateSite(SiteRecord site) {
+  DIGMAP_RETURN_IF_ERROR(site.grid.Validate());
+  if (site.grid.num_cells() > options_.max_site_cells) {
+    return absl::InvalidArgumentError(absl::StrCat("site has ", site.grid.num_cells(),
+                                                   " cells, more than the limit of ",
+                                                   options_.max_site_cells));
+  }
+  DIGMAP_ASSIGN_OR_RETURN(const SiteRecord stored, store_.CreateSite(std::move(site)));
+  auto entry = std::make_shared<SiteEntry>(stored.id);
+  MutexLock lock(&entry->mu);
+  DIGMAP_ASSIGN_OR_RETURN(SiteModel model, SiteModel::Empty(stored, options_.model));
+  entry->model = std::move(model);
+  auto snap = std::make_shared<SiteSnapshot>();
+  snap->site = stored;
+  {
+    MutexLock map_lock(&mu_);
+    sites_[stored.id] = Slot{entry, stored, snap, absl::OkStatus()};
+  }
+  spdlog::info("created site {} '{}' ({} x {} cells)", stored.id, stored.name, stored.grid.rows,
+               stored.grid.cols);
+  return snap;
+}
+
+absl::Status SiteState::DeleteSite(std::int64_t site_id) {
+  DIGMAP_ASSIGN_OR_RETURN(auto entry, Entry(site_id));
+  MutexLock lock(&entry->mu);
+  if (entry->deleted) return absl::NotFoundError(absl::StrCat("no site with id ", site_id));
+  DIGMAP_RETURN_IF_ERROR(store_.DeleteSite(site_id));
+  entry->deleted = true;
+  entry->model.reset();
+  {
+    MutexLock map_lock(&mu_);
+    if (auto it = sites_.find(site_id); it != sites_.end() && it->second.entry == entry) {
+      sites_.erase(it);
+    }
+  }
+  // Every cache keyed by the site goes with it (ids are never reused, but memory is).
+  models_.Forget(site_id);
+  spdlog::info("deleted site {}", site_id);
+  return absl::OkStatus();
+}
+
+absl::StatusOr<AddedFlight> SiteState::AddFlight(std::int64_t site_id, UploadedFlight flight,
+                                                 const CancelToken& cancel,
+                                                 const UploadProgressFn& progress) {
+  DIGMAP_ASSIGN_OR_RETURN(auto snap, Get(site_id));
+  DIGMAP_ASSIGN_OR_RETURN(auto entry, Entry(site_id));
+  // Idempotency: the same bytes for the same site return the stored flight.
+  DIGMAP_ASSIGN_OR_RETURN(auto existing, store_.FindFlightByHash(site_id, flight.content_hash));
+  if (existing) return AddedFlight{std::move(*existing), true, std::move(snap)};
+  absl::StatusOr<AddedFlight> result = absl::InternalError("the ingest did not run");
+  auto done = queue_.Submit([&]() -> absl::Status {
+    result = Ingest(*entry, flight, cancel, progress);
+    return result.status();
+  });
+  DIGMAP_RETURN_IF_ERROR(done.get());
+  return result;
+}
+
+absl::StatusOr<AddedFlight> SiteState::Ingest(SiteEntry& entry, const UploadedFlight& flight,
+                                              const CancelToken& cancel,
+                                              const UploadProgressFn& progress) {
+  MutexLock lock(&entry.mu);
+  // Under the site lock: the site may have been deleted, or a concurrent upload of the
+  // same bytes may have finished first.
+  DIGMAP_ASSIGN_OR_RETURN(auto current, Current(entry));
+  DIGMAP_ASSIGN_OR_RETURN(auto again, store_.FindFlightByHash(entry.id, flight.content_hash));
+  if (again) return AddedFlight{std::move(*again), true, std::move(current)};
+  DIGMAP_RETURN_IF_ERROR(cancel.Check());
+  const auto t_process = std::chrono::steady_clock::now();
+  DIGMAP_ASSIGN_OR_RETURN(
+      FlightData data,
+      processor_.Process(*current, flight, cancel, [&](int stage, double f, const std::string& m) {
+        progress(stage, 0.2 + 0.7 * f, m, 0);
+      }));
+  DIGMAP_RETURN_IF_ERROR(cancel.Check());
+  DIGMAP_ASSIGN_OR_RETURN(data.record.id, store_.ReserveFlightId());
+  const auto t_store = std::chrono::steady_clock::now();
+  progress(v1::STAGE_STORING, 0.9, "storing", 0);
+  // The commit (tile compression, SQLite, fsync) runs on a second thread while this one
+  // fuses the day into the site's model. Nothing is published before the commit returned
+  // OK: a failed commit takes the day out of the model again, and a crash loses only
+  // memory (the restart rebuilds the model from the store).
+  auto commit = std::async(std::launch::async, [&] { return store_.CommitFlight(data); });
+  auto pending = entry.model->PrepareFlight(data);
+  const auto t_fused = std::chrono::steady_clock::now();
+  absl::StatusOr<FlightRecord> rec = commit.get();
+  const auto t_committed = std::chrono::steady_clock::now();
+  if (!rec.ok()) {
+    if (pending.ok()) entry.model->AbortFlight(*pending);
+    return rec.status();
+  }
+  progress(v1::STAGE_FUSING, 0.95, "fusing", rec->id);
+  auto snap = pending.ok() ? entry.model->FinishFlight(std::move(*pending), store_)
+                           : absl::StatusOr<std::shared_ptr<const SiteSnapshot>>(pending.status());
+  spdlog::info(
+      "flight {} of site {}: process {:.2f} s, store {:.2f} s in parallel with fuse + regions + "
+      "sparse map {:.2f} s, snapshot {:.2f} s",
+      rec->id, entry.id, Seconds(t_process, t_store), Seconds(t_store, t_committed),
+      Seconds(t_store, t_fused), Seconds(t_committed, std::chrono::steady_clock::now()));
+  if (!snap.ok()) {
+    // The flight is durable; the model is rebuilt from the store (or the site degraded).
+    spdlog::error("site {}: snapshot after flight {} failed: {}; reloading the site", entry.id,
+                  rec->id, snap.status().ToString());
+    DIGMAP_RETURN_IF_ERROR(Reload(entry, current->site, {}));
+    return AddedFlight{*std::move(rec), false, Get(entry.id).value_or(nullptr)};
+  }
+  Publish(entry, *snap);
+  return AddedFlight{*std::move(rec), false, *std::move(snap)};
+}
+
+absl::Status SiteState::DeleteFlight(std::int64_t flight_id) {
+  DIGMAP_ASSIGN_OR_RETURN(auto found, FlightEntry(flight_id));
+  const FlightRecord flight = std::move(found.first);
+  const std::shared_ptr<SiteEntry> entry = std::move(found.second);
+  MutexLock lock(&entry->mu);
+  if (entry->deleted) return absl::NotFoundError(absl::StrCat("no flight with id ", flight_id));
+  DIGMAP_RETURN_IF_ERROR(store_.DeleteFlight(flight_id));
+  spdlog::info("deleted flight {} of site {}", flight_id, flight.site_id);
+  if (entry->model) {
+    auto snap = entry->model->FlightRemoved(flight_id, store_);
+    if (snap.ok()) {
+      Publish(*entry, *std::move(snap));
+      return absl::OkStatus();
+    }
+    spdlog::error("site {}: snapshot after deleting flight {} failed: {}; reloading the site",
+                  entry->id, flight_id, snap.status().ToString());
+  }
+  // A degraded site (or a model that failed): load it again; it may serve again.
+  DIGMAP_ASSIGN_OR_RETURN(const SiteRecord site, store_.GetSite(entry->id));
+  return Reload(*entry, site, {});
+}
+
+absl::StatusOr<std::shared_ptr<const SiteSnapshot>> SiteState::ImportSparseMap(
+    std::int64_t site_id, const std::string& map_text) {
+  DIGMAP_ASSIGN_OR_RETURN(reloc::NodeMap nodes, reloc::ImportMapText(map_text));
+  DIGMAP_ASSIGN_OR_RETURN(auto entry, Entry(site_id));
+  MutexLock lock(&entry->mu);
+  DIGMAP_ASSIGN_OR_RETURN(auto current, Current(*entry));
+  DIGMAP_RETURN_IF_ERROR(store_.SaveSparseMap(site_id, map_text));
+  DIGMAP_ASSIGN_OR_RETURN(auto next, entry->model->SparseMapImported(std::move(nodes), *current));
+  Publish(*entry, next);
+  spdlog::info("site {}: imported a sparse map of {} nodes", site_id,
+               next->sparse_map ? next->sparse_map->nodes().size() : 0);
+  return next;
+}
+
+absl::Status SiteState::LabelDetections(
+    std::int64_t flight_id, const std::vector<std::pair<std::int64_t, ObjectClass>>& labels) {
+  DIGMAP_RETURN_IF_ERROR(GetFlight(flight_id).status());
+  return store_.SetLabels(flight_id, labels);
+}
+
+absl::Status SiteState::LabelSurface(std::int64_t flight_id, const Layer* labels) {
+  DIGMAP_RETURN_IF_ERROR(GetFlight(flight_id).status());
+  DIGMAP_ASSIGN_OR_RETURN(const bool has_ortho, store_.HasOrthophoto(flight_id));
+  if (!has_ortho) return NoOrthophotoError(flight_id);
+  return store_.SetSurfaceLabels(flight_id, labels);
+}
+
+absl::StatusOr<TrainedClassifier> SiteState::TrainClassifier(
+    std::int64_t site_id, const std::vector<std::int64_t>& flight_ids, const CancelToken& cancel) {
+  DIGMAP_ASSIGN_OR_RETURN(auto snap, Get(site_id));
+  MutexLock training(&training_mu_);
+  // The labelled flights, oldest first, with their DEMs as uploaded and their truths.
+  std::vector<LayeredRaster> dems;
+  std::vector<pipeline::FlightTruth> truths;
+  for (const auto& f : snap->flights) {
+    if (!flight_ids.empty() &&
+        std::find(flight_ids.begin(), flight_ids.end(), f.id) == flight_ids.end()) {
+      continue;
+    }
+    DIGMAP_ASSIGN_OR_RETURN(auto labels, store_.GetLabels(f.id));
+    if (labels.empty()) continue;
+    DIGMAP_RETURN_IF_ERROR(cancel.Check());
+    DIGMAP_ASSIGN_OR_RETURN(auto detections, store_.LoadDetections(f.id));
+    DIGMAP_ASSIGN_OR_RETURN(auto stored, store_.LoadLayers(f.id));
+    for (std::string_view derived : {layers::kDayGround, layers::kGround, layers::kSurface}) {
+      stored.Remove(derived);
+    }
+    dems.push_back(std::move(stored));
+    truths.push_back(pipeline::TruthFromLabels(detections, labels));
+  }
+  if (dems.size() < 2) {
+    return absl::FailedPreconditionError(absl::StrCat(
+        "training needs at least 2 labelled flights; site ", site_id, " has ", dems.size()));
+  }
+  std::vector<const LayeredRaster*> dem_ptrs;
+  for (const auto& d : dems) dem_ptrs.push_back(&d);
+  DIGMAP_ASSIGN_OR_RETURN(auto trained,
+                          pipeline::TrainSiteClassifier(snap->site.grid, dem_ptrs, truths,
+                                                        options_.classifier, cancel));
+  DIGMAP_ASSIGN_OR_RETURN(auto entry, Entry(site_id));
+  MutexLock lock(&entry->mu);
+  DIGMAP_RETURN_IF_ERROR(Current(*entry).status());
+  DIGMAP_ASSIGN_OR_RETURN(ActiveModel active,
+                          models_.SetSiteModel(site_id, trained.model, trained.description));
+  spdlog::info("site {}: trained model {} ({})", site_id, active.record.id, trained.description);
+  return TrainedClassifier{std::move(active), trained.counts};
+}
+
+absl::StatusOr<TrainedSurfaceModel> SiteState::TrainSurfaceModel(std::int64_t site_id,
+                                                                 const CancelToken& cancel) {
+  DIGMAP_ASSIGN_OR_RETURN(auto snap, Get(site_id));
+  MutexLock training(&training_mu_);
+  const auto t0 = std::chrono::steady_clock::now();
+  const SiteGrid& grid = snap->site.grid;
+  std::vector<pipeline::LabelledSurface> flights;
+  for (const FlightRecord& f : snap->flights) {
+    DIGMAP_ASSIGN_OR_RETURN(auto labels, store_.LoadSurfaceLabels(f.id));
+    if (!labels) continue;
+    DIGMAP_RETURN_IF_ERROR(cancel.Check());
+    DIGMAP_ASSIGN_OR_RETURN(auto bytes, store_.LoadOrthophoto(f.id));
+    if (!bytes) return NoOrthophotoError(f.id);
+    DIGMAP_ASSIGN_OR_RETURN(
+        auto ortho, DecodeOrthophoto(*bytes, grid, kStoredOrthophotoCells, absl::StatusCode::kDataLoss,
+                                     absl::StrCat("the stored orthophoto of flight ", f.id)));
+    DIGMAP_ASSIGN_OR_RETURN(auto stored, store_.LoadLayers(f.id));
+    DIGMAP_ASSIGN_OR_RETURN(Layer height, sitemap::HeightAboveGround(stored));
+    DIGMAP_ASSIGN_OR_RETURN(auto labelled,
+                            pipeline::MakeLabelledSurface(ortho.rows, ortho.cols,
+                                                          std::move(ortho.rgb), ortho.covered,
+                                                          std::move(height), *labels));
+    flights.push_back(std::move(labelled));
+  }
+  if (flights.size() < 2) {
+    return absl::FailedPreconditionError(
+        absl::StrCat("training needs surface labels on at least 2 flights; site ", site_id,
+                     " has ", flights.size()));
+  }
+  DIGMAP_ASSIGN_OR_RETURN(auto trained, pipeline::TrainSiteSurfaceModel(flights, cancel));
+  TrainedSurfaceModel out{{}, std::move(trained), 0};
+  // Stored, then the latest flight's surface by the new model: stored, then published.
+  DIGMAP_ASSIGN_OR_RETURN(auto entry, Entry(site_id));
+  MutexLock lock(&entry->mu);
+  DIGMAP_ASSIGN_OR_RETURN(auto current, Current(*entry));
+  DIGMAP_ASSIGN_OR_RETURN(out.model,
+                          surface_models_.SetSiteModel(site_id, std::move(out.training.model),
+                                                       out.training.description));
+  if (current->latest) {
+    const std::int64_t latest_id = current->latest->flight_id;
+    DIGMAP_ASSIGN_OR_RETURN(auto bytes, store_.LoadOrthophoto(latest_id));
+    if (bytes) {
+      DIGMAP_ASSIGN_OR_RETURN(
+          auto ortho,
+          DecodeOrthophoto(*bytes, grid, kStoredOrthophotoCells, absl::StatusCode::kDataLoss,
+                           absl::StrCat("the stored orthophoto of flight ", latest_id)));
+      DIGMAP_ASSIGN_OR_RETURN(
+          Layer surface,
+          surface_models_.Classify(site_id, ortho, current->latest->height_above_ground));
+      DIGMAP_RETURN_IF_ERROR(store_.ReplaceFlightLayer(latest_id, std::string(layers::kSurface),
+                                                       surface));
+      DIGMAP_ASSIGN_OR_RETURN(
+          auto next, entry->model->LatestSurfaceReplaced(latest_id, std::move(surface), *current));
+      Publish(*entry, std::move(next));
+      out.reclassified_flight_id = latest_id;
+    }
+  }
+  spdlog::info("site {}: surface model trained in {:.2f} s ({})", site_id,
+               Seconds(t0, std::chrono::steady_clock::now()), out.training.description);
+  return out;
+}
+
+}  // namespace digmap::server

@@ -1,0 +1,298 @@
+// SiteState on an in-memory store: the add-flight transaction, per-site serialization with
+// deletes, cancellation, degraded sites, ids and caches.
+#include "server/site_state.h"
+
+#include <gtest/gtest.h>
+
+#include <thread>
+
+#include "core/pipeline/perception.h"
+#include "tests/server/test_sites.h"
+
+namespace digmap::server {
+namespace {
+
+using testing::ForwardingStore;
+using testing::TestSites;
+
+TEST(SiteStateTest, CreateListGetDeleteNeverReusesIds) {
+  TestSites t;
+  const std::int64_t a = t.AddSite("a");
+  const std::int64_t b = t.AddSite("b");
+  EXPECT_GT(b, a);
+  EXPECT_EQ(t.state->List().size(), 2u);
+  ASSERT_TRUE(t.state->Get(a).ok());
+  EXPECT_EQ(t.state->CreateSite(testing::SmallSite("a")).status().code(),
+            absl::StatusCode::kAlreadyExists);
+  ASSERT_TRUE(t.state->DeleteSite(b).ok());
+  EXPECT_EQ(t.state->Get(b).status().code(), absl::StatusCode::kNotFound);
+  EXPECT_EQ(t.state->DeleteSite(b).code(), absl::StatusCode::kNotFound);
+  const std::int64_t c = t.AddSite("c");
+  EXPECT_GT(c, b) << "the id of a deleted site is never handed out again";
+  SiteRecord huge = testing::SmallSite("huge");
+  huge.grid.rows = 1 << 14;
+  huge.grid.cols = 1 << 14;
+  EXPECT_EQ(t.state->CreateSite(huge).status().code(), absl::StatusCode::kInvalidArgument);
+}
+
+TEST(SiteStateTest, AddFlightPublishesAfterTheCommitAndSurvivesAReopen) {
+  TestSites t;
+  const std::int64_t site = t.AddSite("s");
+  auto added = t.AddFlight(site, std::string(5500, 'x'));
+  ASSERT_TRUE(added.ok()) << added.status();
+  EXPECT_FALSE(added->duplicate);
+  EXPECT_GT(added->flight.id, 0);
+  EXPECT_EQ(added->flight.num_detections, 5);
+  auto snap = *t.state->Get(site);
+  ASSERT_EQ(snap->flights.size(), 1u);
+  ASSERT_NE(snap->latest, nullptr);
+  EXPECT_EQ(snap->latest->flight_id, added->flight.id);  // known before the commit, never patched
+  ASSERT_NE(snap->semantic, nullptr);
+  EXPECT_EQ(snap->semantic->num_days, 1);
+  EXPECT_EQ(snap, added->snapshot);
+
+  auto again = t.AddFlight(site, std::string(5500, 'x'));
+  ASSERT_TRUE(again.ok());
+  EXPECT_TRUE(again->duplicate);
+  EXPECT_EQ(again->flight.id, added->flight.id);
+
+  t.Open();  // a restart rebuilds the same model from the store
+  auto reopened = *t.state->Get(site);
+  EXPECT_EQ(reopened->flights.size(), 1u);
+  ASSERT_NE(reopened->latest, nullptr);
+  EXPECT_EQ(reopened->latest->flight_id, added->flight.id);
+  EXPECT_EQ(reopened->semantic->num_days, 1);
+}
+
+// Fusion day ids are the flight ids, before and after a restart: deleting one of two
+// flights takes exactly its day out.
+TEST(SiteStateTest, DeleteOneOfTwoFusedFlights) {
+  TestSites t;
+  const std::int64_t site = t.AddSite("s");
+  auto first = *t.AddFlight(site, std::string(3000, 'a'), "2026-04-01");
+  auto second = *t.AddFlight(site, std::string(4000, 'b'), "2026-04-02");
+  EXPECT_EQ((*t.state->Get(site))->semantic->num_days, 2);
+  ASSERT_TRUE(t.state->DeleteFlight(first.flight.id).ok());
+  auto snap = *t.state->Get(site);
+  EXPECT_EQ(snap->semantic->num_days, 1);
+  EXPECT_EQ(snap->latest->flight_id, second.flight.id);
+  EXPECT_EQ(t.state->DeleteFlight(first.flight.id).code(), absl::StatusCode::kNotFound);
+  ASSERT_TRUE(t.state->DeleteFlight(second.flight.id).ok());
+  snap = *t.state->Get(site);
+  EXPECT_TRUE(snap->flights.empty());
+  EXPECT_EQ(snap->latest, nullptr);
+  EXPECT_EQ(snap->semantic, nullptr);
+}
+
+// The crash of issue 14: a delete while an upload of the site runs. The delete takes the
+// site's lock, so it waits for the upload; an upload that reaches the lock after the delete
+// answers NOT_FOUND, never ALREADY_EXISTS; nothing of the site is left.
+TEST(SiteStateTest, DeleteSiteDuringAnUploadWaitsForIt) {
+  TestSites t;
+  const std::int64_t site = t.AddSite("s");
+  t.processor.Hold();
+  absl::StatusOr<AddedFlight> first = absl::UnknownError("not run");
+  std::thread upload([&] { first = t.AddFlight(site, std::string(3000, 'u')); });
+  ASSERT_TRUE(t.processor.WaitEntered(1));
+  absl::StatusOr<AddedFlight> queued = absl::UnknownError("not run");
+  std::thread second([&] { queued = t.AddFlight(site, std::string(2000, 'v')); });
+  std::atomic<bool> deleted{false};
+  absl::Status delete_status;
+  std::thread del([&] {
+    delete_status = t.state->DeleteSite(site);
+    deleted = true;
+  });
+  std::this_thread::sleep_for(std::chrono::milliseconds(200));
+  EXPECT_FALSE(deleted) << "the delete must wait for the running upload";
+  t.processor.Release();
+  upload.join();
+  second.join();
+  del.join();
+  EXPECT_TRUE(delete_status.ok()) << delete_status;
+  EXPECT_TRUE(first.ok()) << first.status();  // acknowledged before the delete
+  EXPECT_TRUE(queued.ok() || absl::IsNotFound(queued.status())) << queued.status();
+  EXPECT_EQ(t.state->Get(site).status().code(), absl::StatusCode::kNotFound);
+  EXPECT_TRUE(t.store->ListFlights(site)->empty());
+  EXPECT_EQ(t.AddFlight(site, std::string(1000, 'w')).status().code(),
+            absl::StatusCode::kNotFound);
+}
+
+TEST(SiteStateTest, CancelledUploadStopsAndStoresNothing) {
+  TestSites t;
+  const std::int64_t site = t.AddSite("s");
+  t.processor.Hold();
+  CancelToken cancel;
+  absl::StatusOr<AddedFlight> result = absl::UnknownError("not run");
+  std::thread upload([&] { result = t.AddFlight(site, std::string(3000, 'c'), "2026-04-01", cancel); });
+  ASSERT_TRUE(t.processor.WaitEntered(1));
+  const auto t0 = std::chrono::steady_clock::now();
+  cancel.Cancel();
+  upload.join();
+  EXPECT_LT(std::chrono::steady_clock::now() - t0, std::chrono::seconds(1));
+  EXPECT_EQ(result.status().code(), absl::StatusCode::kCancelled) << result.status();
+  t.processor.Release();
+  EXPECT_TRUE((*t.state->Get(site))->flights.empty());
+  EXPECT_TRUE(t.store->ListFlights(site)->empty());
+}
+
+// A store whose next CommitFlight fails.
+class FailingCommitStore final : public ForwardingStore {
+ public:
+  using ForwardingStore::ForwardingStore;
+  absl::StatusOr<FlightRecord> CommitFlight(const FlightData& flight) override {
+    if (fail_next_.exchange(false)) return absl::UnavailableError("disk full");
+    return ForwardingStore::CommitFlight(flight);
+  }
+  std::atomic<bool> fail_next_{false};
+};
+
+TEST(SiteStateTest, FailedCommitTakesTheDayOutAgain) {
+  auto store = std::make_unique<FailingCommitStore>(OpenSqliteStore(":memory:").value());
+  FailingCommitStore* failing = store.get();
+  TestSites t(std::move(store));
+  const std::int64_t site = t.AddSite("s");
+  failing->fail_next_ = true;
+  EXPECT_EQ(t.AddFlight(site, std::string(3000, 'f')).status().code(),
+            absl::StatusCode::kUnavailable);
+  auto snap = *t.state->Get(site);
+  EXPECT_TRUE(snap->flights.empty());
+  EXPECT_EQ(snap->semantic, nullptr);
+  ASSERT_TRUE(t.AddFlight(site, std::string(3000, 'g')).ok());
+  EXPECT_EQ((*t.state->Get(site))->semantic->num_days, 1) << "the failed day was taken out";
+}
+
+// A store whose stored data of some sites cannot be read.
+class CorruptStore final : public ForwardingStore {
+ public:
+  using ForwardingStore::ForwardingStore;
+  absl::StatusOr<std::vector<SiteRecord>> ListSites() override {
+    auto sites = ForwardingStore::ListSites();
+    if (sites.ok()) {
+      for (auto& s : *sites) {
+        if (s.id == zero_rows_site) s.grid.rows = 0;
+      }
+    }
+    return sites;
+  }
+  absl::StatusOr<std::vector<Detection>> LoadDetections(std::int64_t id) override {
+    if (id == corrupt_flight) {
+      return absl::DataLossError(absl::StrCat("flight ", id, ": detection 1: corrupt blobs"));
+    }
+    return ForwardingStore::LoadDetections(id);
+  }
+  std::int64_t corrupt_flight = -1;
+  std::int64_t zero_rows_site = -1;
+};
+
+TEST(SiteStateTest, CorruptSitesAreServedDegradedTheOthersNormally) {
+  auto store = std::make_unique<CorruptStore>(OpenSqliteStore(":memory:").value());
+  CorruptStore* corrupt = store.get();
+  TestSites t(std::move(store));
+  const std::int64_t bad = t.AddSite("bad");
+  const std::int64_t zero = t.AddSite("zero");
+  const std::int64_t good = t.AddSite("good");
+  const auto bad_flight = *t.AddFlight(bad, std::string(3000, 'b'));
+  ASSERT_TRUE(t.AddFlight(bad, std::string(2000, 'c'), "2026-04-02").ok());
+  ASSERT_TRUE(t.AddFlight(good, std::string(3000, 'g')).ok());
+  corrupt->corrupt_flight = bad_flight.flight.id;
+  corrupt->zero_rows_site = zero;
+  t.Open();  // a restart meets the corruption
+
+  auto got = t.state->Get(bad);
+  ASSERT_EQ(got.status().code(), absl::StatusCode::kDataLoss);
+  EXPECT_NE(got.status().message().find(absl::StrCat("site ", bad)), std::string_view::npos)
+      << got.status();
+  EXPECT_NE(got.status().message().find(absl::StrCat("flight ", bad_flight.flight.id)),
+            std::string_view::npos)
+      << got.status();
+  auto z = t.state->Get(zero);
+  EXPECT_EQ(z.status().code(), absl::StatusCode::kDataLoss);
+  EXPECT_NE(z.status().message().find(absl::StrCat("site ", zero)), std::string_view::npos)
+      << z.status();
+  // The others serve; every call of a degraded site says why.
+  ASSERT_TRUE(t.state->Get(good).ok());
+  EXPECT_TRUE(t.AddFlight(good, std::string(4000, 'h'), "2026-04-03").ok());
+  EXPECT_EQ(t.AddFlight(bad, std::string(4000, 'i')).status().code(), absl::StatusCode::kDataLoss);
+  EXPECT_EQ(t.state->GetFlight(bad_flight.flight.id).status().code(),
+            absl::StatusCode::kDataLoss);
+  EXPECT_EQ(t.state->ImportSparseMap(bad, "pole, 0, 0: 0\n").status().code(),
+            absl::StatusCode::kDataLoss);
+  const auto listed = t.state->List();
+  ASSERT_EQ(listed.size(), 3u);
+  EXPECT_EQ(listed[0].status.code(), absl::StatusCode::kDataLoss);
+  EXPECT_TRUE(listed[2].status.ok());
+  // Deleting the flight named makes the site serve again.
+  corrupt->corrupt_flight = -1;
+  ASSERT_TRUE(t.state->DeleteFlight(bad_flight.flight.id).ok());
+  auto healed = t.state->Get(bad);
+  ASSERT_TRUE(healed.ok()) << healed.status();
+  EXPECT_EQ((*healed)->flights.size(), 1u);
+  // A degraded site can be deleted.
+  EXPECT_TRUE(t.state->DeleteSite(zero).ok());
+}
+
+TEST(SiteStateTest, ImportSparseMapPublishesAndPersists) {
+  TestSites t;
+  const std::int64_t site = t.AddSite("s");
+  EXPECT_EQ(t.state->ImportSparseMap(site, "pole, 1, 2: 0, 5\nbad line\n").status().code(),
+            absl::StatusCode::kInvalidArgument);
+  auto snap = t.state->ImportSparseMap(site, "pole, 381001, 3951001: 0\n");
+  ASSERT_TRUE(snap.ok()) << snap.status();
+  EXPECT_TRUE((*snap)->sparse_map_imported);
+  ASSERT_NE((*snap)->sparse_map, nullptr);
+  EXPECT_EQ((*snap)->sparse_map->nodes().size(), 1u);
+  t.Open();
+  EXPECT_TRUE((*t.state->Get(site))->sparse_map_imported);
+}
+
+#ifdef DIGMAP_DEFAULT_MODEL
+// The classifier-cache bug of issue 14: a new site must not inherit a deleted site's model.
+TEST(SiteStateTest, DeletingASiteClearsItsCachedClassifier) {
+  TestSites t;
+  ASSERT_TRUE(t.models.Init(DIGMAP_DEFAULT_MODEL).ok());
+  auto model = pipeline::PerceptionModel::LoadFile(DIGMAP_DEFAULT_MODEL);
+  ASSERT_TRUE(model.ok()) << model.status();
+  const std::int64_t old_site = t.AddSite("old");
+  ASSERT_TRUE(t.models.SetSiteModel(old_site, *model, "the old site's model").ok());
+  EXPECT_EQ(t.state->Classifier(old_site)->record.site_id, old_site);
+  ASSERT_TRUE(t.state->DeleteSite(old_site).ok());
+  EXPECT_EQ(t.models.Get(old_site)->record.site_id, 0) << "the cache still holds its model";
+  const std::int64_t new_site = t.AddSite("new");
+  EXPECT_NE(new_site, old_site);
+  auto active = t.state->Classifier(new_site);
+  ASSERT_TRUE(active.ok()) << active.status();
+  EXPECT_EQ(active->record.site_id, 0) << active->record.description;
+}
+#endif
+
+TEST(IngestQueueTest, RunsJobsAndAnswersAfterStop) {
+  IngestQueue queue(2);
+  auto a = queue.Submit([] { return absl::OkStatus(); });
+  auto b = queue.Submit([] { return absl::InternalError("b"); });
+  EXPECT_TRUE(a.get().ok());
+  EXPECT_EQ(b.get().code(), absl::StatusCode::kInternal);
+  queue.Stop();
+  EXPECT_EQ(queue.Submit([] { return absl::OkStatus(); }).get().code(),
+            absl::StatusCode::kUnavailable);
+}
+
+TEST(IngestQueueTest, QueuedJobsAreCancelledAtStop) {
+  IngestQueue queue(1);
+  std::atomic<bool> started{false}, release{false};
+  auto running = queue.Submit([&] {
+    started = true;
+    while (!release) std::this_thread::sleep_for(std::chrono::milliseconds(1));
+    return absl::OkStatus();
+  });
+  while (!started) std::this_thread::sleep_for(std::chrono::milliseconds(1));
+  auto queued = queue.Submit([] { return absl::OkStatus(); });
+  std::thread stop([&] { queue.Stop(); });
+  std::this_thread::sleep_for(std::chrono::milliseconds(50));
+  release = true;
+  stop.join();
+  EXPECT_TRUE(running.get().ok());
+  EXPECT_EQ(queued.get().code(), absl::StatusCode::kCancelled);
+}
+
+}  // namespace
+}  // namespace digmap::server
