@@ -15,6 +15,8 @@ class Server;
 
 namespace digmap::server {
 
+class Services;
+
 // Owns the gRPC server and the services. States: kNew -> (Configure) kConfigured ->
 // (Start) kServing -> (Shutdown) kStopped. Thread-safe: Shutdown may be called from any
 // thread (a signal thread) while another thread is in Wait().
@@ -45,8 +47,6 @@ class Daemon {
   void Shutdown(std::chrono::milliseconds grace = std::chrono::milliseconds(5000));
 
  private:
-  class Services;
-
   ServerConfig config_;
   std::unique_ptr<Services> services_;
   std::unique_ptr<grpc::Server> server_;

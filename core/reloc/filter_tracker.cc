@@ -14,7 +14,7 @@ using tracker_internal::Hypot;
 using tracker_internal::kPi;
 using tracker_internal::RangeRow;
 using tracker_internal::Wrap;
-using Sym3 = std::array<double, 6>;
+using tracker_internal::Sym3;
 
 bool Inverse(const Sym3& m, Sym3& out) {
   const double a = m[0], b = m[1], c = m[2], d = m[3], e = m[4], f = m[5];
@@ -173,20 +173,13 @@ absl::Status FilterParams::Validate() const {
 
 absl::StatusOr<FilterTracker> FilterTracker::Create(std::shared_ptr<const RelocMap> map,
                                                     const FilterParams& params) {
-  if (map == nullptr) return absl::InvalidArgumentError("null map");
-  if (absl::Status st = params.Validate(); !st.ok()) return st;
+  if (absl::Status st = tracker_internal::CheckCreate(map.get(), params.Validate()); !st.ok()) {
+    return st;
+  }
   return FilterTracker(std::move(map), params);
 }
 
-void FilterTracker::Reset() {
-  hyps_.clear();
-  step_ = 0;
-}
-
-absl::Status FilterTracker::Move(const Odometry& o) {
-  if (!std::isfinite(o.forward_m) || !std::isfinite(o.left_m) || !std::isfinite(o.dyaw_rad)) {
-    return absl::InvalidArgumentError("odometry is not finite");
-  }
+void FilterTracker::MoveAll(const Odometry& o) {
   const FilterParams& p = params_;
   const double st = p.odometry_sigma_m + p.odometry_sigma_fraction * Hypot(o.forward_m, o.left_m);
   const double sy = p.odometry_yaw_sigma_rad + p.odometry_sigma_fraction * std::abs(o.dyaw_rad);
@@ -203,7 +196,6 @@ absl::Status FilterTracker::Move(const Odometry& o) {
     h.heading = Wrap(h.est_heading + h.odo_yaw);
     h.heading_sigma = std::sqrt(h.cov[5] + h.odo_var_yaw);
   }
-  return absl::OkStatus();
 }
 
 Candidate FilterTracker::ToCandidate(const Hypothesis& h) const {
@@ -213,23 +205,6 @@ Candidate FilterTracker::ToCandidate(const Hypothesis& h) const {
   c.position_sigma = std::sqrt(pc[0] + pc[3]);
   c.position_cov = {pc[0], pc[1], pc[3]};
   return c;
-}
-
-std::vector<Candidate> FilterTracker::candidates() const {
-  std::vector<Candidate> out;
-  out.reserve(hyps_.size());
-  for (const Hypothesis& h : hyps_) out.push_back(ToCandidate(h));
-  return out;
-}
-
-void FilterTracker::BuildHash(double cell) {
-  hash_.Build(cell, static_cast<int>(hyps_.size()),
-              [this](int k) { return WorldPoint{hyps_[k].x, hyps_[k].y}; });
-}
-
-void FilterTracker::HashInsert(int k) {
-  hash_.Insert(k, static_cast<int>(hyps_.size()),
-               [this](int i) { return WorldPoint{hyps_[i].x, hyps_[i].y}; });
 }
 
 bool FilterTracker::Repeat(Hypothesis& t, std::optional<CategoryId> cl, double rl,
@@ -565,7 +540,10 @@ void FilterTracker::MergeDuplicates() {
 }
 
 void FilterTracker::Observe(std::optional<CategoryId> cl, double rl, std::optional<CategoryId> cr,
-                            double rr, StepResult& result) {
+                            double rr, bool /*has_left*/, bool /*has_right*/,
+                            StepResult& result) {
+  // A side whose category the map lacks matches no node; with neither, nothing happens.
+  if (!cl && !cr) return;
   const CandidateParams& rules = params_.candidates;
   forks_.clear();
   for (Hypothesis& t : hyps_) {
@@ -599,33 +577,6 @@ void FilterTracker::Observe(std::optional<CategoryId> cl, double rl, std::option
     result.pairs_kept += static_cast<std::int64_t>(pairs_.size());
   }
   MergeDuplicates();
-}
-
-absl::StatusOr<StepResult> FilterTracker::Step(const std::optional<Odometry>& odometry,
-                                               const Observation& observation) {
-  if (absl::Status st = tracker_internal::CheckObservation(observation); !st.ok()) return st;
-  if (odometry) {
-    if (absl::Status st = Move(*odometry); !st.ok()) return st;
-  }
-  ++step_;
-  StepResult result;
-  result.step = step_;
-  const NodeMap& m = map_->map();
-  const bool has_l = observation.left.has_value(), has_r = observation.right.has_value();
-  result.observation_used = has_l || has_r;
-  if (result.observation_used) {
-    std::optional<CategoryId> cl, cr;
-    if (has_l) cl = m.FindCategory(observation.left->category);
-    if (has_r) cr = m.FindCategory(observation.right->category);
-    spawn_allowed_ = params_.candidates.spawn_every_step || hyps_.empty();
-    if ((has_l && cl) || (has_r && cr)) {
-      Observe(has_l ? cl : std::nullopt, has_l ? observation.left->distance_m : 0.0,
-              has_r ? cr : std::nullopt, has_r ? observation.right->distance_m : 0.0, result);
-    }
-  }
-  tracker_internal::FinishStep(hyps_, params_.candidates.decay, result.observation_used, result,
-                               [this](const Hypothesis& h) { return ToCandidate(h); });
-  return result;
 }
 
 }  // namespace digmap::reloc

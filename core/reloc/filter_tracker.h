@@ -50,6 +50,38 @@ struct FilterParams {
   [[nodiscard]] absl::Status Validate() const;
 };
 
+namespace tracker_internal {
+
+// A symmetric 3 x 3 matrix over (x, y, heading): xx, xy, xt, yy, yt, tt.
+using Sym3 = std::array<double, 6>;
+
+// One candidate of FilterTracker: its estimate at the last repeat, the odometry since, and
+// the prediction they compose to.
+struct FilterHypothesis {
+  // The prediction (the estimate moved by the odometry since): what queries see.
+  double x = 0.0, y = 0.0;
+  double heading = 0.0;        // [rad]
+  double heading_sigma = 0.0;  // [rad]
+  // The estimate at the last repeat (or creation) and its covariance.
+  double est_x = 0.0, est_y = 0.0, est_heading = 0.0;
+  Sym3 cov{};
+  // The odometry since the estimate, in its frame, and the variance it added on each
+  // position axis and on the heading.
+  double odo_x = 0.0, odo_y = 0.0, odo_yaw = 0.0;
+  double odo_var_pos = 0.0, odo_var_yaw = 0.0;
+  int score = 0;
+  int confirmations = 0;
+  int age = 0;
+  int step_stamp = 0;            // the last step that repeated or created it
+  std::int64_t pair_stamp = 0;   // the last node pair that repeated or created it
+  int last_left = -1, last_right = -1;  // the pair of the last repeat or creation (-1: one side)
+  int fork_left = -1, fork_right = -1;  // the pair whose mirror twin was made (-1: none)
+  std::int64_t fork_id = 0;      // shared by a candidate and its mirror twins (0: none)
+  double fit = 0.0;              // sum of the squared Mahalanobis distances of its repeats
+};
+
+}  // namespace tracker_internal
+
 // One vehicle's relocalization. Not thread-safe (SessionManager serializes per session).
 //
 // Step:
@@ -68,62 +100,28 @@ struct FilterParams {
 //     that one pair repeated from the two sides of its line);
 //  4. every score -= decay; candidates below 0 are dropped. No side observed: step 1 only.
 // A category the map lacks matches no node. Deterministic for equal inputs.
-class FilterTracker {
+class FilterTracker final
+    : public tracker_internal::TrackerBase<FilterTracker, tracker_internal::FilterHypothesis,
+                                           FilterParams> {
  public:
   // INVALID_ARGUMENT for bad params or a null map.
   [[nodiscard]] static absl::StatusOr<FilterTracker> Create(std::shared_ptr<const RelocMap> map,
                                                             const FilterParams& params = {});
 
-  // `odometry`: motion since the previous step (ignored on the first step when absent).
-  // INVALID_ARGUMENT for non-finite odometry or a negative / non-finite distance.
-  [[nodiscard]] absl::StatusOr<StepResult> Step(const std::optional<Odometry>& odometry,
-                                                const Observation& observation);
-  // Moves every candidate by `odometry` (step 1 alone). INVALID_ARGUMENT when not finite.
-  [[nodiscard]] absl::Status Move(const Odometry& odometry);
-
-  [[nodiscard]] std::vector<Candidate> candidates() const;
-  [[nodiscard]] int num_candidates() const { return static_cast<int>(hyps_.size()); }
-  [[nodiscard]] int steps() const { return step_; }
-  [[nodiscard]] const RelocMap& map() const { return *map_; }
-  [[nodiscard]] const FilterParams& params() const { return params_; }
-  void Reset();
-
  private:
-  // A symmetric 3 x 3 matrix over (x, y, heading): xx, xy, xt, yy, yt, tt.
-  using Sym3 = std::array<double, 6>;
-
-  // One candidate: its estimate at the last repeat, the odometry since, and the prediction
-  // they compose to.
-  struct Hypothesis {
-    // The prediction (the estimate moved by the odometry since): what queries see.
-    double x = 0.0, y = 0.0;
-    double heading = 0.0;        // [rad]
-    double heading_sigma = 0.0;  // [rad]
-    // The estimate at the last repeat (or creation) and its covariance.
-    double est_x = 0.0, est_y = 0.0, est_heading = 0.0;
-    Sym3 cov{};
-    // The odometry since the estimate, in its frame, and the variance it added on each
-    // position axis and on the heading.
-    double odo_x = 0.0, odo_y = 0.0, odo_yaw = 0.0;
-    double odo_var_pos = 0.0, odo_var_yaw = 0.0;
-    int score = 0;
-    int confirmations = 0;
-    int age = 0;
-    int step_stamp = 0;            // the last step that repeated or created it
-    std::int64_t pair_stamp = 0;   // the last node pair that repeated or created it
-    int last_left = -1, last_right = -1;  // the pair of the last repeat or creation (-1: one side)
-    int fork_left = -1, fork_right = -1;  // the pair whose mirror twin was made (-1: none)
-    std::int64_t fork_id = 0;      // shared by a candidate and its mirror twins (0: none)
-    double fit = 0.0;              // sum of the squared Mahalanobis distances of its repeats
-  };
+  friend class tracker_internal::TrackerBase<FilterTracker, tracker_internal::FilterHypothesis,
+                                             FilterParams>;
+  using Hypothesis = tracker_internal::FilterHypothesis;
+  using Sym3 = tracker_internal::Sym3;
 
   FilterTracker(std::shared_ptr<const RelocMap> map, const FilterParams& params)
-      : map_(std::move(map)), params_(params) {}
+      : TrackerBase(std::move(map), params) {}
 
-  // The pairs this step may spawn from, then per candidate the best gated pair (or one
-  // side) and its filter update, then new candidates, then duplicates merged.
+  void MoveAll(const Odometry& odometry);
+  // Per candidate the best gated pair (or one side) and its filter update, then new
+  // candidates from the pairs, then duplicates merged.
   void Observe(std::optional<CategoryId> cl, double rl, std::optional<CategoryId> cr, double rr,
-               StepResult& result);
+               bool has_left, bool has_right, StepResult& result);
   // The best gated association of `h` with the observation, updated in place.
   bool Repeat(Hypothesis& h, std::optional<CategoryId> cl, double rl,
               std::optional<CategoryId> cr, double rr, StepResult& result);
@@ -133,23 +131,11 @@ class FilterTracker {
   // (a, b) when h lies within mirror_fork_sigmas of it and has no twin for that pair
   // (marking h as forked for it).
   void MaybeForkMirror(Hypothesis& h, WorldPoint a, WorldPoint b);
-  void BuildHash(double cell);
-  void HashInsert(int k);
   [[nodiscard]] Candidate ToCandidate(const Hypothesis& h) const;
 
-  std::shared_ptr<const RelocMap> map_;
-  FilterParams params_;
-  std::vector<Hypothesis> hyps_;
-  int step_ = 0;
-  std::int64_t pair_stamp_ = 0;
   std::int64_t fork_stamp_ = 0;
-  bool spawn_allowed_ = true;
-  // Scratch, reused across steps.
-  std::vector<std::pair<int, int>> pairs_;
-  std::vector<int> near_left_, near_right_;
-  std::vector<char> drop_;
-  std::vector<Hypothesis> forks_;
-  tracker_internal::PositionHash hash_;
+  std::vector<char> drop_;     // scratch of MergeDuplicates
+  std::vector<Hypothesis> forks_;  // mirror twins queued in a step
 };
 
 }  // namespace digmap::reloc

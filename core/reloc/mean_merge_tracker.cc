@@ -49,20 +49,13 @@ absl::Status MeanMergeParams::Validate() const {
 
 absl::StatusOr<MeanMergeTracker> MeanMergeTracker::Create(std::shared_ptr<const RelocMap> map,
                                                           const MeanMergeParams& params) {
-  if (map == nullptr) return absl::InvalidArgumentError("null map");
-  if (absl::Status st = params.Validate(); !st.ok()) return st;
+  if (absl::Status st = tracker_internal::CheckCreate(map.get(), params.Validate()); !st.ok()) {
+    return st;
+  }
   return MeanMergeTracker(std::move(map), params);
 }
 
-void MeanMergeTracker::Reset() {
-  hyps_.clear();
-  step_ = 0;
-}
-
-absl::Status MeanMergeTracker::Move(const Odometry& o) {
-  if (!std::isfinite(o.forward_m) || !std::isfinite(o.left_m) || !std::isfinite(o.dyaw_rad)) {
-    return absl::InvalidArgumentError("odometry is not finite");
-  }
+void MeanMergeTracker::MoveAll(const Odometry& o) {
   for (Hypothesis& t : hyps_) {
     const double c = std::cos(t.heading), s = std::sin(t.heading);
     t.x += c * o.forward_m - s * o.left_m;
@@ -73,29 +66,11 @@ absl::Status MeanMergeTracker::Move(const Odometry& o) {
     t.odo_yaw += o.dyaw_rad;
     t.heading = Wrap(t.rotation + t.odo_yaw);
   }
-  return absl::OkStatus();
 }
 
 Candidate MeanMergeTracker::ToCandidate(const Hypothesis& t) const {
   return Candidate{{t.x, t.y}, t.heading, t.heading_sigma, 0.0, {}, t.score, t.confirmations,
                    t.age};
-}
-
-std::vector<Candidate> MeanMergeTracker::candidates() const {
-  std::vector<Candidate> out;
-  out.reserve(hyps_.size());
-  for (const Hypothesis& t : hyps_) out.push_back(ToCandidate(t));
-  return out;
-}
-
-void MeanMergeTracker::BuildHash(double cell) {
-  hash_.Build(cell, static_cast<int>(hyps_.size()),
-              [this](int k) { return WorldPoint{hyps_[k].x, hyps_[k].y}; });
-}
-
-void MeanMergeTracker::HashInsert(int k) {
-  hash_.Insert(k, static_cast<int>(hyps_.size()),
-               [this](int i) { return WorldPoint{hyps_[i].x, hyps_[i].y}; });
 }
 
 MeanMergeTracker::Match MeanMergeTracker::FindMatch(WorldPoint q, WorldPoint pl, double rl,
@@ -336,37 +311,16 @@ void MeanMergeTracker::ObserveOne(CategoryId c, double r, bool left_side, StepRe
   }
 }
 
-absl::StatusOr<StepResult> MeanMergeTracker::Step(const std::optional<Odometry>& odometry,
-                                                  const Observation& observation) {
-  if (absl::Status st = tracker_internal::CheckObservation(observation); !st.ok()) return st;
-  if (odometry) {
-    if (absl::Status st = Move(*odometry); !st.ok()) return st;
+void MeanMergeTracker::Observe(std::optional<CategoryId> cl, double rl,
+                               std::optional<CategoryId> cr, double rr, bool has_left,
+                               bool has_right, StepResult& result) {
+  if (has_left && has_right) {
+    if (cl && cr) ObserveBoth(*cl, rl, *cr, rr, result);
+  } else if (has_left) {
+    if (cl) ObserveOne(*cl, rl, true, result);
+  } else if (cr) {
+    ObserveOne(*cr, rr, false, result);
   }
-  ++step_;
-  StepResult result;
-  result.step = step_;
-  const NodeMap& m = map_->map();
-  const bool has_l = observation.left.has_value(), has_r = observation.right.has_value();
-  result.observation_used = has_l || has_r;
-  if (result.observation_used) {
-    std::optional<CategoryId> cl, cr;
-    if (has_l) cl = m.FindCategory(observation.left->category);
-    if (has_r) cr = m.FindCategory(observation.right->category);
-    spawn_allowed_ = params_.candidates.spawn_every_step || hyps_.empty();
-    if (has_l && has_r) {
-      if (cl && cr) {
-        ObserveBoth(*cl, observation.left->distance_m, *cr, observation.right->distance_m,
-                    result);
-      }
-    } else if (has_l) {
-      if (cl) ObserveOne(*cl, observation.left->distance_m, true, result);
-    } else if (cr) {
-      ObserveOne(*cr, observation.right->distance_m, false, result);
-    }
-  }
-  tracker_internal::FinishStep(hyps_, params_.candidates.decay, result.observation_used, result,
-                               [this](const Hypothesis& h) { return ToCandidate(h); });
-  return result;
 }
 
 }  // namespace digmap::reloc

@@ -52,6 +52,38 @@ struct MeanMergeParams {
   [[nodiscard]] absl::Status Validate() const;
 };
 
+namespace tracker_internal {
+
+// Running sums of the rotation fit of a candidate's odometry track onto its observed
+// positions, each point weighted, older ones down by heading_memory per repeat: weights,
+// odometry points a, world points b (relative to the candidate's origin).
+struct RotationFit {
+  double w = 0.0, ax = 0.0, ay = 0.0, bx = 0.0, by = 0.0, dot = 0.0, cross = 0.0, aa = 0.0;
+};
+
+// One candidate of MeanMergeTracker.
+struct MeanMergeHypothesis {
+  double x = 0.0, y = 0.0;                // predicted position
+  double heading = 0.0;                   // [rad] = rotation + odo_yaw
+  double heading_sigma = 0.0;             // [rad]
+  double repeat_x = 0.0, repeat_y = 0.0;  // position after the last repeat (or creation)
+  // The odometry pose since creation (in the odometry frame), and its position at the last
+  // repeat.
+  double odo_x = 0.0, odo_y = 0.0, odo_yaw = 0.0;
+  double repeat_odo_x = 0.0, repeat_odo_y = 0.0;
+  double rotation = 0.0;                  // odometry frame -> world [rad]
+  double prior_rotation = 0.0;            // the heading arc's middle at creation [rad]
+  double prior_weight = 0.0;              // of the prior against the fit [m^2]
+  double origin_x = 0.0, origin_y = 0.0;  // world position at creation
+  RotationFit fit;
+  int score = 0;
+  int confirmations = 0;
+  int age = 0;
+  std::int64_t pair_stamp = 0;  // last node pair that repeated or created it
+};
+
+}  // namespace tracker_internal
+
 // One vehicle's relocalization. Not thread-safe.
 //
 // Step (paper, 4.2, plus the brief's rules):
@@ -82,53 +114,20 @@ struct MeanMergeParams {
 //     no side observed: stop here, scores unchanged (else the true candidate decays away);
 //  3. every score -= decay; candidates below 0 are dropped.
 // A category the map lacks matches no node. Deterministic for equal inputs.
-class MeanMergeTracker {
+class MeanMergeTracker final
+    : public tracker_internal::TrackerBase<MeanMergeTracker, tracker_internal::MeanMergeHypothesis,
+                                           MeanMergeParams> {
  public:
   // INVALID_ARGUMENT for bad params or a null map.
   [[nodiscard]] static absl::StatusOr<MeanMergeTracker> Create(
       std::shared_ptr<const RelocMap> map, const MeanMergeParams& params = {});
 
-  // As FilterTracker::Step.
-  [[nodiscard]] absl::StatusOr<StepResult> Step(const std::optional<Odometry>& odometry,
-                                                const Observation& observation);
-  // Moves every candidate by `odometry` (step 1 alone). INVALID_ARGUMENT when not finite.
-  [[nodiscard]] absl::Status Move(const Odometry& odometry);
-
-  [[nodiscard]] std::vector<Candidate> candidates() const;
-  [[nodiscard]] int num_candidates() const { return static_cast<int>(hyps_.size()); }
-  [[nodiscard]] int steps() const { return step_; }
-  [[nodiscard]] const RelocMap& map() const { return *map_; }
-  [[nodiscard]] const MeanMergeParams& params() const { return params_; }
-  void Reset();
-
  private:
-  // Running sums of the rotation fit of a candidate's odometry track onto its observed
-  // positions, each point weighted, older ones down by heading_memory per repeat: weights,
-  // odometry points a, world points b (relative to the candidate's origin).
-  struct RotationFit {
-    double w = 0.0, ax = 0.0, ay = 0.0, bx = 0.0, by = 0.0, dot = 0.0, cross = 0.0, aa = 0.0;
-  };
-
-  // One candidate.
-  struct Hypothesis {
-    double x = 0.0, y = 0.0;          // predicted position
-    double heading = 0.0;             // [rad] = rotation + odo_yaw
-    double heading_sigma = 0.0;       // [rad]
-    double repeat_x = 0.0, repeat_y = 0.0;  // position after the last repeat (or creation)
-    // The odometry pose since creation (in the odometry frame), and its position at the last
-    // repeat.
-    double odo_x = 0.0, odo_y = 0.0, odo_yaw = 0.0;
-    double repeat_odo_x = 0.0, repeat_odo_y = 0.0;
-    double rotation = 0.0;                // odometry frame -> world [rad]
-    double prior_rotation = 0.0;          // the heading arc's middle at creation [rad]
-    double prior_weight = 0.0;            // of the prior against the fit [m^2]
-    double origin_x = 0.0, origin_y = 0.0;  // world position at creation
-    RotationFit fit;
-    int score = 0;
-    int confirmations = 0;
-    int age = 0;
-    std::int64_t pair_stamp = 0;  // last node pair that repeated or created it
-  };
+  friend class tracker_internal::TrackerBase<MeanMergeTracker,
+                                             tracker_internal::MeanMergeHypothesis,
+                                             MeanMergeParams>;
+  using Hypothesis = tracker_internal::MeanMergeHypothesis;
+  using RotationFit = tracker_internal::RotationFit;
 
   // A candidate a position repeats.
   struct Match {
@@ -138,8 +137,11 @@ class MeanMergeTracker {
   };
 
   MeanMergeTracker(std::shared_ptr<const RelocMap> map, const MeanMergeParams& params)
-      : map_(std::move(map)), params_(params) {}
+      : TrackerBase(std::move(map), params) {}
 
+  void MoveAll(const Odometry& odometry);
+  void Observe(std::optional<CategoryId> cl, double rl, std::optional<CategoryId> cr, double rr,
+               bool has_left, bool has_right, StepResult& result);
   void ObserveBoth(CategoryId cl, double rl, CategoryId cr, double rr, StepResult& result);
   void ObserveOne(CategoryId c, double r, bool left_side, StepResult& result);
   [[nodiscard]] Match FindMatch(WorldPoint q, WorldPoint pl, double rl, WorldPoint pr,
@@ -147,21 +149,9 @@ class MeanMergeTracker {
   // Repeats m.index with q, or adds q as a new candidate.
   void Apply(WorldPoint q, WorldPoint pl, double rl, WorldPoint pr, double rr, const Match& m,
              StepResult& result);
-  void BuildHash(double cell);
-  void HashInsert(int k);
   [[nodiscard]] Candidate ToCandidate(const Hypothesis& h) const;
 
-  std::shared_ptr<const RelocMap> map_;
-  MeanMergeParams params_;
-  std::vector<Hypothesis> hyps_;
-  int step_ = 0;
-  std::int64_t pair_stamp_ = 0;
-  bool spawn_allowed_ = true;
-  // Scratch, reused across steps.
-  std::vector<std::pair<int, int>> pairs_;
-  std::vector<int> near_left_, near_right_;
-  std::vector<tracker_internal::SearchDisc> discs_;
-  tracker_internal::PositionHash hash_;
+  std::vector<tracker_internal::SearchDisc> discs_;  // scratch of a tracking step
 };
 
 }  // namespace digmap::reloc

@@ -77,4 +77,16 @@ absl::Status CheckObservation(const Observation& observation) {
   return absl::OkStatus();
 }
 
+absl::Status CheckOdometry(const Odometry& o) {
+  if (!std::isfinite(o.forward_m) || !std::isfinite(o.left_m) || !std::isfinite(o.dyaw_rad)) {
+    return absl::InvalidArgumentError("odometry is not finite");
+  }
+  return absl::OkStatus();
+}
+
+absl::Status CheckCreate(const RelocMap* map, absl::Status params_status) {
+  if (map == nullptr) return absl::InvalidArgumentError("null map");
+  return params_status;
+}
+
 }  // namespace digmap::reloc::tracker_internal

@@ -7,10 +7,13 @@
 #include <cmath>
 #include <cstdint>
 #include <limits>
+#include <memory>
+#include <optional>
 #include <span>
 #include <utility>
 #include <vector>
 
+#include "absl/status/statusor.h"
 #include "core/grid/site_grid.h"
 #include "core/reloc/node_index.h"
 #include "core/reloc/tracker_types.h"
@@ -180,5 +183,101 @@ void FinishStep(std::vector<H>& hyps, int decay, bool observation_used, StepResu
     result.margin = hyps[best].score - (second >= 0 ? hyps[second].score : 0);
   }
 }
+
+// INVALID_ARGUMENT when the odometry is not finite.
+[[nodiscard]] absl::Status CheckOdometry(const Odometry& odometry);
+// INVALID_ARGUMENT for a null map, else `params_status`.
+[[nodiscard]] absl::Status CheckCreate(const RelocMap* map, absl::Status params_status);
+
+// What both trackers are made of: the map, the params, the candidates and the step
+// skeleton. `Derived` provides, privately (befriending this class):
+//   void MoveAll(const Odometry&)        -- step 1 on every candidate (odometry checked)
+//   void Observe(std::optional<CategoryId> cl, double rl, std::optional<CategoryId> cr,
+//                double rr, bool has_left, bool has_right, StepResult&)
+//                                        -- the step's observation, sides as observed
+//                                           (categories unknown to the map are nullopt)
+//   Candidate ToCandidate(const Hypothesis&) const
+// Hypothesis has score, confirmations, age and a position x, y.
+template <typename Derived, typename Hypothesis, typename Params>
+class TrackerBase {
+ public:
+  // `odometry`: motion since the previous step (ignored on the first step when absent).
+  // INVALID_ARGUMENT for non-finite odometry or a negative / non-finite distance.
+  [[nodiscard]] absl::StatusOr<StepResult> Step(const std::optional<Odometry>& odometry,
+                                                const Observation& observation) {
+    if (absl::Status st = CheckObservation(observation); !st.ok()) return st;
+    if (odometry) {
+      if (absl::Status st = Move(*odometry); !st.ok()) return st;
+    }
+    ++step_;
+    StepResult result;
+    result.step = step_;
+    const NodeMap& m = map_->map();
+    const bool has_l = observation.left.has_value(), has_r = observation.right.has_value();
+    result.observation_used = has_l || has_r;
+    if (result.observation_used) {
+      std::optional<CategoryId> cl, cr;
+      if (has_l) cl = m.FindCategory(observation.left->category);
+      if (has_r) cr = m.FindCategory(observation.right->category);
+      spawn_allowed_ = params_.candidates.spawn_every_step || hyps_.empty();
+      self().Observe(cl, has_l ? observation.left->distance_m : 0.0, cr,
+                     has_r ? observation.right->distance_m : 0.0, has_l, has_r, result);
+    }
+    FinishStep(hyps_, params_.candidates.decay, result.observation_used, result,
+               [this](const Hypothesis& h) { return self().ToCandidate(h); });
+    return result;
+  }
+
+  // Moves every candidate by `odometry` (step 1 alone). INVALID_ARGUMENT when not finite.
+  [[nodiscard]] absl::Status Move(const Odometry& odometry) {
+    if (absl::Status st = CheckOdometry(odometry); !st.ok()) return st;
+    self().MoveAll(odometry);
+    return absl::OkStatus();
+  }
+
+  [[nodiscard]] std::vector<Candidate> candidates() const {
+    std::vector<Candidate> out;
+    out.reserve(hyps_.size());
+    for (const Hypothesis& h : hyps_) out.push_back(self().ToCandidate(h));
+    return out;
+  }
+  [[nodiscard]] int num_candidates() const { return static_cast<int>(hyps_.size()); }
+  [[nodiscard]] int steps() const { return step_; }
+  [[nodiscard]] const RelocMap& map() const { return *map_; }
+  [[nodiscard]] const Params& params() const { return params_; }
+  void Reset() {
+    hyps_.clear();
+    step_ = 0;
+  }
+
+ protected:
+  TrackerBase(std::shared_ptr<const RelocMap> map, const Params& params)
+      : map_(std::move(map)), params_(params) {}
+
+  // The position hash over the candidates, rebuilt with `cell` [m] / added to.
+  void BuildHash(double cell) {
+    hash_.Build(cell, static_cast<int>(hyps_.size()),
+                [this](int k) { return WorldPoint{hyps_[k].x, hyps_[k].y}; });
+  }
+  void HashInsert(int k) {
+    hash_.Insert(k, static_cast<int>(hyps_.size()),
+                 [this](int i) { return WorldPoint{hyps_[i].x, hyps_[i].y}; });
+  }
+
+  std::shared_ptr<const RelocMap> map_;
+  Params params_;
+  std::vector<Hypothesis> hyps_;
+  int step_ = 0;
+  std::int64_t pair_stamp_ = 0;
+  bool spawn_allowed_ = true;
+  // Scratch, reused across steps.
+  std::vector<std::pair<int, int>> pairs_;
+  std::vector<int> near_left_, near_right_;
+  PositionHash hash_;
+
+ private:
+  Derived& self() { return static_cast<Derived&>(*this); }
+  const Derived& self() const { return static_cast<const Derived&>(*this); }
+};
 
 }  // namespace digmap::reloc::tracker_internal

@@ -130,6 +130,13 @@ class DaemonProcess {
   int port_ = 0;
 };
 
+// A client context whose call expires `seconds` from now.
+inline std::unique_ptr<grpc::ClientContext> DeadlineContext(int seconds = 60) {
+  auto c = std::make_unique<grpc::ClientContext>();
+  c->set_deadline(std::chrono::system_clock::now() + std::chrono::seconds(seconds));
+  return c;
+}
+
 // grpc.health.v1 Check; returns the status name ("SERVING") or the RPC error text.
 inline std::string HealthCheck(const std::shared_ptr<grpc::Channel>& channel,
                                const std::string& service) {

@@ -138,11 +138,7 @@ const SimSite& TinySite() {
   return *site;
 }
 
-std::unique_ptr<grpc::ClientContext> Ctx(int seconds = 60) {
-  auto c = std::make_unique<grpc::ClientContext>();
-  c->set_deadline(std::chrono::system_clock::now() + std::chrono::seconds(seconds));
-  return c;
-}
+std::unique_ptr<grpc::ClientContext> Ctx(int seconds = 60) { return DeadlineContext(seconds); }
 
 std::int64_t CreateSite(const std::shared_ptr<grpc::Channel>& channel, const std::string& name,
                         const SimSite& sim) {

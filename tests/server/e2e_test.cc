@@ -210,9 +210,7 @@ class E2eTest : public ::testing::Test {
   }
 
   static std::unique_ptr<grpc::ClientContext> Ctx(int seconds = 60) {
-    auto c = std::make_unique<grpc::ClientContext>();
-    c->set_deadline(std::chrono::system_clock::now() + std::chrono::seconds(seconds));
-    return c;
+    return DeadlineContext(seconds);
   }
 
   // A site with the simulated site's grid and entrance; 0 on failure.

@@ -33,17 +33,8 @@
 #include "digmap/v1/semantic_map.grpc.pb.h"
 #include "digmap/v1/site.grpc.pb.h"
 #include "digmap/v1/surface.grpc.pb.h"
-#include "server/call_context.h"
-#include "server/detection_service.h"
-#include "server/flight_service.h"
-#include "server/pipeline_processor.h"
-#include "server/query_service.h"
-#include "server/reloc_service.h"
-#include "server/semantic_map_service.h"
-#include "server/site_service.h"
-#include "server/site_state.h"
+#include "server/services.h"
 #include "server/store/sqlite_store.h"
-#include "server/surface_service.h"
 #include "tests/server/daemon_process.h"
 
 namespace digmap::server {
@@ -153,38 +144,20 @@ class StressTest : public ::testing::Test {
     std::filesystem::remove_all(dir_);
   }
 
+  // The whole server on the store of dir_ (as digmapd builds it), on loopback.
   void Start() {
-    store_ = *OpenSqliteStore(dir_ + "/digmap.db");
-    models_ = std::make_unique<ModelProvider>(*store_);
-    ASSERT_TRUE(models_->Init(DIGMAP_DEFAULT_MODEL).ok());
-    surface_models_ = std::make_unique<SurfaceModels>(*store_);
-    ASSERT_TRUE(surface_models_->Init(DIGMAP_DEFAULT_SURFACE_MODEL).ok());
-    processor_ = std::make_unique<PipelineProcessor>(*store_, *models_, *surface_models_);
-    queue_ = std::make_unique<IngestQueue>(2);
-    auto state = SiteState::Open(*store_, *processor_, *models_, *surface_models_, *queue_);
-    ASSERT_TRUE(state.ok()) << state.status();
-    state_ = std::move(*state);
-    calls_ = std::make_unique<CallWatcher>(RealClock(), std::chrono::milliseconds(50));
-    site_service_ = std::make_unique<SiteService>(*state_);
-    flight_service_ = std::make_unique<FlightService>(*state_, hub_, *calls_, FlightLimits{});
-    detection_service_ = std::make_unique<DetectionService>(*state_, *calls_);
-    semantic_service_ = std::make_unique<SemanticMapService>(*state_, *calls_);
-    query_service_ = std::make_unique<QueryService>(*state_, *calls_);
-    reloc::SessionParams sp;
-    sp.tracker.filter.candidates.spawn_every_step = false;
-    reloc_service_ = std::make_unique<RelocalizationService>(
-        *state_, std::move(*reloc::SessionManager::Create(sp)));
-    surface_service_ = std::make_unique<SurfaceService>(*state_, *calls_);
+    ServerConfig config;
+    config.workers = 2;
+    config.data_dir = dir_;
+    services_ = std::make_unique<Services>(config, *OpenSqliteStore(dir_ + "/digmap.db"),
+                                           RealClock());
+    ASSERT_TRUE(services_->LoadModels(DIGMAP_DEFAULT_MODEL, DIGMAP_DEFAULT_SURFACE_MODEL).ok());
+    ASSERT_TRUE(services_->Open(config).ok());
     grpc::ServerBuilder b;
     int port = 0;
     b.AddListeningPort("127.0.0.1:0", grpc::InsecureServerCredentials(), &port);
     b.SetMaxReceiveMessageSize(64 << 20);
-    for (grpc::Service* s : std::initializer_list<grpc::Service*>{
-             site_service_.get(), flight_service_.get(), detection_service_.get(),
-             semantic_service_.get(), query_service_.get(), reloc_service_.get(),
-             surface_service_.get()}) {
-      b.RegisterService(s);
-    }
+    for (grpc::Service* s : services_->All()) b.RegisterService(s);
     server_ = b.BuildAndStart();
     ASSERT_GT(port, 0);
     address_ = absl::StrCat("127.0.0.1:", port);
@@ -192,47 +165,18 @@ class StressTest : public ::testing::Test {
   void Stop() {
     if (server_) server_->Shutdown(std::chrono::system_clock::now() + std::chrono::seconds(5));
     server_.reset();
-    if (queue_) queue_->Stop();
-    surface_service_.reset();
-    reloc_service_.reset();
-    query_service_.reset();
-    semantic_service_.reset();
-    detection_service_.reset();
-    flight_service_.reset();
-    site_service_.reset();
-    calls_.reset();
-    state_.reset();
-    queue_.reset();
-    processor_.reset();
-    surface_models_.reset();
-    models_.reset();
-    store_.reset();
+    if (services_) services_->Stop();
+    services_.reset();
   }
   std::shared_ptr<grpc::Channel> Channel() {
     return grpc::CreateChannel(address_, grpc::InsecureChannelCredentials());
   }
   static std::unique_ptr<grpc::ClientContext> Ctx(int seconds = 60) {
-    auto c = std::make_unique<grpc::ClientContext>();
-    c->set_deadline(std::chrono::system_clock::now() + std::chrono::seconds(seconds));
-    return c;
+    return DeadlineContext(seconds);
   }
 
   std::string dir_;
-  std::unique_ptr<Store> store_;
-  std::unique_ptr<ModelProvider> models_;
-  std::unique_ptr<SurfaceModels> surface_models_;
-  std::unique_ptr<PipelineProcessor> processor_;
-  std::unique_ptr<IngestQueue> queue_;
-  std::unique_ptr<SiteState> state_;
-  ProgressHub hub_;
-  std::unique_ptr<CallWatcher> calls_;
-  std::unique_ptr<SiteService> site_service_;
-  std::unique_ptr<FlightService> flight_service_;
-  std::unique_ptr<DetectionService> detection_service_;
-  std::unique_ptr<SemanticMapService> semantic_service_;
-  std::unique_ptr<QueryService> query_service_;
-  std::unique_ptr<RelocalizationService> reloc_service_;
-  std::unique_ptr<SurfaceService> surface_service_;
+  std::unique_ptr<Services> services_;
   std::unique_ptr<grpc::Server> server_;
   std::string address_;
 };
