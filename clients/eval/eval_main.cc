@@ -7,6 +7,7 @@
 #include <cstdlib>
 #include <fstream>
 #include <iostream>
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -43,6 +44,7 @@ struct Options {
   std::string png_dir;          // bird's-eye PNGs of the first test day's detections
   std::string from;             // read the same-layout days from a digmap-sim folder
   std::string holdout_from;     // read the hold-out days from a digmap-sim folder
+  std::string model;            // evaluate this model file instead of training folds
 };
 
 void Usage() {
@@ -50,13 +52,14 @@ void Usage() {
                "usage: digmap-eval [--days N] [--holdout-days N] [--seed S] [--trees N]\n"
                "                   [--density X] [--one-band] [--fragment-iou X] [--no-fragments]\n"
                "                   [--json FILE|-] [--png-dir DIR]\n"
-               "                   [--from SIM_DIR] [--holdout-from SIM_DIR]\n"
+               "                   [--from SIM_DIR] [--holdout-from SIM_DIR] [--model FILE]\n"
                "       digmap-eval --train-default MODEL_FILE [--seed S] [--trees N]\n"
                "Simulates a site (SimConfig::Default(), layout 0) for --days days and the\n"
                "hold-out layout 1 for --holdout-days days, then runs the paper's protocol:\n"
                "per test day, train on 4 days, validate on 1 (class weights), test on 1.\n"
                "--from / --holdout-from read folders written by digmap-sim instead (all\n"
-               "their days; truth footprints as written, see docs/evaluation.md).\n");
+               "their days; truth footprints as written, see docs/evaluation.md).\n"
+               "--model FILE evaluates that model on every day instead of training folds.\n");
 }
 
 bool ParseArgs(int argc, char** argv, Options* o) {
@@ -92,6 +95,8 @@ bool ParseArgs(int argc, char** argv, Options* o) {
       o->holdout_from = v;
     } else if (a == "--png-dir" && next(&v)) {
       o->png_dir = v;
+    } else if (a == "--model" && next(&v)) {
+      o->model = v;
     } else if (a == "--train-default" && next(&v)) {
       o->train_default = v;
     } else {
@@ -110,6 +115,7 @@ struct DayResult {
   std::array<double, 5> selection{};
   int split_trees = 0;
   double seconds_train = 0.0;
+  pl::GroundError ground;  // heights' ground against the true ground (cells == 0: none)
 };
 
 double Now() {
@@ -150,9 +156,10 @@ void SelectionAccuracies(const pl::LabelledFlight& f, const pl::NodePredictions&
 
 DayResult Evaluate(const std::string& name, const digmap::LayeredRaster& dem,
                    const pl::LabelledFlight& f, const pl::PerceptionModel& model,
-                   const pl::PerceptionParams& params) {
+                   const pl::PerceptionParams& params, const digmap::Layer& true_ground) {
   DayResult r;
   r.name = name;
+  if (true_ground.size() > 0) r.ground = pl::CompareGround(f.segmented.ground, true_ground);
   const pl::NodePredictions pred = pl::PredictNodes(f.segmented, model.forest);
   const auto selected = pl::SelectNodes(f.segmented, pred, pl::SelectionMode::kWeighted,
                                        model.weights, params.collapse_noise_splits);
@@ -263,13 +270,17 @@ double MeanOf(const std::vector<DayResult>& rows, bool cells, bool strict = fals
 struct Site {
   std::vector<digmap::LayeredRaster> dems;
   std::vector<pl::LabelledFlight> flights;
+  std::vector<digmap::Layer> true_grounds;  // empty layers where unknown
 };
 
 absl::StatusOr<Site> SiteFromData(std::vector<digmap::LayeredRaster> dems,
                                   const std::vector<pl::FlightTruth>& truths,
+                                  std::vector<digmap::Layer> true_grounds,
                                   const pl::PerceptionParams& params) {
   Site site;
   site.dems = std::move(dems);
+  site.true_grounds = std::move(true_grounds);
+  site.true_grounds.resize(site.dems.size());
   std::vector<const digmap::LayeredRaster*> ptrs;
   for (const auto& d : site.dems) ptrs.push_back(&d);
   absl::StatusOr<std::vector<pl::LabelledFlight>> f = pl::SegmentLabelledDays(ptrs, truths, params);
@@ -283,19 +294,21 @@ absl::StatusOr<Site> MakeSite(const sim::SimConfig& config, const pl::Perception
   if (!s.ok()) return s.status();
   std::vector<digmap::LayeredRaster> dems;
   std::vector<pl::FlightTruth> truths;
+  std::vector<digmap::Layer> grounds;
   for (int d = 0; d < config.num_days; ++d) {
     absl::StatusOr<sim::DayFlight> day = s->Day(d);
     if (!day.ok()) return day.status();
     truths.push_back(digmap::simdata::TruthFromSim(*day, params.clusters.min_height_m));
     dems.push_back(std::move(day->dem));
+    grounds.push_back(std::move(day->truth.ground));
   }
-  return SiteFromData(std::move(dems), truths, params);
+  return SiteFromData(std::move(dems), truths, std::move(grounds), params);
 }
 
 absl::StatusOr<Site> ReadSite(const std::string& dir, const pl::PerceptionParams& params) {
   absl::StatusOr<digmap::eval::FolderFlights> f = digmap::eval::ReadFolder(dir);
   if (!f.ok()) return f.status();
-  return SiteFromData(std::move(f->dems), f->truths, params);
+  return SiteFromData(std::move(f->dems), f->truths, std::move(f->true_grounds), params);
 }
 
 }  // namespace
@@ -369,6 +382,15 @@ int main(int argc, char** argv) {
   std::vector<std::vector<DayResult>> hold_rows(opt.holdout_days);
   std::vector<std::array<double, 4>> val_weights_acc;
   const int n = opt.days;
+  std::optional<pl::PerceptionModel> fixed_model;
+  if (!opt.model.empty()) {
+    absl::StatusOr<pl::PerceptionModel> m = pl::PerceptionModel::LoadFile(opt.model);
+    if (!m.ok()) {
+      std::fprintf(stderr, "%s\n", std::string(m.status().message()).c_str());
+      return 1;
+    }
+    fixed_model = *std::move(m);
+  }
   for (int test = 0; test < n; ++test) {
     const int val = (test + 1) % n;
     std::vector<const pl::LabelledFlight*> tr, va = {&site->flights[val]};
@@ -376,18 +398,21 @@ int main(int argc, char** argv) {
       if (d != test && d != val) tr.push_back(&site->flights[d]);
     }
     const double t0 = Now();
-    absl::StatusOr<pl::PerceptionModel> model = pl::TrainModel(tr, va, train);
+    absl::StatusOr<pl::PerceptionModel> model =
+        fixed_model ? absl::StatusOr<pl::PerceptionModel>(*fixed_model) : pl::TrainModel(tr, va, train);
     if (!model.ok()) {
       std::fprintf(stderr, "fold %d: %s\n", test, std::string(model.status().message()).c_str());
       return 1;
     }
     DayResult r = Evaluate(absl::StrCat("same ", test + 1), site->dems[test], site->flights[test],
-                           *model, params);
+                           *model, params, site->true_grounds[test]);
     r.seconds_train = Now() - t0;
     same_rows.push_back(r);
-    for (int h = 0; h < opt.holdout_days; ++h) {
+    // A fixed model evaluates each hold-out day once; trained folds each evaluate them all.
+    for (int h = 0; h < opt.holdout_days && (!fixed_model || test == 0); ++h) {
       hold_rows[h].push_back(Evaluate(absl::StrCat("holdout ", h + 1), holdout->dems[h],
-                                      holdout->flights[h], *model, params));
+                                      holdout->flights[h], *model, params,
+                                      holdout->true_grounds[h]));
     }
     if (test == 0 && !opt.png_dir.empty()) {
       const auto& f = site->flights[test];
@@ -426,6 +451,8 @@ int main(int argc, char** argv) {
       }
       for (int m = 0; m < 5; ++m) a.selection[m] += r.selection[m] / hold_rows[h].size();
       a.split_trees = r.split_trees;
+      a.metrics.failures.Add(r.metrics.failures);
+      a.ground = r.ground;
     }
     hold_avg.push_back(a);
   }
@@ -476,6 +503,37 @@ int main(int argc, char** argv) {
   };
   print_sel(same_rows, "average");
   if (!hold_avg.empty()) print_sel(hold_avg, "hold-out avg");
+  auto print_quality = [](const char* title, const std::vector<DayResult>& rows) {
+    std::printf("\n%s\n%-14s %8s %8s %8s %8s %7s %7s %7s %7s %7s\n", title, "test day",
+                "gnd rmse", "bias", "p95", "max", "objects", "->noise", "frag", "merge",
+                "speck");
+    pl::FailureCounts total;
+    for (const DayResult& r : rows) {
+      const pl::FailureCounts& f = r.metrics.failures;
+      if (r.ground.cells > 0) {
+        std::printf("%-14s %8.3f %8.3f %8.3f %8.2f", r.name.c_str(), r.ground.rmse, r.ground.bias,
+                    r.ground.p95_abs, r.ground.max_abs);
+      } else {
+        std::printf("%-14s %8s %8s %8s %8s", r.name.c_str(), "-", "-", "-", "-");
+      }
+      std::printf(" %7lld %7lld %7lld %7lld %7lld\n", static_cast<long long>(f.true_objects),
+                  static_cast<long long>(f.true_to_noise), static_cast<long long>(f.fragments),
+                  static_cast<long long>(f.merges), static_cast<long long>(f.specks));
+      total.Add(f);
+    }
+    const double to = std::max<double>(1, total.true_objects);
+    std::printf("%-14s %35s %7lld %6.1f%% %6.1f%% %6.1f%% %7lld\n", "total", "",
+                static_cast<long long>(total.true_objects), 100.0 * total.true_to_noise / to,
+                100.0 * total.fragments / to, 100.0 * total.merges / to,
+                static_cast<long long>(total.specks));
+  };
+  print_quality("Ground (vs true ground, m) and failures (true objects of the 6 classes, "
+                "-> noise, fragments, merges, specks), same layout",
+                same_rows);
+  if (!hold_avg.empty()) {
+    print_quality("Ground and failures, hold-out (failure counts summed over the models)",
+                  hold_avg);
+  }
   std::printf("\nMean object-level IoU: same layout %.4f (paper RF 0.657), hold-out %.4f "
               "(paper RF 0.49)\n",
               MeanOf(same_rows, false), MeanOf(hold_avg, false));

@@ -122,8 +122,19 @@ absl::StatusOr<FolderFlights> ReadFolder(const std::string& dir) {
     if (!text.ok()) return text.status();
     absl::StatusOr<pipeline::FlightTruth> truth = ParseTruth(*text, stem + "_truth.json");
     if (!truth.ok()) return truth.status();
+    Layer true_ground;
+    if (std::filesystem::exists(stem + "_ground.tif")) {
+      absl::StatusOr<LayeredRaster> g = io::ReadDem(stem + "_ground.tif", out.grid);
+      if (!g.ok()) return g.status();
+      const std::vector<std::string> names = g->LayerNames();
+      if (names.size() != 1) {
+        return absl::InvalidArgumentError(absl::StrCat("'", stem, "_ground.tif' is not 1 band"));
+      }
+      true_ground = std::move(g->at(names[0]));
+    }
     out.dems.push_back(*std::move(dem));
     out.truths.push_back(*std::move(truth));
+    out.true_grounds.push_back(std::move(true_ground));
   }
   if (out.dems.empty()) return absl::NotFoundError(absl::StrCat("no day_00.tif in '", dir, "'"));
   return out;

@@ -162,6 +162,41 @@ void ClassCounts::Add(const ClassCounts& o) {
   }
 }
 
+void FailureCounts::Add(const FailureCounts& o) {
+  true_objects += o.true_objects;
+  true_to_noise += o.true_to_noise;
+  detections += o.detections;
+  fragments += o.fragments;
+  merges += o.merges;
+  specks += o.specks;
+}
+
+GroundError CompareGround(const Layer& estimate, const Layer& truth, const Layer* mask) {
+  GroundError e;
+  if (estimate.rows() != truth.rows() || estimate.cols() != truth.cols()) return e;
+  if (mask != nullptr && (mask->rows() != truth.rows() || mask->cols() != truth.cols())) return e;
+  std::vector<float> abs_err;
+  double sum = 0, sum2 = 0;
+  for (std::int64_t i = 0; i < truth.size(); ++i) {
+    const float a = estimate.data()[i], b = truth.data()[i];
+    if (IsMissing(a) || IsMissing(b)) continue;
+    if (mask != nullptr && (IsMissing(mask->data()[i]) || mask->data()[i] == 0.0f)) continue;
+    const double d = static_cast<double>(a) - b;
+    sum += d;
+    sum2 += d * d;
+    abs_err.push_back(static_cast<float>(std::abs(d)));
+  }
+  e.cells = static_cast<std::int64_t>(abs_err.size());
+  if (e.cells == 0) return e;
+  e.rmse = std::sqrt(sum2 / e.cells);
+  e.bias = sum / e.cells;
+  const std::size_t k = static_cast<std::size_t>(0.95 * (abs_err.size() - 1));
+  std::nth_element(abs_err.begin(), abs_err.begin() + static_cast<std::ptrdiff_t>(k), abs_err.end());
+  e.p95_abs = abs_err[k];
+  e.max_abs = *std::max_element(abs_err.begin(), abs_err.end());
+  return e;
+}
+
 FlightMetrics EvaluateDetections(const SiteGrid& grid, std::span<const Detection> detections,
                                  const FlightTruth& truth, const EvalParams& params) {
   FlightMetrics m;
@@ -241,6 +276,50 @@ FlightMetrics EvaluateDetections(const SiteGrid& grid, std::span<const Detection
     }
     ++m.objects.fp[pc];
     ++m.confusion[kNone][pc];
+  }
+
+  // Failure modes.
+  FailureCounts& f = m.failures;
+  f.detections = static_cast<std::int64_t>(detections.size());
+  for (std::size_t o = 0; o < truth.objects.size(); ++o) {
+    if (sizes[o] == 0 || truth.objects[o].object_class == ObjectClass::kNoise) continue;
+    ++f.true_objects;
+    if (obj_match[o] >= 0 && detections[obj_match[o]].object_class == ObjectClass::kNoise) {
+      ++f.true_to_noise;
+    }
+  }
+  for (std::size_t d = 0; d < detections.size(); ++d) {
+    if (det_match[d] >= 0) continue;
+    std::unordered_map<std::int32_t, std::int64_t> inter;
+    bool near_truth = false;
+    for (CellIndex c : detections[d].footprint.cells) {
+      for (int dr = -1; dr <= 1; ++dr) {
+        for (int dc = -1; dc <= 1; ++dc) {
+          const CellIndex n{c.row + dr, c.col + dc};
+          if (!grid.Contains(n)) continue;
+          const std::int32_t id = ids[grid.LinearIndex(n)];
+          if (id < 0) continue;
+          near_truth = true;
+          if (dr == 0 && dc == 0) ++inter[id];
+        }
+      }
+    }
+    if (!near_truth) {
+      ++f.specks;
+      continue;
+    }
+    std::int64_t on = 0, best = 0;
+    for (auto [id, n] : inter) {
+      on += n;
+      best = std::max(best, n);
+    }
+    const auto size = static_cast<std::int64_t>(detections[d].footprint.size());
+    if (2 * on < size) continue;  // mostly off the truth: beside an object (halo), not a part
+    if (2 * best >= on) {
+      ++f.fragments;
+    } else {
+      ++f.merges;
+    }
   }
 
   // Cell level.

@@ -79,11 +79,40 @@ struct ClassCounts {
 using ConfusionMatrix =
     std::array<std::array<std::int64_t, kNumObjectClasses + 1>, kNumObjectClasses + 1>;
 
+// Failure modes that the IoU averages hide (docs/evaluation.md).
+struct FailureCounts {
+  std::int64_t true_objects = 0;   // true objects of the six classes other than noise
+  std::int64_t true_to_noise = 0;  // of those, matched to a detection classified noise
+  std::int64_t detections = 0;
+  // Unmatched detections (IoU < match_iou with every true object) with at least half of
+  // their cells on true footprints: most of those cells on one object = a fragment of it,
+  // else a merge of several.
+  std::int64_t fragments = 0;
+  std::int64_t merges = 0;
+  // Detections with no cell on or beside (8-neighbourhood) any true footprint: made of
+  // ground error or sensor artefacts the truth does not list.
+  std::int64_t specks = 0;
+  void Add(const FailureCounts& other);
+};
+
 struct FlightMetrics {
   ClassCounts objects;    // object level, one-to-one matches at IoU >= match_iou
   ClassCounts cells;      // cell level
   ConfusionMatrix confusion{};  // [true class][predicted class], object level
+  FailureCounts failures;
 };
+
+// Ground estimate against the true ground over the cells where both are valid (and `mask`,
+// when given, is non-zero and not NaN).
+struct GroundError {
+  std::int64_t cells = 0;
+  double rmse = 0.0;      // [m]
+  double bias = 0.0;      // mean of estimate - truth [m]
+  double p95_abs = 0.0;   // 95th percentile of |estimate - truth| [m]
+  double max_abs = 0.0;   // [m]
+};
+[[nodiscard]] GroundError CompareGround(const Layer& estimate, const Layer& truth,
+                                        const Layer* mask = nullptr);
 
 // Object level: detections and true objects are matched one-to-one, greedily by
 // descending footprint IoU, pairs below match_iou never; a matched pair of equal class is a
