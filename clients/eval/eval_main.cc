@@ -18,6 +18,7 @@
 #include "clients/eval/folder_input.h"
 #include "clients/simdata/default_models.h"
 #include "core/classify/birdseye.h"
+#include "core/ground/dem_layers.h"
 #include "core/pipeline/evaluation.h"
 #include "core/pipeline/perception.h"
 #include "core/pipeline/training.h"
@@ -165,11 +166,41 @@ DayResult Evaluate(const std::string& name, const digmap::LayeredRaster& dem,
                                        model.weights, params.collapse_noise_splits);
   const std::vector<digmap::Detection> det =
       pl::MakeDetections(dem, f.segmented, pred, selected, params);
-  r.metrics = pl::EvaluateDetections(f.segmented.grid, det, f.truth);
+  absl::StatusOr<digmap::ground::DemLayers> dl = digmap::ground::ResolveDemLayers(dem);
+  r.metrics = pl::EvaluateDetections(f.segmented.grid, det, f.truth, {},
+                                     dl.ok() ? dl->lowest : nullptr, &f.segmented.ground);
   pl::EvalParams strict;
   strict.implicit_noise = false;
   r.strict_objects = pl::EvaluateDetections(f.segmented.grid, det, f.truth, strict).objects;
   SelectionAccuracies(f, pred, model.weights, &r);
+  if (std::getenv("DIGMAP_EVAL_SPECKS") != nullptr) {
+    // Detections with no cell on or beside a true footprint: size, height, ground sources.
+    std::vector<char> near(static_cast<std::size_t>(f.segmented.grid.num_cells()), 0);
+    for (const auto& o : f.truth.objects) {
+      for (digmap::CellIndex c : o.cells) {
+        for (int dr = -1; dr <= 1; ++dr)
+          for (int dc = -1; dc <= 1; ++dc) {
+            const digmap::CellIndex n{c.row + dr, c.col + dc};
+            if (f.segmented.grid.Contains(n)) near[f.segmented.grid.LinearIndex(n)] = 1;
+          }
+      }
+    }
+    for (const auto& d : det) {
+      bool any = false;
+      std::array<int, 5> src{};
+      for (digmap::CellIndex c : d.footprint.cells) {
+        const auto i = f.segmented.grid.LinearIndex(c);
+        any = any || near[i];
+        ++src[f.segmented.ground_source[i]];
+      }
+      if (any) continue;
+      const digmap::CellIndex c0 = d.footprint.cells[0];
+      std::fprintf(stderr, "%s speck at (%d,%d) cells %zu h %.2f class %s src obs %d earlier %d plane %d near %d\n",
+                   name.c_str(), c0.row, c0.col, d.footprint.cells.size(), d.max_height,
+                   std::string(digmap::ObjectClassName(d.object_class)).c_str(), src[1], src[2],
+                   src[3], src[4]);
+    }
+  }
   if (std::getenv("DIGMAP_EVAL_DEBUG") != nullptr) {
     // Which true objects some tree node matches at all (segmentation recall per class).
     std::array<int, kNumObjectClasses> total{}, reachable{};
@@ -504,9 +535,9 @@ int main(int argc, char** argv) {
   print_sel(same_rows, "average");
   if (!hold_avg.empty()) print_sel(hold_avg, "hold-out avg");
   auto print_quality = [](const char* title, const std::vector<DayResult>& rows) {
-    std::printf("\n%s\n%-14s %8s %8s %8s %8s %7s %7s %7s %7s %7s\n", title, "test day",
+    std::printf("\n%s\n%-14s %8s %8s %8s %8s %7s %7s %7s %7s %7s %7s\n", title, "test day",
                 "gnd rmse", "bias", "p95", "max", "objects", "->noise", "frag", "merge",
-                "speck");
+                "speck", "spike");
     pl::FailureCounts total;
     for (const DayResult& r : rows) {
       const pl::FailureCounts& f = r.metrics.failures;
@@ -516,16 +547,17 @@ int main(int argc, char** argv) {
       } else {
         std::printf("%-14s %8s %8s %8s %8s", r.name.c_str(), "-", "-", "-", "-");
       }
-      std::printf(" %7lld %7lld %7lld %7lld %7lld\n", static_cast<long long>(f.true_objects),
-                  static_cast<long long>(f.true_to_noise), static_cast<long long>(f.fragments),
-                  static_cast<long long>(f.merges), static_cast<long long>(f.specks));
+      std::printf(" %7lld %7lld %7lld %7lld %7lld %7lld\n",
+                  static_cast<long long>(f.true_objects), static_cast<long long>(f.true_to_noise),
+                  static_cast<long long>(f.fragments), static_cast<long long>(f.merges),
+                  static_cast<long long>(f.specks), static_cast<long long>(f.spikes));
       total.Add(f);
     }
     const double to = std::max<double>(1, total.true_objects);
-    std::printf("%-14s %35s %7lld %6.1f%% %6.1f%% %6.1f%% %7lld\n", "total", "",
+    std::printf("%-14s %35s %7lld %6.1f%% %6.1f%% %6.1f%% %7lld %7lld\n", "total", "",
                 static_cast<long long>(total.true_objects), 100.0 * total.true_to_noise / to,
                 100.0 * total.fragments / to, 100.0 * total.merges / to,
-                static_cast<long long>(total.specks));
+                static_cast<long long>(total.specks), static_cast<long long>(total.spikes));
   };
   print_quality("Ground (vs true ground, m) and failures (true objects of the 6 classes, "
                 "-> noise, fragments, merges, specks), same layout",

@@ -10,6 +10,7 @@
 #include "absl/strings/str_cat.h"
 #include "core/common/status_macros.h"
 #include "core/ground/dem_layers.h"
+#include "core/ground/slope_mask.h"
 #include "core/ground/union_find.h"
 
 namespace digmap::ground {
@@ -39,18 +40,20 @@ bool FitSlopeGeneral(const Layer& s, int r, int c, int min_cells, double* gx, do
   return sums.Solve(gx, gy);
 }
 
-// Writes flat[i] = 1 where the local plane's slope is below the threshold. Interior cells
-// with a full window use the closed form of the symmetric 3x3 fit.
-absl::Status ComputeFlatMask(const Layer& s, double cell_size, const GroundParams& params,
-                             std::uint8_t* flat, const CancelToken& cancel) {
+}  // namespace
+
+namespace internal {
+
+absl::Status ComputeSlopeMask(const Layer& s, double cell_size, double max_deg, int min_fit_cells,
+                              std::uint8_t* flat, const CancelToken& cancel) {
   const int rows = s.rows(), cols = s.cols();
-  const double tan_max = std::tan(params.max_inclination_deg * kDegToRad);
+  const double tan_max = std::tan(max_deg * kDegToRad);
   // Per-cell slope squared threshold; closed form sums are 6x the per-cell slope.
   const double lim_cells2 = tan_max * tan_max * cell_size * cell_size;
   const float lim_sum2 = static_cast<float>(36.0 * lim_cells2);
   auto general = [&](int r, int c) -> std::uint8_t {
     double gx = 0, gy = 0;
-    if (!FitSlopeGeneral(s, r, c, params.min_fit_cells, &gx, &gy)) return 0;
+    if (!FitSlopeGeneral(s, r, c, min_fit_cells, &gx, &gy)) return 0;
     return gx * gx + gy * gy < lim_cells2 ? 1 : 0;
   };
   for (int r = 0; r < rows; ++r) {
@@ -81,6 +84,10 @@ absl::Status ComputeFlatMask(const Layer& s, double cell_size, const GroundParam
   return absl::OkStatus();
 }
 
+}  // namespace internal
+
+namespace {
+
 bool ValidCellSize(double cell_size) { return cell_size > 0.0 && std::isfinite(cell_size); }
 
 }  // namespace
@@ -92,23 +99,52 @@ absl::Status GroundParams::Validate() const {
     return absl::InvalidArgumentError("min_fit_cells must be in [3, 9]");
   if (!(step_margin_m >= 0.0) || !std::isfinite(step_margin_m))
     return absl::InvalidArgumentError("step_margin_m must be finite and >= 0");
-  if (!(consistency_sigmas > 0.0) || !std::isfinite(consistency_sigmas))
-    return absl::InvalidArgumentError("consistency_sigmas must be finite and > 0");
-  if (!(min_sigma_m >= 0.0) || !std::isfinite(min_sigma_m))
-    return absl::InvalidArgumentError("min_sigma_m must be finite and >= 0");
-  if (min_days_for_consistency < 2)
-    return absl::InvalidArgumentError("min_days_for_consistency must be >= 2");
-  if (max_sigma_samples < 1) return absl::InvalidArgumentError("max_sigma_samples must be >= 1");
   if (ring_width < 1 || ring_width > 16)
     return absl::InvalidArgumentError("ring_width must be in [1, 16]");
   if (max_hole_cells < 0) return absl::InvalidArgumentError("max_hole_cells must be >= 0");
+  auto finite_nonneg = [](double v) { return std::isfinite(v) && v >= 0.0; };
+  if (!finite_nonneg(extra_region_min_m2) || !finite_nonneg(extra_region_margin_m) ||
+      !finite_nonneg(extra_region_max_rise_m) || !finite_nonneg(plateau_min_m2))
+    return absl::InvalidArgumentError("extra_region_* and plateau_min_m2 must be finite and >= 0");
+  if (!(bump_slope_deg > 0.0 && bump_slope_deg < max_inclination_deg))
+    return absl::InvalidArgumentError("bump_slope_deg must be in (0, max_inclination_deg)");
+  if (!finite_nonneg(bump_min_rise_m) || !(bump_max_top_share >= 0.0 && bump_max_top_share <= 1.0) ||
+      !finite_nonneg(bump_max_area_m2) || !finite_nonneg(bump_max_extent_m))
+    return absl::InvalidArgumentError("bump_* must be finite, >= 0, top share <= 1");
+  if (bump_ring_cells < 1 || bump_ring_cells > 8)
+    return absl::InvalidArgumentError("bump_ring_cells must be in [1, 8]");
+  if (!(max_rise_m > 0.0) || !std::isfinite(max_rise_m) || !finite_nonneg(rise_accept_m2))
+    return absl::InvalidArgumentError("max_rise_m must be > 0, rise_accept_m2 >= 0");
+  if (!(trend_block_m > 0.0) || !std::isfinite(trend_block_m) || trend_min_samples < 1 ||
+      !finite_nonneg(max_trend_m))
+    return absl::InvalidArgumentError("trend_block_m must be > 0, trend_min_samples >= 1");
+  if (!finite_nonneg(max_gap_fill_m))
+    return absl::InvalidArgumentError("max_gap_fill_m must be finite and >= 0");
   return absl::OkStatus();
 }
 
 std::size_t GroundWorkspace::BytesHeld() const {
   return parent.capacity() * sizeof(std::int32_t) + mask.capacity() +
          list.capacity() * sizeof(std::int32_t) + offsets.capacity() * sizeof(std::int32_t) +
-         samples.capacity() * sizeof(float) + values.capacity() * sizeof(float);
+         samples.capacity() * sizeof(float) + values.capacity() * sizeof(float) +
+         labels.capacity() * sizeof(std::int32_t) + mask2.capacity() +
+         trend.capacity() * sizeof(float);
+}
+
+const char* GroundSourceName(GroundSource s) {
+  switch (s) {
+    case GroundSource::kNone:
+      return "none";
+    case GroundSource::kObserved:
+      return "observed";
+    case GroundSource::kEarlierFlight:
+      return "earlier_flight";
+    case GroundSource::kPlane:
+      return "plane";
+    case GroundSource::kNearest:
+      return "nearest";
+  }
+  return "invalid";
 }
 
 absl::StatusOr<Layer> ComputeInclination(const Layer& surface, double cell_size,
@@ -141,7 +177,8 @@ absl::StatusOr<std::int64_t> ExtractDayGround(const Layer& surface, double cell_
   ws.parent.resize(static_cast<std::size_t>(n));
   std::uint8_t* flat = ws.mask.data();
   std::int32_t* p = ws.parent.data();
-  DIGMAP_RETURN_IF_ERROR(ComputeFlatMask(surface, cell_size, params, flat, cancel));
+  DIGMAP_RETURN_IF_ERROR(internal::ComputeSlopeMask(surface, cell_size, params.max_inclination_deg,
+                                                    params.min_fit_cells, flat, cancel));
 
   const double tan_max = std::tan(params.max_inclination_deg * kDegToRad);
   const float step_ax = static_cast<float>(cell_size * tan_max + params.step_margin_m);
@@ -190,19 +227,86 @@ absl::StatusOr<std::int64_t> ExtractDayGround(const Layer& surface, double cell_
     std::fill(g, g + n, kMissing);
     return 0;
   }
-  best_size = -p[best];
-  std::fill(g, g + best, kMissing);
-  // Forward compression (parents precede children) fused with the output.
-  for (std::int64_t i = best; i < n; ++i) {
+  // Forward compression (parents precede children): every flat cell points at its root.
+  for (std::int64_t i = 0; i < n; ++i) {
+    if (!flat[i]) continue;
+    const std::int32_t q = p[i];
+    if (q >= 0 && p[q] >= 0) p[i] = p[q];
+  }
+  auto root_of = [&](std::int64_t i) { return p[i] < 0 ? static_cast<std::int32_t>(i) : p[i]; };
+  // Other regions large enough to be a pit floor or a plateau.
+  const double cell_area = cell_size * cell_size;
+  // Cell counts as doubles: a huge area (a region rule switched off) must not overflow.
+  const double extra_min = std::max(1.0, std::ceil(params.extra_region_min_m2 / cell_area));
+  const double plateau_min = std::ceil(params.plateau_min_m2 / cell_area);
+  std::vector<std::int32_t> accepted = {best};
+  struct Candidate {
+    std::int32_t root;
+    int r0, r1, c0, c1;
+    std::vector<float> heights;
+  };
+  std::vector<Candidate> cands;
+  for (std::int64_t i = 0; i < n; ++i) {
+    if (flat[i] && p[i] < 0 && i != best && -p[i] >= extra_min) {
+      if (-p[i] >= plateau_min) {
+        accepted.push_back(static_cast<std::int32_t>(i));
+      } else {
+        cands.push_back({static_cast<std::int32_t>(i), rows, -1, cols, -1, {}});
+      }
+    }
+  }
+  if (!cands.empty()) {
+    std::vector<std::int32_t> index_of_root;  // sorted roots -> candidate index
+    for (const Candidate& cd : cands) index_of_root.push_back(cd.root);  // ascending already
+    for (std::int64_t i = 0; i < n; ++i) {
+      if (!flat[i]) continue;
+      const std::int32_t root = root_of(i);
+      auto it = std::lower_bound(index_of_root.begin(), index_of_root.end(), root);
+      if (it == index_of_root.end() || *it != root) continue;
+      Candidate& cd = cands[static_cast<std::size_t>(it - index_of_root.begin())];
+      const int r = static_cast<int>(i / cols), c = static_cast<int>(i % cols);
+      cd.r0 = std::min(cd.r0, r);
+      cd.r1 = std::max(cd.r1, r);
+      cd.c0 = std::min(cd.c0, c);
+      cd.c1 = std::max(cd.c1, c);
+      cd.heights.push_back(s[i]);
+    }
+    const int margin = static_cast<int>(std::ceil(params.extra_region_margin_m / cell_size));
+    std::vector<float> around;
+    for (Candidate& cd : cands) {
+      DIGMAP_RETURN_IF_ERROR(cancel.Check());
+      around.clear();
+      for (int r = std::max(0, cd.r0 - margin); r <= std::min(rows - 1, cd.r1 + margin); ++r) {
+        for (int c = std::max(0, cd.c0 - margin); c <= std::min(cols - 1, cd.c1 + margin); ++c) {
+          const std::int64_t i = static_cast<std::int64_t>(r) * cols + c;
+          if (flat[i] && root_of(i) == best) around.push_back(s[i]);
+        }
+      }
+      if (around.empty()) continue;
+      auto median = [](std::vector<float>& v) {
+        std::nth_element(v.begin(), v.begin() + static_cast<std::ptrdiff_t>(v.size() / 2), v.end());
+        return v[v.size() / 2];
+      };
+      if (median(cd.heights) <= median(around) + params.extra_region_max_rise_m) {
+        accepted.push_back(cd.root);
+      }
+    }
+  }
+  std::sort(accepted.begin(), accepted.end());
+  std::int64_t count = 0;
+  for (std::int64_t i = 0; i < n; ++i) {
     float out = kMissing;
     if (flat[i]) {
-      std::int32_t q = p[i];
-      if (q >= 0 && p[q] >= 0) p[i] = q = p[q];
-      if (i == best || q == best) out = s[i];
+      const std::int32_t root = root_of(i);
+      if (root == best || (accepted.size() > 1 &&
+                           std::binary_search(accepted.begin(), accepted.end(), root))) {
+        out = s[i];
+        ++count;
+      }
     }
     g[i] = out;
   }
-  return static_cast<std::int64_t>(best_size);
+  return count;
 }
 
 absl::Status ComputeHeightAboveGround(const Layer& top, const Layer& day_ground, const Layer& fused,
@@ -225,44 +329,77 @@ absl::Status ComputeHeightAboveGround(const Layer& top, const Layer& day_ground,
   return absl::OkStatus();
 }
 
-absl::StatusOr<GroundResult> EstimateGround(std::span<const LayeredRaster* const> days,
-                                            const GroundParams& params, const CancelToken& cancel) {
+absl::Status EstimateFlightGround(const Layer& lowest, const Layer& top,
+                                  std::span<const Layer* const> earlier, double cell_size,
+                                  const GroundParams& params, GroundWorkspace& ws,
+                                  FlightGround& out, const CancelToken& cancel) {
+  DIGMAP_RETURN_IF_ERROR(params.Validate());
+  if (lowest.rows() != top.rows() || lowest.cols() != top.cols()) {
+    return absl::InvalidArgumentError("ground: lowest and top surfaces differ in size");
+  }
+  for (const Layer* e : earlier) {
+    if (e == nullptr || e->rows() != top.rows() || e->cols() != top.cols()) {
+      return absl::InvalidArgumentError("an earlier flight's ground is missing or of another size");
+    }
+  }
+  out.history = {};
+  out.holes = {};
+  out.source_cells = {};
+  DIGMAP_ASSIGN_OR_RETURN(out.region_cells, ExtractDayGround(lowest, cell_size, params, ws,
+                                                             out.day_ground, cancel));
+  if (out.region_cells == 0) return absl::FailedPreconditionError("the DEM has no flat ground region");
+  DIGMAP_ASSIGN_OR_RETURN(out.bump_cells,
+                          RemoveGroundBumps(lowest, cell_size, params, ws, out.day_ground, cancel));
+  GroundHistory& history = ws.history;
+  DIGMAP_RETURN_IF_ERROR(BuildGroundHistory(earlier, cell_size, params, ws, history, cancel));
+  if (history.flights > 0) {
+    DIGMAP_ASSIGN_OR_RETURN(out.history, ApplyGroundHistory(out.day_ground, cell_size, params, ws,
+                                                            history, cancel));
+  }
+  // Today's ground, else the history's, then the holes.
+  const std::int64_t n = top.size();
+  if (out.ground.rows() != top.rows() || out.ground.cols() != top.cols()) {
+    out.ground.Reset(top.rows(), top.cols(), kMissing);
+  }
+  out.source.assign(static_cast<std::size_t>(n), static_cast<std::uint8_t>(GroundSource::kNone));
+  const float* d = out.day_ground.data();
+  const float* h = history.flights > 0 ? history.estimate.data() : nullptr;
+  float* g = out.ground.data();
+  for (std::int64_t i = 0; i < n; ++i) {
+    if (!IsMissing(d[i])) {
+      g[i] = d[i];
+      out.source[i] = static_cast<std::uint8_t>(GroundSource::kObserved);
+    } else if (h != nullptr && !IsMissing(h[i])) {
+      g[i] = h[i];
+      out.source[i] = static_cast<std::uint8_t>(GroundSource::kEarlierFlight);
+    } else {
+      g[i] = kMissing;
+    }
+  }
+  const Layer* measured[] = {&top};
+  DIGMAP_ASSIGN_OR_RETURN(out.holes, FillGroundHoles(out.ground, cell_size, params, ws, measured,
+                                                     cancel, &out.source));
+  for (std::uint8_t src : out.source) ++out.source_cells[src];
+  return ComputeHeightAboveGround(top, out.ground, out.ground, out.height_above_ground);
+}
+
+absl::StatusOr<std::vector<FlightGround>> EstimateGround(
+    std::span<const LayeredRaster* const> days, const GroundParams& params,
+    const CancelToken& cancel) {
   DIGMAP_RETURN_IF_ERROR(params.Validate());
   if (days.empty()) return absl::InvalidArgumentError("EstimateGround: no days");
-  std::vector<DemLayers> dems;
-  for (const LayeredRaster* day : days) {
-    if (day == nullptr) return absl::InvalidArgumentError("EstimateGround: null day");
-    if (!(day->grid() == days[0]->grid()))
-      return absl::InvalidArgumentError("EstimateGround: days are on different grids");
-    DIGMAP_ASSIGN_OR_RETURN(DemLayers d, ResolveDemLayers(*day));
-    dems.push_back(d);
-  }
-  const double cell = days[0]->grid().cell_size;
-  GroundResult out;
+  std::vector<FlightGround> out(days.size());
   GroundWorkspace ws;
-  out.day_grounds.resize(days.size());
+  std::vector<const Layer*> earlier;
   for (std::size_t k = 0; k < days.size(); ++k) {
-    DIGMAP_ASSIGN_OR_RETURN(std::int64_t cells, ExtractDayGround(*dems[k].lowest, cell, params, ws,
-                                                                 out.day_grounds[k], cancel));
-    (void)cells;
-  }
-  std::vector<Layer*> grounds;
-  for (Layer& g : out.day_grounds) grounds.push_back(&g);
-  if (days.size() >= 2) {
-    DIGMAP_ASSIGN_OR_RETURN(out.consistency, ApplyMultiDayConsistency(grounds, params, ws, cancel));
-  } else {
-    out.consistency.dropped_per_day.assign(1, 0);
-  }
-  std::vector<const Layer*> cgrounds(grounds.begin(), grounds.end());
-  DIGMAP_RETURN_IF_ERROR(FuseGrounds(cgrounds, out.fused));
-  std::vector<const Layer*> measured;
-  for (const DemLayers& d : dems) measured.push_back(d.top);
-  DIGMAP_ASSIGN_OR_RETURN(out.holes,
-                          FillGroundHoles(out.fused, cell, params, ws, measured, cancel));
-  out.height_above_ground.resize(days.size());
-  for (std::size_t k = 0; k < days.size(); ++k) {
-    DIGMAP_RETURN_IF_ERROR(ComputeHeightAboveGround(*dems[k].top, out.day_grounds[k], out.fused,
-                                                    out.height_above_ground[k]));
+    if (days[k] == nullptr) return absl::InvalidArgumentError("EstimateGround: null day");
+    if (!(days[k]->grid() == days[0]->grid()))
+      return absl::InvalidArgumentError("EstimateGround: days are on different grids");
+    DIGMAP_ASSIGN_OR_RETURN(DemLayers d, ResolveDemLayers(*days[k]));
+    DIGMAP_RETURN_IF_ERROR(EstimateFlightGround(*d.lowest, *d.top, earlier,
+                                                days[k]->grid().cell_size, params, ws, out[k],
+                                                cancel));
+    earlier.push_back(&out[k].day_ground);
   }
   return out;
 }

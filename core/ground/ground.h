@@ -1,7 +1,9 @@
-// Ground estimation (paper III-A): inclination, region growing, multi-day consistency,
-// hole filling, fused ground and height above ground.
+// Ground estimation (paper III-A, extended for terrain that changes every day): inclination,
+// region growing, piles read as ground, the ground history of earlier flights, hole filling
+// and height above ground. docs/ground.md explains the decisions.
 #pragma once
 
+#include <array>
 #include <cstdint>
 #include <span>
 #include <vector>
@@ -28,20 +30,68 @@ struct GroundParams {
   // Two flat 8-neighbours join when |dz| <= dist * tan(max_inclination) + step_margin_m, so
   // an object's flat roof does not join the ground through a mixed edge cell.
   double step_margin_m = 0.10;  // [m]
+  // Besides the largest flat region, a flat region of at least extra_region_min_m2 is ground
+  // when it lies no higher than extra_region_max_rise_m above the largest region's ground
+  // within extra_region_margin_m of it (a pit floor behind banks steeper than
+  // max_inclination), or when it is at least plateau_min_m2 (a fill plateau); object roofs
+  // are smaller or higher.
+  double extra_region_min_m2 = 25.0;     // [m^2]
+  double extra_region_margin_m = 10.0;   // [m]
+  double extra_region_max_rise_m = 0.3;  // [m]
+  double plateau_min_m2 = 150.0;         // [m^2]
 
-  // Multi-day consistency (step 2).
-  double consistency_sigmas = 3.0;           // drop a cell off by more than this many sigma
-  double min_sigma_m = 0.02;                 // [m] floor on the robust sigma (noise-free input)
-  int min_days_for_consistency = 2;          // cells seen as ground on fewer days are kept as is
-  std::int64_t max_sigma_samples = 1 << 20;  // differences sampled for the MAD
+  // Piles read as ground (step 2): their flanks are below max_inclination. A region of
+  // cells that are not flat ground (non-ground cells, and ground steeper than
+  // bump_slope_deg), together with the flat ground it encloses, is a pile when its ground
+  // cells rise more than bump_min_rise_m above the plane through the flat ground ring around
+  // it and the enclosed flat ground (a plateau top) is less than bump_max_top_share of it;
+  // its ground cells are then not ground. Pits (below the ring), fill embankments (a large
+  // flat top) and gentle terrain (flatter than bump_slope_deg) are left alone.
+  double bump_slope_deg = 12.0;      // [deg]
+  double bump_min_rise_m = 0.5;      // [m]
+  double bump_max_top_share = 0.2;   // of the region's area
+  double bump_max_area_m2 = 2500.0;  // [m^2] larger regions are terrain
+  double bump_max_extent_m = 40.0;   // [m] so is a region whose bounding box is longer (a berm)
+  int bump_ring_cells = 2;           // [cells] width of the ring the plane is fitted to
+
+  // Ground history (step 3). Earlier flights' grounds, moved by the change measured around
+  // them since, stand in where today's ground is hidden. Today's ground more than
+  // max_rise_m above that estimate is something placed on it (a pile dumped today, a
+  // flat-topped object read as ground) and is refused, unless the risen area is at least
+  // rise_accept_m2 (a fill lift); lower ground is always accepted (excavation, an object
+  // driven away).
+  double max_rise_m = 0.5;          // [m]; the object threshold
+  double rise_accept_m2 = 150.0;    // [m^2]
+  double trend_block_m = 8.0;       // [m] blocks of the local change estimate
+  int trend_min_samples = 16;       // cells observed on both flights a block needs
+  double max_trend_m = 0.6;         // [m] per flight; larger block changes are not applied
 
   // Hole filling (step 4).
   int ring_width = 2;               // [cells] ground ring around a hole for the plane
   std::int64_t max_hole_cells = 0;  // larger holes use the open-gap fill; 0 = no limit
   OpenGapFill open_gap_fill = OpenGapFill::kNearest;
+  double max_gap_fill_m = 3.0;      // [m] the open-gap fill reaches this far from ground
 
   // INVALID_ARGUMENT naming the first bad field.
   [[nodiscard]] absl::Status Validate() const;
+};
+
+// Where a cell's ground height comes from (FlightGround::source).
+enum class GroundSource : std::uint8_t {
+  kNone = 0,        // NaN: no ground within reach (no data, or no ground around it)
+  kObserved = 1,    // this flight's own ground
+  kEarlierFlight = 2,  // hidden today: an earlier flight's, moved by the change around it
+  kPlane = 3,       // an enclosed hole: the plane through the ground ring around it
+  kNearest = 4,     // an open gap within max_gap_fill_m of ground: propagated from it
+};
+inline constexpr int kNumGroundSources = 5;
+[[nodiscard]] const char* GroundSourceName(GroundSource s);
+
+// What earlier flights tell of the ground (step 3).
+struct GroundHistory {
+  Layer estimate;                  // [m] NaN where no earlier flight saw ground
+  std::vector<std::uint8_t> age;   // flights since a cell was last seen (255 = saturated)
+  int flights = 0;                 // how many earlier flights it holds
 };
 
 // Reusable buffers for the ground functions. Repeated calls on grids of the same size reuse
@@ -57,6 +107,10 @@ struct GroundWorkspace {
   std::vector<std::int32_t> offsets;
   std::vector<float> samples;
   std::vector<float> values;
+  std::vector<std::int32_t> labels;   // per-cell component labels
+  std::vector<std::uint8_t> mask2;    // second per-cell flag buffer
+  std::vector<float> trend;           // per-block change
+  GroundHistory history;              // EstimateFlightGround's earlier-flight estimate
 };
 
 // Step 1. The day's ground: cells of `surface` (a DEM's lowest layer, see DemLayers) in the
@@ -75,27 +129,38 @@ struct GroundWorkspace {
 [[nodiscard]] absl::StatusOr<Layer> ComputeInclination(const Layer& surface, double cell_size,
                                                        const GroundParams& params);
 
-struct ConsistencyStats {
-  double sigma_m = 0.0;             // robust spread used (MAD * 1.4826, floored) [m]
-  std::int64_t compared_cells = 0;  // cells seen as ground on >= min_days_for_consistency
-  std::vector<std::int64_t> dropped_per_day;
+// Step 2, in place on `day_ground` (ExtractDayGround's output on `surface`): removes the
+// ground cells of piles read as ground (see GroundParams). Returns the number of cells
+// removed. INVALID_ARGUMENT for sizes or params; CANCELLED / DEADLINE_EXCEEDED.
+[[nodiscard]] absl::StatusOr<std::int64_t> RemoveGroundBumps(
+    const Layer& surface, double cell_size, const GroundParams& params,
+    GroundWorkspace& workspace, Layer& day_ground, const CancelToken& cancel = CancelToken());
+
+// The history after `day_grounds` (earlier flights' accepted grounds, oldest first, all of
+// one size): each flight's ground replaces the estimate where it has one; elsewhere the
+// estimate moves by the change measured in its block (trend_block_m) between consecutive
+// flights. Empty input gives an empty history. INVALID_ARGUMENT for differing sizes.
+[[nodiscard]] absl::Status BuildGroundHistory(std::span<const Layer* const> day_grounds,
+                                              double cell_size, const GroundParams& params,
+                                              GroundWorkspace& workspace, GroundHistory& out,
+                                              const CancelToken& cancel = CancelToken());
+
+struct HistoryStats {
+  std::int64_t refused_cells = 0;   // today's ground cells refused as placed on the ground
+  std::int64_t accepted_rise_cells = 0;  // risen by more than max_rise_m but accepted (fill)
+  std::int64_t moved_cells = 0;     // hidden cells whose estimate moved by the local change
 };
 
-// Step 2. The multi-day estimate of a cell is the median of its days' ground heights; a
-// day's ground cell whose height differs from it by more than consistency_sigmas * sigma is
-// set to NaN, sigma being 1.4826 * MAD of all those differences site-wide. With only two
-// days the median is the mean, so a one-day pile drops both days' cells there (the cell
-// then becomes a hole and is filled by the plane); with three or more days only the odd day
-// is dropped. All layers must have the same size. INVALID_ARGUMENT otherwise.
-[[nodiscard]] absl::StatusOr<ConsistencyStats> ApplyMultiDayConsistency(
-    std::span<Layer* const> day_grounds, const GroundParams& params, GroundWorkspace& workspace,
-    const CancelToken& cancel = CancelToken());
-
-// Step 3. `fused` = per-cell mean of the non-NaN day grounds (NaN where none has one).
-[[nodiscard]] absl::Status FuseGrounds(std::span<const Layer* const> day_grounds, Layer& fused);
+// Step 3 for this flight, in place: refuses today's ground cells that rose more than
+// max_rise_m above `history` (keeping large risen areas), then moves the history's estimate
+// of the cells today does not see by the change measured around them. `history` becomes the
+// estimate for today's hidden cells (its estimate is not replaced by today's ground).
+[[nodiscard]] absl::StatusOr<HistoryStats> ApplyGroundHistory(
+    Layer& day_ground, double cell_size, const GroundParams& params, GroundWorkspace& workspace,
+    GroundHistory& history, const CancelToken& cancel = CancelToken());
 
 struct HoleFillStats {
-  std::int64_t holes = 0;  // enclosed holes filled by a ring plane
+  std::int64_t holes = 0;  // enclosed holes filled by a ring plane (or the ring's mean)
   std::int64_t hole_cells = 0;
   std::int64_t open_gap_cells = 0;  // cells filled by the open-gap fill
   std::int64_t unfilled_cells = 0;  // NaN after the call
@@ -106,31 +171,51 @@ struct HoleFillStats {
 // `measured` is empty) and does not touch the grid border, so it is enclosed by ground or
 // by unmeasured cells (LiDAR shadows, dropouts); it is filled by the least-squares plane
 // z = a x + b y + c through the ground cells within ring_width (8-neighbour steps) of it, or
-// by their mean when the ring is degenerate. All other NaN cells (open gaps at the border,
-// unmeasured cells, holes above max_hole_cells) are then filled per open_gap_fill.
+// by their mean when the ring is degenerate, and left NaN when the ring is empty (no ground
+// is invented from nothing). All other NaN cells (open gaps at the border, unmeasured cells,
+// holes above max_hole_cells, holes without a ring) are then filled per open_gap_fill, at
+// most max_gap_fill_m from ground; farther cells stay NaN.
 // FAILED_PRECONDITION when `ground` has no valid cell; INVALID_ARGUMENT for sizes.
+// When `source` is not null (one entry per cell), filled cells get kPlane / kNearest there.
 [[nodiscard]] absl::StatusOr<HoleFillStats> FillGroundHoles(
     Layer& ground, double cell_size, const GroundParams& params, GroundWorkspace& workspace,
-    std::span<const Layer* const> measured = {}, const CancelToken& cancel = CancelToken());
+    std::span<const Layer* const> measured = {}, const CancelToken& cancel = CancelToken(),
+    std::vector<std::uint8_t>* source = nullptr);
 
 // Step 5. hag = top - day_ground where the day has ground, top - fused elsewhere (NaN where
 // top is NaN or neither has a value). `hag` gets the size of `top` (allocation reused).
-// INVALID_ARGUMENT when sizes differ.
+// INVALID_ARGUMENT when sizes differ. (FlightGround passes its final ground as both.)
 [[nodiscard]] absl::Status ComputeHeightAboveGround(const Layer& top, const Layer& day_ground,
                                                     const Layer& fused, Layer& hag);
 
-// The whole ground pipeline over several days of one site, as a convenience.
-struct GroundResult {
-  std::vector<Layer> day_grounds;          // per day, after the consistency check [m]
-  Layer fused;                             // hole-filled fused ground [m]
-  std::vector<Layer> height_above_ground;  // per day, top surface above ground [m]
-  ConsistencyStats consistency;
+// The ground of one flight (steps 1-5): the ground candidate surface `lowest` and the top
+// surface `top` of its DEM, and the earlier flights' accepted grounds (oldest first).
+struct FlightGround {
+  Layer day_ground;      // this flight's accepted ground (NaN elsewhere): what later
+                         // flights get as its ground [m]
+  Layer ground;          // the ground heights are measured from (see `source`) [m]
+  std::vector<std::uint8_t> source;  // GroundSource per cell
+  Layer height_above_ground;         // top - ground [m]
+  std::int64_t region_cells = 0;     // flat region cells (step 1)
+  std::int64_t bump_cells = 0;       // removed as piles (step 2)
+  HistoryStats history;
   HoleFillStats holes;
+  // Cells per GroundSource.
+  std::array<std::int64_t, kNumGroundSources> source_cells{};
 };
 
-// Runs steps 1-5 on the days' DEMs (each resolved with ResolveDemLayers; all on the same
-// grid). INVALID_ARGUMENT for bad input or params.
-[[nodiscard]] absl::StatusOr<GroundResult> EstimateGround(
+// INVALID_ARGUMENT for bad params or sizes; FAILED_PRECONDITION when the DEM has no flat
+// ground; CANCELLED / DEADLINE_EXCEEDED from `cancel`. Reuses `out`'s layers and `workspace`.
+[[nodiscard]] absl::Status EstimateFlightGround(const Layer& lowest, const Layer& top,
+                                                std::span<const Layer* const> earlier,
+                                                double cell_size, const GroundParams& params,
+                                                GroundWorkspace& workspace, FlightGround& out,
+                                                const CancelToken& cancel = CancelToken());
+
+// The ground of several days of one site in order, as a convenience (each day sees the
+// earlier days' accepted grounds). Each DEM is resolved with ResolveDemLayers; all on one
+// grid. INVALID_ARGUMENT for bad input or params.
+[[nodiscard]] absl::StatusOr<std::vector<FlightGround>> EstimateGround(
     std::span<const LayeredRaster* const> days, const GroundParams& params,
     const CancelToken& cancel = CancelToken());
 

@@ -1,4 +1,5 @@
-// Multi-day ground consistency, fused ground and hole filling.
+// Hole filling: enclosed holes by the plane of their ground ring, open gaps from the nearest
+// ground within reach.
 #include <algorithm>
 #include <cmath>
 #include <limits>
@@ -12,27 +13,6 @@
 namespace digmap::ground {
 namespace {
 
-constexpr double kMadToSigma = 1.4826;
-constexpr std::int64_t kCancelStride = 1 << 16;
-
-// Median of v[0..n) (reorders v); mean of the two middle values for even n.
-float MedianInPlace(float* v, int n) {
-  std::sort(v, v + n);  // n is the number of days: small
-  return (n % 2 == 1) ? v[n / 2] : 0.5f * (v[n / 2 - 1] + v[n / 2]);
-}
-
-float MedianOf(std::vector<float>& v) {
-  if (v.empty()) return 0.0f;
-  const std::size_t mid = v.size() / 2;
-  std::nth_element(v.begin(), v.begin() + static_cast<std::ptrdiff_t>(mid), v.end());
-  float m = v[mid];
-  if (v.size() % 2 == 0) {
-    const float lo = *std::max_element(v.begin(), v.begin() + static_cast<std::ptrdiff_t>(mid));
-    m = 0.5f * (m + lo);
-  }
-  return m;
-}
-
 bool SameSize(const Layer& a, const Layer& b) {
   return a.rows() == b.rows() && a.cols() == b.cols();
 }
@@ -40,105 +20,11 @@ bool SameSize(const Layer& a, const Layer& b) {
 
 }  // namespace
 
-absl::StatusOr<ConsistencyStats> ApplyMultiDayConsistency(std::span<Layer* const> days,
-                                                          const GroundParams& params,
-                                                          GroundWorkspace& ws,
-                                                          const CancelToken& cancel) {
-  DIGMAP_RETURN_IF_ERROR(params.Validate());
-  ConsistencyStats stats;
-  stats.dropped_per_day.assign(days.size(), 0);
-  if (days.empty()) return stats;
-  for (const Layer* d : days) {
-    if (d == nullptr || !SameSize(*d, *days[0]))
-      return absl::InvalidArgumentError("consistency: day grounds differ in size or are null");
-  }
-  const int num_days = static_cast<int>(days.size());
-  const std::int64_t n = days[0]->size();
-  std::vector<float> vals(static_cast<std::size_t>(num_days));
-  // Per-cell median and number of valid days; returns false below the day minimum.
-  auto cell_median = [&](std::int64_t i, float* median) {
-    int k = 0;
-    for (int d = 0; d < num_days; ++d) {
-      const float v = days[d]->data()[i];
-      if (!std::isnan(v)) vals[k++] = v;
-    }
-    if (k < params.min_days_for_consistency) return false;
-    *median = MedianInPlace(vals.data(), k);
-    return true;
-  };
-  // Robust sigma from a deterministic subsample of the differences.
-  const std::int64_t stride = std::max<std::int64_t>(
-      1, (n * num_days + params.max_sigma_samples - 1) / params.max_sigma_samples);
-  ws.samples.clear();
-  for (std::int64_t i = 0; i < n; ++i) {
-    if (i % kCancelStride == 0) DIGMAP_RETURN_IF_ERROR(cancel.Check());
-    float med = 0;
-    if (!cell_median(i, &med)) continue;
-    ++stats.compared_cells;
-    if (i % stride != 0) continue;
-    for (int d = 0; d < num_days; ++d) {
-      const float v = days[d]->data()[i];
-      if (!std::isnan(v)) ws.samples.push_back(v - med);
-    }
-  }
-  if (ws.samples.empty()) {
-    stats.sigma_m = params.min_sigma_m;
-    return stats;
-  }
-  const float center = MedianOf(ws.samples);
-  for (float& v : ws.samples) v = std::fabs(v - center);
-  const double mad = MedianOf(ws.samples);
-  stats.sigma_m = std::max(params.min_sigma_m, kMadToSigma * mad);
-  const float limit = static_cast<float>(params.consistency_sigmas * stats.sigma_m);
-  for (std::int64_t i = 0; i < n; ++i) {
-    if (i % kCancelStride == 0) DIGMAP_RETURN_IF_ERROR(cancel.Check());
-    float med = 0;
-    if (!cell_median(i, &med)) continue;
-    for (int d = 0; d < num_days; ++d) {
-      float& v = days[d]->data()[i];
-      if (!std::isnan(v) && std::fabs(v - med) > limit) {
-        v = kMissing;
-        ++stats.dropped_per_day[d];
-      }
-    }
-  }
-  return stats;
-}
-
-absl::Status FuseGrounds(std::span<const Layer* const> days, Layer& fused) {
-  if (days.empty()) return absl::InvalidArgumentError("fuse: no day grounds");
-  for (const Layer* d : days) {
-    if (d == nullptr || !SameSize(*d, *days[0]))
-      return absl::InvalidArgumentError("fuse: day grounds differ in size or are null");
-  }
-  const std::int64_t n = days[0]->size();
-  if (days.size() == 1) {
-    fused.Reset(days[0]->rows(), days[0]->cols(), kMissing);
-    std::copy(days[0]->data(), days[0]->data() + n, fused.data());
-    return absl::OkStatus();
-  }
-  fused.Reset(days[0]->rows(), days[0]->cols(), kMissing);
-  float* f = fused.data();
-  // Cell-major over the few day layers: no per-cell counter buffer.
-  for (std::int64_t i = 0; i < n; ++i) {
-    float sum = 0.0f;
-    int cnt = 0;
-    for (const Layer* d : days) {
-      const float v = d->data()[i];
-      if (!std::isnan(v)) {
-        sum += v;
-        ++cnt;
-      }
-    }
-    if (cnt > 0) f[i] = sum / static_cast<float>(cnt);
-  }
-  return absl::OkStatus();
-}
-
 absl::StatusOr<HoleFillStats> FillGroundHoles(Layer& ground, double cell_size,
                                               const GroundParams& params, GroundWorkspace& ws,
                                               std::span<const Layer* const> measured,
-                                              const CancelToken& cancel) {
+                                              const CancelToken& cancel,
+                                              std::vector<std::uint8_t>* source) {
   DIGMAP_RETURN_IF_ERROR(params.Validate());
   if (!(cell_size > 0.0)) return absl::InvalidArgumentError("cell_size must be > 0");
   HoleFillStats stats;
@@ -150,6 +36,11 @@ absl::StatusOr<HoleFillStats> FillGroundHoles(Layer& ground, double cell_size,
     if (m == nullptr || !SameSize(*m, ground))
       return absl::InvalidArgumentError("hole filling: measured layers differ in size");
   }
+  if (source != nullptr && source->size() != static_cast<std::size_t>(ground.size()))
+    return absl::InvalidArgumentError("hole filling: source has another size");
+  auto mark = [&](std::int64_t i, GroundSource s) {
+    if (source != nullptr) (*source)[static_cast<std::size_t>(i)] = static_cast<std::uint8_t>(s);
+  };
   float* g = ground.data();
   ws.parent.resize(static_cast<std::size_t>(n));
   ws.mask.resize(static_cast<std::size_t>(n));
@@ -252,13 +143,20 @@ absl::StatusOr<HoleFillStats> FillGroundHoles(Layer& ground, double cell_size,
       }
     }
     for (std::int32_t j : ring) mask[j] &= static_cast<std::uint8_t>(~kRing);
+    // No ground around it (a hole walled in by unmeasured cells): nothing to fill from here,
+    // the open-gap fill decides (within reach of ground, or NaN).
+    if (sums.n == 0) {
+      for (std::int32_t k = 0; k < count; ++k) mask[cells[k]] |= kUnmeasured;
+      continue;
+    }
     // Collinear or too few ring cells: the ring's mean height (a flat plane).
-    double a = 0, b = 0, c = sums.n > 0 ? sums.sz / sums.n : 0.0;
+    double a = 0, b = 0, c = sums.sz / sums.n;
     (void)sums.Solve(&a, &b, &c);
     for (std::int32_t k = 0; k < count; ++k) {
       const int r = cells[k] / cols, cc = cells[k] % cols;
       g[cells[k]] = static_cast<float>(a * (cc - c0) + b * (r0 - r) + c);
       mask[cells[k]] = kFilled;  // not a ring cell for later holes
+      mark(cells[k], GroundSource::kPlane);
     }
     ++stats.holes;
     stats.hole_cells += count;
@@ -285,7 +183,11 @@ absl::StatusOr<HoleFillStats> FillGroundHoles(Layer& ground, double cell_size,
       }
     }
     std::vector<std::int32_t> next;
-    while (!frontier.empty()) {
+    // Layer k of the breadth-first fill is k cells (8-neighbour steps) from ground.
+    const auto max_layers =
+        static_cast<std::int64_t>(std::floor(params.max_gap_fill_m / cell_size + 1e-9));
+    std::int64_t layer = 0;
+    while (!frontier.empty() && ++layer <= max_layers) {
       DIGMAP_RETURN_IF_ERROR(cancel.Check());
       ws.values.resize(frontier.size());
       for (std::size_t k = 0; k < frontier.size(); ++k) {
@@ -310,6 +212,7 @@ absl::StatusOr<HoleFillStats> FillGroundHoles(Layer& ground, double cell_size,
       for (std::size_t k = 0; k < frontier.size(); ++k) {
         g[frontier[k]] = ws.values[k];
         mask[frontier[k]] = 0;
+        mark(frontier[k], GroundSource::kNearest);
       }
       stats.open_gap_cells += static_cast<std::int64_t>(frontier.size());
       for (std::int32_t i : frontier) {
@@ -330,6 +233,9 @@ absl::StatusOr<HoleFillStats> FillGroundHoles(Layer& ground, double cell_size,
     }
   }
   stats.unfilled_cells = (n - valid) - stats.hole_cells - stats.open_gap_cells;
+  for (std::int64_t i = 0; i < n && source != nullptr; ++i) {
+    if (IsMissing(g[i])) mark(i, GroundSource::kNone);
+  }
   return stats;
 }
 

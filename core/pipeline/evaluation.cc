@@ -169,6 +169,7 @@ void FailureCounts::Add(const FailureCounts& o) {
   fragments += o.fragments;
   merges += o.merges;
   specks += o.specks;
+  spikes += o.spikes;
 }
 
 GroundError CompareGround(const Layer& estimate, const Layer& truth, const Layer* mask) {
@@ -198,7 +199,8 @@ GroundError CompareGround(const Layer& estimate, const Layer& truth, const Layer
 }
 
 FlightMetrics EvaluateDetections(const SiteGrid& grid, std::span<const Detection> detections,
-                                 const FlightTruth& truth, const EvalParams& params) {
+                                 const FlightTruth& truth, const EvalParams& params,
+                                 const Layer* lowest, const Layer* ground) {
   FlightMetrics m;
   std::vector<std::int64_t> sizes;
   const std::vector<std::int32_t> ids = ObjectIdRaster(grid, truth, &sizes);
@@ -305,7 +307,20 @@ FlightMetrics EvaluateDetections(const SiteGrid& grid, std::span<const Detection
       }
     }
     if (!near_truth) {
-      ++f.specks;
+      // Ground error when most cells' own lowest value stands above the object threshold.
+      std::int64_t raised = 0, known = 0;
+      for (CellIndex c : detections[d].footprint.cells) {
+        if (lowest == nullptr || ground == nullptr || !grid.Contains(c)) continue;
+        const float lo = lowest->ValueOr(c, kMissing), g = ground->ValueOr(c, kMissing);
+        if (IsMissing(lo) || IsMissing(g)) continue;
+        ++known;
+        raised += lo - g > 0.5f;
+      }
+      if (lowest != nullptr && ground != nullptr && 2 * raised <= known && known > 0) {
+        ++f.spikes;
+      } else {
+        ++f.specks;
+      }
       continue;
     }
     std::int64_t on = 0, best = 0;

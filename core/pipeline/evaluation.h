@@ -89,9 +89,14 @@ struct FailureCounts {
   // else a merge of several.
   std::int64_t fragments = 0;
   std::int64_t merges = 0;
-  // Detections with no cell on or beside (8-neighbourhood) any true footprint: made of
-  // ground error or sensor artefacts the truth does not list.
+  // Detections with no cell on or beside (8-neighbourhood) any true footprint, split by what
+  // raised them: specks stand on ground error (their cells' lowest values are themselves
+  // more than the object threshold above the ground: a bare surface read as an object);
+  // spikes are lone high returns above a cell's own ground return (birds, multipath, thin
+  // poles the truth does not list), which the paper keeps as noise. Without the lowest
+  // surface (EvaluateDetections' `lowest`), all of them count as specks.
   std::int64_t specks = 0;
+  std::int64_t spikes = 0;
   void Add(const FailureCounts& other);
 };
 
@@ -124,9 +129,13 @@ struct GroundError {
 // Cell level: each cell's predicted class (from the detection covering it) against its
 // true class (from the true object's footprint, or noise on an implicit noise object):
 // per class intersection (tp), predicted only (fp), true only (fn).
+// `lowest` and `ground` (the DEM's lowest surface and the ground heights are measured from),
+// when given, split stray detections into specks and spikes (FailureCounts).
 [[nodiscard]] FlightMetrics EvaluateDetections(const SiteGrid& grid,
                                                std::span<const Detection> detections,
                                                const FlightTruth& truth,
-                                               const EvalParams& params = {});
+                                               const EvalParams& params = {},
+                                               const Layer* lowest = nullptr,
+                                               const Layer* ground = nullptr);
 
 }  // namespace digmap::pipeline

@@ -126,44 +126,21 @@ absl::Status SegmentFlight(const LayeredRaster& dem, std::span<const Layer* cons
   out.node_points.clear();
   out.seconds_trees = out.seconds_features = 0.0;
   auto t0 = std::chrono::steady_clock::now();
-  ground::GroundWorkspace& gws = ws.ground;
-  DIGMAP_ASSIGN_OR_RETURN(std::int64_t ground_cells,
-                          ground::ExtractDayGround(*layers.lowest, grid.cell_size, params.ground,
-                                                   gws, out.day_ground, cancel));
-  if (ground_cells == 0) {
-    return absl::FailedPreconditionError("the DEM has no flat ground region");
-  }
-  if (!previous.empty()) {
-    // The check edits every day in place: run it on copies (reused across calls).
-    std::vector<Layer>& copies = ws.day_copies;
-    copies.resize(previous.size());
-    std::vector<Layer*> ptrs;
-    for (std::size_t k = 0; k < previous.size(); ++k) {
-      copies[k] = *previous[k];
-      ptrs.push_back(&copies[k]);
-    }
-    ptrs.push_back(&out.day_ground);
-    DIGMAP_RETURN_IF_ERROR(
-        ground::ApplyMultiDayConsistency(ptrs, params.ground, gws, cancel).status());
-  }
-  std::vector<const Layer*> all(previous.begin(), previous.end());
-  all.push_back(&out.day_ground);
-  DIGMAP_RETURN_IF_ERROR(ground::FuseGrounds(all, out.fused_ground));
-  // Holes are cells measured on this flight (the previous days' DEMs are not kept).
-  const Layer* measured[] = {layers.top};
-  DIGMAP_RETURN_IF_ERROR(ground::FillGroundHoles(out.fused_ground, grid.cell_size,
-                                                 params.ground, gws, measured, cancel)
-                             .status());
-  DIGMAP_RETURN_IF_ERROR(ground::ComputeHeightAboveGround(*layers.top, out.day_ground,
-                                                          out.fused_ground,
-                                                          out.height_above_ground));
-  out.ground.Reset(grid.rows, grid.cols);
-  {
-    const float* d = out.day_ground.data();
-    const float* f = out.fused_ground.data();
-    float* g = out.ground.data();
-    for (std::int64_t i = 0; i < out.ground.size(); ++i) g[i] = IsMissing(d[i]) ? f[i] : d[i];
-  }
+  ground::FlightGround& fg = ws.flight_ground;
+  // The outputs move into `out` and back into the workspace next time (buffers reused).
+  std::swap(fg.day_ground, out.day_ground);
+  std::swap(fg.ground, out.ground);
+  std::swap(fg.height_above_ground, out.height_above_ground);
+  std::swap(fg.source, out.ground_source);
+  DIGMAP_RETURN_IF_ERROR(ground::EstimateFlightGround(*layers.lowest, *layers.top, previous,
+                                                      grid.cell_size, params.ground, ws.ground,
+                                                      fg, cancel));
+  std::swap(fg.day_ground, out.day_ground);
+  std::swap(fg.ground, out.ground);
+  std::swap(fg.height_above_ground, out.height_above_ground);
+  std::swap(fg.source, out.ground_source);
+  out.ground_bump_cells = fg.bump_cells;
+  out.ground_history = fg.history;
   out.seconds_ground = Seconds(t0);
   t0 = std::chrono::steady_clock::now();
   DIGMAP_ASSIGN_OR_RETURN(out.clusters,

@@ -59,17 +59,21 @@ struct PerceptionModel {
 // Model-independent part of one flight: ground, clusters, trees and per-node features.
 struct SegmentedFlight {
   SiteGrid grid;
-  Layer day_ground;          // this day's ground after the consistency check [m] (NaN off)
-  Layer fused_ground;        // hole-filled fused ground of the previous days and this one [m]
-  Layer ground;              // day ground where it exists, else fused: heights are above it
+  Layer day_ground;          // this day's accepted ground [m] (NaN off): later flights' input
+  Layer ground;              // the ground heights are above: this day's, else an earlier
+                             // flight's moved by the change around it, else filled; NaN
+                             // where no ground is within reach (ground::FlightGround)
+  std::vector<std::uint8_t> ground_source;  // ground::GroundSource per cell
   Layer height_above_ground; // top surface above `ground` [m]
+  std::int64_t ground_bump_cells = 0;       // flat-read pile cells removed from the ground
+  ground::HistoryStats ground_history;
   std::vector<segment::Cluster> clusters;
   std::vector<segment::SubclusterTree> trees;  // one per cluster
   // Per tree, per node: features and the aligned frame (for boxes).
   std::vector<std::vector<classify::FeatureVector>> node_features;
   std::vector<std::vector<classify::ObjectPoints>> node_points;  // only when kept (see below)
   // Wall time of the stages [s].
-  double seconds_ground = 0.0;    // day ground, consistency, fusion, holes, height
+  double seconds_ground = 0.0;    // day ground, piles, history, holes, height
   double seconds_clusters = 0.0;
   double seconds_trees = 0.0;     // subcluster trees
   double seconds_features = 0.0;  // features of every tree node
@@ -84,17 +88,15 @@ struct SegmentOptions {
 // machines matters: a first touch costs ~10 us per 4 KiB page. Not thread-safe.
 struct PerceptionWorkspace {
   ground::GroundWorkspace ground;
+  ground::FlightGround flight_ground;
   segment::ClusterWorkspace clusters;
   segment::SubclusterWorkspace subclusters;
-  std::vector<Layer> day_copies;
 };
 
 // Ground for this flight given the previous days' grounds (each the `day_ground` of an
-// earlier SegmentedFlight on the same grid; may be empty): ExtractDayGround on the DEM's
-// lowest surface, multi-day consistency over previous + this day (only this day's result
-// is kept; the previous layers are not modified), fused = mean of all days, holes filled,
-// height above ground with the day/fused preference. Then clusters, subcluster trees, and
-// features of every tree node.
+// earlier SegmentedFlight on the same grid, oldest first; may be empty):
+// ground::EstimateFlightGround on the DEM's lowest and top surfaces. Then clusters,
+// subcluster trees, and features of every tree node.
 // INVALID_ARGUMENT for bad params or a previous ground of another size; FAILED_PRECONDITION
 // when the DEM has no flat ground; errors of the stages; CANCELLED / DEADLINE_EXCEEDED from
 // `cancel`. The second form writes into `out`, reusing its layers and `workspace`.

@@ -1,6 +1,8 @@
-// Known-answer tests of the ground chain: region growing, consistency, holes, HAG.
+// Known-answer tests of the ground chain: region growing, piles read as ground, the ground
+// history of earlier flights, holes, HAG.
 #include "core/ground/ground.h"
 
+#include <algorithm>
 #include <cmath>
 #include <vector>
 
@@ -78,9 +80,7 @@ TEST(GroundTest, TiltedPlaneWithBoxGivesExactGround) {
       EXPECT_EQ(std::isnan(day.at(r, c)), near_box) << r << "," << c;
     }
   }
-  Layer fused;
-  const Layer* days[] = {&day};
-  ASSERT_TRUE(FuseGrounds(days, fused).ok());
+  Layer fused = day;
   auto holes = FillGroundHoles(fused, kCell, params, ws);
   ASSERT_TRUE(holes.ok()) << holes.status();
   EXPECT_EQ(holes->holes, 1);
@@ -152,72 +152,200 @@ void AddPile(Layer& s, int r0, int c0, double radius, double height) {
   }
 }
 
-TEST(GroundTest, ConsistencyRemovesOneDayPile) {
-  const int rows = 60, cols = 60;
-  std::vector<Layer> surfaces(3, Layer(rows, cols, 0.0f));
-  // Deterministic small noise so sigma is not degenerate.
-  for (int d = 0; d < 3; ++d)
-    for (int r = 0; r < rows; ++r)
-      for (int c = 0; c < cols; ++c)
-        surfaces[d].at(r, c) = 0.01f * static_cast<float>(((r * 7 + c * 13 + d * 5) % 5) - 2);
-  // Gentle pile (0.8 m over 16 cells = 4 m: ~11 deg) on day 1 only.
-  AddPile(surfaces[1], 30, 30, 16.0, 0.8);
-  GroundParams params;
-  GroundWorkspace ws;
-  std::vector<Layer> grounds(3);
-  for (int d = 0; d < 3; ++d)
-    ASSERT_TRUE(ExtractDayGround(surfaces[d], kCell, params, ws, grounds[d]).ok());
-  // Region growing alone takes the pile as ground.
-  EXPECT_FALSE(std::isnan(grounds[1].at(30, 30)));
-  Layer* ptrs[] = {&grounds[0], &grounds[1], &grounds[2]};
-  auto stats = ApplyMultiDayConsistency(ptrs, params, ws);
-  ASSERT_TRUE(stats.ok()) << stats.status();
-  EXPECT_GT(stats->sigma_m, 0.0);
-  EXPECT_LT(stats->sigma_m, 0.03);
-  EXPECT_EQ(stats->dropped_per_day[0], 0);
-  EXPECT_EQ(stats->dropped_per_day[2], 0);
-  EXPECT_GT(stats->dropped_per_day[1], 300);
-  EXPECT_TRUE(std::isnan(grounds[1].at(30, 30)));
-  Layer fused;
-  const Layer* cptrs[] = {&grounds[0], &grounds[1], &grounds[2]};
-  ASSERT_TRUE(FuseGrounds(cptrs, fused).ok());
-  ASSERT_TRUE(FillGroundHoles(fused, kCell, params, ws).ok());
-  Layer hag;
-  ASSERT_TRUE(ComputeHeightAboveGround(surfaces[1], grounds[1], fused, hag).ok());
-  EXPECT_NEAR(hag.at(30, 30), 0.8, 0.03);
-  EXPECT_NEAR(fused.at(30, 30), 0.0, 0.03);
+// Deterministic centimetre noise (so medians and planes are not degenerate).
+float Noise(int r, int c, int d) {
+  return 0.01f * static_cast<float>(((r * 7 + c * 13 + d * 5) % 5) - 2);
 }
 
-TEST(GroundTest, TwoDayConsistencyDropsBothDaysAtPileAndPlaneFillsIt) {
-  const int rows = 60, cols = 60;
-  std::vector<Layer> surfaces(2, Layer(rows, cols, 0.0f));
-  for (int d = 0; d < 2; ++d)
-    for (int r = 0; r < rows; ++r)
-      for (int c = 0; c < cols; ++c)
-        surfaces[d].at(r, c) = 0.01f * static_cast<float>(((r * 7 + c * 13 + d * 5) % 5) - 2);
-  AddPile(surfaces[1], 30, 30, 16.0, 0.8);
-  GroundParams params;
+// The surface of one day: a flat site with noise; `edit` adds what stands on it.
+template <typename Edit>
+Layer Day(int rows, int cols, int d, Edit&& edit) {
+  Layer s(rows, cols);
+  for (int r = 0; r < rows; ++r)
+    for (int c = 0; c < cols; ++c) s.at(r, c) = Noise(r, c, d);
+  edit(s);
+  return s;
+}
+
+// Runs EstimateFlightGround over the days in order, each seeing the earlier accepted grounds.
+std::vector<FlightGround> RunDays(const std::vector<Layer>& surfaces,
+                                  const GroundParams& params = GroundParams()) {
+  std::vector<FlightGround> out(surfaces.size());
   GroundWorkspace ws;
-  std::vector<Layer> grounds(2);
-  for (int d = 0; d < 2; ++d)
-    ASSERT_TRUE(ExtractDayGround(surfaces[d], kCell, params, ws, grounds[d]).ok());
-  Layer* ptrs[] = {&grounds[0], &grounds[1]};
-  auto stats = ApplyMultiDayConsistency(ptrs, params, ws);
-  ASSERT_TRUE(stats.ok());
-  // The median of two days is their mean: both days lose the pile's cells.
-  EXPECT_EQ(stats->dropped_per_day[0], stats->dropped_per_day[1]);
-  EXPECT_TRUE(std::isnan(grounds[0].at(30, 30)));
-  EXPECT_TRUE(std::isnan(grounds[1].at(30, 30)));
-  Layer fused;
-  const Layer* cptrs[] = {&grounds[0], &grounds[1]};
-  ASSERT_TRUE(FuseGrounds(cptrs, fused).ok());
-  ASSERT_TRUE(FillGroundHoles(fused, kCell, params, ws).ok());
-  // The pile's foot (within 3 sigma of the two-day mean) stays ground and lifts the ring
-  // plane by a few centimetres.
-  EXPECT_NEAR(fused.at(30, 30), 0.0, 0.06);
-  Layer hag;
-  ASSERT_TRUE(ComputeHeightAboveGround(surfaces[1], grounds[1], fused, hag).ok());
-  EXPECT_NEAR(hag.at(30, 30), 0.8, 0.06);
+  std::vector<const Layer*> earlier;
+  for (std::size_t d = 0; d < surfaces.size(); ++d) {
+    const absl::Status st =
+        EstimateFlightGround(surfaces[d], surfaces[d], earlier, kCell, params, ws, out[d]);
+    EXPECT_TRUE(st.ok()) << st;
+    earlier.push_back(&out[d].day_ground);
+  }
+  return out;
+}
+
+TEST(GroundTest, PersistentPileReadAsGroundIsRemovedByItsShape) {
+  // A 25-degree cone (1.5 m high, radius 3.2 m) stands on every day, from the first flight:
+  // region growing takes its flanks for ground and no day differs, but its shape (a slope
+  // region rising above the flat ring around it, with no flat top) marks it as a pile.
+  const int rows = 80, cols = 80;
+  const double radius = 3.2 / kCell, height = 1.5;
+  std::vector<Layer> days;
+  for (int d = 0; d < 2; ++d) {
+    days.push_back(Day(rows, cols, d, [&](Layer& s) { AddPile(s, 40, 40, radius, height); }));
+  }
+  GroundWorkspace ws;
+  Layer region;
+  ASSERT_TRUE(ExtractDayGround(days[0], kCell, GroundParams(), ws, region).ok());
+  EXPECT_FALSE(std::isnan(region.at(40, 46)));  // a flank cell is flat enough
+  const auto out = RunDays(days);
+  for (const FlightGround& g : out) {
+    EXPECT_GT(g.bump_cells, 300);
+    EXPECT_TRUE(std::isnan(g.day_ground.at(40, 46)));
+    EXPECT_EQ(g.source[40 * cols + 40], static_cast<std::uint8_t>(GroundSource::kPlane));
+    EXPECT_NEAR(g.ground.at(40, 40), 0.0, 0.03);
+    EXPECT_NEAR(g.height_above_ground.at(40, 40), height, 0.05);
+  }
+}
+
+TEST(GroundTest, FillEmbankmentWithAFlatTopStaysGround) {
+  // A 1.2 m fill pad with 22-degree sides and a 10 x 10 m top is terrain, not a pile.
+  const int rows = 120, cols = 120;
+  const double run = 1.2 / std::tan(22.0 * 3.14159265358979 / 180.0) / kCell;  // cells
+  const Layer s = Day(rows, cols, 0, [&](Layer& l) {
+    for (int r = 0; r < rows; ++r) {
+      for (int c = 0; c < cols; ++c) {
+        const double inside = 20.0 + run - std::max(std::abs(r - 60.0), std::abs(c - 60.0));
+        l.at(r, c) += static_cast<float>(1.2 * std::clamp(inside / run, 0.0, 1.0));
+      }
+    }
+  });
+  const auto out = RunDays({s});
+  EXPECT_EQ(out[0].bump_cells, 0);
+  EXPECT_NEAR(out[0].day_ground.at(60, 60), 1.2, 0.03);
+  EXPECT_EQ(out[0].source[60 * cols + 60], static_cast<std::uint8_t>(GroundSource::kObserved));
+}
+
+TEST(GroundTest, PileDumpedOnALaterDayIsRefusedByTheHistory) {
+  // A gentle pile (0.8 m over a 4 m radius, 11 degrees: below the pile-shape slope) appears
+  // on day 2: its rise above the earlier flights' ground marks it as placed on the ground.
+  const int rows = 60, cols = 60;
+  std::vector<Layer> days;
+  for (int d = 0; d < 3; ++d) {
+    days.push_back(Day(rows, cols, d, [&](Layer& s) {
+      if (d == 2) AddPile(s, 30, 30, 16.0, 0.8);
+    }));
+  }
+  const auto out = RunDays(days);
+  EXPECT_EQ(out[2].bump_cells, 0);
+  EXPECT_GT(out[2].history.refused_cells, 0);
+  // The centre rose > 0.5 m: not ground today, the history's ground stands in.
+  EXPECT_TRUE(std::isnan(out[2].day_ground.at(30, 30)));
+  EXPECT_EQ(out[2].source[30 * cols + 30], static_cast<std::uint8_t>(GroundSource::kEarlierFlight));
+  EXPECT_NEAR(out[2].ground.at(30, 30), 0.0, 0.03);
+  EXPECT_NEAR(out[2].height_above_ground.at(30, 30), 0.8, 0.03);
+}
+
+TEST(GroundTest, HiddenGroundFollowsADeepeningPit) {
+  // A 20 x 20 m pit floor deepens 0.25 m a day (banks 20 degrees); on day 3 a 4 x 3 m
+  // machine stands on the floor. Its cells take day 2's floor moved by the change measured
+  // around it (-0.25 m), not an old level.
+  const int rows = 160, cols = 160;
+  const double rate = 0.25;
+  auto pit = [&](Layer& s, int d) {
+    const double depth = 1.0 + rate * d;
+    const double run = depth / std::tan(20.0 * 3.14159265358979 / 180.0) / kCell;
+    for (int r = 0; r < rows; ++r) {
+      for (int c = 0; c < cols; ++c) {
+        const double inside = 40.0 + run - std::max(std::abs(r - 80.0), std::abs(c - 80.0));
+        s.at(r, c) -= static_cast<float>(depth * std::clamp(inside / run, 0.0, 1.0));
+      }
+    }
+  };
+  std::vector<Layer> days;
+  for (int d = 0; d < 4; ++d) {
+    days.push_back(Day(rows, cols, d, [&](Layer& s) {
+      pit(s, d);
+      if (d == 3) {
+        for (int r = 74; r < 86; ++r)
+          for (int c = 72; c < 88; ++c) s.at(r, c) += 2.5f;
+      }
+    }));
+  }
+  const auto out = RunDays(days);
+  const float floor3 = static_cast<float>(-(1.0 + 3 * rate));
+  EXPECT_EQ(out[3].source[80 * cols + 80], static_cast<std::uint8_t>(GroundSource::kEarlierFlight));
+  EXPECT_NEAR(out[3].ground.at(80, 80), floor3, 0.03);
+  EXPECT_NEAR(out[3].height_above_ground.at(80, 80), 2.5, 0.03);
+  // The observed floor is today's, and nothing was refused: the ground went down.
+  EXPECT_NEAR(out[3].ground.at(60, 60), floor3, 0.03);
+  EXPECT_EQ(out[3].history.refused_cells, 0);
+}
+
+TEST(GroundTest, LargeFillLiftIsAcceptedAsTerrain) {
+  // A 25 x 25 m area rises 0.6 m in one day (a fill lift with gentle edges): larger than
+  // rise_accept_m2, so it is terrain, not an object.
+  const int rows = 200, cols = 200;
+  std::vector<Layer> days;
+  for (int d = 0; d < 2; ++d) {
+    days.push_back(Day(rows, cols, d, [&](Layer& s) {
+      if (d == 0) return;
+      for (int r = 0; r < rows; ++r) {
+        for (int c = 0; c < cols; ++c) {
+          const double inside = 50.0 + 8.0 - std::max(std::abs(r - 100.0), std::abs(c - 100.0));
+          s.at(r, c) += static_cast<float>(0.6 * std::clamp(inside / 8.0, 0.0, 1.0));
+        }
+      }
+    }));
+  }
+  const auto out = RunDays(days);
+  EXPECT_GT(out[1].history.accepted_rise_cells, 5000);
+  EXPECT_EQ(out[1].history.refused_cells, 0);
+  EXPECT_NEAR(out[1].ground.at(100, 100), 0.6, 0.03);
+  EXPECT_NEAR(out[1].height_above_ground.at(100, 100), 0.0, 0.03);
+}
+
+TEST(GroundTest, PitFloorBehindSteepBanksIsGround) {
+  // 35-degree banks all round cut a round pit floor (6 m radius) 2 m down off the main
+  // region; it is lower than the ground around it, so it is ground too (an object on it is
+  // measured from it, not from the rim). (Round: a square pit's corner lines are flatter.)
+  const int rows = 120, cols = 120;
+  const double run = 2.0 / std::tan(35.0 * 3.14159265358979 / 180.0) / kCell;
+  const Layer s = Day(rows, cols, 0, [&](Layer& l) {
+    for (int r = 0; r < rows; ++r) {
+      for (int c = 0; c < cols; ++c) {
+        const double inside = 24.0 + run - std::hypot(r - 60.0, c - 60.0);
+        l.at(r, c) -= static_cast<float>(2.0 * std::clamp(inside / run, 0.0, 1.0));
+      }
+    }
+  });
+  GroundParams paper_only;
+  paper_only.extra_region_min_m2 = 1e9;  // the largest region only (paper)
+  paper_only.plateau_min_m2 = 1e9;
+  const auto paper = RunDays({s}, paper_only);
+  EXPECT_TRUE(std::isnan(paper[0].day_ground.at(60, 60)));
+  const auto out = RunDays({s});
+  EXPECT_NEAR(out[0].day_ground.at(60, 60), -2.0, 0.03);
+  EXPECT_NEAR(out[0].height_above_ground.at(60, 60), 0.0, 0.03);
+}
+
+TEST(GroundTest, NoGroundIsInventedForIsolatedCells) {
+  // A patch of valid cells deep inside no-data (e.g. a roof seen through a gap) has no ground
+  // within reach: its ground is NaN (source none), never 0.
+  const int rows = 100, cols = 100;
+  Layer s(rows, cols, 47.0f);
+  for (int r = 0; r < rows; ++r)
+    for (int c = 0; c < cols; ++c) s.at(r, c) += Noise(r, c, 0);
+  for (int r = 30; r < 70; ++r)
+    for (int c = 30; c < 70; ++c) s.at(r, c) = kMissing;
+  for (int r = 48; r < 52; ++r)
+    for (int c = 48; c < 52; ++c) s.at(r, c) = 52.0f;
+  const auto out = RunDays({s});
+  EXPECT_TRUE(std::isnan(out[0].ground.at(50, 50)));
+  EXPECT_TRUE(std::isnan(out[0].height_above_ground.at(50, 50)));
+  EXPECT_EQ(out[0].source[50 * cols + 50], static_cast<std::uint8_t>(GroundSource::kNone));
+  // Cells just inside the no-data edge are within max_gap_fill_m of ground: filled.
+  EXPECT_EQ(out[0].source[31 * cols + 50], static_cast<std::uint8_t>(GroundSource::kNearest));
+  EXPECT_NEAR(out[0].ground.at(31, 50), 47.0, 0.05);
+  EXPECT_EQ(out[0].source[10 * cols + 10], static_cast<std::uint8_t>(GroundSource::kObserved));
 }
 
 TEST(GroundTest, UnmeasuredCellsDoNotOpenAHole) {
@@ -273,13 +401,15 @@ TEST(GroundTest, EstimateGroundOnRasters) {
   Layer& e = dem.Add(layers::kElevation, 2.0f);
   for (int r = 10; r < 20; ++r)
     for (int c = 10; c < 20; ++c) e.at(r, c) = 3.0f;
-  const LayeredRaster* days[] = {&dem};
+  const LayeredRaster* days[] = {&dem, &dem};
   auto res = EstimateGround(days, GroundParams());
   ASSERT_TRUE(res.ok()) << res.status();
-  ASSERT_EQ(res->height_above_ground.size(), 1u);
-  EXPECT_NEAR(res->height_above_ground[0].at(15, 15), 1.0f, 1e-5);
-  EXPECT_NEAR(res->height_above_ground[0].at(0, 0), 0.0f, 1e-5);
-  EXPECT_EQ(res->fused.CountValid(), grid.num_cells());
+  ASSERT_EQ(res->size(), 2u);
+  for (const FlightGround& g : *res) {
+    EXPECT_NEAR(g.height_above_ground.at(15, 15), 1.0f, 1e-5);
+    EXPECT_NEAR(g.height_above_ground.at(0, 0), 0.0f, 1e-5);
+    EXPECT_EQ(g.ground.CountValid(), grid.num_cells());
+  }
   LayeredRaster bad(grid);
   bad.Add("foo");
   const LayeredRaster* bad_days[] = {&bad};

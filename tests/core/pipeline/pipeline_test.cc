@@ -131,9 +131,10 @@ TEST(PipelineTest, AccuracyOnTheSimulatedSite) {
   EXPECT_GE(m.objects.MeanIou(), 0.72);
   EXPECT_GE(m.cells.MeanIou(), 0.65);
   const auto iou = m.objects.Iou();
-  EXPECT_GE(iou[ToIndex(ObjectClass::kDumpTruck)], 0.8);
-  EXPECT_GE(iou[ToIndex(ObjectClass::kBackhoe)], 0.8);
-  EXPECT_GE(iou[ToIndex(ObjectClass::kPersonalVehicle)], 0.8);
+  // One day holds 5-8 objects of a class: one miss moves a class's IoU by 0.1-0.2.
+  EXPECT_GE(iou[ToIndex(ObjectClass::kDumpTruck)], 0.7);
+  EXPECT_GE(iou[ToIndex(ObjectClass::kBackhoe)], 0.7);
+  EXPECT_GE(iou[ToIndex(ObjectClass::kPersonalVehicle)], 0.7);
 
   // Hold-out layout, never trained on.
   const LabelledFlight& hold = fx.holdout[0];

@@ -28,7 +28,7 @@ TEST(ClustersTest, TiltedPlaneWithBoxGivesOneClusterOfTheBox) {
   const LayeredRaster* days[] = {&dem};
   auto g = ground::EstimateGround(days, ground::GroundParams());
   ASSERT_TRUE(g.ok()) << g.status();
-  auto clusters = ExtractClusters(dem, g->height_above_ground[0]);
+  auto clusters = ExtractClusters(dem, (*g)[0].height_above_ground);
   ASSERT_TRUE(clusters.ok()) << clusters.status();
   ASSERT_EQ(clusters->size(), 1u);
   const Cluster& cl = (*clusters)[0];

@@ -47,13 +47,11 @@ TEST(PerceptionSimTest, GroundErrorAndObjectRecallOnTinySite) {
   std::vector<double> err_all, err_open;
   for (int d = 0; d < num_days; ++d) {
     const sim::DayTruth& truth = days[d].truth;
-    const Layer& day_ground = ground->day_grounds[d];
-    // Ground used for height above ground: the day's, else the fused one.
+    // Ground used for height above ground.
     for (int r = 0; r < truth.ground.rows(); ++r) {
       for (int c = 0; c < truth.ground.cols(); ++c) {
         const float t = truth.ground.at(r, c);
-        float g = day_ground.at(r, c);
-        if (std::isnan(g)) g = ground->fused.at(r, c);
+        const float g = (*ground)[d].ground.at(r, c);
         if (std::isnan(t) || std::isnan(g)) continue;
         const double e = std::fabs(static_cast<double>(g) - t);
         err_all.push_back(e);
@@ -62,7 +60,7 @@ TEST(PerceptionSimTest, GroundErrorAndObjectRecallOnTinySite) {
     }
     std::map<std::pair<int, int>, int> cluster_of, bridged_of;
     for (int variant = 0; variant < 2; ++variant) {
-      auto clusters = ExtractClusters(days[d].dem, ground->height_above_ground[d],
+      auto clusters = ExtractClusters(days[d].dem, (*ground)[d].height_above_ground,
                                       variant == 0 ? ClusterParams() : bridged_params);
       ASSERT_TRUE(clusters.ok()) << clusters.status();
       auto& of = variant == 0 ? cluster_of : bridged_of;

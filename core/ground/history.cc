@@ -1,0 +1,259 @@
+// The ground history of earlier flights: the most recent observation of every cell, moved by
+// the change measured around it, and today's check of its own ground against it.
+//
+// The paper fuses the days' grounds by their mean after a 3-sigma check against the
+// multi-day median. On a site where a pit deepens 20 cm a day, that median lags metres behind
+// after a week, the check then drops today's correct ground, and the mean stays near an old
+// level. Here the newest observation wins; a cell hidden today takes its last observation,
+// moved by the median change of the ground observed around it on both flights; and only a
+// rise of more than the object threshold is doubted (something placed on the ground), unless
+// it covers a large area (fill placed in one lift).
+#include <algorithm>
+#include <cmath>
+#include <limits>
+#include <vector>
+
+#include "core/common/status_macros.h"
+#include "core/ground/ground.h"
+#include "core/ground/union_find.h"
+
+namespace digmap::ground {
+namespace {
+
+constexpr std::uint8_t kAgeNever = 255;
+constexpr std::uint8_t kAgeMax = 254;
+constexpr std::int64_t kCancelStride = 1 << 16;
+
+struct BlockGrid {
+  int block = 1;  // cells per block side
+  int brows = 0, bcols = 0;
+};
+
+BlockGrid MakeBlocks(int rows, int cols, double cell_size, const GroundParams& params) {
+  BlockGrid g;
+  g.block = std::max(1, static_cast<int>(std::lround(params.trend_block_m / cell_size)));
+  g.brows = (rows + g.block - 1) / g.block;
+  g.bcols = (cols + g.block - 1) / g.block;
+  return g;
+}
+
+// Per block: the median of today - estimate over the cells observed today and on the
+// estimate's latest flight (age 0), ignoring differences beyond max_rise_m (objects read as
+// ground on either side). Blocks with too few samples take the mean of their neighbours
+// (a few rings), else 0; blocks beyond max_trend_m are not applied (0).
+absl::Status BlockTrend(const Layer& today, const GroundHistory& h, const BlockGrid& bg,
+                        const GroundParams& params, GroundWorkspace& ws,
+                        const CancelToken& cancel) {
+  const int rows = today.rows(), cols = today.cols();
+  ws.trend.assign(static_cast<std::size_t>(bg.brows) * bg.bcols, kMissing);
+  std::vector<float>& v = ws.samples;
+  const float lim = static_cast<float>(params.max_rise_m);
+  for (int br = 0; br < bg.brows; ++br) {
+    DIGMAP_RETURN_IF_ERROR(cancel.Check());
+    for (int bc = 0; bc < bg.bcols; ++bc) {
+      v.clear();
+      const int r1 = std::min(rows, (br + 1) * bg.block), c1 = std::min(cols, (bc + 1) * bg.block);
+      for (int r = br * bg.block; r < r1; ++r) {
+        const float* t = today.row_ptr(r);
+        const float* e = h.estimate.row_ptr(r);
+        const std::uint8_t* a = h.age.data() + static_cast<std::size_t>(r) * cols;
+        for (int c = bc * bg.block; c < c1; ++c) {
+          if (a[c] != 0 || IsMissing(t[c]) || IsMissing(e[c])) continue;
+          const float diff = t[c] - e[c];
+          if (std::fabs(diff) < lim) v.push_back(diff);
+        }
+      }
+      if (static_cast<int>(v.size()) < params.trend_min_samples) continue;
+      std::nth_element(v.begin(), v.begin() + static_cast<std::ptrdiff_t>(v.size() / 2), v.end());
+      ws.trend[static_cast<std::size_t>(br) * bg.bcols + bc] = v[v.size() / 2];
+    }
+  }
+  // Empty blocks from their neighbours, a ring at a time (at most 3 rings), then 0.
+  std::vector<float> next = ws.trend;
+  for (int pass = 0; pass < 3; ++pass) {
+    bool any = false;
+    for (int br = 0; br < bg.brows; ++br) {
+      for (int bc = 0; bc < bg.bcols; ++bc) {
+        const std::size_t k = static_cast<std::size_t>(br) * bg.bcols + bc;
+        if (!IsMissing(ws.trend[k])) continue;
+        double sum = 0;
+        int cnt = 0;
+        for (int dr = -1; dr <= 1; ++dr) {
+          for (int dc = -1; dc <= 1; ++dc) {
+            const int rr = br + dr, cc = bc + dc;
+            if (rr < 0 || cc < 0 || rr >= bg.brows || cc >= bg.bcols) continue;
+            const float t = ws.trend[static_cast<std::size_t>(rr) * bg.bcols + cc];
+            if (!IsMissing(t)) {
+              sum += t;
+              ++cnt;
+            }
+          }
+        }
+        if (cnt > 0) {
+          next[k] = static_cast<float>(sum / cnt);
+          any = true;
+        }
+      }
+    }
+    ws.trend = next;
+    if (!any) break;
+  }
+  for (float& t : ws.trend) {
+    if (IsMissing(t) || std::fabs(t) > params.max_trend_m) t = 0.0f;
+  }
+  return absl::OkStatus();
+}
+
+// The block trend at cell (r, c), bilinear between block centres.
+float TrendAt(const std::vector<float>& trend, const BlockGrid& bg, int r, int c) {
+  const double y = (r + 0.5) / bg.block - 0.5, x = (c + 0.5) / bg.block - 0.5;
+  const int r0 = std::clamp(static_cast<int>(std::floor(y)), 0, bg.brows - 1);
+  const int c0 = std::clamp(static_cast<int>(std::floor(x)), 0, bg.bcols - 1);
+  const int r1 = std::min(r0 + 1, bg.brows - 1), c1 = std::min(c0 + 1, bg.bcols - 1);
+  const double fy = std::clamp(y - r0, 0.0, 1.0), fx = std::clamp(x - c0, 0.0, 1.0);
+  auto at = [&](int rr, int cc) { return trend[static_cast<std::size_t>(rr) * bg.bcols + cc]; };
+  const double top = at(r0, c0) + (at(r0, c1) - at(r0, c0)) * fx;
+  const double bot = at(r1, c0) + (at(r1, c1) - at(r1, c0)) * fx;
+  return static_cast<float>(top + (bot - top) * fy);
+}
+
+// Moves the estimate of the cells `today` does not see by the block trend; today's cells
+// replace the estimate when `replace`. Returns the number of moved cells.
+std::int64_t Advance(const Layer& today, const BlockGrid& bg, const std::vector<float>& trend,
+                     bool replace, GroundHistory& h) {
+  const int rows = today.rows(), cols = today.cols();
+  std::int64_t moved = 0;
+  for (int r = 0; r < rows; ++r) {
+    const float* t = today.row_ptr(r);
+    float* e = h.estimate.row_ptr(r);
+    std::uint8_t* a = h.age.data() + static_cast<std::size_t>(r) * cols;
+    for (int c = 0; c < cols; ++c) {
+      if (!IsMissing(t[c])) {
+        if (replace) {
+          e[c] = t[c];
+          a[c] = 0;
+        }
+        continue;
+      }
+      if (IsMissing(e[c])) continue;
+      const float dz = TrendAt(trend, bg, r, c);
+      if (dz != 0.0f) {
+        e[c] += dz;
+        ++moved;
+      }
+      if (replace && a[c] < kAgeMax) ++a[c];
+    }
+  }
+  return moved;
+}
+
+}  // namespace
+
+absl::Status BuildGroundHistory(std::span<const Layer* const> days, double cell_size,
+                                const GroundParams& params, GroundWorkspace& ws,
+                                GroundHistory& out, const CancelToken& cancel) {
+  DIGMAP_RETURN_IF_ERROR(params.Validate());
+  out.flights = 0;
+  if (days.empty()) {
+    out.estimate.Reset(0, 0);
+    out.age.clear();
+    return absl::OkStatus();
+  }
+  for (const Layer* d : days) {
+    if (d == nullptr || d->rows() != days[0]->rows() || d->cols() != days[0]->cols()) {
+      return absl::InvalidArgumentError("ground history: day grounds differ in size or are null");
+    }
+  }
+  const Layer& first = *days[0];
+  const int rows = first.rows(), cols = first.cols();
+  out.estimate = first;
+  out.age.resize(static_cast<std::size_t>(first.size()));
+  for (std::int64_t i = 0; i < first.size(); ++i) {
+    out.age[static_cast<std::size_t>(i)] = IsMissing(first.data()[i]) ? kAgeNever : 0;
+  }
+  out.flights = 1;
+  const BlockGrid bg = MakeBlocks(rows, cols, cell_size, params);
+  for (std::size_t k = 1; k < days.size(); ++k) {
+    DIGMAP_RETURN_IF_ERROR(BlockTrend(*days[k], out, bg, params, ws, cancel));
+    // Cells first seen now: their age becomes 0 through `replace`.
+    (void)Advance(*days[k], bg, ws.trend, /*replace=*/true, out);
+    ++out.flights;
+  }
+  return absl::OkStatus();
+}
+
+absl::StatusOr<HistoryStats> ApplyGroundHistory(Layer& day_ground, double cell_size,
+                                                const GroundParams& params, GroundWorkspace& ws,
+                                                GroundHistory& history,
+                                                const CancelToken& cancel) {
+  DIGMAP_RETURN_IF_ERROR(params.Validate());
+  HistoryStats stats;
+  if (history.flights == 0) return stats;
+  const int rows = day_ground.rows(), cols = day_ground.cols();
+  if (history.estimate.rows() != rows || history.estimate.cols() != cols ||
+      history.age.size() != static_cast<std::size_t>(day_ground.size())) {
+    return absl::InvalidArgumentError("ground history and day ground differ in size");
+  }
+  const std::int64_t n = day_ground.size();
+  if (n > std::numeric_limits<std::int32_t>::max())
+    return absl::InvalidArgumentError("grid too large for int32 cell indices");
+  const BlockGrid bg = MakeBlocks(rows, cols, cell_size, params);
+  DIGMAP_RETURN_IF_ERROR(BlockTrend(day_ground, history, bg, params, ws, cancel));
+  // Rises: today's ground above the estimate (moved by the trend where it is older than the
+  // previous flight) by more than max_rise_m.
+  float* d = day_ground.data();
+  const float* e = history.estimate.data();
+  ws.mask.assign(static_cast<std::size_t>(n), 0);
+  std::uint8_t* rise = ws.mask.data();
+  std::int64_t rising = 0;
+  for (int r = 0; r < rows; ++r) {
+    const std::int64_t base = static_cast<std::int64_t>(r) * cols;
+    for (int c = 0; c < cols; ++c) {
+      const std::int64_t i = base + c;
+      if (IsMissing(d[i]) || IsMissing(e[i])) continue;
+      const float predicted =
+          e[i] + (history.age[static_cast<std::size_t>(i)] > 0 ? TrendAt(ws.trend, bg, r, c) : 0.0f);
+      if (d[i] - predicted > params.max_rise_m) {
+        rise[i] = 1;
+        ++rising;
+      }
+    }
+  }
+  if (rising > 0) {
+    // 8-connected components of the risen cells; large ones are a fill lift.
+    ws.parent.resize(static_cast<std::size_t>(n));
+    std::int32_t* p = ws.parent.data();
+    for (int r = 0; r < rows; ++r) {
+      if (r % 64 == 0) DIGMAP_RETURN_IF_ERROR(cancel.Check());
+      const std::int64_t base = static_cast<std::int64_t>(r) * cols;
+      for (int c = 0; c < cols; ++c) {
+        const std::int32_t i = static_cast<std::int32_t>(base + c);
+        if (!rise[i]) continue;
+        p[i] = -1;
+        if (c > 0 && rise[i - 1]) internal::Union(p, i, i - 1);
+        if (r > 0) {
+          const std::int32_t j = i - cols;
+          if (c > 0 && rise[j - 1]) internal::Union(p, i, j - 1);
+          if (rise[j]) internal::Union(p, i, j);
+          if (c + 1 < cols && rise[j + 1]) internal::Union(p, i, j + 1);
+        }
+      }
+    }
+    const double accept_cells = std::ceil(params.rise_accept_m2 / (cell_size * cell_size));
+    for (std::int64_t i = 0; i < n; ++i) {
+      if (i % kCancelStride == 0) DIGMAP_RETURN_IF_ERROR(cancel.Check());
+      if (!rise[i]) continue;
+      const std::int32_t root = internal::Find(p, static_cast<std::int32_t>(i));
+      if (-p[root] >= accept_cells) {
+        ++stats.accepted_rise_cells;
+      } else {
+        d[i] = kMissing;
+        ++stats.refused_cells;
+      }
+    }
+  }
+  stats.moved_cells = Advance(day_ground, bg, ws.trend, /*replace=*/false, history);
+  return stats;
+}
+
+}  // namespace digmap::ground

@@ -1,0 +1,19 @@
+// The per-cell slope test shared by the ground steps (internal to core/ground).
+#pragma once
+
+#include <cstdint>
+
+#include "absl/status/status.h"
+#include "core/common/cancel.h"
+#include "core/grid/layer.h"
+
+namespace digmap::ground::internal {
+
+// out[i] = 1 where the least-squares plane through the valid cells of the 3x3 window around
+// cell i (at least min_fit_cells of them, centre valid) is inclined less than max_deg, else
+// 0. Interior cells with a full window use the closed form of the symmetric fit.
+[[nodiscard]] absl::Status ComputeSlopeMask(const Layer& surface, double cell_size, double max_deg,
+                                            int min_fit_cells, std::uint8_t* out,
+                                            const CancelToken& cancel);
+
+}  // namespace digmap::ground::internal
