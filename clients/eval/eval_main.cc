@@ -7,6 +7,7 @@
 #include <cstdlib>
 #include <fstream>
 #include <iostream>
+#include <map>
 #include <optional>
 #include <string>
 #include <vector>
@@ -38,7 +39,7 @@ struct Options {
   int trees = 100;
   double density = 1.0;
   double fragment_iou = 0.5;    // TrainParams::fragment_max_iou
-  bool fragments = true;        // TrainParams::fragments_as_noise
+  pl::FragmentLabel fragments = pl::FragmentLabel::kPart;  // TrainParams::fragments
   bool three_band = true;
   std::string json_path;        // "" = none, "-" = stdout
   std::string train_default;    // write the default model here and exit
@@ -51,7 +52,8 @@ struct Options {
 void Usage() {
   std::fprintf(stderr,
                "usage: digmap-eval [--days N] [--holdout-days N] [--seed S] [--trees N]\n"
-               "                   [--density X] [--one-band] [--fragment-iou X] [--no-fragments]\n"
+               "                   [--density X] [--one-band] [--fragment-iou X]\n"
+               "                   [--no-fragments | --fragments-as-noise]\n"
                "                   [--json FILE|-] [--png-dir DIR]\n"
                "                   [--from SIM_DIR] [--holdout-from SIM_DIR] [--model FILE]\n"
                "       digmap-eval --train-default MODEL_FILE [--seed S] [--trees N]\n"
@@ -85,7 +87,9 @@ bool ParseArgs(int argc, char** argv, Options* o) {
     } else if (a == "--fragment-iou" && next(&v)) {
       if (!absl::SimpleAtod(v, &o->fragment_iou)) return false;
     } else if (a == "--no-fragments") {
-      o->fragments = false;
+      o->fragments = pl::FragmentLabel::kSkip;
+    } else if (a == "--fragments-as-noise") {
+      o->fragments = pl::FragmentLabel::kNoise;
     } else if (a == "--one-band") {
       o->three_band = false;
     } else if (a == "--json" && next(&v)) {
@@ -173,6 +177,28 @@ DayResult Evaluate(const std::string& name, const digmap::LayeredRaster& dem,
   strict.implicit_noise = false;
   r.strict_objects = pl::EvaluateDetections(f.segmented.grid, det, f.truth, strict).objects;
   SelectionAccuracies(f, pred, model.weights, &r);
+  if (std::getenv("DIGMAP_EVAL_FRAGMENTS") != nullptr) {
+    // Unmatched detections lying mostly on one true object: sizes and classes.
+    std::vector<std::int32_t> owner(static_cast<std::size_t>(f.segmented.grid.num_cells()), -1);
+    for (std::size_t o = 0; o < f.truth.objects.size(); ++o)
+      for (digmap::CellIndex c : f.truth.objects[o].cells) owner[f.segmented.grid.LinearIndex(c)] = static_cast<std::int32_t>(o);
+    for (const auto& d : det) {
+      std::map<int, int> inter;
+      for (digmap::CellIndex c : d.footprint.cells) {
+        const int o = owner[f.segmented.grid.LinearIndex(c)];
+        if (o >= 0) ++inter[o];
+      }
+      int best = -1, bn = 0;
+      for (auto [o, k] : inter) if (k > bn) { bn = k; best = o; }
+      if (best < 0 || 2 * bn < static_cast<int>(d.footprint.cells.size())) continue;
+      const double iou = static_cast<double>(bn) / (d.footprint.cells.size() + f.truth.objects[best].cells.size() - bn);
+      if (iou >= 0.5) continue;
+      std::fprintf(stderr, "%s fragment %zu cells (%s %.2f) of %s with %zu cells, iou %.2f h %.2f\n", name.c_str(),
+                   d.footprint.cells.size(), std::string(digmap::ObjectClassName(d.object_class)).c_str(), d.confidence,
+                   std::string(digmap::ObjectClassName(f.truth.objects[best].object_class)).c_str(),
+                   f.truth.objects[best].cells.size(), iou, d.max_height);
+    }
+  }
   if (std::getenv("DIGMAP_EVAL_SPECKS") != nullptr) {
     // Detections with no cell on or beside a true footprint: size, height, ground sources.
     std::vector<char> near(static_cast<std::size_t>(f.segmented.grid.num_cells()), 0);
@@ -355,7 +381,7 @@ int main(int argc, char** argv) {
   train.forest.num_trees = opt.trees;
   train.forest.seed = opt.seed;
   train.fragment_max_iou = opt.fragment_iou;
-  train.fragments_as_noise = opt.fragments;
+  train.fragments = opt.fragments;
 
   if (!opt.train_default.empty()) {
     sim::SimConfig config = digmap::simdata::DefaultModelSimConfig();

@@ -66,6 +66,11 @@ std::string FeatureName(int i) {
     return absl::StrCat("angle_bin_y", k / kNumPitchBins, "_p", k % kNumPitchBins);
   }
   static constexpr const char* kStat[] = {"max", "mean", "var"};
+  static constexpr const char* kShape[] = {"area",          "fill_ratio",    "volume",
+                                           "mean_height",   "std_height",    "median_height",
+                                           "p90_height",    "elongation",    "top_share"};
+  static_assert(sizeof(kShape) / sizeof(kShape[0]) == kNumShapeFeatures);
+  if (i >= kAreaOffset) return kShape[i - kAreaOffset];
   if (i < kSliceWidthOffset) {
     const int k = i - kSliceHeightOffset;
     return absl::StrCat("slice", k / 3, "_height_", kStat[k % 3]);
@@ -130,28 +135,25 @@ absl::StatusOr<ObjectPoints> CollectObjectPoints(const DemView& view,
     int cell;
   };
   std::vector<Raw> raw;
-  raw.reserve(cells.size() * view.num_value_layers());
+  raw.reserve(cells.size());
   for (std::size_t i = 0; i < cells.size(); ++i) {
     const CellIndex c = cells[i];
     if (!grid.Contains(c)) continue;
     const float g = view.ground().at(c);
     if (IsMissing(g)) continue;
-    float vals[3];
-    int nv = 0;
+    // cell_max / cell_min over all of the cell's values (bird's-eye spread channel).
     for (int k = 0; k < view.num_value_layers(); ++k) {
       const float z = view.value_layer(k).at(c);
       if (IsMissing(z)) continue;
-      bool dup = false;
-      for (int j = 0; j < nv; ++j) dup = dup || vals[j] == z;
-      if (!dup) vals[nv++] = z;
-    }
-    const double x = (c.col - ref.col) * cs;
-    const double y = -(c.row - ref.row) * cs;
-    for (int j = 0; j < nv; ++j) {
-      const float h = vals[j] - g;
+      const float h = z - g;
       if (IsMissing(out.cell_max[i]) || h > out.cell_max[i]) out.cell_max[i] = h;
       if (IsMissing(out.cell_min[i]) || h < out.cell_min[i]) out.cell_min[i] = h;
-      if (h > params.min_height_m) raw.push_back({x, y, h, static_cast<int>(i)});
+    }
+    const float top = view.surface().at(c);
+    if (IsMissing(top)) continue;
+    const float h = top - g;
+    if (h > params.min_height_m) {
+      raw.push_back({(c.col - ref.col) * cs, -(c.row - ref.row) * cs, h, static_cast<int>(i)});
     }
   }
   if (raw.empty()) {
@@ -298,6 +300,33 @@ FeatureVector ComputeFeatures(const ObjectPoints& op) {
     float* w = &f[kSliceWidthOffset + 3 * s];
     MeanVarMax(slice_w[s], &w[0], &w[1], &w[2]);
   }
+
+  // Shape statistics.
+  const float width = f[kWidthOffset];
+  const double area = n * static_cast<double>(cs) * cs;
+  std::vector<float> hs;
+  hs.reserve(pts.size());
+  double var = 0;
+  int top = 0;
+  for (const auto& p : pts) {
+    hs.push_back(p.h);
+    var += (p.h - mh) * (p.h - mh);
+    top += p.h >= 0.8f * hmax;
+  }
+  auto rank = [&](double q) {
+    const std::size_t k = std::min(hs.size() - 1, static_cast<std::size_t>(q * hs.size()));
+    std::nth_element(hs.begin(), hs.begin() + static_cast<std::ptrdiff_t>(k), hs.end());
+    return hs[k];
+  };
+  f[kAreaOffset] = static_cast<float>(area);
+  f[kFillOffset] = static_cast<float>(area / (static_cast<double>(length) * width));
+  f[kVolumeOffset] = static_cast<float>(mh * area);
+  f[kMeanHeightOffset] = static_cast<float>(mh);
+  f[kStdHeightOffset] = static_cast<float>(std::sqrt(var / n));
+  f[kMedianHeightOffset] = rank(0.5);
+  f[kP90HeightOffset] = rank(0.9);
+  f[kElongationOffset] = length / width;
+  f[kTopShareOffset] = static_cast<float>(top / n);
   return f;
 }
 

@@ -1,4 +1,5 @@
-// The 80-value object feature vector of the paper's random forest (Table I, DESIGN.md step 5).
+// The object feature vector of the random forest: the paper's 80 values (Table I, DESIGN.md
+// step 5) and shape statistics that do not depend on the sensor (docs/evaluation.md).
 #pragma once
 
 #include <array>
@@ -15,7 +16,8 @@ namespace digmap::classify {
 
 // Bump whenever the meaning, order or count of the features changes: models carry it and
 // refuse to load into a build with another version.
-inline constexpr int kFeatureVersion = 1;
+// Version 2: one point per cell (its top value), 9 shape statistics after the paper's 80.
+inline constexpr int kFeatureVersion = 2;
 
 inline constexpr int kNumEigenvalues = 3;    // [m^2]
 inline constexpr int kNumDimensions = 3;     // height, width, length [m]
@@ -23,9 +25,11 @@ inline constexpr int kNumHeightBins = 19;    // 0.25 m bins from 0.5 m, sum 1
 inline constexpr int kNumYawBins = 5;        // 36 deg each over [0, 180)
 inline constexpr int kNumPitchBins = 5;      // 18 deg each over [0, 90]
 inline constexpr int kNumSlices = 5;         // along the length
-inline constexpr int kNumFeatures = kNumEigenvalues + kNumDimensions + kNumHeightBins +
-                                    kNumYawBins * kNumPitchBins + 2 * 3 * kNumSlices;
-static_assert(kNumFeatures == 80);
+inline constexpr int kNumPaperFeatures = kNumEigenvalues + kNumDimensions + kNumHeightBins +
+                                         kNumYawBins * kNumPitchBins + 2 * 3 * kNumSlices;
+static_assert(kNumPaperFeatures == 80);
+inline constexpr int kNumShapeFeatures = 9;
+inline constexpr int kNumFeatures = kNumPaperFeatures + kNumShapeFeatures;
 
 // Offsets of each block in the vector.
 inline constexpr int kEigenvalueOffset = 0;   // descending: l1 >= l2 >= l3
@@ -36,6 +40,16 @@ inline constexpr int kHeightBinOffset = 6;    // 19 values
 inline constexpr int kAngleBinOffset = 25;    // 25 values, index yaw_bin * 5 + pitch_bin
 inline constexpr int kSliceHeightOffset = 50; // slice s: [max, mean, var] at 50 + 3 s
 inline constexpr int kSliceWidthOffset = 65;  // slice s: [max, mean, var] at 65 + 3 s
+// Shape statistics (not in the paper).
+inline constexpr int kAreaOffset = 80;        // footprint area: cells with a point [m^2]
+inline constexpr int kFillOffset = 81;        // area / (length * width)
+inline constexpr int kVolumeOffset = 82;      // sum of heights * cell area [m^3]
+inline constexpr int kMeanHeightOffset = 83;  // [m]
+inline constexpr int kStdHeightOffset = 84;   // [m]
+inline constexpr int kMedianHeightOffset = 85;  // [m]
+inline constexpr int kP90HeightOffset = 86;   // 90th percentile of the heights [m]
+inline constexpr int kElongationOffset = 87;  // length / width
+inline constexpr int kTopShareOffset = 88;    // share of points within 20 % of max height
 
 using FeatureVector = std::array<float, kNumFeatures>;
 
@@ -54,11 +68,12 @@ struct FeatureParams {
 // One flight's DEM as the classifier reads it. Borrowed pointers: the raster and the ground
 // layer must outlive the view.
 //
-// Points: every distinct valid height value of a cell is one point at the cell centre
-// (DESIGN.md step 1). For a 3-band DEM ("max", "min", "mean") the values of a cell are
-// deduplicated, so an alternate-row cell whose one value is copied into all three layers
-// gives one point and a full cell gives up to three; a 1-band DEM ("elevation") gives one
-// point per cell. The surface used for normals is "max" (3-band) or "elevation".
+// Points: one per cell with a valid top value ("max" of a 3-band DEM, "elevation" of a
+// 1-band one) at the cell centre. (Feature version 1 took every distinct value of a cell as
+// a point, as the paper does; but how many values a cell has - three on the full rows of
+// the alternate-row format, one on the others, one for a 1-band product, fewer where
+// returns are sparse - is the sensor's convention, not the object's, and a model trained on
+// one convention misread the others.) The surface used for normals is the same top layer.
 // Heights are taken above `ground` (NaN ground: the cell gives no point).
 class DemView {
  public:
@@ -127,6 +142,10 @@ struct ObjectPoints {
 //   strips, a strip being the points whose u falls in one cs step of that extent (a strip
 //   belongs to the slice holding its centre): strip width = max v - min v + cs; max, mean
 //   and population variance of the strip widths. An empty slice gives zeros.
+// - shape statistics (offsets kAreaOffset...): area = points * cs^2; fill = area /
+//   (length * width); volume = sum(h) * cs^2; mean, population standard deviation, median
+//   and 90th percentile (nearest rank) of h; elongation = length / width; top share = share
+//   of points with h >= 0.8 * max h.
 [[nodiscard]] FeatureVector ComputeFeatures(const ObjectPoints& points);
 
 // CollectObjectPoints + ComputeFeatures.

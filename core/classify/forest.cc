@@ -27,6 +27,7 @@ constexpr char kObjectName[] = "opencv_ml_rtrees";
 std::vector<std::string> BuildClassNames() {
   std::vector<std::string> names;
   for (ObjectClass c : kAllObjectClasses) names.emplace_back(ObjectClassName(c));
+  names.emplace_back("part");
   return names;
 }
 
@@ -37,8 +38,10 @@ Prediction FromVotes(const cv::Mat& votes, int row) {
   if (total <= 0) return p;
   for (int j = 0; j < votes.cols; ++j) {
     const int label = votes.at<int>(0, j);
+    const float share = static_cast<float>(votes.at<int>(row, j) / total);
+    if (label == kPartLabel) p.part = share;
     if (label < 0 || label >= kNumObjectClasses) continue;
-    p.probabilities[label] = static_cast<float>(votes.at<int>(row, j) / total);
+    p.probabilities[label] = share;
   }
   int best = 0;
   for (int k = 1; k < kNumObjectClasses; ++k) {
@@ -62,7 +65,8 @@ absl::Status ForestParams::Validate() const {
     return absl::InvalidArgumentError("ForestParams.min_sample_count must be >= 1");
   }
   if (active_var_count < 0 || active_var_count > kNumFeatures) {
-    return absl::InvalidArgumentError("ForestParams.active_var_count must be in [0, 80]");
+    return absl::InvalidArgumentError(
+        absl::StrCat("ForestParams.active_var_count must be in [0, ", kNumFeatures, "]"));
   }
   return absl::OkStatus();
 }
@@ -70,14 +74,27 @@ absl::Status ForestParams::Validate() const {
 absl::StatusOr<ForestClassifier> ForestClassifier::Train(
     std::span<const FeatureVector> features, std::span<const ObjectClass> labels,
     const ForestParams& params, const CancelToken& cancel) {
+  std::vector<int> ints(labels.size());
+  for (std::size_t i = 0; i < labels.size(); ++i) ints[i] = ToIndex(labels[i]);
+  return Train(features, ints, params, cancel);
+}
+
+absl::StatusOr<ForestClassifier> ForestClassifier::Train(
+    std::span<const FeatureVector> features, std::span<const int> labels,
+    const ForestParams& params, const CancelToken& cancel) {
   if (absl::Status st = params.Validate(); !st.ok()) return st;
   if (features.size() != labels.size()) {
     return absl::InvalidArgumentError(absl::StrCat("features (", features.size(),
                                                    ") and labels (", labels.size(),
                                                    ") differ in count"));
   }
-  std::array<int, kNumObjectClasses> counts{};
-  for (ObjectClass c : labels) ++counts[ToIndex(c)];
+  std::array<int, kNumLabels> counts{};
+  for (int c : labels) {
+    if (c < 0 || c >= kNumLabels) {
+      return absl::InvalidArgumentError(absl::StrCat("training label ", c, " is out of range"));
+    }
+    ++counts[c];
+  }
   int distinct = 0;
   for (int n : counts) distinct += n > 0;
   if (distinct < 2) {
@@ -95,7 +112,7 @@ absl::StatusOr<ForestClassifier> ForestClassifier::Train(
       }
       samples.at<float>(i, k) = v;
     }
-    responses.at<int>(i, 0) = ToIndex(labels[i]);
+    responses.at<int>(i, 0) = labels[i];
   }
   if (absl::Status st = cancel.Check(); !st.ok()) return st;
 
@@ -112,7 +129,7 @@ absl::StatusOr<ForestClassifier> ForestClassifier::Train(
     rt->setMinSampleCount(params.min_sample_count);
     rt->setRegressionAccuracy(0);
     rt->setUseSurrogates(false);
-    rt->setMaxCategories(kNumObjectClasses + 1);
+    rt->setMaxCategories(kNumLabels + 1);
     rt->setCVFolds(0);
     rt->setCalculateVarImportance(false);
     rt->setActiveVarCount(params.active_var_count);
@@ -121,7 +138,7 @@ absl::StatusOr<ForestClassifier> ForestClassifier::Train(
     if (params.balance_classes) {
       // Priors are indexed by the sorted distinct labels.
       std::vector<float> priors;
-      for (int k = 0; k < kNumObjectClasses; ++k) {
+      for (int k = 0; k < kNumLabels; ++k) {
         if (counts[k] > 0) priors.push_back(static_cast<float>(n) / counts[k]);
       }
       rt->setPriors(cv::Mat(priors, true).reshape(1, 1));
@@ -272,7 +289,8 @@ absl::StatusOr<ForestClassifier> ForestClassifier::FromBytes(const std::string& 
   }
   if (impl->model.empty() || impl->model->getRoots().empty() ||
       impl->model->getVarCount() != kNumFeatures) {
-    return absl::DataLossError("model payload holds no trained 80-feature forest");
+    return absl::DataLossError(
+        absl::StrCat("model payload holds no trained ", kNumFeatures, "-feature forest"));
   }
   impl->info = *std::move(info);
   impl->info.num_trees = static_cast<int>(impl->model->getRoots().size());

@@ -16,6 +16,14 @@
 
 namespace digmap::classify {
 
+// Training labels: an object class (its ToIndex), or kPartLabel for a candidate segment that
+// is not one whole object (a fragment of one, or a merge of several). The forest learns parts
+// so that `noise` stays the class of real noise objects (people, poles, spikes...) and an
+// unfamiliar object is not called noise only because it looks like no training object; a
+// part is never a prediction: Prediction::part holds its vote share.
+inline constexpr int kPartLabel = kNumObjectClasses;
+inline constexpr int kNumLabels = kNumObjectClasses + 1;
+
 struct ForestParams {
   int num_trees = 100;        // trees in the forest (the paper: 100)
   int max_depth = 20;         // per tree
@@ -27,19 +35,21 @@ struct ForestParams {
   [[nodiscard]] absl::Status Validate() const;
 };
 
-// One object's classification. probabilities = share of the trees voting for each class
-// (sums to 1); object_class = the most voted class; confidence = its share.
+// One object's classification. probabilities = share of the trees voting for each class;
+// part = the share voting "not one whole object" (they sum to 1 with part); object_class =
+// the most voted class; confidence = its share.
 struct Prediction {
   ObjectClass object_class = ObjectClass::kNoise;
   float confidence = 0.0f;
   ClassProbabilities probabilities{};
+  float part = 0.0f;
 };
 
 // What a serialized model says about itself (readable without loading the forest).
 struct ModelInfo {
   int feature_version = 0;
   int num_features = 0;
-  std::vector<std::string> classes;  // class names in index order
+  std::vector<std::string> classes;  // label names in index order (the classes, then "part")
   int num_trees = 0;
   std::int64_t num_training_samples = 0;
 };
@@ -48,10 +58,15 @@ struct ModelInfo {
 // thread-safe.
 class ForestClassifier {
  public:
-  // Trains on `features[i]` labelled `labels[i]`. INVALID_ARGUMENT when the sizes differ,
-  // there are fewer than 2 distinct classes, a feature is not finite or the params are bad;
-  // INTERNAL with OpenCV's message when OpenCV fails; CANCELLED/DEADLINE_EXCEEDED when the
-  // token fires before training starts (OpenCV's training itself cannot be interrupted).
+  // Trains on `features[i]` labelled `labels[i]` (0..kNumLabels-1). INVALID_ARGUMENT when
+  // the sizes differ, a label is out of range, there are fewer than 2 distinct labels, a
+  // feature is not finite or the params are bad; INTERNAL with OpenCV's message when OpenCV
+  // fails; CANCELLED/DEADLINE_EXCEEDED when the token fires before training starts
+  // (OpenCV's training itself cannot be interrupted).
+  [[nodiscard]] static absl::StatusOr<ForestClassifier> Train(
+      std::span<const FeatureVector> features, std::span<const int> labels,
+      const ForestParams& params = {}, const CancelToken& cancel = {});
+  // The same with object classes only (no parts).
   [[nodiscard]] static absl::StatusOr<ForestClassifier> Train(
       std::span<const FeatureVector> features, std::span<const ObjectClass> labels,
       const ForestParams& params = {}, const CancelToken& cancel = {});

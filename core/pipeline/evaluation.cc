@@ -102,18 +102,21 @@ std::vector<int> OracleCut(const segment::SubclusterTree& tree,
 void AppendTrainingSamples(const SegmentedFlight& flight, const FlightTruth& truth,
                            const NodeMatches& matches,
                            std::vector<classify::FeatureVector>& features,
-                           std::vector<ObjectClass>& labels, bool fragments_as_noise,
+                           std::vector<int>& labels, FragmentLabel fragments,
                            double fragment_max_iou) {
+  constexpr int kNoise = ToIndex(ObjectClass::kNoise);
   for (std::size_t i = 0; i < flight.trees.size(); ++i) {
     for (std::size_t n = 0; n < flight.trees[i].nodes.size(); ++n) {
       const NodeMatch& m = matches[i][n];
       if (m.object >= 0) {
         features.push_back(flight.node_features[i][n]);
-        labels.push_back(truth.objects[m.object].object_class);
-      } else if ((n == 0 && !m.touches_truth) ||
-                 (fragments_as_noise && m.iou < fragment_max_iou)) {
+        labels.push_back(ToIndex(truth.objects[m.object].object_class));
+      } else if (n == 0 && !m.touches_truth) {
         features.push_back(flight.node_features[i][n]);
-        labels.push_back(ObjectClass::kNoise);
+        labels.push_back(kNoise);
+      } else if (fragments != FragmentLabel::kSkip && m.iou < fragment_max_iou) {
+        features.push_back(flight.node_features[i][n]);
+        labels.push_back(fragments == FragmentLabel::kPart ? classify::kPartLabel : kNoise);
       }
     }
   }

@@ -48,15 +48,24 @@ using NodeMatches = std::vector<std::vector<NodeMatch>>;
 [[nodiscard]] std::vector<int> OracleCut(const segment::SubclusterTree& tree,
                                          std::span<const NodeMatch> matches);
 
-// Training samples of a flight: every node matched to a true object (its class) and every
-// root that touches no true object (noise); with `fragments_as_noise` also every other node
-// whose best IoU with a true object is below `fragment_max_iou` (parts of objects and
-// merges of several, labelled noise) so that the classifier and the class weights learn to
-// reject wrong subclusters; nodes in between are ambiguous and left out.
+// What becomes of the candidate segments that are not one whole object.
+enum class FragmentLabel {
+  kSkip,   // not trained on
+  kNoise,  // trained as noise (feature version 1's models)
+  kPart,   // trained as classify::kPartLabel (default): noise stays the real noise objects
+};
+
+// Training samples of a flight (labels 0..classify::kNumLabels-1): every node matched to a
+// true object (its class) and every root that touches no true object (noise); per
+// `fragments` also every other node whose best IoU with a true object is below
+// `fragment_max_iou` (parts of objects and merges of several) so that the classifier and the
+// class weights learn to reject wrong subclusters; nodes in between are ambiguous and left
+// out.
 void AppendTrainingSamples(const SegmentedFlight& flight, const FlightTruth& truth,
                            const NodeMatches& matches,
                            std::vector<classify::FeatureVector>& features,
-                           std::vector<ObjectClass>& labels, bool fragments_as_noise = false,
+                           std::vector<int>& labels,
+                           FragmentLabel fragments = FragmentLabel::kPart,
                            double fragment_max_iou = 0.5);
 
 // Trees with at least one split, with predictions and the oracle cut as truth (for

@@ -255,7 +255,12 @@ std::vector<Detection> MakeDetections(const LayeredRaster& dem, const SegmentedF
       const classify::Prediction& p = predictions[i][n];
       d.object_class = p.object_class;
       d.confidence = p.confidence;
-      d.probabilities = p.probabilities;
+      // A distribution over the classes (the forest's "part" share, the votes that this is
+      // not one whole object, lowers the confidence but is no class).
+      const float whole = 1.0f - p.part;
+      for (int k = 0; k < kNumObjectClasses; ++k) {
+        d.probabilities[k] = whole > 0.0f ? p.probabilities[k] / whole : 0.0f;
+      }
       d.footprint.cells = node.cells;
       absl::StatusOr<classify::ObjectPoints> pts =
           classify::CollectObjectPoints(*view, node.cells, params.features);

@@ -128,8 +128,9 @@ using NodePredictions = std::vector<std::vector<classify::Prediction>>;
                                                         const classify::ClassWeights& weights,
                                                         bool collapse_noise = false);
 
-// Detections of the selected nodes: ids 1..n in tree order, class/confidence/probabilities
-// from the forest, footprint = node cells, box = the bounding box of the node's cells in
+// Detections of the selected nodes: ids 1..n in tree order, class and confidence (its vote
+// share, lowered by the votes for "not one whole object") from the forest, probabilities =
+// the class vote shares normalised over the classes, footprint = node cells, box = the bounding box of the node's cells in
 // the frame aligned on the points' main eigenvector (world coordinates, length >= width,
 // yaw in [-pi, pi]), max height above ground.
 [[nodiscard]] std::vector<Detection> MakeDetections(

@@ -37,10 +37,10 @@ absl::StatusOr<PerceptionModel> TrainModel(std::span<const LabelledFlight* const
                                            const CancelToken& cancel) {
   DIGMAP_RETURN_IF_ERROR(params.Validate());
   std::vector<classify::FeatureVector> features;
-  std::vector<ObjectClass> labels;
+  std::vector<int> labels;
   for (const LabelledFlight* f : train) {
     AppendTrainingSamples(f->segmented, f->truth, f->matches, features, labels,
-                          params.fragments_as_noise, params.fragment_max_iou);
+                          params.fragments, params.fragment_max_iou);
   }
   DIGMAP_ASSIGN_OR_RETURN(
       classify::ForestClassifier forest,

@@ -32,7 +32,7 @@ struct TrainParams {
   classify::ForestParams forest;
   classify::ClassWeightFitParams weights;
   bool fit_weights = true;  // on the validation flights (unit weights when none)
-  bool fragments_as_noise = true;  // see AppendTrainingSamples
+  FragmentLabel fragments = FragmentLabel::kPart;  // see AppendTrainingSamples
   double fragment_max_iou = 0.5;    // see AppendTrainingSamples (0.25, 0.1 were worse)
   bool collapse_noise = true;      // the selection the weights are fitted for
 

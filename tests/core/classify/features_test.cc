@@ -1,4 +1,5 @@
-// Known-answer tests of the 80-value feature vector on hand-computable boxes.
+// Known-answer tests of the feature vector (the paper's 80 values and the shape statistics)
+// on hand-computable boxes.
 #include "core/classify/features.h"
 
 #include <numeric>
@@ -27,10 +28,13 @@ int AngleBin(int yaw_bin, int pitch_bin) {
   return kAngleBinOffset + yaw_bin * kNumPitchBins + pitch_bin;
 }
 
-TEST(FeaturesTest, NamesAreUniqueAndCover80) {
+TEST(FeaturesTest, NamesAreUniqueAndCoverAll) {
   std::set<std::string> names;
   for (int i = 0; i < kNumFeatures; ++i) names.insert(FeatureName(i));
-  EXPECT_EQ(names.size(), 80u);
+  EXPECT_EQ(names.size(), static_cast<std::size_t>(kNumFeatures));
+  EXPECT_EQ(kNumFeatures, 89);
+  EXPECT_EQ(FeatureName(kAreaOffset), "area");
+  EXPECT_EQ(FeatureName(kTopShareOffset), "top_share");
   EXPECT_EQ(FeatureName(kHeightOffset), "height");
   EXPECT_EQ(FeatureName(kAngleBinOffset + 7), "angle_bin_y1_p2");
   EXPECT_EQ(FeatureName(kSliceWidthOffset + 4), "slice1_width_mean");
@@ -106,7 +110,7 @@ TEST(FeaturesTest, SteppedBoxSlicesPutTheHighEndLast) {
   }
 }
 
-TEST(FeaturesTest, ThreeBandCellsGiveOnePointPerDistinctValue) {
+TEST(FeaturesTest, ThreeBandCellsGiveOnePointPerCellFromTheTop) {
   SiteGrid grid;
   grid.rows = 10;
   grid.cols = 10;
@@ -128,7 +132,10 @@ TEST(FeaturesTest, ThreeBandCellsGiveOnePointPerDistinctValue) {
   const std::vector<CellIndex> cells = {{4, 4}, {4, 5}, {5, 4}, {5, 5}};
   absl::StatusOr<ObjectPoints> pts = CollectObjectPoints(*view, cells);
   ASSERT_TRUE(pts.ok());
-  EXPECT_EQ(pts->points.size(), 2u * 2 + 2u * 1);  // 0.3 m dropped
+  // One point per cell, its top value, however many values the sensor gave the cell.
+  ASSERT_EQ(pts->points.size(), 4u);
+  for (const auto& p : pts->points) EXPECT_FLOAT_EQ(p.h, 2.0f);
+  // The per-cell spread (bird's-eye images) still sees every value.
   EXPECT_FLOAT_EQ(pts->cell_min[0], 0.3f);
   EXPECT_FLOAT_EQ(pts->cell_max[0], 2.0f);
   EXPECT_FLOAT_EQ(pts->cell_min[2], 2.0f);

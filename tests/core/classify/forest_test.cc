@@ -101,8 +101,9 @@ TEST(ForestTest, BytesAndFileRoundTrip) {
   absl::StatusOr<ModelInfo> info = ForestClassifier::ReadInfo(*bytes);
   ASSERT_TRUE(info.ok());
   EXPECT_EQ(info->feature_version, kFeatureVersion);
-  EXPECT_EQ(info->num_features, 80);
-  EXPECT_EQ(info->classes.size(), 7u);
+  EXPECT_EQ(info->num_features, kNumFeatures);
+  ASSERT_EQ(info->classes.size(), 8u);
+  EXPECT_EQ(info->classes[7], "part");
   EXPECT_EQ(info->classes[2], "dump_truck");
   EXPECT_EQ(info->num_training_samples, 18);
   absl::StatusOr<ForestClassifier> back = ForestClassifier::FromBytes(*bytes);
@@ -140,7 +141,7 @@ TEST(ForestTest, RefusesMismatchedOrCorruptModels) {
   EXPECT_THAT(std::string(st.message()), ::testing::HasSubstr("rock"));
 
   const std::string other_count =
-      absl::StrReplaceAll(bytes, {{"num_features: 80", "num_features: 79"}});
+      absl::StrReplaceAll(bytes, {{absl::StrCat("num_features: ", kNumFeatures), "num_features: 79"}});
   EXPECT_EQ(ForestClassifier::FromBytes(other_count).status().code(),
             absl::StatusCode::kFailedPrecondition);
 
