@@ -1,5 +1,5 @@
 # clients/: the CLI, the site simulator and the Python client.
-foreach(client cli sim eval)
+foreach(client cli sim eval python)
   if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/${client}/CMakeLists.txt AND NOT client IN_LIST DIGMAP_SKIP_MODULES)
     add_subdirectory(${client})
   endif()

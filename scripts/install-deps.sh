@@ -1,7 +1,8 @@
 #!/usr/bin/env bash
 # Installs digmap's build and test dependencies from Debian 12 packages, idempotently:
 # runs `apt-get update` once (only if something is missing) and installs exactly what is missing.
-# Usage: scripts/install-deps.sh [--runtime]   (--runtime: only what digmapd needs to run)
+# Usage: scripts/install-deps.sh [--runtime | --print-runtime]   (--runtime: only what digmapd
+# needs to run; --print-runtime: print that list and exit)
 set -euo pipefail
 
 build_pkgs=(
@@ -19,7 +20,10 @@ runtime_pkgs=(
 )
 
 pkgs=("${build_pkgs[@]}")
-[[ "${1:-}" == "--runtime" ]] && pkgs=("${runtime_pkgs[@]}")
+case "${1:-}" in
+  --runtime) pkgs=("${runtime_pkgs[@]}") ;;
+  --print-runtime) echo "${runtime_pkgs[@]}"; exit 0 ;;  # for scripts/runtime-size.py
+esac
 
 missing=()
 for p in "${pkgs[@]}"; do

@@ -1,6 +1,7 @@
 # tests/: mirrors the source tree; tests/bench/<module>/ holds the benchmarks.
 add_subdirectory(core)
 add_subdirectory(server)
+add_subdirectory(deploy)
 foreach(dir clients bench)
   file(GLOB subdirs LIST_DIRECTORIES true ${CMAKE_CURRENT_SOURCE_DIR}/${dir}/*)
   foreach(sub ${subdirs})

@@ -1,8 +1,17 @@
-// digmap: command-line client of digmapd. Every RPC is a subcommand; --json prints the raw
-// response as JSON, otherwise a human summary.
+// digmap: command-line client of digmapd. Every RPC is a subcommand, declared once in the
+// command table (name, flags, synopsis, help text, handler) from which the usage, the
+// per-command help (`digmap help CMD`, `digmap CMD --help`) and the flag checks are made.
+// --json prints the raw response as JSON, otherwise a human summary.
+// Exit status: 0 success; 1 the server answered with an error (or `health` is not SERVING);
+// 2 a usage error: unknown command or flag, missing or malformed argument (named).
+// Usage errors are thrown as UsageError inside this file and turned into exit status 2 in
+// main(); nothing throws across a module boundary.
+#include <google/protobuf/struct.pb.h>
 #include <google/protobuf/util/json_util.h>
 #include <grpcpp/grpcpp.h>
+#include <unistd.h>
 
+#include <algorithm>
 #include <atomic>
 #include <chrono>
 #include <cmath>
@@ -11,11 +20,19 @@
 #include <functional>
 #include <iostream>
 #include <map>
+#include <mutex>
+#include <optional>
+#include <set>
 #include <sstream>
+#include <stdexcept>
 #include <string>
 #include <thread>
 #include <vector>
 
+#include "absl/strings/numbers.h"
+#include "absl/strings/str_cat.h"
+#include "absl/strings/str_join.h"
+#include "absl/strings/str_split.h"
 #include "digmap/v1/detection.grpc.pb.h"
 #include "digmap/v1/flight.grpc.pb.h"
 #include "digmap/v1/query.grpc.pb.h"
@@ -29,8 +46,81 @@
 namespace {
 
 namespace v1 = digmap::v1;
+namespace pb = google::protobuf;
 
-// Parsed "--key value" / "--key=value" options and positional arguments.
+// A malformed command line; main() prints it and exits with status 2.
+class UsageError : public std::runtime_error {
+ public:
+  using std::runtime_error::runtime_error;
+};
+
+// ---------------------------------------------------------------------------------------
+// Arguments
+
+// One flag of a command: "--name VALUE", or a switch when `value` is empty.
+struct Flag {
+  std::string name;   // without the leading "--"
+  std::string value;  // placeholder of the value in the help ("ID", "X,Y"); "" = a switch
+  bool required = false;
+  std::string help;
+};
+
+Flag Required(std::string name, std::string value, std::string help) {
+  return {std::move(name), std::move(value), true, std::move(help)};
+}
+Flag Optional(std::string name, std::string value, std::string help) {
+  return {std::move(name), std::move(value), false, std::move(help)};
+}
+Flag Switch(std::string name, std::string help) {
+  return {std::move(name), "", false, std::move(help)};
+}
+
+// Flags every command accepts, before or after the command's name.
+const std::vector<Flag>& GlobalFlags() {
+  static const std::vector<Flag> flags = {
+      Optional("server", "HOST:PORT", "digmapd's address (default 127.0.0.1:50051)"),
+      Optional("timeout", "S", "deadline of each call [s] (default 600; health: 5)"),
+      Switch("json", "print the response as JSON instead of a summary"),
+      Switch("help", "print this help and exit")};
+  return flags;
+}
+
+// An integer argument; `what` names it in the error ("--site", "ID").
+std::int64_t ParseInt(const std::string& text, const std::string& what) {
+  std::int64_t v = 0;
+  if (!absl::SimpleAtoi(text, &v)) {
+    throw UsageError(absl::StrCat(what, ": '", text, "' is not an integer"));
+  }
+  return v;
+}
+
+// A finite number; `what` names it in the error.
+double ParseNum(const std::string& text, const std::string& what) {
+  double v = 0;
+  if (!absl::SimpleAtod(text, &v) || !std::isfinite(v)) {
+    throw UsageError(absl::StrCat(what, ": '", text, "' is not a number"));
+  }
+  return v;
+}
+
+// "A,B[,C]": between `min_n` and `max_n` comma-separated numbers (`shape` for the message).
+std::vector<double> ParseNums(const std::string& text, const std::string& what,
+                              const std::string& shape, std::size_t min_n, std::size_t max_n) {
+  std::vector<std::string> parts = absl::StrSplit(text, ',');
+  if (parts.size() < min_n || parts.size() > max_n) {
+    throw UsageError(absl::StrCat(what, ": expected ", shape, " but got '", text, "'"));
+  }
+  std::vector<double> out;
+  for (const auto& p : parts) out.push_back(ParseNum(p, what));
+  return out;
+}
+
+std::pair<double, double> ParsePair(const std::string& text, const std::string& what) {
+  const auto v = ParseNums(text, what, "X,Y", 2, 2);
+  return {v[0], v[1]};
+}
+
+// Parsed "--key value" / "--key=value" options and positional arguments of one command.
 struct Args {
   std::map<std::string, std::string> opts;
   std::vector<std::string> pos;
@@ -40,75 +130,84 @@ struct Args {
     auto it = opts.find(k);
     return it == opts.end() ? def : it->second;
   }
+  // The flag's value; a UsageError naming it when absent.
   [[nodiscard]] std::string Need(const std::string& k) const {
     auto it = opts.find(k);
-    if (it == opts.end()) throw std::runtime_error("missing --" + k);
+    if (it == opts.end()) throw UsageError("missing required flag --" + k);
     return it->second;
   }
   [[nodiscard]] double Num(const std::string& k, double def) const {
-    return Has(k) ? std::stod(Get(k)) : def;
+    return Has(k) ? ParseNum(Get(k), "--" + k) : def;
   }
-  [[nodiscard]] std::int64_t Int(const std::string& k) const { return std::stoll(Need(k)); }
+  [[nodiscard]] std::int64_t Int(const std::string& k) const { return ParseInt(Need(k), "--" + k); }
+  [[nodiscard]] std::int64_t Int(const std::string& k, std::int64_t def) const {
+    return Has(k) ? Int(k) : def;
+  }
+  [[nodiscard]] std::pair<double, double> Pair(const std::string& k) const {
+    return ParsePair(Need(k), "--" + k);
+  }
+  // Positional argument `i` as an integer; `what` is its name in the synopsis ("ID").
+  [[nodiscard]] std::int64_t PosInt(std::size_t i, const std::string& what) const {
+    if (i >= pos.size()) throw UsageError("missing " + what);
+    return ParseInt(pos[i], what);
+  }
 };
 
-// Flags that take no value.
-const char* kSwitches[] = {"json", "help", "with-path", "compare", "detections"};
+const Flag* FindFlag(const std::vector<Flag>& flags, const std::string& name) {
+  for (const auto& f : flags) {
+    if (f.name == name) return &f;
+  }
+  return nullptr;
+}
 
-Args Parse(int argc, char** argv, int first) {
-  Args a;
-  for (int i = first; i < argc; ++i) {
-    std::string s = argv[i];
-    if (s.rfind("--", 0) == 0) {
-      s = s.substr(2);
-      if (auto eq = s.find('='); eq != std::string::npos) {
-        a.opts[s.substr(0, eq)] = s.substr(eq + 1);
-        continue;
-      }
-      bool is_switch = false;
-      for (const char* sw : kSwitches) is_switch |= (s == sw);
-      if (is_switch || i + 1 >= argc) {
-        a.opts[s] = "1";
-      } else {
-        a.opts[s] = argv[++i];
-      }
+// Parses args[first..] against `flags` and the global flags. `stop_at_positional`: the
+// global flags before the command (parsing stops at the first non-flag).
+std::size_t ParseInto(const std::vector<std::string>& args, std::size_t first,
+                      const std::vector<Flag>& flags, bool stop_at_positional, Args& out) {
+  std::size_t i = first;
+  for (; i < args.size(); ++i) {
+    std::string s = args[i];
+    if (s == "-h") s = "--help";
+    if (s.rfind("--", 0) != 0 || s == "--") {
+      if (stop_at_positional) break;
+      out.pos.push_back(s);
+      continue;
+    }
+    s = s.substr(2);
+    std::optional<std::string> value;
+    if (auto eq = s.find('='); eq != std::string::npos) {
+      value = s.substr(eq + 1);
+      s = s.substr(0, eq);
+    }
+    const Flag* f = FindFlag(flags, s);
+    if (f == nullptr) f = FindFlag(GlobalFlags(), s);
+    if (f == nullptr) throw UsageError("unknown flag --" + s);
+    if (f->value.empty()) {
+      if (value) throw UsageError("--" + s + " takes no value");
+      out.opts[s] = "1";
+    } else if (value) {
+      out.opts[s] = *value;
+    } else if (i + 1 < args.size()) {
+      out.opts[s] = args[++i];
     } else {
-      a.pos.push_back(s);
+      throw UsageError("--" + s + " needs a value (" + f->value + ")");
     }
   }
-  return a;
+  return i;
 }
 
-std::pair<double, double> ParsePair(const std::string& s) {
-  const auto comma = s.find(',');
-  if (comma == std::string::npos) throw std::runtime_error("expected X,Y but got '" + s + "'");
-  return {std::stod(s.substr(0, comma)), std::stod(s.substr(comma + 1))};
-}
-
-v1::ObjectClass ParseClass(const std::string& name) {
-  std::string upper = "OBJECT_CLASS_";
-  for (char c : name) upper += static_cast<char>(std::toupper(static_cast<unsigned char>(c)));
-  v1::ObjectClass c;
-  if (!v1::ObjectClass_Parse(upper, &c) || c == v1::OBJECT_CLASS_UNSPECIFIED) {
-    throw std::runtime_error("unknown class '" + name + "'");
-  }
-  return c;
-}
-
-std::string ClassName(v1::ObjectClass c) {
-  std::string n = v1::ObjectClass_Name(c);
-  if (n.rfind("OBJECT_CLASS_", 0) == 0) n = n.substr(13);
-  for (auto& ch : n) ch = static_cast<char>(std::tolower(static_cast<unsigned char>(ch)));
-  return n;
-}
+// ---------------------------------------------------------------------------------------
+// The channel and output
 
 class Client {
  public:
-  explicit Client(const Args& args) : args_(args) {
+  Client(const Args& args, double default_timeout_s)
+      : json_(args.Has("json")), timeout_s_(args.Num("timeout", default_timeout_s)) {
+    if (timeout_s_ <= 0) throw UsageError("--timeout must be positive");
     grpc::ChannelArguments ch;
     ch.SetMaxReceiveMessageSize(256 << 20);
     channel_ = grpc::CreateCustomChannel(args.Get("server", "127.0.0.1:50051"),
                                          grpc::InsecureChannelCredentials(), ch);
-    timeout_s_ = args.Num("timeout", 600);
   }
 
   std::unique_ptr<grpc::ClientContext> Ctx() const {
@@ -118,27 +217,35 @@ class Client {
     return ctx;
   }
   std::shared_ptr<grpc::Channel> channel() const { return channel_; }
-  bool json() const { return args_.Has("json"); }
+  bool json() const { return json_; }
 
   // Prints the message as JSON (with --json) or runs `human`. Returns the exit code.
-  int Print(const grpc::Status& st, const google::protobuf::Message& msg,
+  int Print(const grpc::Status& st, const pb::Message& msg,
             const std::function<void()>& human) const {
-    if (!st.ok()) {
-      std::fprintf(stderr, "error: %s: %s\n", StatusName(st.error_code()),
-                   st.error_message().c_str());
-      return 1;
-    }
-    if (json()) {
-      std::string out;
-      google::protobuf::util::JsonPrintOptions opts;
-      opts.add_whitespace = true;
-      opts.preserve_proto_field_names = true;
-      (void)google::protobuf::util::MessageToJsonString(msg, &out, opts);
-      std::cout << out;
+    if (!PrintError(st)) return 1;
+    if (json_) {
+      std::cout << ToJson(msg, true);
     } else {
       human();
     }
     return 0;
+  }
+
+  // False (after printing it) for an error status.
+  static bool PrintError(const grpc::Status& st) {
+    if (st.ok()) return true;
+    std::fprintf(stderr, "error: %s: %s\n", StatusName(st.error_code()),
+                 st.error_message().c_str());
+    return false;
+  }
+
+  static std::string ToJson(const pb::Message& msg, bool pretty) {
+    std::string out;
+    pb::util::JsonPrintOptions opts;
+    opts.add_whitespace = pretty;
+    opts.preserve_proto_field_names = true;
+    (void)pb::util::MessageToJsonString(msg, &out, opts);
+    return out;
   }
 
   static const char* StatusName(grpc::StatusCode c) {
@@ -153,10 +260,27 @@ class Client {
   }
 
  private:
-  const Args& args_;
+  bool json_;
+  double timeout_s_;
   std::shared_ptr<grpc::Channel> channel_;
-  double timeout_s_ = 600;
 };
+
+v1::ObjectClass ParseClass(const std::string& name) {
+  std::string upper = "OBJECT_CLASS_";
+  for (char c : name) upper += static_cast<char>(std::toupper(static_cast<unsigned char>(c)));
+  v1::ObjectClass c;
+  if (!v1::ObjectClass_Parse(upper, &c) || c == v1::OBJECT_CLASS_UNSPECIFIED) {
+    throw UsageError("unknown class '" + name + "'");
+  }
+  return c;
+}
+
+std::string ClassName(v1::ObjectClass c) {
+  std::string n = v1::ObjectClass_Name(c);
+  if (n.rfind("OBJECT_CLASS_", 0) == 0) n = n.substr(13);
+  for (auto& ch : n) ch = static_cast<char>(std::tolower(static_cast<unsigned char>(ch)));
+  return n;
+}
 
 void PrintSite(const v1::Site& s) {
   std::printf("site %lld '%s': %s, origin (%.3f, %.3f), %d x %d cells of %.3f m, %d flights\n",
@@ -180,9 +304,18 @@ void PrintPath(const char* label, const v1::PathResult& p) {
               static_cast<long long>(p.expansions()), p.plan_ms());
 }
 
+void PrintObserve(const v1::ObserveResponse& r) {
+  std::printf(
+      "step %d: %d candidates%s; best (%.2f, %.2f) +- %.2f m, heading %.3f rad, score %.0f, "
+      "margin %.0f\n",
+      r.step(), r.candidates_size(), r.converged() ? ", converged" : "", r.best().pose().x(),
+      r.best().pose().y(), r.best().position_sigma_m(), r.best().pose().yaw(), r.best().score(),
+      r.margin());
+}
+
 std::string ReadFile(const std::string& path) {
   std::ifstream in(path, std::ios::binary);
-  if (!in) throw std::runtime_error("cannot read '" + path + "'");
+  if (!in) throw UsageError("cannot read '" + path + "'");
   std::stringstream ss;
   ss << in.rdbuf();
   return ss.str();
@@ -198,61 +331,218 @@ v1::FlightFormat FormatOf(const std::string& path, const std::string& given) {
   if (f == "pcd") return v1::FLIGHT_FORMAT_PCD;
   if (f == "ply") return v1::FLIGHT_FORMAT_PLY;
   if (f == "las") return v1::FLIGHT_FORMAT_LAS;
-  throw std::runtime_error("unknown format '" + f + "' (use --format geotiff|pcd|ply|las)");
+  throw UsageError("unknown format '" + f + "' (use --format geotiff|pcd|ply|las)");
 }
+
+v1::FusionOptions FusionOptionsOf(const Args& a) {
+  v1::FusionOptions opts;
+  opts.set_window_days(static_cast<int>(a.Int("window", 0)));
+  opts.set_half_life_days(a.Num("half-life", 0));
+  opts.set_region_threshold(static_cast<float>(a.Num("threshold", 0)));
+  return opts;
+}
+
+std::vector<Flag> FusionFlags() {
+  return {Optional("window", "N", "fuse only the latest N days (default all)"),
+          Optional("half-life", "D", "weight of a day halves every D days (default: none)"),
+          Optional("threshold", "T", "potential above which a cell is in a region")};
+}
+
+// ---------------------------------------------------------------------------------------
+// Upload progress
+
+std::string Bytes(double b) {
+  const char* units[] = {"B", "KiB", "MiB", "GiB", "TiB"};
+  int u = 0;
+  while (b >= 1024 && u < 4) {
+    b /= 1024;
+    ++u;
+  }
+  char buf[32];
+  std::snprintf(buf, sizeof buf, u == 0 ? "%.0f %s" : "%.1f %s", b, units[u]);
+  return buf;
+}
+
+// Upload progress on stderr. While sending: bytes sent of the total, bytes/s and the ETA;
+// then the server's processing stages (WatchUploads). kBar (stderr is a terminal): each phase
+// is one line redrawn in place, every frame erases the rest of the line (no stray
+// characters), and the line ends at 100% on success. kLines: plain lines, one when sending
+// ends and one per processing stage. kOff: nothing. Thread-safe (the stages arrive on the
+// watcher's thread).
+class ProgressDisplay {
+ public:
+  enum class Mode { kOff, kBar, kLines };
+
+  ProgressDisplay(Mode mode, std::int64_t total_bytes)
+      : mode_(mode), total_(total_bytes), start_(Clock::now()) {}
+
+  // `sent`: bytes sent so far, of total_bytes.
+  void Sent(std::int64_t sent) {
+    std::lock_guard lock(mu_);
+    sent_ = sent;
+    const auto now = Clock::now();
+    if (mode_ == Mode::kBar && (now - last_draw_ > std::chrono::milliseconds(50))) {
+      last_draw_ = now;
+      Draw(SendingFrame(), false);
+    }
+  }
+
+  void SendingDone() {
+    std::lock_guard lock(mu_);
+    sending_done_ = true;
+    sent_ = total_;
+    if (mode_ == Mode::kBar) Draw(SendingFrame(), true);
+    if (mode_ == Mode::kLines) {
+      const double s = Seconds();
+      std::fprintf(stderr, "sent %s in %.1f s (%s/s)\n", Bytes(static_cast<double>(total_)).c_str(),
+                   s, Bytes(static_cast<double>(total_) / std::max(s, 1e-3)).c_str());
+    }
+    if (!stage_.empty()) DrawStage(false);
+  }
+
+  // A stage reported by the server: overall fraction in [0, 1] and its name. Receiving is
+  // shown by Sent() instead.
+  void Stage(v1::Stage stage, double fraction, const std::string& message) {
+    std::lock_guard lock(mu_);
+    if (finished_ || stage == v1::STAGE_RECEIVING) return;
+    const bool changed = message != stage_;
+    fraction_ = std::clamp(fraction, 0.0, 1.0);
+    stage_ = message;
+    if (sending_done_ && (mode_ == Mode::kBar || changed)) DrawStage(false);
+  }
+
+  // The upload's end: on success the processing line ends at 100% with `message`.
+  void Finish(bool ok, const std::string& message) {
+    std::lock_guard lock(mu_);
+    if (finished_) return;
+    finished_ = true;
+    if (!sending_done_) {
+      if (mode_ == Mode::kBar) std::fputc('\n', stderr);
+      return;
+    }
+    // A plain line only when it says something new (the server's last stage may be it).
+    const bool shown = stage_ == message && fraction_ >= 1.0;
+    if (ok) {
+      fraction_ = 1.0;
+      stage_ = message;
+    }
+    if (mode_ == Mode::kBar || (ok && !shown)) DrawStage(true);
+  }
+
+ private:
+  using Clock = std::chrono::steady_clock;
+
+  double Seconds() const { return std::chrono::duration<double>(Clock::now() - start_).count(); }
+
+  static std::string Bar(double fraction) {
+    constexpr int kWidth = 30;
+    const int filled = static_cast<int>(std::floor(fraction * kWidth + 1e-9));
+    char pct[8];
+    std::snprintf(pct, sizeof pct, "%3.0f%%", std::floor(100 * fraction + 1e-9));
+    return absl::StrCat("[", std::string(filled, '#'), std::string(kWidth - filled, '.'), "] ",
+                        pct);
+  }
+
+  std::string SendingFrame() const {
+    const double f = total_ > 0 ? static_cast<double>(sent_) / static_cast<double>(total_) : 1.0;
+    const double s = Seconds();
+    const double rate = static_cast<double>(sent_) / std::max(s, 1e-3);
+    std::string eta = "--";
+    if (sent_ >= total_) {
+      eta = absl::StrCat(static_cast<int>(std::lround(s)), " s total");
+    } else if (rate > 0) {
+      eta = absl::StrCat("ETA ",
+                         static_cast<int>(std::ceil(static_cast<double>(total_ - sent_) / rate)),
+                         " s");
+    }
+    return absl::StrCat("sending    ", Bar(f), "  ", Bytes(static_cast<double>(sent_)), " of ",
+                        Bytes(static_cast<double>(total_)), "  ", Bytes(rate), "/s  ", eta);
+  }
+
+  void DrawStage(bool final_frame) {
+    if (mode_ == Mode::kBar) {
+      Draw(absl::StrCat("processing ", Bar(fraction_), "  ", stage_), final_frame);
+    } else if (mode_ == Mode::kLines) {
+      std::fprintf(stderr, "processing %3.0f%% %s\n", std::floor(100 * fraction_ + 1e-9),
+                   stage_.c_str());
+    }
+  }
+
+  // "\r" + frame + erase to the end of the line; a newline after the final frame.
+  static void Draw(const std::string& frame, bool final_frame) {
+    std::fprintf(stderr, "\r%s\033[K%s", frame.c_str(), final_frame ? "\n" : "");
+    std::fflush(stderr);
+  }
+
+  std::mutex mu_;
+  const Mode mode_;
+  const std::int64_t total_;
+  const Clock::time_point start_;
+  Clock::time_point last_draw_{};
+  std::int64_t sent_ = 0;
+  bool sending_done_ = false;
+  bool finished_ = false;
+  double fraction_ = 0;
+  std::string stage_;
+};
 
 int Upload(const Client& c, const Args& a) {
   const std::string file = ReadFile(a.Need("file"));
   const std::string ortho = a.Has("ortho") ? ReadFile(a.Get("ortho")) : "";
-  auto stub = v1::FlightService::NewStub(c.channel());
   const std::int64_t site_id = a.Int("site");
+  v1::UploadFlightRequest msg;
+  auto* h = msg.mutable_header();
+  h->set_site_id(site_id);
+  h->set_capture_time(a.Need("time"));
+  h->set_format(FormatOf(a.Need("file"), a.Get("format")));
+  h->set_total_bytes(static_cast<std::int64_t>(file.size()));
+  h->set_ortho_bytes(static_cast<std::int64_t>(ortho.size()));
 
-  // Progress of the server-side stages, from WatchUploads, on a second thread.
-  std::atomic<bool> finished{false};
+  auto mode = ProgressDisplay::Mode::kOff;
+  if (!c.json() && !a.Has("no-progress")) {
+    mode = isatty(fileno(stderr)) ? ProgressDisplay::Mode::kBar : ProgressDisplay::Mode::kLines;
+  }
+  ProgressDisplay progress(mode, static_cast<std::int64_t>(file.size() + ortho.size()));
+  auto stub = v1::FlightService::NewStub(c.channel());
+  // The server-side stages, from WatchUploads, on a second thread.
   grpc::ClientContext watch_ctx;
   std::thread watcher;
-  const bool show = !c.json() && isatty(fileno(stderr));
-  if (show) {
+  if (mode != ProgressDisplay::Mode::kOff) {
     watcher = std::thread([&] {
       v1::WatchUploadsRequest req;
       req.set_site_id(site_id);
       auto reader = stub->WatchUploads(&watch_ctx, req);
       v1::UploadProgress p;
-      while (!finished && reader->Read(&p)) {
-        const int width = 30, filled = static_cast<int>(p.fraction() * width);
-        std::fprintf(stderr, "\r[%s%s] %3.0f%% %-12s", std::string(filled, '#').c_str(),
-                     std::string(width - filled, '.').c_str(), 100 * p.fraction(),
-                     p.message().c_str());
-      }
+      while (reader->Read(&p)) progress.Stage(p.stage(), p.fraction(), p.message());
+      (void)reader->Finish();
     });
   }
   v1::UploadFlightResponse resp;
   auto ctx = c.Ctx();
   auto writer = stub->UploadFlight(ctx.get(), &resp);
-  v1::UploadFlightRequest msg;
-  auto* h = msg.mutable_header();
-  h->set_site_id(site_id);
-  h->set_capture_time(a.Get("time", "unknown"));
-  h->set_format(FormatOf(a.Need("file"), a.Get("format")));
-  h->set_total_bytes(static_cast<std::int64_t>(file.size()));
-  h->set_ortho_bytes(static_cast<std::int64_t>(ortho.size()));
   bool ok = writer->Write(msg);
   constexpr std::size_t kChunk = 1 << 20;
-  for (std::size_t off = 0; ok && off < file.size(); off += kChunk) {
-    msg.set_chunk(file.substr(off, kChunk));
-    ok = writer->Write(msg);
+  std::int64_t sent = 0;
+  for (const auto& [data, is_ortho] : {std::pair{&file, false}, std::pair{&ortho, true}}) {
+    for (std::size_t off = 0; ok && off < data->size(); off += kChunk) {
+      const std::string chunk = data->substr(off, kChunk);
+      if (is_ortho) {
+        msg.set_ortho_chunk(chunk);
+      } else {
+        msg.set_chunk(chunk);
+      }
+      ok = writer->Write(msg);
+      sent += static_cast<std::int64_t>(chunk.size());
+      progress.Sent(sent);
+    }
   }
-  for (std::size_t off = 0; ok && off < ortho.size(); off += kChunk) {
-    msg.set_ortho_chunk(ortho.substr(off, kChunk));
-    ok = writer->Write(msg);
-  }
+  if (ok) progress.SendingDone();
   writer->WritesDone();
   const grpc::Status st = writer->Finish();
-  finished = true;
+  progress.Finish(st.ok(), resp.duplicate() ? "already stored" : "done");
   if (watcher.joinable()) {
     watch_ctx.TryCancel();
     watcher.join();
-    std::fprintf(stderr, "\n");
   }
   return c.Print(st, resp, [&] {
     PrintFlight(resp.flight());
@@ -261,417 +551,963 @@ int Upload(const Client& c, const Args& a) {
   });
 }
 
-int Usage() {
-  std::printf(
-      "usage: digmap [--server HOST:PORT] [--json] [--timeout S] COMMAND ...\n"
-      "  health | info\n"
-      "  site create --name N --origin X,Y (--size-m W,H | --rows R --cols C) [--cell 0.25]\n"
-      "              [--crs EPSG:6691] [--entrance X,Y,YAW]\n"
-      "  site list | site get ID | site delete ID\n"
-      "  upload --site ID --file F [--time ISO] [--format geotiff|pcd|ply|las] [--ortho F]\n"
-      "  flights --site ID | flight get ID | flight delete ID\n"
-      "  detections --flight ID [--class C] [--min-confidence P]\n"
-      "  label --flight ID DET=CLASS ...\n"
-      "  train --site ID | model --site ID\n"
-      "  surface label --flight ID [--raster FILE] [CLASS=X,Y;X,Y;X,Y ...]\n"
-      "  surface train --site ID | surface model --site ID\n"
-      "  map --site ID [--window N] [--half-life D] [--threshold T]\n"
-      "  render --site ID --out FILE.png [--detections] [--window N]\n"
-      "  park --site ID [--vehicle dump_truck] [--k 3] [--target X,Y] [--with-path]\n"
-      "  path --site ID --from X,Y --to X,Y [--vehicle V] [--semantic-weight W] [--compare]\n"
-      "  sparse-map get|export --site ID | sparse-map import --site ID --file F\n"
-      "  reloc start --site ID | reloc observe --session S [--left CAT:D] [--right CAT:D]\n"
-      "        [--odom F,L,YAW] | reloc end --session S\n");
+// ---------------------------------------------------------------------------------------
+// Relocalization
+
+// The landmark categories of a site's sparse map; empty when it cannot be fetched (the
+// server then answers for itself).
+std::set<std::string> KnownCategories(const Client& c, std::int64_t site_id) {
+  auto stub = v1::RelocalizationService::NewStub(c.channel());
+  v1::GetSparseMapRequest req;
+  req.set_site_id(site_id);
+  v1::SparseMap resp;
+  if (!stub->GetSparseMap(c.Ctx().get(), req, &resp).ok()) return {};
+  std::set<std::string> out;
+  for (const auto& n : resp.nodes()) out.insert(n.category());
+  return out;
+}
+
+// The session's site: --site, else the site the server names in its session ids
+// ("s<site>-..."); nullopt when neither says.
+std::optional<std::int64_t> SessionSite(const Args& a, const std::string& session) {
+  if (a.Has("site")) return a.Int("site");
+  std::int64_t site = 0;
+  const auto dash = session.find('-');
+  if (session.size() > 1 && session[0] == 's' && dash != std::string::npos &&
+      absl::SimpleAtoi(session.substr(1, dash - 1), &site)) {
+    return site;
+  }
+  return std::nullopt;
+}
+
+// Rejects a category the site's sparse map lacks (the tracker would match no node).
+void CheckCategory(const std::set<std::string>& known, const std::string& category,
+                   const std::string& what) {
+  if (known.empty() || category.empty() || known.count(category)) return;
+  throw UsageError(absl::StrCat(what, ": unknown landmark category '", category,
+                                "'; the site's sparse map has: ", absl::StrJoin(known, ", ")));
+}
+
+// "CATEGORY:DISTANCE".
+void ParseSide(const std::string& text, const std::string& what, v1::SideObservation* out) {
+  const auto colon = text.rfind(':');
+  if (colon == std::string::npos || colon == 0) {
+    throw UsageError(absl::StrCat(what, ": expected CATEGORY:DIST but got '", text, "'"));
+  }
+  out->set_category(text.substr(0, colon));
+  out->set_distance_m(ParseNum(text.substr(colon + 1), what));
+}
+
+// "F[,L[,YAW]]".
+void ParseOdom(const std::string& text, v1::ObserveRequest* req) {
+  const auto v = ParseNums(text, "--odom", "F[,L[,YAW]]", 1, 3);
+  req->set_odom_forward_m(v[0]);
+  req->set_odom_left_m(v.size() > 1 ? v[1] : 0.0);
+  req->set_odom_yaw_rad(v.size() > 2 ? v[2] : 0.0);
+}
+
+int Observe(const Client& c, const Args& a) {
+  v1::ObserveRequest req;
+  req.set_session_id(a.Need("session"));
+  if (a.Has("left")) ParseSide(a.Get("left"), "--left", req.mutable_left());
+  if (a.Has("right")) ParseSide(a.Get("right"), "--right", req.mutable_right());
+  if (a.Has("odom")) ParseOdom(a.Get("odom"), &req);
+  if (req.has_left() || req.has_right()) {
+    if (auto site = SessionSite(a, req.session_id())) {
+      const auto known = KnownCategories(c, *site);
+      CheckCategory(known, req.left().category(), "--left");
+      CheckCategory(known, req.right().category(), "--right");
+    }
+  }
+  auto stub = v1::RelocalizationService::NewStub(c.channel());
+  v1::ObserveResponse resp;
+  auto st = stub->Observe(c.Ctx().get(), req, &resp);
+  return c.Print(st, resp, [&] { PrintObserve(resp); });
+}
+
+// Observations from a CSV file with a header line; the columns used (any order, others
+// ignored, e.g. digmap-sim's drive.csv): left_category, left_distance, right_category,
+// right_distance, odom_forward, odom_left, odom_yaw. An empty category = nothing seen.
+std::vector<v1::ObserveRequest> ReadObservations(std::istream& in, const std::string& name) {
+  std::string line;
+  if (!std::getline(in, line)) throw UsageError(name + ": empty (expected a CSV header)");
+  std::map<std::string, std::size_t> col;
+  std::vector<std::string> header = absl::StrSplit(line, ',');
+  for (std::size_t i = 0; i < header.size(); ++i) col[header[i]] = i;
+  const bool any = col.count("left_category") || col.count("right_category");
+  if (!any) {
+    throw UsageError(name + ": the header names neither left_category nor right_category");
+  }
+  std::vector<v1::ObserveRequest> out;
+  for (int row = 2; std::getline(in, line); ++row) {
+    if (line.empty()) continue;
+    std::vector<std::string> cells = absl::StrSplit(line, ',');
+    auto cell = [&](const char* key) -> std::string {
+      auto it = col.find(key);
+      return it == col.end() || it->second >= cells.size() ? "" : cells[it->second];
+    };
+    auto num = [&](const char* key) {
+      const std::string v = cell(key);
+      return v.empty() ? 0.0 : ParseNum(v, absl::StrCat(name, " line ", row, " ", key));
+    };
+    v1::ObserveRequest req;
+    for (const char* side : {"left", "right"}) {
+      const std::string category = cell(absl::StrCat(side, "_category").c_str());
+      if (category.empty()) continue;
+      auto* s = side[0] == 'l' ? req.mutable_left() : req.mutable_right();
+      s->set_category(category);
+      s->set_distance_m(num(absl::StrCat(side, "_distance").c_str()));
+    }
+    req.set_odom_forward_m(num("odom_forward"));
+    req.set_odom_left_m(num("odom_left"));
+    req.set_odom_yaw_rad(num("odom_yaw"));
+    out.push_back(std::move(req));
+  }
+  return out;
+}
+
+int ObserveStream(const Client& c, const Args& a) {
+  if (!a.Has("session") && !a.Has("site")) {
+    throw UsageError("give --session S, or --site ID to run a session of its own");
+  }
+  const std::string file = a.Get("file", "-");
+  std::vector<v1::ObserveRequest> steps;
+  if (file == "-") {
+    steps = ReadObservations(std::cin, "stdin");
+  } else {
+    std::ifstream in(file);
+    if (!in) throw UsageError("cannot read '" + file + "'");
+    steps = ReadObservations(in, file);
+  }
+  auto stub = v1::RelocalizationService::NewStub(c.channel());
+  std::string session = a.Get("session");
+  const bool own_session = session.empty();
+  if (own_session) {
+    v1::StartRelocalizationRequest req;
+    req.set_site_id(a.Int("site"));
+    v1::StartRelocalizationResponse resp;
+    if (!Client::PrintError(stub->StartRelocalization(c.Ctx().get(), req, &resp))) return 1;
+    session = resp.session_id();
+    if (!c.json()) std::printf("session %s over %d nodes\n", session.c_str(), resp.num_nodes());
+  }
+  if (auto site = SessionSite(a, session)) {
+    const auto known = KnownCategories(c, *site);
+    for (std::size_t i = 0; i < steps.size(); ++i) {
+      const std::string what = absl::StrCat(file == "-" ? "stdin" : file, " row ", i + 1);
+      CheckCategory(known, steps[i].left().category(), what + " left");
+      CheckCategory(known, steps[i].right().category(), what + " right");
+    }
+  }
+  // One response per request, in lockstep on one stream.
+  auto ctx = c.Ctx();
+  auto stream = stub->ObserveStream(ctx.get());
+  const bool until_converged = a.Has("until-converged");
+  v1::ObserveResponse resp;
+  bool converged = false;
+  for (auto& req : steps) {
+    req.set_session_id(session);
+    if (!stream->Write(req) || !stream->Read(&resp)) break;
+    if (c.json()) {
+      std::cout << Client::ToJson(resp, false) << "\n";
+    } else {
+      PrintObserve(resp);
+    }
+    converged = resp.converged();
+    if (converged && until_converged) break;
+  }
+  stream->WritesDone();
+  const grpc::Status st = stream->Finish();
+  if (own_session) {
+    v1::EndRelocalizationRequest req;
+    req.set_session_id(session);
+    v1::EndRelocalizationResponse end;
+    (void)stub->EndRelocalization(c.Ctx().get(), req, &end);
+  }
+  if (!Client::PrintError(st)) return 1;
+  if (!c.json() && until_converged && !converged) std::printf("not converged\n");
+  return 0;
+}
+
+// ---------------------------------------------------------------------------------------
+// The command table
+
+using Handler = std::function<int(const Client&, const Args&)>;
+
+struct Command {
+  std::string name;   // one or two words: "health", "site create"
+  std::string alias;  // another name, or ""
+  std::string args;   // synopsis of the positional arguments ("ID", "DET=CLASS ...")
+  std::size_t min_pos = 0, max_pos = 0;  // positional arguments allowed
+  std::vector<Flag> flags;
+  std::string summary;  // one line for the command list
+  std::string help;     // what it does, for `digmap help CMD`
+  Handler run;
+  double default_timeout_s = 600;
+};
+
+constexpr std::size_t kAny = static_cast<std::size_t>(-1);
+
+std::string Synopsis(const Command& c) {
+  std::string s = "digmap " + c.name;
+  for (const auto& f : c.flags) {
+    const std::string text = "--" + f.name + (f.value.empty() ? "" : " " + f.value);
+    absl::StrAppend(&s, " ", f.required ? text : "[" + text + "]");
+  }
+  if (!c.args.empty()) absl::StrAppend(&s, " ", c.args);
+  return s;
+}
+
+// `text` wrapped at kHelpWidth columns, each of its lines on its own; wrapped lines start
+// with `indent` spaces, and the first one continues a line already `first_column` wide.
+constexpr std::size_t kHelpWidth = 92;
+std::string Wrap(const std::string& text, std::size_t indent, std::size_t first_column = 0) {
+  std::vector<std::string> lines;
+  for (absl::string_view line : absl::StrSplit(text, '\n')) {
+    std::string out;
+    std::size_t column = lines.empty() ? first_column : 0;
+    const std::size_t leading = line.find_first_not_of(' ');
+    if (leading != absl::string_view::npos && leading > 0) {  // an indented example
+      out.append(leading, ' ');
+      column += leading;
+    }
+    bool line_empty = true;
+    for (absl::string_view word : absl::StrSplit(line, ' ', absl::SkipEmpty())) {
+      if (!line_empty && column + 1 + word.size() > kHelpWidth) {
+        absl::StrAppend(&out, "\n", std::string(indent, ' '));
+        column = indent;
+        line_empty = true;
+      }
+      if (!line_empty) {
+        out += ' ';
+        ++column;
+      }
+      absl::StrAppend(&out, word);
+      column += word.size();
+      line_empty = false;
+    }
+    lines.push_back(std::move(out));
+  }
+  return absl::StrJoin(lines, "\n");
+}
+
+std::string FlagLines(const std::vector<Flag>& flags) {
+  constexpr std::size_t kColumn = 24;
+  std::string out;
+  for (const auto& f : flags) {
+    std::string left = "  --" + f.name + (f.value.empty() ? "" : " " + f.value);
+    left.resize(std::max(left.size() + 2, kColumn), ' ');
+    absl::StrAppend(&out, left,
+                    Wrap((f.required ? "(required) " : "") + f.help, kColumn, left.size()), "\n");
+  }
+  return out;
+}
+
+std::string HealthHelp() {
+  return "Asks the gRPC health service (grpc.health.v1) for the server, or for one service "
+         "with --service. Prints the status; exit status 0 when SERVING, 1 otherwise (NOT_SERVING, "
+         "unknown service, or no answer within --timeout). Suitable as a container or "
+         "load-balancer health probe:\n  digmap --server 127.0.0.1:50051 --timeout 3 health";
+}
+
+int Health(const Client& c, const Args& a) {
+  auto stub = grpc::health::v1::Health::NewStub(c.channel());
+  grpc::health::v1::HealthCheckRequest req;
+  req.set_service(a.Get("service"));
+  grpc::health::v1::HealthCheckResponse resp;
+  auto st = stub->Check(c.Ctx().get(), req, &resp);
+  const int rc = c.Print(st, resp, [&] {
+    std::printf("%s\n",
+                grpc::health::v1::HealthCheckResponse::ServingStatus_Name(resp.status()).c_str());
+  });
+  return rc == 0 && resp.status() == grpc::health::v1::HealthCheckResponse::SERVING ? 0 : 1;
+}
+
+int Info(const Client& c, const Args&) {
+  auto stub = v1::ServerInfo::NewStub(c.channel());
+  v1::GetServerInfoResponse resp;
+  auto st = stub->GetServerInfo(c.Ctx().get(), {}, &resp);
+  return c.Print(st, resp, [&] {
+    std::printf("digmapd %s, up %lld s, data dir %s\n", resp.version().c_str(),
+                static_cast<long long>(resp.uptime_seconds()), resp.data_dir().c_str());
+  });
+}
+
+int SiteCreate(const Client& c, const Args& a) {
+  v1::CreateSiteRequest req;
+  req.set_name(a.Need("name"));
+  auto* g = req.mutable_grid();
+  g->set_crs(a.Get("crs", "EPSG:6691"));
+  const auto [ox, oy] = a.Pair("origin");
+  g->set_origin_x(ox);
+  g->set_origin_y(oy);
+  g->set_cell_size(a.Num("cell", 0.25));
+  if (g->cell_size() <= 0) throw UsageError("--cell must be positive");
+  if (a.Has("size-m")) {
+    const auto [w, h] = a.Pair("size-m");
+    g->set_cols(static_cast<int>(std::lround(w / g->cell_size())));
+    g->set_rows(static_cast<int>(std::lround(h / g->cell_size())));
+  } else if (a.Has("rows") && a.Has("cols")) {
+    g->set_rows(static_cast<int>(a.Int("rows")));
+    g->set_cols(static_cast<int>(a.Int("cols")));
+  } else {
+    throw UsageError("give the site's size: --size-m W,H or --rows R --cols C");
+  }
+  if (a.Has("entrance")) {
+    const auto e = ParseNums(a.Get("entrance"), "--entrance", "X,Y[,YAW]", 2, 3);
+    req.mutable_entrance()->set_x(e[0]);
+    req.mutable_entrance()->set_y(e[1]);
+    req.mutable_entrance()->set_yaw(e.size() > 2 ? e[2] : 0.0);
+  }
+  auto stub = v1::SiteService::NewStub(c.channel());
+  v1::Site resp;
+  auto st = stub->CreateSite(c.Ctx().get(), req, &resp);
+  return c.Print(st, resp, [&] { PrintSite(resp); });
+}
+
+int SiteList(const Client& c, const Args&) {
+  auto stub = v1::SiteService::NewStub(c.channel());
+  v1::ListSitesResponse resp;
+  auto st = stub->ListSites(c.Ctx().get(), {}, &resp);
+  return c.Print(st, resp, [&] {
+    for (const auto& s : resp.sites()) PrintSite(s);
+  });
+}
+
+int SiteGet(const Client& c, const Args& a) {
+  v1::GetSiteRequest req;
+  req.set_site_id(a.PosInt(0, "ID"));
+  auto stub = v1::SiteService::NewStub(c.channel());
+  v1::Site resp;
+  auto st = stub->GetSite(c.Ctx().get(), req, &resp);
+  return c.Print(st, resp, [&] { PrintSite(resp); });
+}
+
+int SiteDelete(const Client& c, const Args& a) {
+  v1::DeleteSiteRequest req;
+  req.set_site_id(a.PosInt(0, "ID"));
+  auto stub = v1::SiteService::NewStub(c.channel());
+  v1::DeleteSiteResponse resp;
+  auto st = stub->DeleteSite(c.Ctx().get(), req, &resp);
+  return c.Print(st, resp, [&] {
+    std::printf("deleted site %lld\n", static_cast<long long>(req.site_id()));
+  });
+}
+
+int Flights(const Client& c, const Args& a) {
+  v1::ListFlightsRequest req;
+  req.set_site_id(a.Int("site"));
+  auto stub = v1::FlightService::NewStub(c.channel());
+  v1::ListFlightsResponse resp;
+  auto st = stub->ListFlights(c.Ctx().get(), req, &resp);
+  return c.Print(st, resp, [&] {
+    for (const auto& f : resp.flights()) PrintFlight(f);
+  });
+}
+
+int FlightGet(const Client& c, const Args& a) {
+  v1::GetFlightRequest req;
+  req.set_flight_id(a.PosInt(0, "ID"));
+  auto stub = v1::FlightService::NewStub(c.channel());
+  v1::Flight resp;
+  auto st = stub->GetFlight(c.Ctx().get(), req, &resp);
+  return c.Print(st, resp, [&] { PrintFlight(resp); });
+}
+
+int FlightDelete(const Client& c, const Args& a) {
+  v1::DeleteFlightRequest req;
+  req.set_flight_id(a.PosInt(0, "ID"));
+  auto stub = v1::FlightService::NewStub(c.channel());
+  v1::DeleteFlightResponse resp;
+  auto st = stub->DeleteFlight(c.Ctx().get(), req, &resp);
+  return c.Print(st, resp, [&] {
+    std::printf("deleted flight %lld\n", static_cast<long long>(req.flight_id()));
+  });
+}
+
+int Detections(const Client& c, const Args& a) {
+  v1::ListDetectionsRequest req;
+  req.set_flight_id(a.Int("flight"));
+  if (a.Has("class")) req.add_classes(ParseClass(a.Get("class")));
+  req.set_min_confidence(static_cast<float>(a.Num("min-confidence", 0)));
+  auto stub = v1::DetectionService::NewStub(c.channel());
+  v1::ListDetectionsResponse resp;
+  auto st = stub->ListDetections(c.Ctx().get(), req, &resp);
+  return c.Print(st, resp, [&] {
+    for (const auto& d : resp.detections()) {
+      std::printf("%4lld %-22s %.2f  at (%.2f, %.2f)  %.1f x %.1f m, %.2f m high\n",
+                  static_cast<long long>(d.id()), ClassName(d.object_class()).c_str(),
+                  d.confidence(), d.box().center().x(), d.box().center().y(), d.box().length(),
+                  d.box().width(), d.max_height());
+    }
+  });
+}
+
+int Label(const Client& c, const Args& a) {
+  v1::LabelDetectionsRequest req;
+  req.set_flight_id(a.Int("flight"));
+  for (const auto& p : a.pos) {
+    const auto eq = p.find('=');
+    if (eq == std::string::npos) throw UsageError("labels are DET=CLASS, got '" + p + "'");
+    auto* l = req.add_labels();
+    l->set_detection_id(ParseInt(p.substr(0, eq), "DET in '" + p + "'"));
+    l->set_object_class(ParseClass(p.substr(eq + 1)));
+  }
+  auto stub = v1::DetectionService::NewStub(c.channel());
+  v1::LabelDetectionsResponse resp;
+  auto st = stub->LabelDetections(c.Ctx().get(), req, &resp);
+  return c.Print(st, resp, [&] { std::printf("labelled %d detections\n", resp.labelled()); });
+}
+
+int PrintModel(const Client& c, const grpc::Status& st, const v1::ModelInfo& resp) {
+  return c.Print(st, resp, [&] {
+    std::printf("model %lld (site %lld): %s, mean IoU %.3f\n",
+                static_cast<long long>(resp.model_id()), static_cast<long long>(resp.site_id()),
+                resp.description().c_str(), resp.mean_iou());
+  });
+}
+
+int Train(const Client& c, const Args& a) {
+  v1::TrainClassifierRequest req;
+  req.set_site_id(a.Int("site"));
+  auto stub = v1::DetectionService::NewStub(c.channel());
+  v1::ModelInfo resp;
+  auto st = stub->TrainClassifier(c.Ctx().get(), req, &resp);
+  return PrintModel(c, st, resp);
+}
+
+int Model(const Client& c, const Args& a) {
+  v1::GetModelInfoRequest req;
+  req.set_site_id(a.Int("site"));
+  auto stub = v1::DetectionService::NewStub(c.channel());
+  v1::ModelInfo resp;
+  auto st = stub->GetModelInfo(c.Ctx().get(), req, &resp);
+  return PrintModel(c, st, resp);
+}
+
+int SurfaceLabel(const Client& c, const Args& a) {
+  // Regions as CLASS=X,Y;X,Y;X,Y (world coordinates); a raster file: one byte per cell.
+  v1::LabelSurfaceRequest req;
+  req.set_flight_id(a.Int("flight"));
+  if (a.Has("raster")) req.set_raster(ReadFile(a.Get("raster")));
+  for (const std::string& p : a.pos) {
+    const auto eq = p.find('=');
+    if (eq == std::string::npos) throw UsageError("regions are CLASS=X,Y;X,Y;..., got " + p);
+    auto* r = req.add_regions();
+    r->set_surface_class(p.substr(0, eq));
+    for (absl::string_view vertex : absl::StrSplit(p.substr(eq + 1), ';')) {
+      const auto [x, y] = ParsePair(std::string(vertex), "a vertex of '" + p + "'");
+      auto* v = r->mutable_polygon()->add_vertices();
+      v->set_x(x);
+      v->set_y(y);
+    }
+  }
+  auto stub = v1::SurfaceService::NewStub(c.channel());
+  v1::LabelSurfaceResponse resp;
+  auto st = stub->LabelSurface(c.Ctx().get(), req, &resp);
+  return c.Print(st, resp, [&] {
+    std::printf("labelled %lld cells\n", static_cast<long long>(resp.labelled_cells()));
+  });
+}
+
+int PrintSurfaceModel(const Client& c, const grpc::Status& st, const v1::SurfaceModelInfo& resp) {
+  return c.Print(st, resp, [&] {
+    std::printf("surface model of site %lld (%s): %s; %lld trained cells\n",
+                static_cast<long long>(resp.site_id()), resp.site_model() ? "site" : "default",
+                resp.description().c_str(), static_cast<long long>(resp.trained_cells()));
+  });
+}
+
+int SurfaceTrain(const Client& c, const Args& a) {
+  v1::TrainSurfaceClassifierRequest req;
+  req.set_site_id(a.Int("site"));
+  auto stub = v1::SurfaceService::NewStub(c.channel());
+  v1::SurfaceModelInfo resp;
+  auto st = stub->TrainSurfaceClassifier(c.Ctx().get(), req, &resp);
+  return PrintSurfaceModel(c, st, resp);
+}
+
+int SurfaceModel(const Client& c, const Args& a) {
+  v1::GetSurfaceModelInfoRequest req;
+  req.set_site_id(a.Int("site"));
+  auto stub = v1::SurfaceService::NewStub(c.channel());
+  v1::SurfaceModelInfo resp;
+  auto st = stub->GetSurfaceModelInfo(c.Ctx().get(), req, &resp);
+  return PrintSurfaceModel(c, st, resp);
+}
+
+int Map(const Client& c, const Args& a) {
+  v1::GetSemanticMapRequest req;
+  req.set_site_id(a.Int("site"));
+  *req.mutable_options() = FusionOptionsOf(a);
+  auto stub = v1::SemanticMapService::NewStub(c.channel());
+  v1::GetSemanticMapResponse resp;
+  auto st = stub->GetSemanticMap(c.Ctx().get(), req, &resp);
+  return c.Print(st, resp, [&] {
+    std::printf("%d days fused, %d regions\n", resp.days_used(), resp.regions_size());
+    for (const auto& r : resp.regions()) {
+      std::printf("  %-22s %8.1f m2  mean %.2f  max %.2f  seen on %d days\n",
+                  ClassName(r.object_class()).c_str(), r.area_m2(), r.mean_potential(),
+                  r.max_potential(), r.days_observed());
+    }
+  });
+}
+
+int Render(const Client& c, const Args& a) {
+  const std::string out = a.Need("out");
+  v1::RenderMapRequest req;
+  req.set_site_id(a.Int("site"));
+  *req.mutable_options() = FusionOptionsOf(a);
+  req.set_with_detections(a.Has("detections"));
+  auto stub = v1::SemanticMapService::NewStub(c.channel());
+  v1::RenderMapResponse resp;
+  auto st = stub->RenderMap(c.Ctx().get(), req, &resp);
+  if (!Client::PrintError(st)) return 1;
+  std::ofstream file(out, std::ios::binary);
+  file << resp.png();
+  file.close();
+  if (!file) throw UsageError("cannot write '" + out + "'");
+  // What the PNG holds (RenderMap: the latest DEM as a hillshade, each class's fused area, a
+  // legend; the latest flight's detections on request).
+  std::vector<std::string> drawn = {"hillshade of the latest DEM", "fused class areas",
+                                    "legend"};
+  if (req.with_detections()) drawn.push_back("detections of the latest flight");
+  pb::Struct info;
+  auto& f = *info.mutable_fields();
+  f["path"].set_string_value(out);
+  f["site_id"].set_number_value(static_cast<double>(req.site_id()));
+  f["width"].set_number_value(resp.width());
+  f["height"].set_number_value(resp.height());
+  f["png_bytes"].set_number_value(static_cast<double>(resp.png().size()));
+  for (const auto& d : drawn) f["drawn"].mutable_list_value()->add_values()->set_string_value(d);
+  auto& opts = *f["options"].mutable_struct_value()->mutable_fields();
+  opts["window_days"].set_number_value(req.options().window_days());
+  opts["half_life_days"].set_number_value(req.options().half_life_days());
+  opts["region_threshold"].set_number_value(req.options().region_threshold());
+  return c.Print(st, info, [&] {
+    std::printf("wrote %s (%d x %d): %s\n", out.c_str(), resp.width(), resp.height(),
+                absl::StrJoin(drawn, ", ").c_str());
+  });
+}
+
+int Park(const Client& c, const Args& a) {
+  v1::SuggestParkingRequest req;
+  req.set_site_id(a.Int("site"));
+  req.set_vehicle(a.Get("vehicle", "dump_truck"));
+  req.set_k(static_cast<int>(a.Int("k", 3)));
+  req.set_with_path(a.Has("with-path"));
+  if (a.Has("target")) {
+    const auto [x, y] = a.Pair("target");
+    req.mutable_target()->set_x(x);
+    req.mutable_target()->set_y(y);
+  }
+  auto stub = v1::QueryService::NewStub(c.channel());
+  v1::SuggestParkingResponse resp;
+  auto st = stub->SuggestParking(c.Ctx().get(), req, &resp);
+  return c.Print(st, resp, [&] {
+    if (resp.suggestions().empty()) std::printf("no parking spot: %s\n", resp.reason().c_str());
+    for (const auto& s : resp.suggestions()) {
+      std::printf("park at (%.2f, %.2f) heading %.0f deg: score %.3f, potential %.2f - %s\n",
+                  s.pose().x(), s.pose().y(), s.pose().yaw() * 180.0 / M_PI, s.score(),
+                  s.potential(), s.reason().c_str());
+    }
+    if (resp.has_path()) PrintPath("path", resp.path());
+  });
+}
+
+int Path(const Client& c, const Args& a) {
+  v1::PlanPathRequest req;
+  req.set_site_id(a.Int("site"));
+  const auto [fx, fy] = a.Pair("from");
+  const auto [tx, ty] = a.Pair("to");
+  req.mutable_start()->set_x(fx);
+  req.mutable_start()->set_y(fy);
+  req.mutable_goal()->set_x(tx);
+  req.mutable_goal()->set_y(ty);
+  req.set_vehicle(a.Get("vehicle", "dump_truck"));
+  req.set_semantic_weight(a.Num("semantic-weight", 1.0));
+  req.set_compare_obstacle_only(a.Has("compare"));
+  auto stub = v1::QueryService::NewStub(c.channel());
+  v1::PlanPathResponse resp;
+  auto st = stub->PlanPath(c.Ctx().get(), req, &resp);
+  return c.Print(st, resp, [&] {
+    PrintPath("semantic path", resp.path());
+    if (resp.has_obstacle_only()) PrintPath("obstacle-only path", resp.obstacle_only());
+  });
+}
+
+int SparseMapGet(const Client& c, const Args& a) {
+  v1::GetSparseMapRequest req;
+  req.set_site_id(a.Int("site"));
+  auto stub = v1::RelocalizationService::NewStub(c.channel());
+  v1::SparseMap resp;
+  auto st = stub->GetSparseMap(c.Ctx().get(), req, &resp);
+  return c.Print(st, resp, [&] {
+    for (const auto& n : resp.nodes()) {
+      std::printf("%3d %-22s (%.2f, %.2f)\n", n.index(), n.category().c_str(), n.position().x(),
+                  n.position().y());
+    }
+  });
+}
+
+int SparseMapExport(const Client& c, const Args& a) {
+  v1::GetSparseMapRequest req;
+  req.set_site_id(a.Int("site"));
+  auto stub = v1::RelocalizationService::NewStub(c.channel());
+  v1::ExportSparseMapResponse resp;
+  auto st = stub->ExportSparseMap(c.Ctx().get(), req, &resp);
+  return c.Print(st, resp, [&] { std::printf("%s", resp.map_file().c_str()); });
+}
+
+int SparseMapImport(const Client& c, const Args& a) {
+  v1::ImportSparseMapRequest req;
+  req.set_site_id(a.Int("site"));
+  req.set_map_file(ReadFile(a.Need("file")));
+  auto stub = v1::RelocalizationService::NewStub(c.channel());
+  v1::SparseMap resp;
+  auto st = stub->ImportSparseMap(c.Ctx().get(), req, &resp);
+  return c.Print(st, resp, [&] { std::printf("imported %d nodes\n", resp.nodes_size()); });
+}
+
+int RelocStart(const Client& c, const Args& a) {
+  v1::StartRelocalizationRequest req;
+  req.set_site_id(a.Int("site"));
+  auto stub = v1::RelocalizationService::NewStub(c.channel());
+  v1::StartRelocalizationResponse resp;
+  auto st = stub->StartRelocalization(c.Ctx().get(), req, &resp);
+  return c.Print(st, resp, [&] {
+    std::printf("session %s over %d nodes\n", resp.session_id().c_str(), resp.num_nodes());
+  });
+}
+
+int RelocEnd(const Client& c, const Args& a) {
+  v1::EndRelocalizationRequest req;
+  req.set_session_id(a.Need("session"));
+  auto stub = v1::RelocalizationService::NewStub(c.channel());
+  v1::EndRelocalizationResponse resp;
+  auto st = stub->EndRelocalization(c.Ctx().get(), req, &resp);
+  return c.Print(st, resp, [&] { std::printf("ended\n"); });
+}
+
+// GCC 12 warns about the fields a designated initializer leaves to their defaults, which is
+// the point of designated initializers here.
+#pragma GCC diagnostic push
+#pragma GCC diagnostic ignored "-Wmissing-field-initializers"
+const std::vector<Command>& Commands() {
+  static const std::vector<Command> table = [] {
+    const Flag site = Required("site", "ID", "the site");
+    const Flag flight = Required("flight", "ID", "the flight");
+    const Flag session = Required("session", "S", "a session id from 'digmap reloc start'");
+    auto with = [](std::vector<Flag> a, const std::vector<Flag>& b) {
+      a.insert(a.end(), b.begin(), b.end());
+      return a;
+    };
+    return std::vector<Command>{
+        {.name = "health",
+         .flags = {Optional("service", "NAME",
+                            "a service name, e.g. digmap.v1.QueryService (default: the server)")},
+         .summary = "the server's health: exit 0 when SERVING, 1 otherwise",
+         .help = HealthHelp(),
+         .run = Health,
+         .default_timeout_s = 5},
+        {.name = "info",
+         .summary = "the server's version, uptime and data dir",
+         .help = "Prints ServerInfo: version, uptime and the data dir.",
+         .run = Info},
+        {.name = "site create",
+         .flags = {Required("name", "NAME", "the site's name"),
+                   Required("origin", "X,Y", "world coordinates of the lower-left corner [m]"),
+                   Optional("size-m", "W,H", "width and height [m] (or --rows and --cols)"),
+                   Optional("rows", "R", "rows of cells (with --cols, instead of --size-m)"),
+                   Optional("cols", "C", "columns of cells"),
+                   Optional("cell", "M", "cell size [m] (default 0.25)"),
+                   Optional("crs", "CRS", "projected CRS, EPSG code or WKT (default EPSG:6691)"),
+                   Optional("entrance", "X,Y[,YAW]", "where vehicles enter [m, rad]")},
+         .summary = "creates a site (a grid in a projected CRS)",
+         .help = "Creates a site: a grid of --cell m cells from --origin (the lower-left "
+                 "corner), sized by --size-m W,H or by --rows and --cols.",
+         .run = SiteCreate},
+        {.name = "site list", .summary = "lists the sites", .help = "Lists every site.",
+         .run = SiteList},
+        {.name = "site get", .args = "ID", .min_pos = 1, .max_pos = 1, .summary = "one site",
+         .help = "Prints the site with id ID.", .run = SiteGet},
+        {.name = "site delete", .args = "ID", .min_pos = 1, .max_pos = 1,
+         .summary = "deletes a site and its flights",
+         .help = "Deletes the site with id ID, its flights and their results.",
+         .run = SiteDelete},
+        {.name = "upload",
+         .flags = {site, Required("file", "FILE", "a DEM GeoTIFF or a point cloud (PCD, PLY, LAS)"),
+                   Required("time", "ISO", "capture time, ISO 8601, e.g. 2026-04-01T10:00:00Z"),
+                   Optional("format", "FMT",
+                            "geotiff|pcd|ply|las (default: from the file's extension)"),
+                   Optional("ortho", "FILE", "the flight's RGB orthophoto GeoTIFF"),
+                   Switch("no-progress", "no progress on stderr")},
+         .summary = "uploads a flight and waits until it is processed",
+         .help = "Streams a flight's file (and its orthophoto) in 1 MiB chunks and waits until "
+                 "the flight is processed, stored and fused into the site's map. A repeated "
+                 "upload of the same bytes answers with the stored flight. Progress goes to "
+                 "stderr: on a terminal a bar while sending (bytes/s, ETA) and one for the "
+                 "server's processing stages, each ending at 100%; otherwise plain lines.",
+         .run = Upload},
+        {.name = "flights", .flags = {site}, .summary = "lists a site's flights",
+         .help = "Lists the flights of a site, oldest first.", .run = Flights},
+        {.name = "flight get", .args = "ID", .min_pos = 1, .max_pos = 1, .summary = "one flight",
+         .help = "Prints the flight with id ID.", .run = FlightGet},
+        {.name = "flight delete", .args = "ID", .min_pos = 1, .max_pos = 1,
+         .summary = "deletes a flight",
+         .help = "Deletes the flight with id ID and its results; the site's map is fused "
+                 "again.",
+         .run = FlightDelete},
+        {.name = "detections",
+         .flags = {flight, Optional("class", "CLASS", "only this class, e.g. dump_truck"),
+                   Optional("min-confidence", "P",
+                            "only detections at least this confident [0, 1]")},
+         .summary = "a flight's detections",
+         .help = "Lists the objects detected on a flight.",
+         .run = Detections},
+        {.name = "label", .args = "DET=CLASS ...", .min_pos = 1, .max_pos = kAny,
+         .flags = {flight}, .summary = "labels detections (training data)",
+         .help = "Sets the true class of detections of a flight, e.g. 'digmap label --flight 3 "
+                 "12=dump_truck 14=noise'.",
+         .run = Label},
+        {.name = "train", .flags = {site}, .summary = "trains the site's classifier on its labels",
+         .help = "Trains the site's object classifier on its labelled detections.",
+         .run = Train},
+        {.name = "model", .flags = {site}, .summary = "the site's classifier",
+         .help = "Prints the classifier the site uses.", .run = Model},
+        {.name = "surface label", .args = "[CLASS=X,Y;X,Y;X,Y ...]", .max_pos = kAny,
+         .flags = {flight,
+                   Optional("raster", "FILE", "one class byte per site cell (255 = unlabelled)")},
+         .summary = "labels surface classes on a flight's orthophoto",
+         .help = "Replaces the flight's surface labels: polygons in site coordinates per class "
+                 "(e.g. road=381010,3951040;381060,3951040;381060,3951046), or a class raster.",
+         .run = SurfaceLabel},
+        {.name = "surface train", .flags = {site}, .summary = "trains the site's surface model",
+         .help = "Trains the site's own surface model from the labelled flights; re-classifies "
+                 "the latest flight with it.",
+         .run = SurfaceTrain},
+        {.name = "surface model", .flags = {site}, .summary = "the site's surface model",
+         .help = "Prints the surface model the site uses (default or site).",
+         .run = SurfaceModel},
+        {.name = "map", .flags = with({site}, FusionFlags()),
+         .summary = "the fused semantic map's regions",
+         .help = "Fuses the site's days and prints the regions of each class.", .run = Map},
+        {.name = "render",
+         .flags = with({site, Required("out", "FILE.png", "the PNG to write"),
+                        Switch("detections", "draw the latest flight's detections")},
+                       FusionFlags()),
+         .summary = "renders the semantic map as a PNG",
+         .help = "Writes the site's semantic map as a PNG: the latest DEM as a hillshade, each "
+                 "class's usual area in its colour, a legend, and on request the latest "
+                 "detections. With --json prints what was written (path, size, what was "
+                 "drawn).",
+         .run = Render},
+        {.name = "park",
+         .flags = {site, Optional("vehicle", "CLASS", "the vehicle class (default dump_truck)"),
+                   Optional("k", "N", "how many suggestions (default 3)"),
+                   Optional("target", "X,Y", "prefer spots near this point"),
+                   Switch("with-path", "also the path from the entrance to the best spot")},
+         .summary = "parking suggestions for a vehicle class",
+         .help = "Suggests where a vehicle should park, best first, with the reasons.",
+         .run = Park},
+        {.name = "path",
+         .flags = {site, Required("from", "X,Y", "start [m]"), Required("to", "X,Y", "goal [m]"),
+                   Optional("vehicle", "CLASS", "the vehicle class (default dump_truck)"),
+                   Optional("semantic-weight", "W", "weight of the semantic layer (default 1)"),
+                   Switch("compare", "also the obstacle-only path")},
+         .summary = "a path that avoids frequently occupied areas",
+         .help = "Plans a path for a vehicle on the semantic costmap (A*).",
+         .run = Path},
+        {.name = "sparse-map get", .flags = {site}, .summary = "the site's sparse map nodes",
+         .help = "Lists the nodes of the site's sparse semantic map.", .run = SparseMapGet},
+        {.name = "sparse-map export", .flags = {site},
+         .summary = "the sparse map in the paper's text format",
+         .help = "Prints the site's sparse map as 'Category, x, y: d1, ..., dn' lines.",
+         .run = SparseMapExport},
+        {.name = "sparse-map import",
+         .flags = {site, Required("file", "FILE", "a map file in the paper's text format")},
+         .summary = "replaces the site's sparse map",
+         .help = "Imports a sparse map file for the site.", .run = SparseMapImport},
+        {.name = "reloc start", .flags = {site}, .summary = "starts a relocalization session",
+         .help = "Starts a relocalization session on the site's sparse map; prints its id.",
+         .run = RelocStart},
+        {.name = "reloc observe",
+         .flags = {session, Optional("left", "CAT:D", "landmark seen on the left at D m"),
+                   Optional("right", "CAT:D", "landmark seen on the right at D m"),
+                   Optional("odom", "F[,L[,YAW]]", "motion since the last step [m, m, rad]"),
+                   Optional("site", "ID",
+                            "the session's site, whose sparse map's categories are checked "
+                            "(default: the site the session id names)")},
+         .summary = "one relocalization step",
+         .help = "Feeds one observation to a session and prints its best candidate. A category "
+                 "the site's sparse map lacks is rejected, with the list of the map's "
+                 "categories.",
+         .run = Observe},
+        {.name = "reloc observe-stream", .alias = "observe-stream",
+         .flags = {Optional("session", "S", "a session id (or --site to run a session of its own)"),
+                   Optional("site", "ID",
+                            "the site: starts a session, and ends it afterwards, when --session "
+                            "is not given; checks the categories against its sparse map"),
+                   Optional("file", "CSV", "the observations (default - = stdin)"),
+                   Switch("until-converged", "stop at the first converged step")},
+         .summary = "relocalization steps on one stream (ObserveStream)",
+         .help = "Streams observations from a CSV file (header: left_category, left_distance, "
+                 "right_category, right_distance, odom_forward, odom_left, odom_yaw; other "
+                 "columns are ignored, so digmap-sim's drive.csv works as is) over one "
+                 "ObserveStream call and prints one line per step (--json: one JSON object "
+                 "per line). A category the site's sparse map lacks is rejected before "
+                 "anything is sent.",
+         .run = ObserveStream},
+        {.name = "reloc end", .flags = {session}, .summary = "ends a relocalization session",
+         .help = "Ends a relocalization session.", .run = RelocEnd},
+    };
+  }();
+  return table;
+}
+#pragma GCC diagnostic pop
+
+const Command* FindCommand(const std::string& name) {
+  for (const auto& c : Commands()) {
+    if (c.name == name || (!c.alias.empty() && c.alias == name)) return &c;
+  }
+  return nullptr;
+}
+
+// The commands whose first word is `group` ("site" -> site create, site list, ...).
+std::vector<const Command*> GroupOf(const std::string& group) {
+  std::vector<const Command*> out;
+  for (const auto& c : Commands()) {
+    if (c.name.rfind(group + " ", 0) == 0) out.push_back(&c);
+  }
+  return out;
+}
+
+std::string CommandList(const std::vector<const Command*>& commands) {
+  std::string out;
+  for (const Command* c : commands) {
+    std::string name = "  " + c->name;
+    name.resize(std::max<std::size_t>(name.size() + 2, 25), ' ');
+    absl::StrAppend(&out, name, c->summary, c->alias.empty() ? "" : " (also: " + c->alias + ")",
+                    "\n");
+  }
+  return out;
+}
+
+std::string Usage() {
+  std::vector<const Command*> all;
+  for (const auto& c : Commands()) all.push_back(&c);
+  return absl::StrCat(
+      "usage: digmap [--server HOST:PORT] [--json] [--timeout S] COMMAND [ARGS]\n"
+      "       digmap help COMMAND    (or: digmap COMMAND --help)\n\ncommands:\n",
+      CommandList(all), "\nglobal flags (before or after the command):\n",
+      FlagLines(GlobalFlags()),
+      "\nexit status: 0 ok, 1 the server answered an error, 2 a usage error\n");
+}
+
+std::string GroupHelp(const std::string& group) {
+  return absl::StrCat("usage: digmap ", group, " SUBCOMMAND ...\n\n", CommandList(GroupOf(group)),
+                      "\nRun 'digmap help ", group, " SUBCOMMAND' for its flags.\n");
+}
+
+std::string CommandHelp(const Command& c) {
+  std::string out = absl::StrCat("usage: ", Wrap(Synopsis(c), 7 + c.name.size() + 8, 7), "\n");
+  if (!c.alias.empty()) absl::StrAppend(&out, "   or: digmap ", c.alias, " ...\n");
+  absl::StrAppend(&out, "\n", Wrap(c.help, 0), "\n");
+  if (!c.flags.empty()) absl::StrAppend(&out, "\nflags:\n", FlagLines(c.flags));
+  absl::StrAppend(&out, "\nglobal flags: --server HOST:PORT, --json, --timeout S (default ",
+                  static_cast<int>(c.default_timeout_s), "), --help\n");
+  return out;
+}
+
+// The command named by words[first..] (two words before one), and how many words it took.
+std::pair<const Command*, std::size_t> Resolve(const std::vector<std::string>& words,
+                                               std::size_t first) {
+  if (first + 1 < words.size() && words[first + 1].rfind("-", 0) != 0) {
+    if (const Command* c = FindCommand(words[first] + " " + words[first + 1])) return {c, 2};
+  }
+  return {FindCommand(words[first]), 1};
+}
+
+// `digmap help [WORDS]` and `digmap GROUP --help`: prints to stdout, returns 0; unknown: 2.
+int Help(const std::vector<std::string>& words) {
+  if (words.empty()) {
+    std::fputs(Usage().c_str(), stdout);
+    return 0;
+  }
+  const auto [cmd, used] = Resolve(words, 0);
+  if (cmd != nullptr && used == words.size()) {
+    std::fputs(CommandHelp(*cmd).c_str(), stdout);
+    return 0;
+  }
+  if (words.size() == 1 && !GroupOf(words[0]).empty()) {
+    std::fputs(GroupHelp(words[0]).c_str(), stdout);
+    return 0;
+  }
+  std::fprintf(stderr, "digmap: unknown command '%s' (see 'digmap help')\n",
+               absl::StrJoin(words, " ").c_str());
   return 2;
 }
 
-int Run(int argc, char** argv) {
-  // Global options come before the command.
-  int i = 1;
+int Run(const std::vector<std::string>& argv) {
   Args global;
-  while (i < argc && std::string(argv[i]).rfind("--", 0) == 0) {
-    std::string s = argv[i] + 2;
-    if (auto eq = s.find('='); eq != std::string::npos) {
-      global.opts[s.substr(0, eq)] = s.substr(eq + 1);
-    } else if (s == "json" || s == "help") {
-      global.opts[s] = "1";
-    } else if (i + 1 < argc) {
-      global.opts[s] = argv[++i];
-    }
-    ++i;
+  const std::size_t i = ParseInto(argv, 0, {}, true, global);
+  if (i >= argv.size()) {
+    if (global.Has("help")) return Help({});
+    std::fputs(Usage().c_str(), stderr);
+    return 2;
   }
-  if (i >= argc || global.Has("help")) return Usage();
-  const std::string cmd = argv[i++];
-  Args a = Parse(argc, argv, i);
-  for (const auto& [k, v] : global.opts) a.opts.emplace(k, v);
-  const Client c(a);
-  const std::string sub = a.pos.empty() ? "" : a.pos[0];
+  if (argv[i] == "help") return Help({argv.begin() + static_cast<std::ptrdiff_t>(i) + 1, argv.end()});
+  if (global.Has("help")) return Help({argv.begin() + static_cast<std::ptrdiff_t>(i), argv.end()});
 
-  if (cmd == "health") {
-    auto stub = grpc::health::v1::Health::NewStub(c.channel());
-    grpc::health::v1::HealthCheckResponse resp;
-    auto st = stub->Check(c.Ctx().get(), {}, &resp);
-    return c.Print(st, resp, [&] {
-      std::printf("%s\n", grpc::health::v1::HealthCheckResponse::ServingStatus_Name(resp.status()).c_str());
-    });
+  const auto [cmd, used] = Resolve(argv, i);
+  if (cmd == nullptr) {
+    const std::string group = argv[i];
+    const auto members = GroupOf(group);
+    if (members.empty()) {
+      std::fprintf(stderr, "digmap: unknown command '%s' (see 'digmap help')\n", group.c_str());
+      return 2;
+    }
+    const bool has_sub = i + 1 < argv.size() && argv[i + 1].rfind("-", 0) != 0;
+    const bool wants_help = std::any_of(argv.begin() + static_cast<std::ptrdiff_t>(i) + 1,
+                                        argv.end(),
+                                        [](const std::string& s) { return s == "--help" || s == "-h"; });
+    if (!has_sub && wants_help) return Help({group});
+    std::fprintf(stderr, "digmap: %s '%s'\n\n%s",
+                 has_sub ? "unknown command" : "missing a subcommand after",
+                 has_sub ? (group + " " + argv[i + 1]).c_str() : group.c_str(),
+                 GroupHelp(group).c_str());
+    return 2;
   }
-  if (cmd == "info") {
-    auto stub = v1::ServerInfo::NewStub(c.channel());
-    v1::GetServerInfoResponse resp;
-    auto st = stub->GetServerInfo(c.Ctx().get(), {}, &resp);
-    return c.Print(st, resp, [&] {
-      std::printf("digmapd %s, up %lld s, data dir %s\n", resp.version().c_str(),
-                  static_cast<long long>(resp.uptime_seconds()), resp.data_dir().c_str());
-    });
+  try {
+    Args a = global;
+    ParseInto(argv, i + used, cmd->flags, false, a);
+    if (a.Has("help")) {
+      std::fputs(CommandHelp(*cmd).c_str(), stdout);
+      return 0;
+    }
+    for (const auto& f : cmd->flags) {
+      if (f.required && !a.Has(f.name)) {
+        throw UsageError("missing required flag --" + f.name + " " + f.value);
+      }
+    }
+    if (a.pos.size() < cmd->min_pos) {
+      throw UsageError(absl::StrCat("missing ", cmd->args.empty() ? "an argument" : cmd->args));
+    }
+    if (cmd->max_pos != kAny && a.pos.size() > cmd->max_pos) {
+      throw UsageError("unexpected argument '" + a.pos[cmd->max_pos] + "'");
+    }
+    const Client client(a, cmd->default_timeout_s);
+    return cmd->run(client, a);
+  } catch (const UsageError& e) {
+    throw UsageError(absl::StrCat(cmd->name, ": ", e.what(), " (see 'digmap ", cmd->name,
+                                  " --help')"));
   }
-  if (cmd == "site") {
-    auto stub = v1::SiteService::NewStub(c.channel());
-    if (sub == "create") {
-      v1::CreateSiteRequest req;
-      req.set_name(a.Need("name"));
-      auto* g = req.mutable_grid();
-      g->set_crs(a.Get("crs", "EPSG:6691"));
-      const auto [ox, oy] = ParsePair(a.Need("origin"));
-      g->set_origin_x(ox);
-      g->set_origin_y(oy);
-      g->set_cell_size(a.Num("cell", 0.25));
-      if (a.Has("size-m")) {
-        const auto [w, h] = ParsePair(a.Get("size-m"));
-        g->set_cols(static_cast<int>(std::lround(w / g->cell_size())));
-        g->set_rows(static_cast<int>(std::lround(h / g->cell_size())));
-      } else {
-        g->set_rows(static_cast<int>(a.Int("rows")));
-        g->set_cols(static_cast<int>(a.Int("cols")));
-      }
-      if (a.Has("entrance")) {
-        std::stringstream ss(a.Get("entrance"));
-        std::string x, y, yaw;
-        std::getline(ss, x, ',');
-        std::getline(ss, y, ',');
-        std::getline(ss, yaw, ',');
-        req.mutable_entrance()->set_x(std::stod(x));
-        req.mutable_entrance()->set_y(std::stod(y));
-        req.mutable_entrance()->set_yaw(yaw.empty() ? 0.0 : std::stod(yaw));
-      }
-      v1::Site resp;
-      auto st = stub->CreateSite(c.Ctx().get(), req, &resp);
-      return c.Print(st, resp, [&] { PrintSite(resp); });
-    }
-    if (sub == "list") {
-      v1::ListSitesResponse resp;
-      auto st = stub->ListSites(c.Ctx().get(), {}, &resp);
-      return c.Print(st, resp, [&] {
-        for (const auto& s : resp.sites()) PrintSite(s);
-      });
-    }
-    if ((sub == "get" || sub == "delete") && a.pos.size() >= 2) {
-      const std::int64_t id = std::stoll(a.pos[1]);
-      if (sub == "get") {
-        v1::GetSiteRequest req;
-        req.set_site_id(id);
-        v1::Site resp;
-        auto st = stub->GetSite(c.Ctx().get(), req, &resp);
-        return c.Print(st, resp, [&] { PrintSite(resp); });
-      }
-      v1::DeleteSiteRequest req;
-      req.set_site_id(id);
-      v1::DeleteSiteResponse resp;
-      auto st = stub->DeleteSite(c.Ctx().get(), req, &resp);
-      return c.Print(st, resp, [&] { std::printf("deleted site %lld\n", static_cast<long long>(id)); });
-    }
-    return Usage();
-  }
-  if (cmd == "upload") return Upload(c, a);
-  if (cmd == "flights" || cmd == "flight") {
-    auto stub = v1::FlightService::NewStub(c.channel());
-    if (cmd == "flights") {
-      v1::ListFlightsRequest req;
-      req.set_site_id(a.Int("site"));
-      v1::ListFlightsResponse resp;
-      auto st = stub->ListFlights(c.Ctx().get(), req, &resp);
-      return c.Print(st, resp, [&] {
-        for (const auto& f : resp.flights()) PrintFlight(f);
-      });
-    }
-    if (a.pos.size() < 2) return Usage();
-    const std::int64_t id = std::stoll(a.pos[1]);
-    if (sub == "get") {
-      v1::GetFlightRequest req;
-      req.set_flight_id(id);
-      v1::Flight resp;
-      auto st = stub->GetFlight(c.Ctx().get(), req, &resp);
-      return c.Print(st, resp, [&] { PrintFlight(resp); });
-    }
-    if (sub == "delete") {
-      v1::DeleteFlightRequest req;
-      req.set_flight_id(id);
-      v1::DeleteFlightResponse resp;
-      auto st = stub->DeleteFlight(c.Ctx().get(), req, &resp);
-      return c.Print(st, resp, [&] { std::printf("deleted flight %lld\n", static_cast<long long>(id)); });
-    }
-    return Usage();
-  }
-  if (cmd == "detections" || cmd == "label" || cmd == "train" || cmd == "model") {
-    auto stub = v1::DetectionService::NewStub(c.channel());
-    if (cmd == "detections") {
-      v1::ListDetectionsRequest req;
-      req.set_flight_id(a.Int("flight"));
-      if (a.Has("class")) req.add_classes(ParseClass(a.Get("class")));
-      req.set_min_confidence(static_cast<float>(a.Num("min-confidence", 0)));
-      v1::ListDetectionsResponse resp;
-      auto st = stub->ListDetections(c.Ctx().get(), req, &resp);
-      return c.Print(st, resp, [&] {
-        for (const auto& d : resp.detections()) {
-          std::printf("%4lld %-22s %.2f  at (%.2f, %.2f)  %.1f x %.1f m, %.2f m high\n",
-                      static_cast<long long>(d.id()), ClassName(d.object_class()).c_str(),
-                      d.confidence(), d.box().center().x(), d.box().center().y(), d.box().length(),
-                      d.box().width(), d.max_height());
-        }
-      });
-    }
-    if (cmd == "label") {
-      v1::LabelDetectionsRequest req;
-      req.set_flight_id(a.Int("flight"));
-      for (const auto& p : a.pos) {
-        const auto eq = p.find('=');
-        if (eq == std::string::npos) throw std::runtime_error("labels are DET=CLASS, got " + p);
-        auto* l = req.add_labels();
-        l->set_detection_id(std::stoll(p.substr(0, eq)));
-        l->set_object_class(ParseClass(p.substr(eq + 1)));
-      }
-      v1::LabelDetectionsResponse resp;
-      auto st = stub->LabelDetections(c.Ctx().get(), req, &resp);
-      return c.Print(st, resp, [&] { std::printf("labelled %d detections\n", resp.labelled()); });
-    }
-    v1::ModelInfo resp;
-    grpc::Status st;
-    if (cmd == "train") {
-      v1::TrainClassifierRequest req;
-      req.set_site_id(a.Int("site"));
-      st = stub->TrainClassifier(c.Ctx().get(), req, &resp);
-    } else {
-      v1::GetModelInfoRequest req;
-      req.set_site_id(a.Int("site"));
-      st = stub->GetModelInfo(c.Ctx().get(), req, &resp);
-    }
-    return c.Print(st, resp, [&] {
-      std::printf("model %lld (site %lld): %s, mean IoU %.3f\n",
-                  static_cast<long long>(resp.model_id()), static_cast<long long>(resp.site_id()),
-                  resp.description().c_str(), resp.mean_iou());
-    });
-  }
-  if (cmd == "surface") {
-    auto stub = v1::SurfaceService::NewStub(c.channel());
-    const std::string sub = a.pos.empty() ? "" : a.pos[0];
-    if (sub == "label") {
-      // Regions as CLASS=X,Y;X,Y;X,Y (world coordinates); a raster file: one byte per cell.
-      v1::LabelSurfaceRequest req;
-      req.set_flight_id(a.Int("flight"));
-      if (a.Has("raster")) req.set_raster(ReadFile(a.Get("raster")));
-      for (std::size_t k = 1; k < a.pos.size(); ++k) {
-        const std::string& p = a.pos[k];
-        const auto eq = p.find('=');
-        if (eq == std::string::npos)
-          throw std::runtime_error("regions are CLASS=X,Y;X,Y;..., got " + p);
-        auto* r = req.add_regions();
-        r->set_surface_class(p.substr(0, eq));
-        std::size_t start = eq + 1;
-        while (start <= p.size()) {
-          const std::size_t end = std::min(p.find(';', start), p.size());
-          const auto [x, y] = ParsePair(p.substr(start, end - start));
-          auto* v = r->mutable_polygon()->add_vertices();
-          v->set_x(x);
-          v->set_y(y);
-          start = end + 1;
-        }
-      }
-      v1::LabelSurfaceResponse resp;
-      auto st = stub->LabelSurface(c.Ctx().get(), req, &resp);
-      return c.Print(st, resp, [&] {
-        std::printf("labelled %lld cells\n", static_cast<long long>(resp.labelled_cells()));
-      });
-    }
-    if (sub != "train" && sub != "model") return Usage();
-    v1::SurfaceModelInfo resp;
-    grpc::Status st;
-    if (sub == "train") {
-      v1::TrainSurfaceClassifierRequest req;
-      req.set_site_id(a.Int("site"));
-      st = stub->TrainSurfaceClassifier(c.Ctx().get(), req, &resp);
-    } else {
-      v1::GetSurfaceModelInfoRequest req;
-      req.set_site_id(a.Int("site"));
-      st = stub->GetSurfaceModelInfo(c.Ctx().get(), req, &resp);
-    }
-    return c.Print(st, resp, [&] {
-      std::printf("surface model of site %lld (%s): %s; %lld trained cells\n",
-                  static_cast<long long>(resp.site_id()), resp.site_model() ? "site" : "default",
-                  resp.description().c_str(), static_cast<long long>(resp.trained_cells()));
-    });
-  }
-  if (cmd == "map" || cmd == "render") {
-    auto stub = v1::SemanticMapService::NewStub(c.channel());
-    v1::FusionOptions opts;
-    opts.set_window_days(static_cast<int>(a.Num("window", 0)));
-    opts.set_half_life_days(a.Num("half-life", 0));
-    opts.set_region_threshold(static_cast<float>(a.Num("threshold", 0)));
-    if (cmd == "map") {
-      v1::GetSemanticMapRequest req;
-      req.set_site_id(a.Int("site"));
-      *req.mutable_options() = opts;
-      v1::GetSemanticMapResponse resp;
-      auto st = stub->GetSemanticMap(c.Ctx().get(), req, &resp);
-      return c.Print(st, resp, [&] {
-        std::printf("%d days fused, %d regions\n", resp.days_used(), resp.regions_size());
-        for (const auto& r : resp.regions()) {
-          std::printf("  %-22s %8.1f m2  mean %.2f  max %.2f  seen on %d days\n",
-                      ClassName(r.object_class()).c_str(), r.area_m2(), r.mean_potential(),
-                      r.max_potential(), r.days_observed());
-        }
-      });
-    }
-    v1::RenderMapRequest req;
-    req.set_site_id(a.Int("site"));
-    *req.mutable_options() = opts;
-    req.set_with_detections(a.Has("detections"));
-    v1::RenderMapResponse resp;
-    auto st = stub->RenderMap(c.Ctx().get(), req, &resp);
-    if (st.ok()) {
-      std::ofstream(a.Need("out"), std::ios::binary) << resp.png();
-    }
-    return c.Print(st, v1::RenderMapResponse(), [&] {
-      std::printf("wrote %s (%d x %d)\n", a.Need("out").c_str(), resp.width(), resp.height());
-    });
-  }
-  if (cmd == "park" || cmd == "path") {
-    auto stub = v1::QueryService::NewStub(c.channel());
-    if (cmd == "park") {
-      v1::SuggestParkingRequest req;
-      req.set_site_id(a.Int("site"));
-      req.set_vehicle(a.Get("vehicle", "dump_truck"));
-      req.set_k(static_cast<int>(a.Num("k", 3)));
-      req.set_with_path(a.Has("with-path"));
-      if (a.Has("target")) {
-        const auto [x, y] = ParsePair(a.Get("target"));
-        req.mutable_target()->set_x(x);
-        req.mutable_target()->set_y(y);
-      }
-      v1::SuggestParkingResponse resp;
-      auto st = stub->SuggestParking(c.Ctx().get(), req, &resp);
-      return c.Print(st, resp, [&] {
-        if (resp.suggestions().empty()) std::printf("no parking spot: %s\n", resp.reason().c_str());
-        for (const auto& s : resp.suggestions()) {
-          std::printf("park at (%.2f, %.2f) heading %.0f deg: score %.3f, potential %.2f - %s\n",
-                      s.pose().x(), s.pose().y(), s.pose().yaw() * 180.0 / M_PI, s.score(),
-                      s.potential(), s.reason().c_str());
-        }
-        if (resp.has_path()) PrintPath("path", resp.path());
-      });
-    }
-    v1::PlanPathRequest req;
-    req.set_site_id(a.Int("site"));
-    const auto [fx, fy] = ParsePair(a.Need("from"));
-    const auto [tx, ty] = ParsePair(a.Need("to"));
-    req.mutable_start()->set_x(fx);
-    req.mutable_start()->set_y(fy);
-    req.mutable_goal()->set_x(tx);
-    req.mutable_goal()->set_y(ty);
-    req.set_vehicle(a.Get("vehicle", "dump_truck"));
-    req.set_semantic_weight(a.Num("semantic-weight", 1.0));
-    req.set_compare_obstacle_only(a.Has("compare"));
-    v1::PlanPathResponse resp;
-    auto st = stub->PlanPath(c.Ctx().get(), req, &resp);
-    return c.Print(st, resp, [&] {
-      PrintPath("semantic path", resp.path());
-      if (resp.has_obstacle_only()) PrintPath("obstacle-only path", resp.obstacle_only());
-    });
-  }
-  if (cmd == "sparse-map" || cmd == "reloc") {
-    auto stub = v1::RelocalizationService::NewStub(c.channel());
-    if (cmd == "sparse-map") {
-      if (sub == "import") {
-        v1::ImportSparseMapRequest req;
-        req.set_site_id(a.Int("site"));
-        req.set_map_file(ReadFile(a.Need("file")));
-        v1::SparseMap resp;
-        auto st = stub->ImportSparseMap(c.Ctx().get(), req, &resp);
-        return c.Print(st, resp, [&] { std::printf("imported %d nodes\n", resp.nodes_size()); });
-      }
-      v1::GetSparseMapRequest req;
-      req.set_site_id(a.Int("site"));
-      if (sub == "export") {
-        v1::ExportSparseMapResponse resp;
-        auto st = stub->ExportSparseMap(c.Ctx().get(), req, &resp);
-        return c.Print(st, resp, [&] { std::printf("%s", resp.map_file().c_str()); });
-      }
-      v1::SparseMap resp;
-      auto st = stub->GetSparseMap(c.Ctx().get(), req, &resp);
-      return c.Print(st, resp, [&] {
-        for (const auto& n : resp.nodes()) {
-          std::printf("%3d %-22s (%.2f, %.2f)\n", n.index(), n.category().c_str(),
-                      n.position().x(), n.position().y());
-        }
-      });
-    }
-    if (sub == "start") {
-      v1::StartRelocalizationRequest req;
-      req.set_site_id(a.Int("site"));
-      v1::StartRelocalizationResponse resp;
-      auto st = stub->StartRelocalization(c.Ctx().get(), req, &resp);
-      return c.Print(st, resp, [&] {
-        std::printf("session %s over %d nodes\n", resp.session_id().c_str(), resp.num_nodes());
-      });
-    }
-    if (sub == "observe") {
-      v1::ObserveRequest req;
-      req.set_session_id(a.Need("session"));
-      auto side = [&](const std::string& key, v1::SideObservation* out) {
-        const std::string v = a.Get(key);
-        const auto colon = v.rfind(':');
-        if (colon == std::string::npos) throw std::runtime_error("--" + key + " is CATEGORY:DIST");
-        out->set_category(v.substr(0, colon));
-        out->set_distance_m(std::stod(v.substr(colon + 1)));
-      };
-      if (a.Has("left")) side("left", req.mutable_left());
-      if (a.Has("right")) side("right", req.mutable_right());
-      if (a.Has("odom")) {
-        std::stringstream ss(a.Get("odom"));
-        std::string f, l, y;
-        std::getline(ss, f, ',');
-        std::getline(ss, l, ',');
-        std::getline(ss, y, ',');
-        req.set_odom_forward_m(std::stod(f));
-        req.set_odom_left_m(l.empty() ? 0 : std::stod(l));
-        req.set_odom_yaw_rad(y.empty() ? 0 : std::stod(y));
-      }
-      v1::ObserveResponse resp;
-      auto st = stub->Observe(c.Ctx().get(), req, &resp);
-      return c.Print(st, resp, [&] {
-        std::printf(
-            "step %d: %d candidates%s; best (%.2f, %.2f) +- %.2f m, heading %.3f rad, score "
-            "%.0f, margin %.0f\n",
-            resp.step(), resp.candidates_size(), resp.converged() ? ", converged" : "",
-            resp.best().pose().x(), resp.best().pose().y(), resp.best().position_sigma_m(),
-            resp.best().pose().yaw(), resp.best().score(), resp.margin());
-      });
-    }
-    if (sub == "end") {
-      v1::EndRelocalizationRequest req;
-      req.set_session_id(a.Need("session"));
-      v1::EndRelocalizationResponse resp;
-      auto st = stub->EndRelocalization(c.Ctx().get(), req, &resp);
-      return c.Print(st, resp, [&] { std::printf("ended\n"); });
-    }
-    return Usage();
-  }
-  return Usage();
 }
 
 }  // namespace
 
 int main(int argc, char** argv) {
   try {
-    return Run(argc, argv);
+    return Run(std::vector<std::string>(argv + 1, argv + argc));
   } catch (const std::exception& e) {
     std::fprintf(stderr, "digmap: %s\n", e.what());
     return 2;

@@ -13,17 +13,11 @@ target_compile_definitions(e2e_test PRIVATE DIGMAPD_PATH="$<TARGET_FILE:digmapd>
 target_compile_definitions(daemon_test PRIVATE DIGMAP_DEFAULT_MODEL="${DIGMAP_DEFAULT_MODEL}")
 add_dependencies(daemon_test default_model)
 
-# The Python client talks to the real daemon (Debian's python3-grpcio, /usr/bin/python3).
+# Debian's python3-grpcio against the real daemon, stubs generated into a temp dir (the
+# installed Python client is tested in tests/clients/python).
 add_test(NAME python_health_test
   COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/python_health_test.py
           --digmapd $<TARGET_FILE:digmapd> --proto-root ${PROJECT_SOURCE_DIR}/proto
           --default-model ${DIGMAP_DEFAULT_MODEL})
 set_tests_properties(python_health_test PROPERTIES TIMEOUT 120)
 
-add_test(NAME python_e2e_test
-  COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/python_e2e_test.py
-          --digmapd $<TARGET_FILE:digmapd> --digmap-sim $<TARGET_FILE:digmap-sim>
-          --default-model ${DIGMAP_DEFAULT_MODEL}
-          --client-root ${PROJECT_SOURCE_DIR}/clients/python)
-set_tests_properties(python_e2e_test PROPERTIES TIMEOUT 300
-  ENVIRONMENT DIGMAP_PROTO_ROOT=${PROJECT_SOURCE_DIR}/proto)

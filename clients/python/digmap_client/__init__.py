@@ -1,35 +1,40 @@
 """Python client for digmapd (the digmap construction-site map server).
 
-Stubs are generated from the repository's protos with Debian's protoc and
-grpc_python_plugin into ``digmap_client/_gen`` on first import (or ahead of time with
-``python3 -m digmap_client.generate``). Use /usr/bin/python3: Debian's python3-grpcio is
-installed for it.
+Install it (the gRPC stubs are generated from the protos at build time, into the package):
+
+    python3 -m venv --system-site-packages venv   # Debian: /usr/bin/python3
+    venv/bin/pip install --no-build-isolation --no-index ./clients/python
 
     from digmap_client import Client
     with Client("127.0.0.1:50051") as c:
         site = c.create_site("demo", origin=(381000, 3951000), size_m=(200, 150))
         flight = c.upload(site.id, "day_00.tif", "2026-04-01")
         print(c.suggest_parking(site.id, "dump_truck"))
+
+The message and stub modules are digmap_client.v1.<name>_pb2 / _pb2_grpc (also exported as
+digmap_client.<name>_pb2) and digmap_client.grpc_health_v1.health_pb2.
 """
-import os
-import sys
-
-from digmap_client.generate import ensure_generated
-
-_GEN = ensure_generated()
-if _GEN not in sys.path:
-    sys.path.insert(0, _GEN)
+try:
+    from digmap_client.v1 import (common_pb2, detection_pb2, detection_pb2_grpc, flight_pb2,
+                                  flight_pb2_grpc, query_pb2, query_pb2_grpc, reloc_pb2,
+                                  reloc_pb2_grpc, semantic_map_pb2, semantic_map_pb2_grpc,
+                                  server_pb2, server_pb2_grpc, site_pb2, site_pb2_grpc,
+                                  surface_pb2, surface_pb2_grpc)
+    from digmap_client.grpc_health_v1 import health_pb2, health_pb2_grpc
+except ModuleNotFoundError as e:
+    if not (e.name or "").startswith(("digmap_client.v1", "digmap_client.grpc_health_v1")):
+        raise
+    raise ImportError(  # the source tree, never built
+        "digmap_client has no generated stubs: this is the source tree. Install the package "
+        "(pip install --no-build-isolation --no-index ./clients/python into a venv made with "
+        "--system-site-packages) and import it from there") from e
 
 import grpc  # noqa: E402
 
-from digmap.v1 import (common_pb2, detection_pb2, detection_pb2_grpc, flight_pb2,  # noqa: E402
-                       flight_pb2_grpc, query_pb2, query_pb2_grpc, reloc_pb2, reloc_pb2_grpc,
-                       semantic_map_pb2, semantic_map_pb2_grpc, server_pb2, server_pb2_grpc,
-                       site_pb2, site_pb2_grpc, surface_pb2, surface_pb2_grpc)
-from grpc_health_v1 import health_pb2, health_pb2_grpc  # noqa: E402
-
-__all__ = ["Client", "common_pb2", "detection_pb2", "flight_pb2", "query_pb2", "reloc_pb2",
-           "semantic_map_pb2", "server_pb2", "site_pb2", "surface_pb2", "health_pb2"]
+__all__ = ["Client", "object_class", "class_name", "common_pb2", "detection_pb2",
+           "flight_pb2", "query_pb2", "reloc_pb2", "semantic_map_pb2", "server_pb2", "site_pb2",
+           "surface_pb2", "health_pb2"]
+__version__ = "0.1.0"
 
 CHUNK = 1 << 20
 

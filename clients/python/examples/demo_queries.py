@@ -1,8 +1,8 @@
-#!/usr/bin/python3
+#!/usr/bin/env python3
 """The demo's queries: parking for a dump truck, the path to it with and without the semantic
 layer, a relocalization run along the simulator's drive, and a PNG of it all.
 
-    /usr/bin/python3 clients/python/examples/demo_queries.py --server ADDR --site ID --sim DIR --out PNG
+    venv/bin/python clients/python/examples/demo_queries.py --server ADDR --site ID --sim DIR --out PNG
 """
 import argparse
 import csv
@@ -11,9 +11,7 @@ import math
 import os
 import sys
 
-sys.path.insert(0, os.path.join(os.path.dirname(os.path.abspath(__file__)), ".."))
-from digmap_client import Client, common_pb2, semantic_map_pb2  # noqa: E402
-
+from digmap_client import Client, common_pb2, semantic_map_pb2
 
 def landmark_map_text(landmarks):
     """The paper's map file: 'Category, x, y: d1, ..., dn'."""

@@ -1,14 +1,11 @@
-#!/usr/bin/python3
+#!/usr/bin/env python3
 """Example: ask digmapd where a dump truck should wait and how to get there.
 
-    /usr/bin/python3 clients/python/examples/park_and_path.py --server 127.0.0.1:50051 --site 1
+    venv/bin/python clients/python/examples/park_and_path.py --server 127.0.0.1:50051 --site 1
 """
 import argparse
-import os
-import sys
 
-sys.path.insert(0, os.path.join(os.path.dirname(os.path.abspath(__file__)), ".."))
-from digmap_client import Client  # noqa: E402
+from digmap_client import Client
 
 
 def main():

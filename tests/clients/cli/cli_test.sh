@@ -1,26 +1,55 @@
 #!/bin/bash
-# The digmap CLI against a real daemon: site, uploads with orthophotos, detections, map,
-# parking, surface labels and the site's surface model, and garbage (non-zero exit status
-# and the server's message). Usage: cli_test.sh DIGMAP DIGMAPD DIGMAP_SIM DEFAULT_MODEL
+# The digmap CLI against a real daemon: its conventions (help, exit codes, named errors),
+# site, uploads with orthophotos (progress as plain lines and, under a pseudo-terminal, as a
+# bar), detections, map, render, parking, surface labels and the site's surface model,
+# relocalization (one step, a stream, unknown categories), the health probe, and garbage
+# (non-zero exit status and the server's message).
+# Usage: cli_test.sh DIGMAP DIGMAPD DIGMAP_SIM DEFAULT_MODEL
 set -eu  # no pipefail: `grep -q` may close a pipe the CLI still writes to
 cli_bin=$1 digmapd=$2 sim=$3 model=$4
 tmp=$(mktemp -d /tmp/digmap_cli_test_XXXXXX)
-daemon=
-cleanup() {
-  [[ -n "$daemon" ]] && kill "$daemon" 2>/dev/null && wait "$daemon" 2>/dev/null || true
-  rm -rf "$tmp"
+source "$(dirname "$0")/../../lib/digmapd.sh"
+trap 'stop_digmapd; rm -rf "$tmp"' EXIT
+fail() { echo "FAIL: $*" >&2; [[ -f "$tmp/digmapd.log" ]] && tail -20 "$tmp/digmapd.log" >&2; exit 1; }
+
+# CLI conventions that need no server: help exits 0 on stdout, usage errors exit 2 and name
+# what is wrong.
+expect_exit() {  # CODE WANT-IN-OUTPUT CLI-ARGS...  (stdout and stderr together)
+  local code=$1 want=$2 out rc=0
+  shift 2
+  out=$("$cli_bin" "$@" 2>&1) || rc=$?
+  [[ $rc == "$code" ]] || fail "'digmap $*' exited $rc, want $code: $out"
+  [[ "$out" == *"$want"* ]] || fail "'digmap $*': want '$want' in: $out"
 }
-trap cleanup EXIT
-fail() { echo "FAIL: $*" >&2; [[ -f "$tmp/d.log" ]] && tail -20 "$tmp/d.log" >&2; exit 1; }
+expect_exit 0 "observe-stream" --help
+expect_exit 0 "usage: digmap upload --site ID --file FILE --time ISO [--format FMT]" help upload
+expect_exit 0 "(required) capture time" upload --help
+[[ "$("$cli_bin" help upload)" == "$("$cli_bin" upload --help)" ]] || fail "help upload != upload --help"
+expect_exit 0 "site create" site --help
+expect_exit 0 "usage: digmap site get ID" help site get
+expect_exit 0 "ObserveStream call" observe-stream --help
+expect_exit 2 "unknown command 'bogus'" bogus
+expect_exit 2 "unknown command 'site bogus'" site bogus
+expect_exit 2 "missing a subcommand after 'site'" site
+expect_exit 2 "unknown command 'bogus'" help bogus
+expect_exit 2 "site get: ID: 'abc' is not an integer" site get abc
+expect_exit 2 "flights: --site: '1x' is not an integer" flights --site 1x
+expect_exit 2 "park: --k: '2.5' is not an integer" park --site 1 --k 2.5
+expect_exit 2 "site create: --origin: 'a' is not a number" site create --name n --origin a,2 --size-m 1,1
+expect_exit 2 "upload: missing required flag --time ISO" upload --site 1 --file x.tif
+expect_exit 2 "park: unknown flag --bogus" park --site 1 --bogus 3
+expect_exit 2 "unexpected argument '2'" site get 1 2
+if "$cli_bin" site get abc 2>&1 | grep -q stoll; then fail "'stoll' in an error"; fi
 
 "$sim" --out "$tmp/sim" --preset default --days 2 --ortho >/dev/null
-"$digmapd" --listen 127.0.0.1:0 --data-dir "$tmp/data" --port-file "$tmp/port" \
-  --default-model-file "$model" >"$tmp/d.log" 2>&1 &
-daemon=$!
-for _ in $(seq 300); do [[ -s "$tmp/port" ]] && break; sleep 0.1; done
-[[ -s "$tmp/port" ]] || fail "digmapd did not start"
-cli=("$cli_bin" --server "127.0.0.1:$(cat "$tmp/port")")
+start_digmapd "$digmapd" "$tmp" --default-model-file "$model" || fail "digmapd did not start"
+cli=("$cli_bin" --server "127.0.0.1:$digmapd_port")
 for _ in $(seq 100); do "${cli[@]}" health >/dev/null 2>&1 && break; sleep 0.1; done
+# The health probe: 0 when SERVING, 1 when nothing answers.
+[[ "$("${cli[@]}" health)" == SERVING ]] || fail "health"
+rc=0
+"$cli_bin" --server 127.0.0.1:1 --timeout 2 health >/dev/null 2>&1 || rc=$?
+[[ $rc == 1 ]] || fail "health without a server exited $rc, want 1"
 
 # The site's geometry from the simulator's site.json.
 read -r ox oy rows cols cs ex ey eyaw d0 d1 road_y < <(/usr/bin/python3 -c "
@@ -30,15 +59,74 @@ print(g['origin_x'], g['origin_y'], g['rows'], g['cols'], g['cell_size'], e['x']
       e['yaw'], s['dates'][0], s['dates'][1], s['roads'][0][0][1])" "$tmp/sim/site.json")
 "${cli[@]}" site create --name cli --origin "$ox,$oy" --rows "$rows" --cols "$cols" --cell "$cs" \
   --entrance "$ex,$ey,$eyaw" | grep -q "site 1 'cli'" || fail "site create"
-for d in 0 1; do
-  date=$([[ $d == 0 ]] && echo "$d0" || echo "$d1")
-  "${cli[@]}" upload --site 1 --file "$tmp/sim/day_0$d.tif" --time "$date" \
-    --ortho "$tmp/sim/day_0${d}_ortho.tif" | grep -q "processed in" || fail "upload day $d"
-done
+# Day 0 with stderr not a terminal: plain progress lines.
+"${cli[@]}" upload --site 1 --file "$tmp/sim/day_00.tif" --time "$d0" \
+  --ortho "$tmp/sim/day_00_ortho.tif" >"$tmp/up.out" 2>"$tmp/up.err" || fail "upload day 0"
+grep -q "processed in" "$tmp/up.out" || fail "upload day 0: $(cat "$tmp/up.out")"
+grep -Eq "^sent [0-9.]+ MiB in [0-9.]+ s \([0-9.]+ [KMG]?i?B/s\)$" "$tmp/up.err" &&
+  grep -q "^processing 100% done$" "$tmp/up.err" || fail "plain progress lines: $(cat "$tmp/up.err")"
+# Day 1 under a pseudo-terminal: the bar; every line's last frame reaches 100%.
+printf -v cmd '%q ' "${cli[@]}" upload --site 1 --file "$tmp/sim/day_01.tif" --time "$d1" \
+  --ortho "$tmp/sim/day_01_ortho.tif"
+script -qfec "$cmd" /dev/null >"$tmp/tty.out" || fail "upload day 1: $(cat "$tmp/tty.out")"
+/usr/bin/python3 - "$tmp/tty.out" <<'PY' || fail "progress bar: $(cat -v "$tmp/tty.out")"
+import re, sys
+data = open(sys.argv[1], "rb").read().decode()
+# What a terminal shows: per line the last frame after a carriage return; every frame
+# erases the rest of its line (ESC [ K), so no character of a longer frame survives.
+frames = re.findall(r"\r([^\r\n]*)", data)
+assert frames and all(f.endswith("\x1b[K") for f in frames if f), frames[:3]
+shown = [re.split(r"\r", l.rstrip("\r"))[-1].replace("\x1b[K", "") for l in data.split("\n")]
+bar = r"\[#{30}\] 100%"
+assert any(re.fullmatch(r"sending    " + bar + r"  [0-9.]+ MiB of [0-9.]+ MiB  [0-9.]+ [KMG]?i?B/s  \d+ s total", l)
+           for l in shown), shown
+assert any(re.fullmatch(r"processing " + bar + r"  done", l) for l in shown), shown
+assert any(l.startswith("processed in") for l in shown), shown
+PY
 n=$("${cli[@]}" detections --flight 1 | wc -l)
 (( n > 20 )) || fail "only $n detections"
 "${cli[@]}" --json map --site 1 | grep -q '"regions"' || fail "map --json"
 "${cli[@]}" park --site 1 --vehicle dump_truck --k 1 | grep -q "score" || fail "park"
+# render --json: what was written.
+"${cli[@]}" --json render --site 1 --out "$tmp/map.png" --detections >"$tmp/render.json" || fail "render"
+/usr/bin/python3 - "$tmp/render.json" "$tmp/map.png" <<'PY' || fail "render --json: $(cat "$tmp/render.json")"
+import json, os, sys
+r = json.load(open(sys.argv[1]))
+assert r["path"] == sys.argv[2] and r["width"] > 0 and r["height"] > 0, r
+assert r["png_bytes"] == os.path.getsize(sys.argv[2]) > 0, r
+assert "detections of the latest flight" in r["drawn"], r
+PY
+
+# Relocalization on the simulator's landmark map: a step, an unknown category (rejected
+# with the map's categories), and the drive over one ObserveStream.
+/usr/bin/python3 -c "
+import json, math, sys
+lms = json.load(open(sys.argv[1]))['landmarks']
+for a in lms:
+    ds = [math.hypot(a['x'] - b['x'], a['y'] - b['y']) for b in lms]
+    print(f\"{a['category']}, {a['x']!r}, {a['y']!r}: \" + ', '.join(f'{d:.3f}' for d in ds))
+" "$tmp/sim/site.json" >"$tmp/landmarks.txt"
+"${cli[@]}" sparse-map import --site 1 --file "$tmp/landmarks.txt" | grep -q "imported" || fail "sparse-map import"
+session=$("${cli[@]}" reloc start --site 1 | sed -n 's/^session \([^ ]*\) over.*/\1/p')
+[[ -n "$session" ]] || fail "reloc start"
+category=$(sed -n '2p' "$tmp/landmarks.txt" | cut -d, -f1)
+"${cli[@]}" reloc observe --session "$session" --left "$category:12.5" | grep -q "^step 1:" ||
+  fail "reloc observe"
+out=$("${cli[@]}" reloc observe --session "$session" --left lava:3 2>&1) && fail "unknown category accepted"
+[[ "$out" == *"unknown landmark category 'lava'; the site's sparse map has: "*"$category"* ]] ||
+  fail "unknown category: $out"
+"${cli[@]}" reloc end --session "$session" | grep -q ended || fail "reloc end"
+"${cli[@]}" observe-stream --site 1 --file "$tmp/sim/drive.csv" --until-converged >"$tmp/stream.out" ||
+  fail "observe-stream: $(cat "$tmp/stream.out")"
+grep -q "^step [0-9]*: .*converged" "$tmp/stream.out" || fail "observe-stream: $(cat "$tmp/stream.out")"
+"${cli[@]}" --json observe-stream --site 1 --file - <"$tmp/sim/drive.csv" >"$tmp/stream.json" ||
+  fail "observe-stream --json"
+steps=$(/usr/bin/python3 -c "
+import json, sys
+lines = open(sys.argv[1]).read().splitlines()
+assert all('candidates' in json.loads(l) or 'step' in json.loads(l) for l in lines)
+print(len(lines))" "$tmp/stream.json") || fail "observe-stream --json lines: $(head -3 "$tmp/stream.json")"
+(( steps == $(wc -l <"$tmp/sim/drive.csv") - 1 )) || fail "observe-stream: $steps steps"
 
 # Surface labels: a 30 m x 2 m rectangle inside the first road, on cell edges: exactly
 # (30 / cs) x (2 / cs) cells, on both flights; then the site's model.
@@ -75,4 +163,4 @@ expect_error INVALID_ARGUMENT upload --site 1 --file "$tmp/garbage.tif" --time 2
 # Nothing was lost: both flights and the site model are still there.
 [[ $("${cli[@]}" flights --site 1 | wc -l) -ge 2 ]] || fail "flights lost"
 "${cli[@]}" surface model --site 1 | grep -q "(site)" || fail "surface model lost"
-echo "cli_test: OK ($cells road cells labelled per flight)"
+echo "cli_test: OK ($cells road cells labelled per flight, $steps relocalization steps streamed)"

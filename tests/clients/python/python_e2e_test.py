@@ -1,7 +1,8 @@
 #!/usr/bin/python3
-"""The Python client (clients/python) against the real digmapd: a simulated site written by
-digmap-sim, uploads, detections, parking inside the true dump-truck area, a path, garbage,
-and a relocalization session on the simulator's landmark map."""
+"""The installed Python client (clients/python, pip-installed into a venv by
+python_client_install_test) against the real digmapd: a simulated site written by digmap-sim,
+uploads, detections, parking inside the true dump-truck area, a path, garbage, and a
+relocalization session on the simulator's landmark map. Run with the venv's python."""
 import argparse
 import csv
 import json
@@ -33,10 +34,10 @@ class PythonClientE2eTest(unittest.TestCase):
     @classmethod
     def setUpClass(cls):
         cls.tmp = tempfile.TemporaryDirectory()
-        os.environ["DIGMAP_CLIENT_GEN_DIR"] = os.path.join(cls.tmp.name, "gen")
-        sys.path.insert(0, ARGS.client_root)
         global digmap_client
-        import digmap_client  # noqa: F401  (generates the stubs)
+        import digmap_client
+        # The installed package, not the source tree.
+        assert "site-packages" in digmap_client.__file__, digmap_client.__file__
         cls.sim_dir = os.path.join(cls.tmp.name, "sim")
         subprocess.run([ARGS.digmap_sim, "--out", cls.sim_dir, "--preset", "default", "--days", "2",
                         "--ortho"], check=True, stdout=subprocess.DEVNULL)
@@ -178,6 +179,5 @@ if __name__ == "__main__":
     parser.add_argument("--digmapd", required=True)
     parser.add_argument("--digmap-sim", required=True)
     parser.add_argument("--default-model", required=True)
-    parser.add_argument("--client-root", required=True)
     ARGS, rest = parser.parse_known_args()
     unittest.main(argv=[sys.argv[0]] + rest, verbosity=2)

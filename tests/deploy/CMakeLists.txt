@@ -1,0 +1,7 @@
+# deploy/: `cmake --install` to a temporary prefix and the installed daemon, config and probe.
+if(TARGET digmapd AND TARGET digmap)
+  add_test(NAME install_test
+    COMMAND /bin/bash ${CMAKE_CURRENT_SOURCE_DIR}/install_test.sh ${PROJECT_SOURCE_DIR}
+            ${CMAKE_BINARY_DIR})
+  set_tests_properties(install_test PROPERTIES TIMEOUT 120)
+endif()
