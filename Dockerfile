@@ -1,4 +1,8 @@
-# digmap: multi-stage build. The build stage uses the same install script as README and CI.
+# digmap: multi-stage build. The build stage uses the same install script as README and CI
+# and installs to /opt/digmap (cmake --install: digmapd, digmap, the default model, the config
+# naming it, the systemd unit). The runtime stage holds that tree and only the packages of
+# the libraries digmapd and digmap link (scripts/install-deps.sh --runtime; tests/deploy
+# checks the list against the built binaries). Sizes: README "Deploy".
 FROM debian:12 AS build
 WORKDIR /src
 COPY scripts/install-deps.sh scripts/install-deps.sh
@@ -7,15 +11,21 @@ COPY . .
 RUN cmake -S . -B build -G Ninja -DCMAKE_BUILD_TYPE=Release -DDIGMAP_BUILD_TESTS=OFF \
       -DDIGMAP_BUILD_BENCHMARKS=OFF \
  && cmake --build build -j"$(nproc)" \
- && cmake --install build --prefix /opt/digmap
+ && cmake --install build --prefix /opt/digmap --strip
 
 FROM debian:12-slim AS runtime
 COPY scripts/install-deps.sh /tmp/install-deps.sh
+# The digmap user as deploy/digmap.sysusers declares it; its home is the data volume.
 RUN bash /tmp/install-deps.sh --runtime && rm -rf /var/lib/apt/lists/* /tmp/install-deps.sh \
- && useradd --system --home /var/lib/digmap --create-home digmap
+ && useradd --system --home-dir /var/lib/digmap --create-home --comment "digmap map server" \
+      --shell /usr/sbin/nologin digmap \
+ && chmod 0750 /var/lib/digmap
 COPY --from=build /opt/digmap /opt/digmap
-COPY deploy/digmapd.conf /etc/digmap/digmapd.conf
 USER digmap
 EXPOSE 50051
 VOLUME /var/lib/digmap
-ENTRYPOINT ["/opt/digmap/bin/digmapd", "--config", "/etc/digmap/digmapd.conf"]
+# The gRPC health RPC (grpc.health.v1): exit 0 when SERVING. digmapd answers NOT_SERVING until
+# its store is open and checked, hence the start period.
+HEALTHCHECK --interval=30s --timeout=5s --start-period=60s --retries=3 \
+  CMD ["/opt/digmap/bin/digmap", "--server", "127.0.0.1:50051", "--timeout", "3", "health"]
+ENTRYPOINT ["/opt/digmap/bin/digmapd", "--config", "/opt/digmap/etc/digmap/digmapd.conf"]

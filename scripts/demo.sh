@@ -11,7 +11,7 @@ build=${BUILD_DIR:-build}
 days=${DAYS:-6}
 port=${PORT:-50751}
 cmake -S . -B "$build" -G Ninja -DCMAKE_BUILD_TYPE=RelWithDebInfo >/dev/null
-cmake --build "$build" -j "${JOBS:-2}" --target digmapd digmap digmap-sim default_model
+cmake --build "$build" -j "${JOBS:-2}" --target digmapd digmap digmap-sim default_model python_client
 
 out=demo-out
 rm -rf "$out"
@@ -45,7 +45,8 @@ echo "== The fused semantic map (regions of the vehicle and material classes)"
 "${cli[@]}" map --site 1 | grep -v " noise " | head -n 20
 
 echo "== Queries"
-/usr/bin/python3 clients/python/examples/demo_queries.py --server "127.0.0.1:$port" --site 1 \
+# The Python client as installed into a venv by the python_client target (pip, offline).
+"$build/clients/python/venv/bin/python" clients/python/examples/demo_queries.py --server "127.0.0.1:$port" --site 1 \
   --sim "$out/sim" --out "$out/semantic_map.png"
 
 echo "== Done. Look at:"

@@ -13,10 +13,13 @@ build_pkgs=(
   libgtest-dev libgmock-dev libbenchmark-dev
   python3-grpcio python3-protobuf python3-numpy python3-skimage python3-pil
 )
+# Exactly the packages of the shared libraries digmapd and digmap link (their NEEDED entries;
+# the rest comes with these packages' dependencies). tests/deploy checks this list against the
+# built binaries: scripts/runtime-packages.py needed build/server/digmapd build/clients/cli/digmap
 runtime_pkgs=(
-  libgrpc++1.51 libprotobuf32 libopencv-core406 libopencv-imgproc406 libopencv-ml406
-  libopencv-imgcodecs406 libopencv-contrib406 libgdal32 libsqlite3-0 libdeflate0 libspdlog1.10
-  libpcl-io1.13 libpcl-common1.13 libpcl-filters1.13 libpcl-segmentation1.13 ca-certificates
+  libabsl20220623 libdeflate0 libfmt9 libgdal32 libgrpc++1.51 libgrpc29 libopencv-core406
+  libopencv-imgcodecs406 libopencv-imgproc406 libopencv-ml406 libpcl-io1.13 libprotobuf32
+  libspdlog1.10 libsqlite3-0 libssl3
 )
 
 pkgs=("${build_pkgs[@]}")

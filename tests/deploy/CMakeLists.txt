@@ -5,3 +5,11 @@ if(TARGET digmapd AND TARGET digmap)
             ${CMAKE_BINARY_DIR})
   set_tests_properties(install_test PROPERTIES TIMEOUT 120)
 endif()
+
+# scripts/install-deps.sh --runtime (the runtime image's packages) lists exactly the packages
+# of the libraries digmapd and digmap link.
+if(TARGET digmapd AND TARGET digmap)
+  add_test(NAME runtime_packages_test
+    COMMAND /bin/bash ${CMAKE_CURRENT_SOURCE_DIR}/runtime_packages_test.sh ${PROJECT_SOURCE_DIR}
+            $<TARGET_FILE:digmapd> $<TARGET_FILE:digmap>)
+endif()

@@ -3,8 +3,8 @@
 # the config names the installed model, the systemd unit the installed binary and config;
 # digmapd started with the installed config (data dir and port overridden: a temp dir and a
 # free loopback port) answers the installed `digmap health` probe with exit 0, and the probe
-# exits 1 when nothing answers. The sysusers.d / tmpfiles.d snippets are applied to a
-# scratch root when systemd-sysusers / systemd-tmpfiles exist and we are root.
+# exits 1 when nothing answers. Where systemd's tools exist: systemd-analyze verifies the
+# unit, and (as root) the sysusers.d / tmpfiles.d snippets are applied to a scratch root.
 # Usage: install_test.sh SOURCE_DIR BUILD_DIR
 set -eu
 src=$1 build=$2
@@ -24,6 +24,10 @@ grep -qx "default_model_file = $prefix/share/digmap/default_model.dm" "$conf" ||
   fail "config does not name the installed model: $(grep default_model "$conf")"
 grep -qx "ExecStart=$prefix/bin/digmapd --config $conf" "$prefix/lib/systemd/system/digmapd.service" ||
   fail "unit ExecStart: $(grep ExecStart "$prefix/lib/systemd/system/digmapd.service")"
+
+if command -v systemd-analyze >/dev/null; then
+  systemd-analyze verify "$prefix/lib/systemd/system/digmapd.service" || fail "systemd-analyze verify"
+fi
 
 # The installed daemon with the installed config, outside the build tree.
 cd "$tmp"
