@@ -12,7 +12,6 @@
 #include <unistd.h>
 
 #include <algorithm>
-#include <atomic>
 #include <chrono>
 #include <cmath>
 #include <cstdio>
@@ -27,8 +26,10 @@
 #include <stdexcept>
 #include <string>
 #include <thread>
+#include <type_traits>
 #include <vector>
 
+#include "absl/status/status.h"
 #include "absl/strings/numbers.h"
 #include "absl/strings/str_cat.h"
 #include "absl/strings/str_join.h"
@@ -234,7 +235,7 @@ class Client {
   // False (after printing it) for an error status.
   static bool PrintError(const grpc::Status& st) {
     if (st.ok()) return true;
-    std::fprintf(stderr, "error: %s: %s\n", StatusName(st.error_code()),
+    std::fprintf(stderr, "error: %s: %s\n", StatusName(st.error_code()).c_str(),
                  st.error_message().c_str());
     return false;
   }
@@ -248,15 +249,9 @@ class Client {
     return out;
   }
 
-  static const char* StatusName(grpc::StatusCode c) {
-    static const char* names[] = {"OK", "CANCELLED", "UNKNOWN", "INVALID_ARGUMENT",
-                                  "DEADLINE_EXCEEDED", "NOT_FOUND", "ALREADY_EXISTS",
-                                  "PERMISSION_DENIED", "RESOURCE_EXHAUSTED",
-                                  "FAILED_PRECONDITION", "ABORTED", "OUT_OF_RANGE",
-                                  "UNIMPLEMENTED", "INTERNAL", "UNAVAILABLE", "DATA_LOSS",
-                                  "UNAUTHENTICATED"};
-    const int i = static_cast<int>(c);
-    return i >= 0 && i < 17 ? names[i] : "?";
+  // "INVALID_ARGUMENT", ...: gRPC's codes are abseil's, one to one.
+  static std::string StatusName(grpc::StatusCode c) {
+    return absl::StatusCodeToString(static_cast<absl::StatusCode>(c));
   }
 
  private:
@@ -264,6 +259,17 @@ class Client {
   double timeout_s_;
   std::shared_ptr<grpc::Channel> channel_;
 };
+
+// Calls the unary RPC `rpc` with the call's deadline and prints the answer: JSON with --json,
+// else human(response). Returns the exit code (Client::Print).
+template <typename Stub, typename Req, typename Resp>
+int Unary(const Client& c, grpc::Status (Stub::*rpc)(grpc::ClientContext*, const Req&, Resp*),
+          const Req& req, const std::type_identity_t<std::function<void(const Resp&)>>& human) {
+  Stub stub(c.channel());
+  Resp resp;
+  const grpc::Status st = (stub.*rpc)(c.Ctx().get(), req, &resp);
+  return c.Print(st, resp, [&] { human(resp); });
+}
 
 v1::ObjectClass ParseClass(const std::string& name) {
   std::string upper = "OBJECT_CLASS_";
@@ -297,11 +303,12 @@ void PrintFlight(const v1::Flight& f) {
 }
 
 void PrintPath(const char* label, const v1::PathResult& p) {
-  std::printf("%s: %zu points, length %.1f m, cost %.1f, %.1f%% in frequently occupied areas, "
-              "%.1f%% on site roads, %lld expansions, %.1f ms\n",
-              label, static_cast<std::size_t>(p.points_size()), p.length_m(), p.cost(),
-              100.0 * p.occupied_share(), 100.0 * p.road_share(),
-              static_cast<long long>(p.expansions()), p.plan_ms());
+  std::printf(
+      "%s: %zu points, length %.1f m, cost %.1f, %.1f%% in frequently occupied areas, "
+      "%.1f%% on site roads, %lld expansions, %.1f ms\n",
+      label, static_cast<std::size_t>(p.points_size()), p.length_m(), p.cost(),
+      100.0 * p.occupied_share(), 100.0 * p.road_share(), static_cast<long long>(p.expansions()),
+      p.plan_ms());
 }
 
 void PrintObserve(const v1::ObserveResponse& r) {
@@ -451,9 +458,8 @@ class ProgressDisplay {
     if (sent_ >= total_) {
       eta = absl::StrCat(static_cast<int>(std::lround(s)), " s total");
     } else if (rate > 0) {
-      eta = absl::StrCat("ETA ",
-                         static_cast<int>(std::ceil(static_cast<double>(total_ - sent_) / rate)),
-                         " s");
+      eta = absl::StrCat(
+          "ETA ", static_cast<int>(std::ceil(static_cast<double>(total_ - sent_) / rate)), " s");
     }
     return absl::StrCat("sending    ", Bar(f), "  ", Bytes(static_cast<double>(sent_)), " of ",
                         Bytes(static_cast<double>(total_)), "  ", Bytes(rate), "/s  ", eta);
@@ -619,10 +625,7 @@ int Observe(const Client& c, const Args& a) {
       CheckCategory(known, req.right().category(), "--right");
     }
   }
-  auto stub = v1::RelocalizationService::NewStub(c.channel());
-  v1::ObserveResponse resp;
-  auto st = stub->Observe(c.Ctx().get(), req, &resp);
-  return c.Print(st, resp, [&] { PrintObserve(resp); });
+  return Unary(c, &v1::RelocalizationService::Stub::Observe, req, PrintObserve);
 }
 
 // Observations from a CSV file with a header line; the columns used (any order, others
@@ -823,13 +826,12 @@ int Health(const Client& c, const Args& a) {
 }
 
 int Info(const Client& c, const Args&) {
-  auto stub = v1::ServerInfo::NewStub(c.channel());
-  v1::GetServerInfoResponse resp;
-  auto st = stub->GetServerInfo(c.Ctx().get(), {}, &resp);
-  return c.Print(st, resp, [&] {
-    std::printf("digmapd %s, up %lld s, data dir %s\n", resp.version().c_str(),
-                static_cast<long long>(resp.uptime_seconds()), resp.data_dir().c_str());
-  });
+  return Unary(c, &v1::ServerInfo::Stub::GetServerInfo, v1::GetServerInfoRequest(),
+               [&](const v1::GetServerInfoResponse& resp) {
+                 std::printf("digmapd %s, up %lld s, data dir %s\n", resp.version().c_str(),
+                             static_cast<long long>(resp.uptime_seconds()),
+                             resp.data_dir().c_str());
+               });
 }
 
 int SiteCreate(const Client& c, const Args& a) {
@@ -858,37 +860,26 @@ int SiteCreate(const Client& c, const Args& a) {
     req.mutable_entrance()->set_y(e[1]);
     req.mutable_entrance()->set_yaw(e.size() > 2 ? e[2] : 0.0);
   }
-  auto stub = v1::SiteService::NewStub(c.channel());
-  v1::Site resp;
-  auto st = stub->CreateSite(c.Ctx().get(), req, &resp);
-  return c.Print(st, resp, [&] { PrintSite(resp); });
+  return Unary(c, &v1::SiteService::Stub::CreateSite, req, PrintSite);
 }
 
 int SiteList(const Client& c, const Args&) {
-  auto stub = v1::SiteService::NewStub(c.channel());
-  v1::ListSitesResponse resp;
-  auto st = stub->ListSites(c.Ctx().get(), {}, &resp);
-  return c.Print(st, resp, [&] {
-    for (const auto& s : resp.sites()) PrintSite(s);
-  });
+  return Unary(c, &v1::SiteService::Stub::ListSites, v1::ListSitesRequest(),
+               [&](const v1::ListSitesResponse& resp) {
+                 for (const auto& s : resp.sites()) PrintSite(s);
+               });
 }
 
 int SiteGet(const Client& c, const Args& a) {
   v1::GetSiteRequest req;
   req.set_site_id(a.PosInt(0, "ID"));
-  auto stub = v1::SiteService::NewStub(c.channel());
-  v1::Site resp;
-  auto st = stub->GetSite(c.Ctx().get(), req, &resp);
-  return c.Print(st, resp, [&] { PrintSite(resp); });
+  return Unary(c, &v1::SiteService::Stub::GetSite, req, PrintSite);
 }
 
 int SiteDelete(const Client& c, const Args& a) {
   v1::DeleteSiteRequest req;
   req.set_site_id(a.PosInt(0, "ID"));
-  auto stub = v1::SiteService::NewStub(c.channel());
-  v1::DeleteSiteResponse resp;
-  auto st = stub->DeleteSite(c.Ctx().get(), req, &resp);
-  return c.Print(st, resp, [&] {
+  return Unary(c, &v1::SiteService::Stub::DeleteSite, req, [&](const v1::DeleteSiteResponse&) {
     std::printf("deleted site %lld\n", static_cast<long long>(req.site_id()));
   });
 }
@@ -896,32 +887,25 @@ int SiteDelete(const Client& c, const Args& a) {
 int Flights(const Client& c, const Args& a) {
   v1::ListFlightsRequest req;
   req.set_site_id(a.Int("site"));
-  auto stub = v1::FlightService::NewStub(c.channel());
-  v1::ListFlightsResponse resp;
-  auto st = stub->ListFlights(c.Ctx().get(), req, &resp);
-  return c.Print(st, resp, [&] {
-    for (const auto& f : resp.flights()) PrintFlight(f);
-  });
+  return Unary(c, &v1::FlightService::Stub::ListFlights, req,
+               [&](const v1::ListFlightsResponse& resp) {
+                 for (const auto& f : resp.flights()) PrintFlight(f);
+               });
 }
 
 int FlightGet(const Client& c, const Args& a) {
   v1::GetFlightRequest req;
   req.set_flight_id(a.PosInt(0, "ID"));
-  auto stub = v1::FlightService::NewStub(c.channel());
-  v1::Flight resp;
-  auto st = stub->GetFlight(c.Ctx().get(), req, &resp);
-  return c.Print(st, resp, [&] { PrintFlight(resp); });
+  return Unary(c, &v1::FlightService::Stub::GetFlight, req, PrintFlight);
 }
 
 int FlightDelete(const Client& c, const Args& a) {
   v1::DeleteFlightRequest req;
   req.set_flight_id(a.PosInt(0, "ID"));
-  auto stub = v1::FlightService::NewStub(c.channel());
-  v1::DeleteFlightResponse resp;
-  auto st = stub->DeleteFlight(c.Ctx().get(), req, &resp);
-  return c.Print(st, resp, [&] {
-    std::printf("deleted flight %lld\n", static_cast<long long>(req.flight_id()));
-  });
+  return Unary(c, &v1::FlightService::Stub::DeleteFlight, req,
+               [&](const v1::DeleteFlightResponse&) {
+                 std::printf("deleted flight %lld\n", static_cast<long long>(req.flight_id()));
+               });
 }
 
 int Detections(const Client& c, const Args& a) {
@@ -929,17 +913,15 @@ int Detections(const Client& c, const Args& a) {
   req.set_flight_id(a.Int("flight"));
   if (a.Has("class")) req.add_classes(ParseClass(a.Get("class")));
   req.set_min_confidence(static_cast<float>(a.Num("min-confidence", 0)));
-  auto stub = v1::DetectionService::NewStub(c.channel());
-  v1::ListDetectionsResponse resp;
-  auto st = stub->ListDetections(c.Ctx().get(), req, &resp);
-  return c.Print(st, resp, [&] {
-    for (const auto& d : resp.detections()) {
-      std::printf("%4lld %-22s %.2f  at (%.2f, %.2f)  %.1f x %.1f m, %.2f m high\n",
-                  static_cast<long long>(d.id()), ClassName(d.object_class()).c_str(),
-                  d.confidence(), d.box().center().x(), d.box().center().y(), d.box().length(),
-                  d.box().width(), d.max_height());
-    }
-  });
+  return Unary(c, &v1::DetectionService::Stub::ListDetections, req,
+               [&](const v1::ListDetectionsResponse& resp) {
+                 for (const auto& d : resp.detections()) {
+                   std::printf("%4lld %-22s %.2f  at (%.2f, %.2f)  %.1f x %.1f m, %.2f m high\n",
+                               static_cast<long long>(d.id()), ClassName(d.object_class()).c_str(),
+                               d.confidence(), d.box().center().x(), d.box().center().y(),
+                               d.box().length(), d.box().width(), d.max_height());
+                 }
+               });
 }
 
 int Label(const Client& c, const Args& a) {
@@ -952,36 +934,27 @@ int Label(const Client& c, const Args& a) {
     l->set_detection_id(ParseInt(p.substr(0, eq), "DET in '" + p + "'"));
     l->set_object_class(ParseClass(p.substr(eq + 1)));
   }
-  auto stub = v1::DetectionService::NewStub(c.channel());
-  v1::LabelDetectionsResponse resp;
-  auto st = stub->LabelDetections(c.Ctx().get(), req, &resp);
-  return c.Print(st, resp, [&] { std::printf("labelled %d detections\n", resp.labelled()); });
+  return Unary(c, &v1::DetectionService::Stub::LabelDetections, req,
+               [&](const v1::LabelDetectionsResponse& resp) {
+                 std::printf("labelled %d detections\n", resp.labelled());
+               });
 }
 
-int PrintModel(const Client& c, const grpc::Status& st, const v1::ModelInfo& resp) {
-  return c.Print(st, resp, [&] {
-    std::printf("model %lld (site %lld): %s, mean IoU %.3f\n",
-                static_cast<long long>(resp.model_id()), static_cast<long long>(resp.site_id()),
-                resp.description().c_str(), resp.mean_iou());
-  });
+void PrintModel(const v1::ModelInfo& m) {
+  std::printf("model %lld (site %lld): %s, mean IoU %.3f\n", static_cast<long long>(m.model_id()),
+              static_cast<long long>(m.site_id()), m.description().c_str(), m.mean_iou());
 }
 
 int Train(const Client& c, const Args& a) {
   v1::TrainClassifierRequest req;
   req.set_site_id(a.Int("site"));
-  auto stub = v1::DetectionService::NewStub(c.channel());
-  v1::ModelInfo resp;
-  auto st = stub->TrainClassifier(c.Ctx().get(), req, &resp);
-  return PrintModel(c, st, resp);
+  return Unary(c, &v1::DetectionService::Stub::TrainClassifier, req, PrintModel);
 }
 
 int Model(const Client& c, const Args& a) {
   v1::GetModelInfoRequest req;
   req.set_site_id(a.Int("site"));
-  auto stub = v1::DetectionService::NewStub(c.channel());
-  v1::ModelInfo resp;
-  auto st = stub->GetModelInfo(c.Ctx().get(), req, &resp);
-  return PrintModel(c, st, resp);
+  return Unary(c, &v1::DetectionService::Stub::GetModelInfo, req, PrintModel);
 }
 
 int SurfaceLabel(const Client& c, const Args& a) {
@@ -1001,55 +974,43 @@ int SurfaceLabel(const Client& c, const Args& a) {
       v->set_y(y);
     }
   }
-  auto stub = v1::SurfaceService::NewStub(c.channel());
-  v1::LabelSurfaceResponse resp;
-  auto st = stub->LabelSurface(c.Ctx().get(), req, &resp);
-  return c.Print(st, resp, [&] {
-    std::printf("labelled %lld cells\n", static_cast<long long>(resp.labelled_cells()));
-  });
+  return Unary(
+      c, &v1::SurfaceService::Stub::LabelSurface, req, [&](const v1::LabelSurfaceResponse& resp) {
+        std::printf("labelled %lld cells\n", static_cast<long long>(resp.labelled_cells()));
+      });
 }
 
-int PrintSurfaceModel(const Client& c, const grpc::Status& st, const v1::SurfaceModelInfo& resp) {
-  return c.Print(st, resp, [&] {
-    std::printf("surface model of site %lld (%s): %s; %lld trained cells\n",
-                static_cast<long long>(resp.site_id()), resp.site_model() ? "site" : "default",
-                resp.description().c_str(), static_cast<long long>(resp.trained_cells()));
-  });
+void PrintSurfaceModel(const v1::SurfaceModelInfo& m) {
+  std::printf("surface model of site %lld (%s): %s; %lld trained cells\n",
+              static_cast<long long>(m.site_id()), m.site_model() ? "site" : "default",
+              m.description().c_str(), static_cast<long long>(m.trained_cells()));
 }
 
 int SurfaceTrain(const Client& c, const Args& a) {
   v1::TrainSurfaceClassifierRequest req;
   req.set_site_id(a.Int("site"));
-  auto stub = v1::SurfaceService::NewStub(c.channel());
-  v1::SurfaceModelInfo resp;
-  auto st = stub->TrainSurfaceClassifier(c.Ctx().get(), req, &resp);
-  return PrintSurfaceModel(c, st, resp);
+  return Unary(c, &v1::SurfaceService::Stub::TrainSurfaceClassifier, req, PrintSurfaceModel);
 }
 
 int SurfaceModel(const Client& c, const Args& a) {
   v1::GetSurfaceModelInfoRequest req;
   req.set_site_id(a.Int("site"));
-  auto stub = v1::SurfaceService::NewStub(c.channel());
-  v1::SurfaceModelInfo resp;
-  auto st = stub->GetSurfaceModelInfo(c.Ctx().get(), req, &resp);
-  return PrintSurfaceModel(c, st, resp);
+  return Unary(c, &v1::SurfaceService::Stub::GetSurfaceModelInfo, req, PrintSurfaceModel);
 }
 
 int Map(const Client& c, const Args& a) {
   v1::GetSemanticMapRequest req;
   req.set_site_id(a.Int("site"));
   *req.mutable_options() = FusionOptionsOf(a);
-  auto stub = v1::SemanticMapService::NewStub(c.channel());
-  v1::GetSemanticMapResponse resp;
-  auto st = stub->GetSemanticMap(c.Ctx().get(), req, &resp);
-  return c.Print(st, resp, [&] {
-    std::printf("%d days fused, %d regions\n", resp.days_used(), resp.regions_size());
-    for (const auto& r : resp.regions()) {
-      std::printf("  %-22s %8.1f m2  mean %.2f  max %.2f  seen on %d days\n",
-                  ClassName(r.object_class()).c_str(), r.area_m2(), r.mean_potential(),
-                  r.max_potential(), r.days_observed());
-    }
-  });
+  return Unary(c, &v1::SemanticMapService::Stub::GetSemanticMap, req,
+               [&](const v1::GetSemanticMapResponse& resp) {
+                 std::printf("%d days fused, %d regions\n", resp.days_used(), resp.regions_size());
+                 for (const auto& r : resp.regions()) {
+                   std::printf("  %-22s %8.1f m2  mean %.2f  max %.2f  seen on %d days\n",
+                               ClassName(r.object_class()).c_str(), r.area_m2(), r.mean_potential(),
+                               r.max_potential(), r.days_observed());
+                 }
+               });
 }
 
 int Render(const Client& c, const Args& a) {
@@ -1068,8 +1029,7 @@ int Render(const Client& c, const Args& a) {
   if (!file) throw UsageError("cannot write '" + out + "'");
   // What the PNG holds (RenderMap: the latest DEM as a hillshade, each class's fused area, a
   // legend; the latest flight's detections on request).
-  std::vector<std::string> drawn = {"hillshade of the latest DEM", "fused class areas",
-                                    "legend"};
+  std::vector<std::string> drawn = {"hillshade of the latest DEM", "fused class areas", "legend"};
   if (req.with_detections()) drawn.push_back("detections of the latest flight");
   pb::Struct info;
   auto& f = *info.mutable_fields();
@@ -1100,18 +1060,16 @@ int Park(const Client& c, const Args& a) {
     req.mutable_target()->set_x(x);
     req.mutable_target()->set_y(y);
   }
-  auto stub = v1::QueryService::NewStub(c.channel());
-  v1::SuggestParkingResponse resp;
-  auto st = stub->SuggestParking(c.Ctx().get(), req, &resp);
-  return c.Print(st, resp, [&] {
-    if (resp.suggestions().empty()) std::printf("no parking spot: %s\n", resp.reason().c_str());
-    for (const auto& s : resp.suggestions()) {
-      std::printf("park at (%.2f, %.2f) heading %.0f deg: score %.3f, potential %.2f - %s\n",
-                  s.pose().x(), s.pose().y(), s.pose().yaw() * 180.0 / M_PI, s.score(),
-                  s.potential(), s.reason().c_str());
-    }
-    if (resp.has_path()) PrintPath("path", resp.path());
-  });
+  return Unary(
+      c, &v1::QueryService::Stub::SuggestParking, req, [&](const v1::SuggestParkingResponse& resp) {
+        if (resp.suggestions().empty()) std::printf("no parking spot: %s\n", resp.reason().c_str());
+        for (const auto& s : resp.suggestions()) {
+          std::printf("park at (%.2f, %.2f) heading %.0f deg: score %.3f, potential %.2f - %s\n",
+                      s.pose().x(), s.pose().y(), s.pose().yaw() * 180.0 / M_PI, s.score(),
+                      s.potential(), s.reason().c_str());
+        }
+        if (resp.has_path()) PrintPath("path", resp.path());
+      });
 }
 
 int Path(const Client& c, const Args& a) {
@@ -1126,10 +1084,7 @@ int Path(const Client& c, const Args& a) {
   req.set_vehicle(a.Get("vehicle", "dump_truck"));
   req.set_semantic_weight(a.Num("semantic-weight", 1.0));
   req.set_compare_obstacle_only(a.Has("compare"));
-  auto stub = v1::QueryService::NewStub(c.channel());
-  v1::PlanPathResponse resp;
-  auto st = stub->PlanPath(c.Ctx().get(), req, &resp);
-  return c.Print(st, resp, [&] {
+  return Unary(c, &v1::QueryService::Stub::PlanPath, req, [&](const v1::PlanPathResponse& resp) {
     PrintPath("semantic path", resp.path());
     if (resp.has_obstacle_only()) PrintPath("obstacle-only path", resp.obstacle_only());
   });
@@ -1138,54 +1093,47 @@ int Path(const Client& c, const Args& a) {
 int SparseMapGet(const Client& c, const Args& a) {
   v1::GetSparseMapRequest req;
   req.set_site_id(a.Int("site"));
-  auto stub = v1::RelocalizationService::NewStub(c.channel());
-  v1::SparseMap resp;
-  auto st = stub->GetSparseMap(c.Ctx().get(), req, &resp);
-  return c.Print(st, resp, [&] {
-    for (const auto& n : resp.nodes()) {
-      std::printf("%3d %-22s (%.2f, %.2f)\n", n.index(), n.category().c_str(), n.position().x(),
-                  n.position().y());
-    }
-  });
+  return Unary(c, &v1::RelocalizationService::Stub::GetSparseMap, req,
+               [&](const v1::SparseMap& resp) {
+                 for (const auto& n : resp.nodes()) {
+                   std::printf("%3d %-22s (%.2f, %.2f)\n", n.index(), n.category().c_str(),
+                               n.position().x(), n.position().y());
+                 }
+               });
 }
 
 int SparseMapExport(const Client& c, const Args& a) {
   v1::GetSparseMapRequest req;
   req.set_site_id(a.Int("site"));
-  auto stub = v1::RelocalizationService::NewStub(c.channel());
-  v1::ExportSparseMapResponse resp;
-  auto st = stub->ExportSparseMap(c.Ctx().get(), req, &resp);
-  return c.Print(st, resp, [&] { std::printf("%s", resp.map_file().c_str()); });
+  return Unary(
+      c, &v1::RelocalizationService::Stub::ExportSparseMap, req,
+      [&](const v1::ExportSparseMapResponse& resp) { std::printf("%s", resp.map_file().c_str()); });
 }
 
 int SparseMapImport(const Client& c, const Args& a) {
   v1::ImportSparseMapRequest req;
   req.set_site_id(a.Int("site"));
   req.set_map_file(ReadFile(a.Need("file")));
-  auto stub = v1::RelocalizationService::NewStub(c.channel());
-  v1::SparseMap resp;
-  auto st = stub->ImportSparseMap(c.Ctx().get(), req, &resp);
-  return c.Print(st, resp, [&] { std::printf("imported %d nodes\n", resp.nodes_size()); });
+  return Unary(
+      c, &v1::RelocalizationService::Stub::ImportSparseMap, req,
+      [&](const v1::SparseMap& resp) { std::printf("imported %d nodes\n", resp.nodes_size()); });
 }
 
 int RelocStart(const Client& c, const Args& a) {
   v1::StartRelocalizationRequest req;
   req.set_site_id(a.Int("site"));
-  auto stub = v1::RelocalizationService::NewStub(c.channel());
-  v1::StartRelocalizationResponse resp;
-  auto st = stub->StartRelocalization(c.Ctx().get(), req, &resp);
-  return c.Print(st, resp, [&] {
-    std::printf("session %s over %d nodes\n", resp.session_id().c_str(), resp.num_nodes());
-  });
+  return Unary(c, &v1::RelocalizationService::Stub::StartRelocalization, req,
+               [&](const v1::StartRelocalizationResponse& resp) {
+                 std::printf("session %s over %d nodes\n", resp.session_id().c_str(),
+                             resp.num_nodes());
+               });
 }
 
 int RelocEnd(const Client& c, const Args& a) {
   v1::EndRelocalizationRequest req;
   req.set_session_id(a.Need("session"));
-  auto stub = v1::RelocalizationService::NewStub(c.channel());
-  v1::EndRelocalizationResponse resp;
-  auto st = stub->EndRelocalization(c.Ctx().get(), req, &resp);
-  return c.Print(st, resp, [&] { std::printf("ended\n"); });
+  return Unary(c, &v1::RelocalizationService::Stub::EndRelocalization, req,
+               [&](const v1::EndRelocalizationResponse&) { std::printf("ended\n"); });
 }
 
 // GCC 12 warns about the fields a designated initializer leaves to their defaults, which is
@@ -1226,11 +1174,21 @@ const std::vector<Command>& Commands() {
          .help = "Creates a site: a grid of --cell m cells from --origin (the lower-left "
                  "corner), sized by --size-m W,H or by --rows and --cols.",
          .run = SiteCreate},
-        {.name = "site list", .summary = "lists the sites", .help = "Lists every site.",
+        {.name = "site list",
+         .summary = "lists the sites",
+         .help = "Lists every site.",
          .run = SiteList},
-        {.name = "site get", .args = "ID", .min_pos = 1, .max_pos = 1, .summary = "one site",
-         .help = "Prints the site with id ID.", .run = SiteGet},
-        {.name = "site delete", .args = "ID", .min_pos = 1, .max_pos = 1,
+        {.name = "site get",
+         .args = "ID",
+         .min_pos = 1,
+         .max_pos = 1,
+         .summary = "one site",
+         .help = "Prints the site with id ID.",
+         .run = SiteGet},
+        {.name = "site delete",
+         .args = "ID",
+         .min_pos = 1,
+         .max_pos = 1,
          .summary = "deletes a site and its flights",
          .help = "Deletes the site with id ID, its flights and their results.",
          .run = SiteDelete},
@@ -1248,11 +1206,22 @@ const std::vector<Command>& Commands() {
                  "stderr: on a terminal a bar while sending (bytes/s, ETA) and one for the "
                  "server's processing stages, each ending at 100%; otherwise plain lines.",
          .run = Upload},
-        {.name = "flights", .flags = {site}, .summary = "lists a site's flights",
-         .help = "Lists the flights of a site, oldest first.", .run = Flights},
-        {.name = "flight get", .args = "ID", .min_pos = 1, .max_pos = 1, .summary = "one flight",
-         .help = "Prints the flight with id ID.", .run = FlightGet},
-        {.name = "flight delete", .args = "ID", .min_pos = 1, .max_pos = 1,
+        {.name = "flights",
+         .flags = {site},
+         .summary = "lists a site's flights",
+         .help = "Lists the flights of a site, oldest first.",
+         .run = Flights},
+        {.name = "flight get",
+         .args = "ID",
+         .min_pos = 1,
+         .max_pos = 1,
+         .summary = "one flight",
+         .help = "Prints the flight with id ID.",
+         .run = FlightGet},
+        {.name = "flight delete",
+         .args = "ID",
+         .min_pos = 1,
+         .max_pos = 1,
          .summary = "deletes a flight",
          .help = "Deletes the flight with id ID and its results; the site's map is fused "
                  "again.",
@@ -1264,33 +1233,50 @@ const std::vector<Command>& Commands() {
          .summary = "a flight's detections",
          .help = "Lists the objects detected on a flight.",
          .run = Detections},
-        {.name = "label", .args = "DET=CLASS ...", .min_pos = 1, .max_pos = kAny,
-         .flags = {flight}, .summary = "labels detections (training data)",
+        {.name = "label",
+         .args = "DET=CLASS ...",
+         .min_pos = 1,
+         .max_pos = kAny,
+         .flags = {flight},
+         .summary = "labels detections (training data)",
          .help = "Sets the true class of detections of a flight, e.g. 'digmap label --flight 3 "
                  "12=dump_truck 14=noise'.",
          .run = Label},
-        {.name = "train", .flags = {site}, .summary = "trains the site's classifier on its labels",
+        {.name = "train",
+         .flags = {site},
+         .summary = "trains the site's classifier on its labels",
          .help = "Trains the site's object classifier on its labelled detections.",
          .run = Train},
-        {.name = "model", .flags = {site}, .summary = "the site's classifier",
-         .help = "Prints the classifier the site uses.", .run = Model},
-        {.name = "surface label", .args = "[CLASS=X,Y;X,Y;X,Y ...]", .max_pos = kAny,
+        {.name = "model",
+         .flags = {site},
+         .summary = "the site's classifier",
+         .help = "Prints the classifier the site uses.",
+         .run = Model},
+        {.name = "surface label",
+         .args = "[CLASS=X,Y;X,Y;X,Y ...]",
+         .max_pos = kAny,
          .flags = {flight,
                    Optional("raster", "FILE", "one class byte per site cell (255 = unlabelled)")},
          .summary = "labels surface classes on a flight's orthophoto",
          .help = "Replaces the flight's surface labels: polygons in site coordinates per class "
                  "(e.g. road=381010,3951040;381060,3951040;381060,3951046), or a class raster.",
          .run = SurfaceLabel},
-        {.name = "surface train", .flags = {site}, .summary = "trains the site's surface model",
+        {.name = "surface train",
+         .flags = {site},
+         .summary = "trains the site's surface model",
          .help = "Trains the site's own surface model from the labelled flights; re-classifies "
                  "the latest flight with it.",
          .run = SurfaceTrain},
-        {.name = "surface model", .flags = {site}, .summary = "the site's surface model",
+        {.name = "surface model",
+         .flags = {site},
+         .summary = "the site's surface model",
          .help = "Prints the surface model the site uses (default or site).",
          .run = SurfaceModel},
-        {.name = "map", .flags = with({site}, FusionFlags()),
+        {.name = "map",
+         .flags = with({site}, FusionFlags()),
          .summary = "the fused semantic map's regions",
-         .help = "Fuses the site's days and prints the regions of each class.", .run = Map},
+         .help = "Fuses the site's days and prints the regions of each class.",
+         .run = Map},
         {.name = "render",
          .flags = with({site, Required("out", "FILE.png", "the PNG to write"),
                         Switch("detections", "draw the latest flight's detections")},
@@ -1317,17 +1303,24 @@ const std::vector<Command>& Commands() {
          .summary = "a path that avoids frequently occupied areas",
          .help = "Plans a path for a vehicle on the semantic costmap (A*).",
          .run = Path},
-        {.name = "sparse-map get", .flags = {site}, .summary = "the site's sparse map nodes",
-         .help = "Lists the nodes of the site's sparse semantic map.", .run = SparseMapGet},
-        {.name = "sparse-map export", .flags = {site},
+        {.name = "sparse-map get",
+         .flags = {site},
+         .summary = "the site's sparse map nodes",
+         .help = "Lists the nodes of the site's sparse semantic map.",
+         .run = SparseMapGet},
+        {.name = "sparse-map export",
+         .flags = {site},
          .summary = "the sparse map in the paper's text format",
          .help = "Prints the site's sparse map as 'Category, x, y: d1, ..., dn' lines.",
          .run = SparseMapExport},
         {.name = "sparse-map import",
          .flags = {site, Required("file", "FILE", "a map file in the paper's text format")},
          .summary = "replaces the site's sparse map",
-         .help = "Imports a sparse map file for the site.", .run = SparseMapImport},
-        {.name = "reloc start", .flags = {site}, .summary = "starts a relocalization session",
+         .help = "Imports a sparse map file for the site.",
+         .run = SparseMapImport},
+        {.name = "reloc start",
+         .flags = {site},
+         .summary = "starts a relocalization session",
          .help = "Starts a relocalization session on the site's sparse map; prints its id.",
          .run = RelocStart},
         {.name = "reloc observe",
@@ -1342,7 +1335,8 @@ const std::vector<Command>& Commands() {
                  "the site's sparse map lacks is rejected, with the list of the map's "
                  "categories.",
          .run = Observe},
-        {.name = "reloc observe-stream", .alias = "observe-stream",
+        {.name = "reloc observe-stream",
+         .alias = "observe-stream",
          .flags = {Optional("session", "S", "a session id (or --site to run a session of its own)"),
                    Optional("site", "ID",
                             "the site: starts a session, and ends it afterwards, when --session "
@@ -1357,8 +1351,11 @@ const std::vector<Command>& Commands() {
                  "per line). A category the site's sparse map lacks is rejected before "
                  "anything is sent.",
          .run = ObserveStream},
-        {.name = "reloc end", .flags = {session}, .summary = "ends a relocalization session",
-         .help = "Ends a relocalization session.", .run = RelocEnd},
+        {.name = "reloc end",
+         .flags = {session},
+         .summary = "ends a relocalization session",
+         .help = "Ends a relocalization session.",
+         .run = RelocEnd},
     };
   }();
   return table;
@@ -1398,8 +1395,7 @@ std::string Usage() {
   return absl::StrCat(
       "usage: digmap [--server HOST:PORT] [--json] [--timeout S] COMMAND [ARGS]\n"
       "       digmap help COMMAND    (or: digmap COMMAND --help)\n\ncommands:\n",
-      CommandList(all), "\nglobal flags (before or after the command):\n",
-      FlagLines(GlobalFlags()),
+      CommandList(all), "\nglobal flags (before or after the command):\n", FlagLines(GlobalFlags()),
       "\nexit status: 0 ok, 1 the server answered an error, 2 a usage error\n");
 }
 
@@ -1455,8 +1451,11 @@ int Run(const std::vector<std::string>& argv) {
     std::fputs(Usage().c_str(), stderr);
     return 2;
   }
-  if (argv[i] == "help") return Help({argv.begin() + static_cast<std::ptrdiff_t>(i) + 1, argv.end()});
-  if (global.Has("help")) return Help({argv.begin() + static_cast<std::ptrdiff_t>(i), argv.end()});
+  const auto from = [&](std::size_t k) {
+    return std::vector<std::string>(argv.begin() + static_cast<std::ptrdiff_t>(k), argv.end());
+  };
+  if (argv[i] == "help") return Help(from(i + 1));
+  if (global.Has("help")) return Help(from(i));
 
   const auto [cmd, used] = Resolve(argv, i);
   if (cmd == nullptr) {
@@ -1467,14 +1466,13 @@ int Run(const std::vector<std::string>& argv) {
       return 2;
     }
     const bool has_sub = i + 1 < argv.size() && argv[i + 1].rfind("-", 0) != 0;
-    const bool wants_help = std::any_of(argv.begin() + static_cast<std::ptrdiff_t>(i) + 1,
-                                        argv.end(),
-                                        [](const std::string& s) { return s == "--help" || s == "-h"; });
+    const bool wants_help =
+        std::any_of(argv.begin() + static_cast<std::ptrdiff_t>(i) + 1, argv.end(),
+                    [](const std::string& s) { return s == "--help" || s == "-h"; });
     if (!has_sub && wants_help) return Help({group});
-    std::fprintf(stderr, "digmap: %s '%s'\n\n%s",
-                 has_sub ? "unknown command" : "missing a subcommand after",
-                 has_sub ? (group + " " + argv[i + 1]).c_str() : group.c_str(),
-                 GroupHelp(group).c_str());
+    std::fprintf(
+        stderr, "digmap: %s '%s'\n\n%s", has_sub ? "unknown command" : "missing a subcommand after",
+        has_sub ? (group + " " + argv[i + 1]).c_str() : group.c_str(), GroupHelp(group).c_str());
     return 2;
   }
   try {
@@ -1498,8 +1496,8 @@ int Run(const std::vector<std::string>& argv) {
     const Client client(a, cmd->default_timeout_s);
     return cmd->run(client, a);
   } catch (const UsageError& e) {
-    throw UsageError(absl::StrCat(cmd->name, ": ", e.what(), " (see 'digmap ", cmd->name,
-                                  " --help')"));
+    throw UsageError(
+        absl::StrCat(cmd->name, ": ", e.what(), " (see 'digmap ", cmd->name, " --help')"));
   }
 }
 
