@@ -1,6 +1,6 @@
 #!/bin/bash
 # `cmake --install` to a temporary prefix, then the installed tree as an operator uses it:
-# the config names the installed model, the systemd unit the installed binary and config;
+# the config names the installed models, the systemd unit the installed binary and config;
 # digmapd started with the installed config (data dir and port overridden: a temp dir and a
 # free loopback port) answers the installed `digmap health` probe with exit 0, and the probe
 # exits 1 when nothing answers. Where systemd's tools exist: systemd-analyze verifies the
@@ -15,13 +15,15 @@ fail() { echo "FAIL: $*" >&2; [[ -f "$tmp/digmapd.log" ]] && tail -20 "$tmp/digm
 
 prefix="$tmp/prefix"
 cmake --install "$build" --prefix "$prefix" >"$tmp/install.log" || { cat "$tmp/install.log"; fail "cmake --install"; }
-for f in bin/digmapd bin/digmap share/digmap/default_model.dm etc/digmap/digmapd.conf \
+for f in bin/digmapd bin/digmap share/digmap/default_model.dm \
+  share/digmap/default_surface_model.dsm etc/digmap/digmapd.conf \
   lib/systemd/system/digmapd.service lib/sysusers.d/digmap.conf lib/tmpfiles.d/digmap.conf; do
   [[ -e "$prefix/$f" ]] || fail "not installed: $f"
 done
 conf="$prefix/etc/digmap/digmapd.conf"
-grep -qx "default_model_file = $prefix/share/digmap/default_model.dm" "$conf" ||
-  fail "config does not name the installed model: $(grep default_model "$conf")"
+grep -qx "default_model_file = $prefix/share/digmap/default_model.dm" "$conf" &&
+  grep -qx "default_surface_model_file = $prefix/share/digmap/default_surface_model.dsm" "$conf" ||
+  fail "config does not name the installed models: $(grep default_ "$conf")"
 grep -qx "ExecStart=$prefix/bin/digmapd --config $conf" "$prefix/lib/systemd/system/digmapd.service" ||
   fail "unit ExecStart: $(grep ExecStart "$prefix/lib/systemd/system/digmapd.service")"
 
@@ -39,7 +41,7 @@ for _ in $(seq 100); do "${probe[@]}" health >/dev/null 2>&1 && ok=1 && break; s
 [[ "$("${probe[@]}" health)" == "SERVING" ]] || fail "health output"
 "${probe[@]}" info | grep -q "data dir $tmp/data" || fail "info: $("${probe[@]}" info)"
 "${probe[@]}" site create --name installed --origin 0,0 --size-m 10,10 >/dev/null || fail "site create"
-"${probe[@]}" model --site 1 | grep -qF "(from $prefix/share/digmap/default_model.dm)" ||
+"${probe[@]}" model --site 1 | grep -qF "($prefix/share/digmap/default_model.dm)" ||
   fail "the daemon did not load the installed model: $("${probe[@]}" model --site 1)"
 stop_digmapd
 if "${probe[@]}" health >/dev/null 2>&1; then fail "health probe succeeded with no daemon"; fi

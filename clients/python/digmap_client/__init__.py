@@ -143,15 +143,29 @@ class Client:
         return self.reloc.StartRelocalization(reloc_pb2.StartRelocalizationRequest(
             site_id=site_id), timeout=self.timeout).session_id
 
-    def observe(self, session_id, left=None, right=None, odom=(0.0, 0.0, 0.0)):
-        """left/right: (category, distance_m) or None."""
+    @staticmethod
+    def observe_request(session_id, left=None, right=None, odom=(0.0, 0.0, 0.0)):
+        """An ObserveRequest; left/right: (category, distance_m) or None; odom: (forward_m,
+        left_m, yaw_rad) since the previous step."""
         req = reloc_pb2.ObserveRequest(session_id=session_id, odom_forward_m=odom[0],
                                        odom_left_m=odom[1], odom_yaw_rad=odom[2])
         if left:
             req.left.CopyFrom(reloc_pb2.SideObservation(category=left[0], distance_m=left[1]))
         if right:
             req.right.CopyFrom(reloc_pb2.SideObservation(category=right[0], distance_m=right[1]))
-        return self.reloc.Observe(req, timeout=self.timeout)
+        return req
+
+    def observe(self, session_id, left=None, right=None, odom=(0.0, 0.0, 0.0)):
+        """One relocalization step (see observe_request)."""
+        return self.reloc.Observe(self.observe_request(session_id, left, right, odom),
+                                  timeout=self.timeout)
+
+    def observe_stream(self, session_id, steps):
+        """Relocalization steps over one ObserveStream call: `steps` yields (left, right,
+        odom) as observe() takes them; returns an iterator of ObserveResponse, one per step
+        (stop reading, or call .cancel() on it, to end early)."""
+        requests = (self.observe_request(session_id, *step) for step in steps)
+        return self.reloc.ObserveStream(requests, timeout=self.timeout)
 
     def label_surface(self, flight_id, regions=(), raster=b""):
         """regions: (surface class name, [(x, y), ...]) pairs in world coordinates; raster:

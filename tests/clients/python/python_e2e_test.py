@@ -118,7 +118,9 @@ class PythonClientE2eTest(unittest.TestCase):
             self.client.plan_path(self.site.id, (0.0, 0.0))
         self.assertEqual(ctx.exception.code(), grpc.StatusCode.OUT_OF_RANGE)
 
-    def test_relocalization_on_the_landmark_map(self):
+    def import_landmarks_and_read_the_drive(self):
+        """Imports the simulator's landmark map; returns the drive's (left, right, odom) steps
+        and true positions."""
         lms = self.site_json["landmarks"]
         lines = []
         for a in lms:
@@ -126,22 +128,38 @@ class PythonClientE2eTest(unittest.TestCase):
             lines.append(f'{a["category"]}, {a["x"]!r}, {a["y"]!r}: ' + ", ".join(f"{d:.3f}" for d in ds))
         imported = self.client.import_sparse_map(self.site.id, "\n".join(lines) + "\n")
         self.assertGreater(len(imported.nodes), 3)
-        session = self.client.start_relocalization(self.site.id)
         with open(os.path.join(self.sim_dir, "drive.csv")) as f:
             rows = list(csv.DictReader(f))
-        converged = None
+        steps, truth = [], []
         for i, r in enumerate(rows):
             left = (r["left_category"], float(r["left_distance"])) if r["left_category"] else None
             right = (r["right_category"], float(r["right_distance"])) if r["right_category"] else None
             odom = (0.0, 0.0, 0.0) if i == 0 else (float(r["odom_forward"]), float(r["odom_left"]),
                                                     float(r["odom_yaw"]))
-            resp = self.client.observe(session, left, right, odom)
+            steps.append((left, right, odom))
+            truth.append((float(r["x"]), float(r["y"])))
+        return steps, truth
+
+    def assert_converges_near_the_truth(self, responses, truth):
+        for resp, (x, y) in zip(responses, truth):
             if resp.converged:
-                converged = (resp, float(r["x"]), float(r["y"]))
-                break
-        self.assertIsNotNone(converged, "relocalization did not converge on the drive")
-        resp, x, y = converged
-        self.assertLess(math.hypot(resp.best.pose.x - x, resp.best.pose.y - y), 2.0)
+                self.assertLess(math.hypot(resp.best.pose.x - x, resp.best.pose.y - y), 2.0)
+                return resp.step
+        self.fail("relocalization did not converge on the drive")
+
+    def test_relocalization_on_the_landmark_map(self):
+        steps, truth = self.import_landmarks_and_read_the_drive()
+        session = self.client.start_relocalization(self.site.id)
+        responses = (self.client.observe(session, *step) for step in steps)
+        self.assert_converges_near_the_truth(responses, truth)
+
+    def test_relocalization_over_one_stream(self):
+        steps, truth = self.import_landmarks_and_read_the_drive()
+        session = self.client.start_relocalization(self.site.id)
+        stream = self.client.observe_stream(session, steps)
+        step = self.assert_converges_near_the_truth(stream, truth)
+        stream.cancel()
+        self.assertGreater(step, 1)
 
     def test_surface_labels_train_the_site_surface_model(self):
         # Runs after the planning tests (alphabetical order): the site model it trains knows
