@@ -271,6 +271,19 @@ int Unary(const Client& c, grpc::Status (Stub::*rpc)(grpc::ClientContext*, const
   return c.Print(st, resp, [&] { human(resp); });
 }
 
+// A command whose request holds only the site id (--site): Unary() on `rpc`, printing with
+// `human`.
+template <typename Req, typename Stub, typename Resp>
+std::function<int(const Client&, const Args&)> BySite(
+    grpc::Status (Stub::*rpc)(grpc::ClientContext*, const Req&, Resp*),
+    std::type_identity_t<std::function<void(const Resp&)>> human) {
+  return [rpc, human](const Client& c, const Args& a) {
+    Req req;
+    req.set_site_id(a.Int("site"));
+    return Unary(c, rpc, req, human);
+  };
+}
+
 v1::ObjectClass ParseClass(const std::string& name) {
   std::string upper = "OBJECT_CLASS_";
   for (char c : name) upper += static_cast<char>(std::toupper(static_cast<unsigned char>(c)));
@@ -309,6 +322,34 @@ void PrintPath(const char* label, const v1::PathResult& p) {
       label, static_cast<std::size_t>(p.points_size()), p.length_m(), p.cost(),
       100.0 * p.occupied_share(), 100.0 * p.road_share(), static_cast<long long>(p.expansions()),
       p.plan_ms());
+}
+
+void PrintFlights(const v1::ListFlightsResponse& r) {
+  for (const auto& f : r.flights()) PrintFlight(f);
+}
+
+void PrintModel(const v1::ModelInfo& m) {
+  std::printf("model %lld (site %lld): %s, mean IoU %.3f\n", static_cast<long long>(m.model_id()),
+              static_cast<long long>(m.site_id()), m.description().c_str(), m.mean_iou());
+}
+
+void PrintSurfaceModel(const v1::SurfaceModelInfo& m) {
+  std::printf("surface model of site %lld (%s): %s; %lld trained cells\n",
+              static_cast<long long>(m.site_id()), m.site_model() ? "site" : "default",
+              m.description().c_str(), static_cast<long long>(m.trained_cells()));
+}
+
+void PrintSparseMap(const v1::SparseMap& m) {
+  for (const auto& n : m.nodes()) {
+    std::printf("%3d %-22s (%.2f, %.2f)\n", n.index(), n.category().c_str(), n.position().x(),
+                n.position().y());
+  }
+}
+
+void PrintMapFile(const v1::ExportSparseMapResponse& r) { std::printf("%s", r.map_file().c_str()); }
+
+void PrintSession(const v1::StartRelocalizationResponse& r) {
+  std::printf("session %s over %d nodes\n", r.session_id().c_str(), r.num_nodes());
 }
 
 void PrintObserve(const v1::ObserveResponse& r) {
@@ -884,15 +925,6 @@ int SiteDelete(const Client& c, const Args& a) {
   });
 }
 
-int Flights(const Client& c, const Args& a) {
-  v1::ListFlightsRequest req;
-  req.set_site_id(a.Int("site"));
-  return Unary(c, &v1::FlightService::Stub::ListFlights, req,
-               [&](const v1::ListFlightsResponse& resp) {
-                 for (const auto& f : resp.flights()) PrintFlight(f);
-               });
-}
-
 int FlightGet(const Client& c, const Args& a) {
   v1::GetFlightRequest req;
   req.set_flight_id(a.PosInt(0, "ID"));
@@ -940,23 +972,6 @@ int Label(const Client& c, const Args& a) {
                });
 }
 
-void PrintModel(const v1::ModelInfo& m) {
-  std::printf("model %lld (site %lld): %s, mean IoU %.3f\n", static_cast<long long>(m.model_id()),
-              static_cast<long long>(m.site_id()), m.description().c_str(), m.mean_iou());
-}
-
-int Train(const Client& c, const Args& a) {
-  v1::TrainClassifierRequest req;
-  req.set_site_id(a.Int("site"));
-  return Unary(c, &v1::DetectionService::Stub::TrainClassifier, req, PrintModel);
-}
-
-int Model(const Client& c, const Args& a) {
-  v1::GetModelInfoRequest req;
-  req.set_site_id(a.Int("site"));
-  return Unary(c, &v1::DetectionService::Stub::GetModelInfo, req, PrintModel);
-}
-
 int SurfaceLabel(const Client& c, const Args& a) {
   // Regions as CLASS=X,Y;X,Y;X,Y (world coordinates); a raster file: one byte per cell.
   v1::LabelSurfaceRequest req;
@@ -978,24 +993,6 @@ int SurfaceLabel(const Client& c, const Args& a) {
       c, &v1::SurfaceService::Stub::LabelSurface, req, [&](const v1::LabelSurfaceResponse& resp) {
         std::printf("labelled %lld cells\n", static_cast<long long>(resp.labelled_cells()));
       });
-}
-
-void PrintSurfaceModel(const v1::SurfaceModelInfo& m) {
-  std::printf("surface model of site %lld (%s): %s; %lld trained cells\n",
-              static_cast<long long>(m.site_id()), m.site_model() ? "site" : "default",
-              m.description().c_str(), static_cast<long long>(m.trained_cells()));
-}
-
-int SurfaceTrain(const Client& c, const Args& a) {
-  v1::TrainSurfaceClassifierRequest req;
-  req.set_site_id(a.Int("site"));
-  return Unary(c, &v1::SurfaceService::Stub::TrainSurfaceClassifier, req, PrintSurfaceModel);
-}
-
-int SurfaceModel(const Client& c, const Args& a) {
-  v1::GetSurfaceModelInfoRequest req;
-  req.set_site_id(a.Int("site"));
-  return Unary(c, &v1::SurfaceService::Stub::GetSurfaceModelInfo, req, PrintSurfaceModel);
 }
 
 int Map(const Client& c, const Args& a) {
@@ -1090,26 +1087,6 @@ int Path(const Client& c, const Args& a) {
   });
 }
 
-int SparseMapGet(const Client& c, const Args& a) {
-  v1::GetSparseMapRequest req;
-  req.set_site_id(a.Int("site"));
-  return Unary(c, &v1::RelocalizationService::Stub::GetSparseMap, req,
-               [&](const v1::SparseMap& resp) {
-                 for (const auto& n : resp.nodes()) {
-                   std::printf("%3d %-22s (%.2f, %.2f)\n", n.index(), n.category().c_str(),
-                               n.position().x(), n.position().y());
-                 }
-               });
-}
-
-int SparseMapExport(const Client& c, const Args& a) {
-  v1::GetSparseMapRequest req;
-  req.set_site_id(a.Int("site"));
-  return Unary(
-      c, &v1::RelocalizationService::Stub::ExportSparseMap, req,
-      [&](const v1::ExportSparseMapResponse& resp) { std::printf("%s", resp.map_file().c_str()); });
-}
-
 int SparseMapImport(const Client& c, const Args& a) {
   v1::ImportSparseMapRequest req;
   req.set_site_id(a.Int("site"));
@@ -1117,16 +1094,6 @@ int SparseMapImport(const Client& c, const Args& a) {
   return Unary(
       c, &v1::RelocalizationService::Stub::ImportSparseMap, req,
       [&](const v1::SparseMap& resp) { std::printf("imported %d nodes\n", resp.nodes_size()); });
-}
-
-int RelocStart(const Client& c, const Args& a) {
-  v1::StartRelocalizationRequest req;
-  req.set_site_id(a.Int("site"));
-  return Unary(c, &v1::RelocalizationService::Stub::StartRelocalization, req,
-               [&](const v1::StartRelocalizationResponse& resp) {
-                 std::printf("session %s over %d nodes\n", resp.session_id().c_str(),
-                             resp.num_nodes());
-               });
 }
 
 int RelocEnd(const Client& c, const Args& a) {
@@ -1210,7 +1177,7 @@ const std::vector<Command>& Commands() {
          .flags = {site},
          .summary = "lists a site's flights",
          .help = "Lists the flights of a site, oldest first.",
-         .run = Flights},
+         .run = BySite(&v1::FlightService::Stub::ListFlights, PrintFlights)},
         {.name = "flight get",
          .args = "ID",
          .min_pos = 1,
@@ -1246,12 +1213,12 @@ const std::vector<Command>& Commands() {
          .flags = {site},
          .summary = "trains the site's classifier on its labels",
          .help = "Trains the site's object classifier on its labelled detections.",
-         .run = Train},
+         .run = BySite(&v1::DetectionService::Stub::TrainClassifier, PrintModel)},
         {.name = "model",
          .flags = {site},
          .summary = "the site's classifier",
          .help = "Prints the classifier the site uses.",
-         .run = Model},
+         .run = BySite(&v1::DetectionService::Stub::GetModelInfo, PrintModel)},
         {.name = "surface label",
          .args = "[CLASS=X,Y;X,Y;X,Y ...]",
          .max_pos = kAny,
@@ -1266,12 +1233,12 @@ const std::vector<Command>& Commands() {
          .summary = "trains the site's surface model",
          .help = "Trains the site's own surface model from the labelled flights; re-classifies "
                  "the latest flight with it.",
-         .run = SurfaceTrain},
+         .run = BySite(&v1::SurfaceService::Stub::TrainSurfaceClassifier, PrintSurfaceModel)},
         {.name = "surface model",
          .flags = {site},
          .summary = "the site's surface model",
          .help = "Prints the surface model the site uses (default or site).",
-         .run = SurfaceModel},
+         .run = BySite(&v1::SurfaceService::Stub::GetSurfaceModelInfo, PrintSurfaceModel)},
         {.name = "map",
          .flags = with({site}, FusionFlags()),
          .summary = "the fused semantic map's regions",
@@ -1307,12 +1274,12 @@ const std::vector<Command>& Commands() {
          .flags = {site},
          .summary = "the site's sparse map nodes",
          .help = "Lists the nodes of the site's sparse semantic map.",
-         .run = SparseMapGet},
+         .run = BySite(&v1::RelocalizationService::Stub::GetSparseMap, PrintSparseMap)},
         {.name = "sparse-map export",
          .flags = {site},
          .summary = "the sparse map in the paper's text format",
          .help = "Prints the site's sparse map as 'Category, x, y: d1, ..., dn' lines.",
-         .run = SparseMapExport},
+         .run = BySite(&v1::RelocalizationService::Stub::ExportSparseMap, PrintMapFile)},
         {.name = "sparse-map import",
          .flags = {site, Required("file", "FILE", "a map file in the paper's text format")},
          .summary = "replaces the site's sparse map",
@@ -1322,7 +1289,7 @@ const std::vector<Command>& Commands() {
          .flags = {site},
          .summary = "starts a relocalization session",
          .help = "Starts a relocalization session on the site's sparse map; prints its id.",
-         .run = RelocStart},
+         .run = BySite(&v1::RelocalizationService::Stub::StartRelocalization, PrintSession)},
         {.name = "reloc observe",
          .flags = {session, Optional("left", "CAT:D", "landmark seen on the left at D m"),
                    Optional("right", "CAT:D", "landmark seen on the right at D m"),
