@@ -239,6 +239,7 @@ FlightMetrics EvaluateDetections(const SiteGrid& grid, std::span<const Detection
     obj_match[p.obj] = p.det;
   }
   constexpr int kNone = kNumObjectClasses;
+  m.correct.assign(detections.size(), 0);
   for (std::size_t o = 0; o < truth.objects.size(); ++o) {
     if (sizes[o] == 0) continue;  // fully covered by another object or outside: ignored
     const int tc = ToIndex(truth.objects[o].object_class);
@@ -251,6 +252,7 @@ FlightMetrics EvaluateDetections(const SiteGrid& grid, std::span<const Detection
     ++m.confusion[tc][pc];
     if (pc == tc) {
       ++m.objects.tp[tc];
+      m.correct[obj_match[o]] = 1;
     } else {
       ++m.objects.fn[tc];
       ++m.objects.fp[pc];
@@ -273,6 +275,7 @@ FlightMetrics EvaluateDetections(const SiteGrid& grid, std::span<const Detection
       ++m.confusion[kN][pc];
       if (pc == kN) {
         ++m.objects.tp[kN];
+        m.correct[d] = 1;
       } else {
         ++m.objects.fn[kN];
         ++m.objects.fp[pc];

@@ -114,6 +114,9 @@ struct FlightMetrics {
   ClassCounts cells;      // cell level
   ConfusionMatrix confusion{};  // [true class][predicted class], object level
   FailureCounts failures;
+  // Per detection (in the order given): 1 when it is a true positive of its class (matched
+  // to a true object of that class, or an implicit noise object when predicted noise).
+  std::vector<std::uint8_t> correct;
 };
 
 // Ground estimate against the true ground over the cells where both are valid (and `mask`,

@@ -18,7 +18,8 @@
 namespace digmap::pipeline {
 namespace {
 
-constexpr char kModelMagic[] = "DIGMAP-MODEL 1";
+constexpr char kModelMagic[] = "DIGMAP-MODEL 2";
+constexpr char kModelMagicV1[] = "DIGMAP-MODEL 1";
 
 double Seconds(std::chrono::steady_clock::time_point t0) {
   return std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
@@ -41,17 +42,18 @@ absl::StatusOr<std::string> PerceptionModel::ToBytes() const {
   DIGMAP_ASSIGN_OR_RETURN(std::string forest_bytes, forest.ToBytes());
   std::string out = absl::StrCat(kModelMagic, "\nweights:");
   for (double w : weights) absl::StrAppend(&out, " ", absl::StrFormat("%.17g", w));
-  out += "\n";
+  absl::StrAppend(&out, "\ncalibration: ", calibration.ToString(), "\n");
   out += forest_bytes;
   return out;
 }
 
 absl::StatusOr<PerceptionModel> PerceptionModel::FromBytes(const std::string& bytes) {
   const std::size_t l1 = bytes.find('\n');
-  if (l1 == std::string::npos || bytes.compare(0, l1, kModelMagic) != 0) {
+  const bool v2 = l1 != std::string::npos && bytes.compare(0, l1, kModelMagic) == 0;
+  if (l1 == std::string::npos || (!v2 && bytes.compare(0, l1, kModelMagicV1) != 0)) {
     return absl::DataLossError("not a digmap perception model (bad magic)");
   }
-  const std::size_t l2 = bytes.find('\n', l1 + 1);
+  std::size_t l2 = bytes.find('\n', l1 + 1);
   if (l2 == std::string::npos) return absl::DataLossError("perception model truncated");
   absl::string_view line(bytes.data() + l1 + 1, l2 - l1 - 1);
   if (!absl::ConsumePrefix(&line, "weights:")) {
@@ -69,9 +71,22 @@ absl::StatusOr<PerceptionModel> PerceptionModel::FromBytes(const std::string& by
       return absl::DataLossError(absl::StrCat("bad class weight '", parts[k], "'"));
     }
   }
+  classify::Calibration calibration;
+  if (v2) {
+    const std::size_t l3 = bytes.find('\n', l2 + 1);
+    if (l3 == std::string::npos) return absl::DataLossError("perception model truncated");
+    absl::string_view cal(bytes.data() + l2 + 1, l3 - l2 - 1);
+    if (!absl::ConsumePrefix(&cal, "calibration:")) {
+      return absl::DataLossError("perception model lacks its calibration line");
+    }
+    absl::StatusOr<classify::Calibration> parsed = classify::Calibration::Parse(std::string(cal));
+    if (!parsed.ok()) return absl::DataLossError(parsed.status().message());
+    calibration = *std::move(parsed);
+    l2 = l3;
+  }
   DIGMAP_ASSIGN_OR_RETURN(classify::ForestClassifier forest,
                           classify::ForestClassifier::FromBytes(bytes.substr(l2 + 1)));
-  return PerceptionModel{std::move(forest), w};
+  return PerceptionModel{std::move(forest), w, std::move(calibration)};
 }
 
 absl::Status PerceptionModel::SaveFile(const std::string& path) const {
@@ -317,12 +332,20 @@ absl::Status PerceiveFlight(const LayeredRaster& dem, std::span<const Layer* con
   out.seconds_segment = Seconds(t0);
   t0 = std::chrono::steady_clock::now();
   DIGMAP_RETURN_IF_ERROR(cancel.Check());
-  const NodePredictions pred = PredictNodes(out.segmented, model.forest);
-  const auto selected = SelectNodes(out.segmented, pred, params.selection, model.weights,
-                                    params.collapse_noise_splits);
-  out.detections = MakeDetections(dem, out.segmented, pred, selected, params);
+  out.detections = DetectObjects(dem, out.segmented, model, params);
   out.seconds_classify = Seconds(t0);
   return absl::OkStatus();
+}
+
+std::vector<Detection> DetectObjects(const LayeredRaster& dem, const SegmentedFlight& flight,
+                                     const PerceptionModel& model,
+                                     const PerceptionParams& params) {
+  const NodePredictions pred = PredictNodes(flight, model.forest);
+  const auto selected = SelectNodes(flight, pred, params.selection, model.weights,
+                                    params.collapse_noise_splits);
+  std::vector<Detection> out = MakeDetections(dem, flight, pred, selected, params);
+  for (Detection& d : out) d.confidence = model.calibration.Apply(d.confidence);
+  return out;
 }
 
 segment::ClusterScorer MakeClusterScorer(const classify::DemView& view,

@@ -7,6 +7,7 @@
 #include <vector>
 
 #include "absl/status/statusor.h"
+#include "core/classify/calibration.h"
 #include "core/classify/class_weights.h"
 #include "core/classify/features.h"
 #include "core/classify/forest.h"
@@ -42,14 +43,18 @@ struct PerceptionParams {
   [[nodiscard]] absl::Status Validate() const;
 };
 
-// A trained classifier with its subcluster class weights.
+// A trained classifier with its subcluster class weights and confidence calibration.
 struct PerceptionModel {
   classify::ForestClassifier forest;
   classify::ClassWeights weights = classify::UnitClassWeights();
+  // Maps a detection's vote share to the observed share of correct detections on flights
+  // the forest was not trained on (identity when not fitted).
+  classify::Calibration calibration;
 
-  // Bytes: "DIGMAP-MODEL 1\nweights: w0 ... w6\n" followed by the forest's bytes
-  // (ForestClassifier::ToBytes). FromBytes refuses what the forest refuses (version, class
-  // list: FAILED_PRECONDITION) and a bad envelope (DATA_LOSS).
+  // Bytes: "DIGMAP-MODEL 2\nweights: w0 ... w6\ncalibration: x:y ...\n" followed by the
+  // forest's bytes (ForestClassifier::ToBytes); version 1 (no calibration line) is read with
+  // the identity. FromBytes refuses what the forest refuses (version, class list:
+  // FAILED_PRECONDITION) and a bad envelope (DATA_LOSS).
   [[nodiscard]] absl::StatusOr<std::string> ToBytes() const;
   [[nodiscard]] static absl::StatusOr<PerceptionModel> FromBytes(const std::string& bytes);
   [[nodiscard]] absl::Status SaveFile(const std::string& path) const;
@@ -137,7 +142,14 @@ using NodePredictions = std::vector<std::vector<classify::Prediction>>;
     const LayeredRaster& dem, const SegmentedFlight& flight, const NodePredictions& predictions,
     const std::vector<std::vector<int>>& selected, const PerceptionParams& params);
 
-// The whole chain: SegmentFlight, PredictNodes, SelectNodes(params.selection), MakeDetections.
+// The classification half on a segmented flight: PredictNodes, SelectNodes(params.selection),
+// MakeDetections, then the model's calibration on each detection's confidence.
+[[nodiscard]] std::vector<Detection> DetectObjects(const LayeredRaster& dem,
+                                                  const SegmentedFlight& flight,
+                                                  const PerceptionModel& model,
+                                                  const PerceptionParams& params);
+
+// The whole chain: SegmentFlight, then DetectObjects.
 struct FlightPerception {
   SegmentedFlight segmented;
   std::vector<Detection> detections;

@@ -1,6 +1,8 @@
 // Training from labelled flights.
 #include "core/pipeline/training.h"
 
+#include <algorithm>
+
 #include "absl/strings/str_cat.h"
 #include "core/common/status_macros.h"
 
@@ -18,6 +20,7 @@ absl::StatusOr<std::vector<LabelledFlight>> SegmentLabelledDays(
     std::vector<const Layer*> previous;
     for (const LabelledFlight& f : out) previous.push_back(&f.segmented.day_ground);
     LabelledFlight lf;
+    lf.dem = dems[k];
     DIGMAP_ASSIGN_OR_RETURN(lf.segmented, SegmentFlight(*dems[k], previous, params, {}, cancel));
     lf.truth = truths[k];
     lf.matches = MatchNodes(lf.segmented, lf.truth, eval);
@@ -59,6 +62,22 @@ absl::StatusOr<PerceptionModel> TrainModel(std::span<const LabelledFlight* const
     DIGMAP_ASSIGN_OR_RETURN(classify::ClassWeightFit fit,
                             classify::FitClassWeights(trees, wp, cancel));
     model.weights = fit.weights;
+  }
+  if (params.calibrate) {
+    std::vector<float> scores;
+    std::vector<std::uint8_t> correct;
+    PerceptionParams detect;
+    detect.collapse_noise_splits = params.collapse_noise;
+    for (const LabelledFlight* f : validation) {
+      if (f->dem == nullptr) continue;
+      const std::vector<Detection> det = DetectObjects(*f->dem, f->segmented, model, detect);
+      const FlightMetrics m = EvaluateDetections(f->segmented.grid, det, f->truth);
+      for (std::size_t i = 0; i < det.size(); ++i) {
+        scores.push_back(std::clamp(det[i].confidence, 0.0f, 1.0f));
+        correct.push_back(m.correct[i]);
+      }
+    }
+    DIGMAP_ASSIGN_OR_RETURN(model.calibration, classify::Calibration::Fit(scores, correct));
   }
   return model;
 }

@@ -19,6 +19,7 @@ struct LabelledFlight {
   SegmentedFlight segmented;
   FlightTruth truth;
   NodeMatches matches;
+  const LayeredRaster* dem = nullptr;  // the flight's DEM (not owned), for detections
 };
 
 // Segments the days of one site in order; day k sees the grounds of days 0..k-1 as its
@@ -35,12 +36,15 @@ struct TrainParams {
   FragmentLabel fragments = FragmentLabel::kPart;  // see AppendTrainingSamples
   double fragment_max_iou = 0.5;    // see AppendTrainingSamples (0.25, 0.1 were worse)
   bool collapse_noise = true;      // the selection the weights are fitted for
+  bool calibrate = true;           // fit the confidence calibration on the validation flights
+                                   // (those with a dem)
 
   [[nodiscard]] absl::Status Validate() const;
 };
 
 // Forest on the samples of `train` (AppendTrainingSamples), class weights fitted by LM on
-// the trees of `validation` (classified by that forest). INVALID_ARGUMENT when the training
+// the trees of `validation` (classified by that forest), then the confidence calibration on
+// the validation flights' detections (identity without validation flights). INVALID_ARGUMENT when the training
 // flights give fewer than 2 classes.
 [[nodiscard]] absl::StatusOr<PerceptionModel> TrainModel(
     std::span<const LabelledFlight* const> train,

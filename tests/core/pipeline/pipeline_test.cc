@@ -175,11 +175,11 @@ TEST(PipelineTest, DetectionsAreWellFormed) {
     float sum = 0;
     for (float v : d.probabilities) sum += v;
     EXPECT_NEAR(sum, 1.0f, 1e-4);
-    // The class is the most probable; the confidence is at most its probability (the votes
-    // for "not one whole object" lower it).
+    // The class is the most probable; the confidence is the calibrated chance that the
+    // detection is right (docs/evaluation.md), a probability.
     for (float v : d.probabilities) EXPECT_LE(v, d.probabilities[ToIndex(d.object_class)]);
-    EXPECT_LE(d.confidence, d.probabilities[ToIndex(d.object_class)] + 1e-6f);
-    EXPECT_GT(d.confidence, 0.0f);
+    EXPECT_GE(d.confidence, 0.0f);
+    EXPECT_LE(d.confidence, 1.0f);
     ASSERT_FALSE(d.footprint.empty());
     // The box holds every footprint cell centre and is not much larger than the footprint.
     OrientedBox grown = d.box;
