@@ -4,15 +4,16 @@
 #include <cstdlib>
 #include <filesystem>
 #include <opencv2/core.hpp>
+#include <optional>
 #include <string>
 #include <vector>
 
 #include "absl/strings/numbers.h"
 #include "absl/strings/str_cat.h"
 #include "absl/strings/str_format.h"
+#include "clients/simdata/truth_json.h"
 #include "core/export/geotiff_writer.h"
 #include "core/export/point_cloud_writer.h"
-#include "clients/simdata/truth_json.h"
 #include "core/render/render.h"
 #include "core/sim/site_simulator.h"
 
@@ -20,13 +21,18 @@ namespace {
 
 constexpr char kUsage[] =
     "usage: digmap-sim --out DIR [--preset tiny|default|large] [--seed N] [--days N]\n"
-    "                  [--layout 0|1] [--one-band] [--ortho] [--pointcloud ply|las]\n"
-    "                  [--preview]\n"
+    "                  [--layout 0|1|random] [--one-band] [--ortho] [--pointcloud ply|las]\n"
+    "                  [--preview] [--object-family 0-3] [--terrain-family 0-3]\n"
+    "                  [--sensor-family 0-3] [--density PTS_PER_M2] [--noise-cm CM]\n"
+    "                  [--odd-row nearest|mean|none] [--gap-fill|--no-gap-fill]\n"
     "Writes DIR/site.json, DIR/day_XX.tif (3 bands max/min/mean, or 1 band), "
-    "DIR/day_XX_truth.json,\n"
-    "DIR/day_XX_labels.tif, DIR/drive.csv and optionally DIR/day_XX_ortho.tif, "
-    "DIR/day_XX.ply|.las,\n"
-    "DIR/preview_day_XX.png (hillshade with ground-truth outlines coloured by class).\n";
+    "DIR/day_XX_ground.tif\n"
+    "(true bare earth), DIR/day_XX_truth.json, DIR/day_XX_labels.tif, DIR/drive.csv and "
+    "optionally\n"
+    "DIR/day_XX_ortho.tif, DIR/day_XX.ply|.las, DIR/preview_day_XX.png (hillshade with "
+    "ground-truth\n"
+    "outlines coloured by class). Families 0 are the classic simulator; the sensor options need\n"
+    "--sensor-family 1-3 (see clients/sim/README.md).\n";
 
 struct Args {
   std::string out;
@@ -38,6 +44,10 @@ struct Args {
   bool ortho = false;
   std::string pointcloud;
   bool preview = false;
+  int object_family = 0, terrain_family = 0, sensor_family = 0;
+  std::optional<double> density, noise_cm;
+  std::optional<digmap::sim::SimConfig::OddRows> odd_rows;
+  std::optional<bool> gap_fill;
 };
 
 bool Parse(int argc, char** argv, Args* a, std::string* error) {
@@ -71,10 +81,46 @@ bool Parse(int argc, char** argv, Args* a, std::string* error) {
         return false;
       }
     } else if (k == "--layout") {
-      if (!value(&v) || !absl::SimpleAtoi(v, &a->layout) || (a->layout != 0 && a->layout != 1)) {
-        *error = "--layout must be 0 or 1";
+      if (!value(&v)) return false;
+      if (v == "random") {
+        a->layout = 2;
+      } else if (!absl::SimpleAtoi(v, &a->layout) || a->layout < 0 || a->layout > 2) {
+        *error = "--layout must be 0, 1 or random";
         return false;
       }
+    } else if (k == "--object-family" || k == "--terrain-family" || k == "--sensor-family") {
+      int f = -1;
+      if (!value(&v) || !absl::SimpleAtoi(v, &f) || f < 0 || f > 3) {
+        *error = absl::StrCat(k, " must be 0, 1, 2 or 3");
+        return false;
+      }
+      (k == "--object-family"    ? a->object_family
+       : k == "--terrain-family" ? a->terrain_family
+                                 : a->sensor_family) = f;
+    } else if (k == "--density" || k == "--noise-cm") {
+      double x = 0.0;
+      if (!value(&v) || !absl::SimpleAtod(v, &x)) {
+        *error = absl::StrCat(k, " needs a number");
+        return false;
+      }
+      (k == "--density" ? a->density : a->noise_cm) = x;
+    } else if (k == "--odd-row") {
+      using OddRows = digmap::sim::SimConfig::OddRows;
+      if (!value(&v)) return false;
+      if (v == "nearest") {
+        a->odd_rows = OddRows::kNearest;
+      } else if (v == "mean") {
+        a->odd_rows = OddRows::kMean;
+      } else if (v == "none") {
+        a->odd_rows = OddRows::kNone;
+      } else {
+        *error = "--odd-row must be nearest, mean or none";
+        return false;
+      }
+    } else if (k == "--gap-fill") {
+      a->gap_fill = true;
+    } else if (k == "--no-gap-fill") {
+      a->gap_fill = false;
     } else if (k == "--one-band") {
       a->one_band = true;
     } else if (k == "--ortho") {
@@ -151,6 +197,13 @@ int main(int argc, char** argv) {
   cfg.layout = args.layout;
   cfg.three_band = !args.one_band;
   cfg.with_ortho = args.ortho;
+  cfg.object_family = args.object_family;
+  cfg.terrain_family = args.terrain_family;
+  cfg.sensor_family = args.sensor_family;
+  cfg.density_pts_m2 = args.density;
+  if (args.noise_cm) cfg.range_noise_m = *args.noise_cm * 0.01;
+  cfg.odd_rows = args.odd_rows;
+  cfg.gap_fill = args.gap_fill;
   std::error_code ec;
   std::filesystem::create_directories(args.out, ec);
   if (ec)
@@ -169,6 +222,9 @@ int main(int argc, char** argv) {
       "Mcells/s)\n",
       site.grid.cols, site.grid.rows, cfg.width_m, cfg.height_m, cfg.num_days, cfg.layout,
       static_cast<unsigned long long>(cfg.seed), create_s, cells / create_s * 1e-6);
+  if (cfg.object_family != 0 || cfg.terrain_family != 0 || cfg.sensor_family != 0)
+    std::printf("families: object %d, terrain %d, sensor %d\n", cfg.object_family,
+                cfg.terrain_family, cfg.sensor_family);
   const std::string dir = args.out + "/";
   if (auto st = digmap::exporting::WriteTextFile(dir + "site.json",
                                                  digmap::exporting::SiteJson(cfg, site));
@@ -198,6 +254,10 @@ int main(int argc, char** argv) {
     if (auto st = digmap::exporting::WriteDemGeoTiff(flight->dem, stem + ".tif"); !st.ok())
       return Fail(st);
     lap("dem");
+    if (auto st = digmap::exporting::WriteLayerGeoTiff(flight->truth.ground, site.grid,
+                                                       stem + "_ground.tif", "ground");
+        !st.ok())
+      return Fail(st);
     if (auto st = digmap::exporting::WriteLayerGeoTiff(flight->truth.labels, site.grid,
                                                        stem + "_labels.tif", "label");
         !st.ok())

@@ -19,6 +19,12 @@ pipeline::FlightTruth TruthFromSim(const sim::DayFlight& day, double min_height_
   for (const sim::TruthObject& o : day.truth.objects) {
     pipeline::LabelledObject lo;
     lo.object_class = o.object_class;
+    if (day.truth.cells_are_true_surface) {
+      // The family simulator's cells already are the true surface above min height (0.5 m).
+      lo.cells = o.cells;
+      if (!lo.cells.empty()) truth.objects.push_back(std::move(lo));
+      continue;
+    }
     for (CellIndex c : o.cells) {
       if (top == nullptr || c.row < 0 || c.row >= top->rows() || c.col < 0 ||
           c.col >= top->cols()) {

@@ -5,6 +5,7 @@
 #include <cmath>
 #include <utility>
 
+#include "core/grid/geometry.h"
 #include "core/sim/rng.h"
 
 namespace digmap::sim::internal {
@@ -15,6 +16,21 @@ struct Frac {
 };
 
 }  // namespace
+
+AreaFrame FrameOf(const AreaDef& a) {
+  if (a.hl > 0.0) return AreaFrame{a.cx, a.cy, a.yaw, a.hl, a.hw};
+  return AreaFrame{a.rect.cx(), a.rect.cy(), 0.0, 0.5 * a.rect.w(), 0.5 * a.rect.h()};
+}
+
+bool AreaContains(const AreaDef& a, double x, double y, double margin) {
+  const AreaFrame f = FrameOf(a);
+  const double c = std::cos(f.yaw), s = std::sin(f.yaw);
+  const double u = (x - f.cx) * c + (y - f.cy) * s, v = -(x - f.cx) * s + (y - f.cy) * c;
+  if (std::abs(u) > f.hl + margin || std::abs(v) > f.hw + margin) return false;
+  if (a.poly.size() < 3 || margin > 0.0) return true;
+  Polygon poly(a.poly.begin(), a.poly.end());
+  return PolygonContains(poly, WorldPoint{x, y});
+}
 
 double MaxPileHeight(const Rect& area) {
   return std::clamp(0.45 * std::min(area.w(), area.h()) * std::tan(25.0 * kPi / 180.0), 1.0, 3.5);

@@ -41,7 +41,19 @@ struct AreaDef {
   int first_day = 0;
   int last_day = std::numeric_limits<int>::max();
   double row_heading = 0.0;  // heading of vehicles parked in rows [rad]
+  // Randomized layouts: the area as a rotated rectangle (centre, yaw, half extents; `rect` is
+  // its bounding box) and, when not empty, a polygon inside it (local metres).
+  double cx = 0, cy = 0, yaw = 0, hl = 0, hw = 0;
+  std::vector<WorldPoint> poly;
 };
+
+// The frame of an area (its rotated rectangle; the rect itself on the classic layouts).
+struct AreaFrame {
+  double cx = 0, cy = 0, yaw = 0, hl = 0, hw = 0;
+};
+[[nodiscard]] AreaFrame FrameOf(const AreaDef& a);
+// Whether local (x, y) is inside the area (its polygon when it has one) grown by `margin`.
+[[nodiscard]] bool AreaContains(const AreaDef& a, double x, double y, double margin = 0.0);
 
 struct StaticDef {
   Shape shape;
@@ -85,6 +97,10 @@ struct LayoutData {
   double flight_offset = 0.0;                  // y of the first flight line [m]
   std::vector<double> edge_phase;              // edge dropout modulation
   int change_day = -1;
+  // Randomized layouts: fill areas and regraded strips (rotated rectangles, local metres) and
+  // the pits' rotated frames (pits[k].rect is the bounding box).
+  std::vector<AreaFrame> fills, strips, pit_frames;
+  double road_width = kRoadWidth;  // [m]
 };
 
 // The classic layout (layouts 0 and 1): blocks of about 200 x 150 m with an east-west road,

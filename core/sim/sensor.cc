@@ -117,4 +117,17 @@ void ClassicSensorPass(const SimConfig& cfg, const SiteGrid& grid, const LayoutD
   }
 }
 
+void RunLidar(const SimConfig& cfg, const LayoutData& lay, int day, const LidarInput& in,
+              LidarOutput* out) {
+  (void)cfg, (void)lay, (void)day, (void)in, (void)out;
+}
+
+void RenderOrthoGround(const SimConfig& cfg, const SiteGrid& grid, const LayoutData& lay, int day,
+                       const Layer& ground, const Layer& terrain, const std::uint8_t* flags,
+                       const std::int32_t* owner, std::vector<std::uint8_t>* rgb,
+                       std::vector<std::uint8_t>* surface) {
+  (void)cfg, (void)grid, (void)lay, (void)day, (void)ground, (void)terrain, (void)flags,
+      (void)owner, (void)rgb, (void)surface;
+}
+
 }  // namespace digmap::sim::internal

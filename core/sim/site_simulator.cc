@@ -9,8 +9,10 @@
 
 #include "absl/strings/str_cat.h"
 #include "absl/time/civil_time.h"
+#include "core/sim/family_day.h"
 #include "core/sim/layout.h"
 #include "core/sim/objects_classic.h"
+#include "core/sim/placement.h"
 #include "core/sim/rng.h"
 #include "core/sim/terrain.h"
 
@@ -63,9 +65,26 @@ absl::Status SimConfig::Validate() const {
   if (num_days < 1 || num_days > 366)
     return absl::InvalidArgumentError(
         absl::StrCat("SimConfig.num_days must be in [1, 366], got ", num_days));
-  if (layout != 0 && layout != 1)
+  if (layout < 0 || layout > 1)
     return absl::InvalidArgumentError(
         absl::StrCat("SimConfig.layout must be 0 or 1, got ", layout));
+  for (const auto& [name, v] : {std::pair<const char*, int>{"object_family", object_family},
+                                {"terrain_family", terrain_family},
+                                {"sensor_family", sensor_family}}) {
+    if (v < 0 || v > 3)
+      return absl::InvalidArgumentError(
+          absl::StrCat("SimConfig.", name, " must be in [0, 3], got ", v));
+  }
+  if (terrain_family != 0 || sensor_family != 0)
+    return absl::InvalidArgumentError(
+        "SimConfig: terrain and sensor families are not available yet");
+  if (density_pts_m2.has_value() && !(*density_pts_m2 >= 1.0 && *density_pts_m2 <= 1000.0))
+    return absl::InvalidArgumentError("SimConfig.density_pts_m2 must be in [1, 1000]");
+  if (range_noise_m.has_value() && !(*range_noise_m >= 0.0 && *range_noise_m <= 0.2))
+    return absl::InvalidArgumentError("SimConfig.range_noise_m must be in [0, 0.2] m");
+  if (sensor_family == 0 && (density_pts_m2 || range_noise_m || odd_rows || gap_fill))
+    return absl::InvalidArgumentError(
+        "SimConfig: density, range noise, odd-row mode and gap fill need sensor_family >= 1");
   if (!(object_density >= 0.0 && object_density <= 10.0))
     return absl::InvalidArgumentError("SimConfig.object_density must be in [0, 10]");
   absl::CivilDay d;
@@ -93,12 +112,26 @@ SimConfig SimConfig::Large() {
   return c;
 }
 
-struct SiteSimulator::Layout : internal::LayoutData {};
+struct SiteSimulator::Layout : internal::LayoutData {
+  bool classic = true;  // the classic engine (every family 0, layout 0 or 1)
+  internal::FamilySite family;
+};
+
+namespace {
+
+bool IsClassic(const SimConfig& c) {
+  return c.object_family == 0 && c.terrain_family == 0 && c.sensor_family == 0 &&
+         (c.layout == 0 || c.layout == 1) && !c.density_pts_m2 && !c.range_noise_m && !c.odd_rows &&
+         !c.gap_fill;
+}
+
+}  // namespace
 
 absl::StatusOr<SiteSimulator> SiteSimulator::Create(const SimConfig& config) {
   if (absl::Status st = config.Validate(); !st.ok()) return st;
   SiteSimulator sim;
   sim.config_ = config;
+  if (config.one_band.has_value()) sim.config_.three_band = !*config.one_band;
   SiteGrid& grid = sim.site_.grid;
   grid.crs = config.crs;
   grid.origin_x = config.origin_x;
@@ -111,6 +144,13 @@ absl::StatusOr<SiteSimulator> SiteSimulator::Create(const SimConfig& config) {
   auto layout = std::make_shared<Layout>();
   internal::BuildClassicLayout(config, grid, layout.get());
   internal::FillClassicTerrain(config, grid, *layout, &sim.site_.true_terrain);
+  layout->classic = IsClassic(config);
+  if (!layout->classic) {
+    internal::FamilySite& fs = layout->family;
+    for (int d = 0; d < config.num_days; ++d)
+      fs.works.push_back(internal::ClassicEarthworks(*layout, d));
+    fs.plan = internal::PlanObjects(config, *layout, fs.works);
+  }
 
   auto world = [&](double x, double y) { return WorldPoint{grid.origin_x + x, grid.origin_y + y}; };
   for (const internal::AreaDef& a : layout->areas) {
@@ -165,7 +205,11 @@ absl::StatusOr<DayFlight> SiteSimulator::Day(int day) const {
     return absl::OutOfRangeError(
         absl::StrCat("day ", day, " is outside [0, ", config_.num_days, ")"));
   DayFlight flight;
-  internal::BuildClassicDay(config_, site_, *layout_, day, &flight);
+  if (layout_->classic) {
+    internal::BuildClassicDay(config_, site_, *layout_, day, &flight);
+  } else {
+    internal::BuildFamilyDay(config_, site_, *layout_, layout_->family, day, &flight);
+  }
   return flight;
 }
 
@@ -174,7 +218,11 @@ absl::Status SiteSimulator::DayInto(int day, DayFlight* flight) const {
   if (day < 0 || day >= config_.num_days)
     return absl::OutOfRangeError(
         absl::StrCat("day ", day, " is outside [0, ", config_.num_days, ")"));
-  internal::BuildClassicDay(config_, site_, *layout_, day, flight);
+  if (layout_->classic) {
+    internal::BuildClassicDay(config_, site_, *layout_, day, flight);
+  } else {
+    internal::BuildFamilyDay(config_, site_, *layout_, layout_->family, day, flight);
+  }
   return absl::OkStatus();
 }
 

@@ -28,11 +28,39 @@ struct SimConfig {
   double width_m = 60.0;          // east-west extent [m]
   double height_m = 40.0;         // north-south extent [m]
   int num_days = 2;
-  int layout = 0;                         // 0 = main layout; 1 = hold-out layout (different areas)
+  // 0 = main layout; 1 = hold-out layout (different areas); 2 = randomized layout (zones as
+  // rotated rectangles and polygons, roads, entrance, pit, fill, material yard, parking, drawn
+  // from the seed).
+  int layout = 0;
   bool three_band = true;                 // max/min/mean with alternate-row format; false = 1 band
   bool with_ortho = false;                // also render an RGB orthophoto
   double object_density = 1.0;            // scales the number of objects per day
   std::string first_date = "2026-04-01";  // date of day 0 (ISO); one flight per ~2 days
+
+  // Families (clients/sim/README.md lists what each draws). 0 = the classic simulator on that
+  // axis; with every family 0 and layout 0 or 1 the output is byte-identical to the classic
+  // simulator's. Each family draws its parameters per site and per day from wide ranges; the
+  // families differ systematically, so that one can be held out.
+  int object_family = 0;   // 0 classic, 1 compact (sharp-edged), 2 heavy (rounded), 3 mixed
+                           // (faceted): kinds, sizes, construction style, poses, placement
+  int terrain_family = 0;  // 0 classic, 1-3: relief, haul roads, earthworks changing daily
+  int sensor_family = 0;   // 0 classic per-cell sensor, 1-3: line-scanning airborne LiDAR
+                           // (platform, scan, density, noise, product conventions)
+
+  // Sensor overrides: when set, they win over the sensor family's draw. Every one but
+  // one_band needs sensor_family >= 1 (INVALID_ARGUMENT otherwise).
+  enum class OddRows : std::uint8_t {
+    kNone,     // every row carries max / min / mean (3 bands)
+    kNearest,  // odd rows: the return nearest to the cell centre, in all three bands
+    kMean,     // odd rows: the mean of the returns, in all three bands (the paper's format)
+  };
+  std::optional<double> density_pts_m2;  // pulses per m^2 on flat ground in [1, 1000]
+  std::optional<double> range_noise_m;   // 1-sigma range noise along the ray [m], in [0, 0.2]
+  std::optional<bool> one_band;          // true: 1 band ("elevation"); false: 3 bands.
+                                         // three_band = false also means 1 band.
+  std::optional<OddRows> odd_rows;       // alternate-row format of the 3-band product
+  std::optional<bool> gap_fill;          // NaN cells filled by interpolation (an interpolated
+                                         // product, as exported by photogrammetry software)
 
   [[nodiscard]] absl::Status Validate() const;
 
@@ -52,6 +80,8 @@ struct TruthObject {
   float height = 0.0f;           // max height above true local ground [m]
   bool in_usual_area = true;     // false for objects deliberately placed outside their area
                                  // (always true for noise, which has no usual area)
+  std::string pose;              // family objects: ';'-separated key=value pose ("slew=35;
+                                 // front=dig", "bed=raised;raise=42"); empty for classic ones
 };
 
 // Where a class usually is. Valid on days [first_day, last_day] (the change event moves one
@@ -103,7 +133,14 @@ struct DayTruth {
   int day = 0;
   std::vector<TruthObject> objects;
   Layer labels;  // ObjectClass index per cell (as float), NaN where no object
-  Layer ground;  // true ground of that day (terrain + ruts/mud changes) [m]
+  Layer ground;  // true ground of that day: bare earth, no objects [m]
+  // How TruthObject::cells are defined. false (the classic simulator): the cells whose max
+  // height is raised by the object (users filter them by DEM top - ground > 0.5 m). true (any
+  // family >= 1 or layout 2): the cells whose true surface at the cell centre (highest of
+  // ground and objects) is more than 0.5 m above `ground` and belongs to the object, whatever
+  // the sensor saw there; sensor artefacts (kind "multipath", "flying_point") are the cells
+  // whose DEM they raised more than 0.5 m above `ground`.
+  bool cells_are_true_surface = false;
 };
 
 // What an orthophoto cell shows (truth for the colour+depth pixel classifier).

@@ -161,4 +161,32 @@ void FillClassicDayGround(const SimConfig& cfg, const SiteGrid& grid, const Laye
   }
 }
 
+void FillFamilyDayGround(const SimConfig& cfg, const SiteGrid& grid, const Layer& terrain,
+                         const LayoutData& lay, const TerrainPlan& plan, int day, Layer* ground,
+                         std::uint8_t* flags) {
+  (void)plan;
+  FillClassicDayGround(cfg, grid, terrain, lay, day, ground, flags);
+}
+
+std::vector<EarthworkState> ClassicEarthworks(const LayoutData& lay, int day) {
+  std::vector<EarthworkState> out;
+  for (const PitDef& p : lay.pits) {
+    EarthworkState w;
+    w.type = EarthworkState::Type::kPit;
+    w.outer = AreaFrame{p.rect.cx(), p.rect.cy(), 0.0, 0.5 * p.rect.w(), 0.5 * p.rect.h()};
+    w.depth = std::min(p.max_depth, p.depth0 + p.rate * day);
+    w.run = w.depth / p.tan_side;
+    out.push_back(w);
+  }
+  for (const EmbankmentDef& e : lay.embankments) {
+    EarthworkState w;
+    w.type = EarthworkState::Type::kFill;
+    w.outer = AreaFrame{e.rect.cx(), e.rect.cy(), 0.0, 0.5 * e.rect.w(), 0.5 * e.rect.h()};
+    w.depth = e.height;
+    w.run = e.height / e.tan_side;
+    out.push_back(w);
+  }
+  return out;
+}
+
 }  // namespace digmap::sim::internal

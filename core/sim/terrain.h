@@ -2,6 +2,7 @@
 #pragma once
 
 #include <cstdint>
+#include <vector>
 
 #include "core/grid/layer.h"
 #include "core/grid/site_grid.h"
@@ -20,5 +21,29 @@ void FillClassicTerrain(const SimConfig& cfg, const SiteGrid& grid, const Layout
 // + pit progress. Sets kFlagRoad in `flags` (rows x cols) on road cells.
 void FillClassicDayGround(const SimConfig& cfg, const SiteGrid& grid, const Layer& terrain,
                           const LayoutData& lay, int day, Layer* ground, std::uint8_t* flags);
+
+// The terrain of a family site (terrain families >= 1), drawn at Create().
+struct TerrainPlan {
+  int family = 0;
+};
+
+// Ground of day `day` of a family terrain: bare earth (no objects) [m]. Sets kFlagRoad in
+// `flags` on road cells.
+void FillFamilyDayGround(const SimConfig& cfg, const SiteGrid& grid, const Layer& terrain,
+                         const LayoutData& lay, const TerrainPlan& plan, int day, Layer* ground,
+                         std::uint8_t* flags);
+
+// One earthwork on one day, as the object placement sees it (local metres).
+struct EarthworkState {
+  enum class Type : std::uint8_t { kPit, kFill, kStrip };
+  Type type = Type::kPit;
+  AreaFrame outer;     // pit rim / fill toe / strip extent
+  double depth = 0.0;  // pit: floor below the rim; fill: top above the toe; strip: 0 [m]
+  double run = 0.0;    // horizontal width of the banks [m]
+};
+
+// The classic earthworks of day `day` (terrain family 0): the layout's pits, deepening, and
+// its embankments (as fills that do not grow).
+[[nodiscard]] std::vector<EarthworkState> ClassicEarthworks(const LayoutData& lay, int day);
 
 }  // namespace digmap::sim::internal
