@@ -360,7 +360,9 @@ void FamilyDay::Ortho() {
 }
 
 void FamilyDay::Build(DayFlight* flight) {
-  const bool three = cfg_.three_band && !cfg_.one_band.value_or(false);
+  LidarParams lidar;
+  if (cfg_.sensor_family != 0) lidar = DrawLidarParams(cfg_, lay_, day_);
+  const bool three = cfg_.sensor_family != 0 ? !lidar.one_band : cfg_.three_band;
   auto take = [&](std::string_view name, Layer* dst) {
     if (flight->dem.Has(name)) *dst = std::move(flight->dem.at(name));
   };
@@ -404,7 +406,7 @@ void FamilyDay::Build(DayFlight* flight) {
     out.max = &max_;
     out.min = &min_;
     out.mean = &mean_;
-    RunLidar(cfg_, lay_, day_, in, &out);
+    RunLidar(lidar, in, &out);
     // Airborne artefacts that raised a cell more than 0.5 m: noise objects of their own.
     std::int64_t id = kDailyIdBase * (day_ + 1) + 900000;
     for (const LidarArtefact& a : out.artefacts) {

@@ -75,9 +75,8 @@ absl::Status SimConfig::Validate() const {
       return absl::InvalidArgumentError(
           absl::StrCat("SimConfig.", name, " must be in [0, 3], got ", v));
   }
-  if (terrain_family != 0 || sensor_family != 0)
-    return absl::InvalidArgumentError(
-        "SimConfig: terrain and sensor families are not available yet");
+  if (terrain_family != 0)
+    return absl::InvalidArgumentError("SimConfig: terrain families are not available yet");
   if (density_pts_m2.has_value() && !(*density_pts_m2 >= 1.0 && *density_pts_m2 <= 1000.0))
     return absl::InvalidArgumentError("SimConfig.density_pts_m2 must be in [1, 1000]");
   if (range_noise_m.has_value() && !(*range_noise_m >= 0.0 && *range_noise_m <= 0.2))

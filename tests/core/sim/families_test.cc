@@ -252,3 +252,79 @@ TEST(FamilySiteTest, SomeObjectsOutsideTheirAreasAndExcavatorsAtPits) {
 
 }  // namespace
 }  // namespace digmap::sim
+
+namespace digmap::sim {
+namespace {
+
+TEST(SensorFamilySiteTest, LineScanDaysAreDeterministicAndSeeTheirObjects) {
+  for (int f = 1; f <= 3; ++f) {
+    SimConfig c = SimConfig::Tiny();
+    c.width_m = 100.0, c.height_m = 80.0;
+    c.object_family = f;
+    c.sensor_family = f;
+    c.seed = 11;
+    auto sim = SiteSimulator::Create(c);
+    ASSERT_TRUE(sim.ok()) << sim.status();
+    const DayFlight a = *sim->Day(1), b = *sim->Day(1);
+    ASSERT_EQ(a.dem.LayerNames(), b.dem.LayerNames());
+    for (const std::string& name : a.dem.LayerNames())
+      EXPECT_TRUE(a.dem.at(name) == b.dem.at(name));
+    EXPECT_TRUE(a.truth.labels == b.truth.labels);
+    EXPECT_TRUE(a.truth.cells_are_true_surface);
+    const Layer& top = a.dem.Has("max") ? a.dem.at("max") : a.dem.at("elevation");
+    std::int64_t raised = 0, seen = 0, artefacts = 0;
+    for (const TruthObject& o : a.truth.objects) {
+      if (o.kind == "multipath" || o.kind == "flying_point") {
+        ++artefacts;
+        ASSERT_EQ(o.cells.size(), 1u);
+        EXPECT_GT(top.at(o.cells[0]) - a.truth.ground.at(o.cells[0]), 0.5f);
+        continue;
+      }
+      for (const CellIndex& cell : o.cells) {
+        const float v = top.at(cell);
+        if (std::isnan(v)) continue;
+        ++seen;
+        raised += v - a.truth.ground.at(cell) > 0.3f ? 1 : 0;
+      }
+    }
+    EXPECT_GT(seen, 1000);
+    EXPECT_GT(raised, seen * 85 / 100) << "family " << f;
+    (void)artefacts;
+  }
+}
+
+TEST(SensorFamilySiteTest, OverridesReachTheProduct) {
+  SimConfig c = SimConfig::Tiny();
+  c.object_family = 1;
+  c.sensor_family = 2;
+  c.one_band = false;
+  c.odd_rows = SimConfig::OddRows::kNearest;
+  auto sim = SiteSimulator::Create(c);
+  ASSERT_TRUE(sim.ok());
+  const DayFlight f = *sim->Day(0);
+  ASSERT_TRUE(f.dem.Has("max"));
+  const Layer& mx = f.dem.at("max");
+  const Layer& mn = f.dem.at("min");
+  for (int r = 1; r < mx.rows(); r += 2)
+    for (int col = 0; col < mx.cols(); ++col)
+      if (!std::isnan(mx.at(r, col))) {
+        ASSERT_EQ(mx.at(r, col), mn.at(r, col));
+      }
+  c.one_band = true;
+  c.gap_fill = true;
+  auto one = SiteSimulator::Create(c);
+  const DayFlight g = *one->Day(0);
+  EXPECT_EQ(g.dem.LayerNames(), std::vector<std::string>{"elevation"});
+  const Layer& e = g.dem.at("elevation");
+  EXPECT_GT(e.CountValid(), e.size() * 99 / 100);
+  // Sensor overrides need a sensor family.
+  SimConfig bad = SimConfig::Tiny();
+  bad.density_pts_m2 = 50.0;
+  EXPECT_EQ(SiteSimulator::Create(bad).status().code(), absl::StatusCode::kInvalidArgument);
+  bad.sensor_family = 1;
+  bad.density_pts_m2 = 5000.0;
+  EXPECT_EQ(SiteSimulator::Create(bad).status().code(), absl::StatusCode::kInvalidArgument);
+}
+
+}  // namespace
+}  // namespace digmap::sim
