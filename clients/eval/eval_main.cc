@@ -7,6 +7,8 @@
 #include <cstdlib>
 #include <fstream>
 #include <iostream>
+#include <map>
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -17,6 +19,7 @@
 #include "clients/eval/folder_input.h"
 #include "clients/simdata/default_models.h"
 #include "core/classify/birdseye.h"
+#include "core/ground/dem_layers.h"
 #include "core/pipeline/evaluation.h"
 #include "core/pipeline/perception.h"
 #include "core/pipeline/training.h"
@@ -36,27 +39,30 @@ struct Options {
   int trees = 100;
   double density = 1.0;
   double fragment_iou = 0.5;    // TrainParams::fragment_max_iou
-  bool fragments = true;        // TrainParams::fragments_as_noise
+  pl::FragmentLabel fragments = pl::FragmentLabel::kPart;  // TrainParams::fragments
   bool three_band = true;
   std::string json_path;        // "" = none, "-" = stdout
   std::string train_default;    // write the default model here and exit
   std::string png_dir;          // bird's-eye PNGs of the first test day's detections
   std::string from;             // read the same-layout days from a digmap-sim folder
   std::string holdout_from;     // read the hold-out days from a digmap-sim folder
+  std::string model;            // evaluate this model file instead of training folds
 };
 
 void Usage() {
   std::fprintf(stderr,
                "usage: digmap-eval [--days N] [--holdout-days N] [--seed S] [--trees N]\n"
-               "                   [--density X] [--one-band] [--fragment-iou X] [--no-fragments]\n"
+               "                   [--density X] [--one-band] [--fragment-iou X]\n"
+               "                   [--no-fragments | --fragments-as-noise]\n"
                "                   [--json FILE|-] [--png-dir DIR]\n"
-               "                   [--from SIM_DIR] [--holdout-from SIM_DIR]\n"
+               "                   [--from SIM_DIR] [--holdout-from SIM_DIR] [--model FILE]\n"
                "       digmap-eval --train-default MODEL_FILE [--seed S] [--trees N]\n"
                "Simulates a site (SimConfig::Default(), layout 0) for --days days and the\n"
                "hold-out layout 1 for --holdout-days days, then runs the paper's protocol:\n"
                "per test day, train on 4 days, validate on 1 (class weights), test on 1.\n"
                "--from / --holdout-from read folders written by digmap-sim instead (all\n"
-               "their days; truth footprints as written, see docs/evaluation.md).\n");
+               "their days; truth footprints as written, see docs/evaluation.md).\n"
+               "--model FILE evaluates that model on every day instead of training folds.\n");
 }
 
 bool ParseArgs(int argc, char** argv, Options* o) {
@@ -81,7 +87,9 @@ bool ParseArgs(int argc, char** argv, Options* o) {
     } else if (a == "--fragment-iou" && next(&v)) {
       if (!absl::SimpleAtod(v, &o->fragment_iou)) return false;
     } else if (a == "--no-fragments") {
-      o->fragments = false;
+      o->fragments = pl::FragmentLabel::kSkip;
+    } else if (a == "--fragments-as-noise") {
+      o->fragments = pl::FragmentLabel::kNoise;
     } else if (a == "--one-band") {
       o->three_band = false;
     } else if (a == "--json" && next(&v)) {
@@ -92,6 +100,8 @@ bool ParseArgs(int argc, char** argv, Options* o) {
       o->holdout_from = v;
     } else if (a == "--png-dir" && next(&v)) {
       o->png_dir = v;
+    } else if (a == "--model" && next(&v)) {
+      o->model = v;
     } else if (a == "--train-default" && next(&v)) {
       o->train_default = v;
     } else {
@@ -110,6 +120,7 @@ struct DayResult {
   std::array<double, 5> selection{};
   int split_trees = 0;
   double seconds_train = 0.0;
+  pl::GroundError ground;  // heights' ground against the true ground (cells == 0: none)
 };
 
 double Now() {
@@ -150,19 +161,72 @@ void SelectionAccuracies(const pl::LabelledFlight& f, const pl::NodePredictions&
 
 DayResult Evaluate(const std::string& name, const digmap::LayeredRaster& dem,
                    const pl::LabelledFlight& f, const pl::PerceptionModel& model,
-                   const pl::PerceptionParams& params) {
+                   const pl::PerceptionParams& params, const digmap::Layer& true_ground) {
   DayResult r;
   r.name = name;
+  if (true_ground.size() > 0) r.ground = pl::CompareGround(f.segmented.ground, true_ground);
   const pl::NodePredictions pred = pl::PredictNodes(f.segmented, model.forest);
   const auto selected = pl::SelectNodes(f.segmented, pred, pl::SelectionMode::kWeighted,
                                        model.weights, params.collapse_noise_splits);
   const std::vector<digmap::Detection> det =
       pl::MakeDetections(dem, f.segmented, pred, selected, params);
-  r.metrics = pl::EvaluateDetections(f.segmented.grid, det, f.truth);
+  absl::StatusOr<digmap::ground::DemLayers> dl = digmap::ground::ResolveDemLayers(dem);
+  r.metrics = pl::EvaluateDetections(f.segmented.grid, det, f.truth, {},
+                                     dl.ok() ? dl->lowest : nullptr, &f.segmented.ground);
   pl::EvalParams strict;
   strict.implicit_noise = false;
   r.strict_objects = pl::EvaluateDetections(f.segmented.grid, det, f.truth, strict).objects;
   SelectionAccuracies(f, pred, model.weights, &r);
+  if (std::getenv("DIGMAP_EVAL_FRAGMENTS") != nullptr) {
+    // Unmatched detections lying mostly on one true object: sizes and classes.
+    std::vector<std::int32_t> owner(static_cast<std::size_t>(f.segmented.grid.num_cells()), -1);
+    for (std::size_t o = 0; o < f.truth.objects.size(); ++o)
+      for (digmap::CellIndex c : f.truth.objects[o].cells) owner[f.segmented.grid.LinearIndex(c)] = static_cast<std::int32_t>(o);
+    for (const auto& d : det) {
+      std::map<int, int> inter;
+      for (digmap::CellIndex c : d.footprint.cells) {
+        const int o = owner[f.segmented.grid.LinearIndex(c)];
+        if (o >= 0) ++inter[o];
+      }
+      int best = -1, bn = 0;
+      for (auto [o, k] : inter) if (k > bn) { bn = k; best = o; }
+      if (best < 0 || 2 * bn < static_cast<int>(d.footprint.cells.size())) continue;
+      const double iou = static_cast<double>(bn) / (d.footprint.cells.size() + f.truth.objects[best].cells.size() - bn);
+      if (iou >= 0.5) continue;
+      std::fprintf(stderr, "%s fragment %zu cells (%s %.2f) of %s with %zu cells, iou %.2f h %.2f\n", name.c_str(),
+                   d.footprint.cells.size(), std::string(digmap::ObjectClassName(d.object_class)).c_str(), d.confidence,
+                   std::string(digmap::ObjectClassName(f.truth.objects[best].object_class)).c_str(),
+                   f.truth.objects[best].cells.size(), iou, d.max_height);
+    }
+  }
+  if (std::getenv("DIGMAP_EVAL_SPECKS") != nullptr) {
+    // Detections with no cell on or beside a true footprint: size, height, ground sources.
+    std::vector<char> near(static_cast<std::size_t>(f.segmented.grid.num_cells()), 0);
+    for (const auto& o : f.truth.objects) {
+      for (digmap::CellIndex c : o.cells) {
+        for (int dr = -1; dr <= 1; ++dr)
+          for (int dc = -1; dc <= 1; ++dc) {
+            const digmap::CellIndex n{c.row + dr, c.col + dc};
+            if (f.segmented.grid.Contains(n)) near[f.segmented.grid.LinearIndex(n)] = 1;
+          }
+      }
+    }
+    for (const auto& d : det) {
+      bool any = false;
+      std::array<int, 5> src{};
+      for (digmap::CellIndex c : d.footprint.cells) {
+        const auto i = f.segmented.grid.LinearIndex(c);
+        any = any || near[i];
+        ++src[f.segmented.ground_source[i]];
+      }
+      if (any) continue;
+      const digmap::CellIndex c0 = d.footprint.cells[0];
+      std::fprintf(stderr, "%s speck at (%d,%d) cells %zu h %.2f class %s src obs %d earlier %d plane %d near %d\n",
+                   name.c_str(), c0.row, c0.col, d.footprint.cells.size(), d.max_height,
+                   std::string(digmap::ObjectClassName(d.object_class)).c_str(), src[1], src[2],
+                   src[3], src[4]);
+    }
+  }
   if (std::getenv("DIGMAP_EVAL_DEBUG") != nullptr) {
     // Which true objects some tree node matches at all (segmentation recall per class).
     std::array<int, kNumObjectClasses> total{}, reachable{};
@@ -263,13 +327,17 @@ double MeanOf(const std::vector<DayResult>& rows, bool cells, bool strict = fals
 struct Site {
   std::vector<digmap::LayeredRaster> dems;
   std::vector<pl::LabelledFlight> flights;
+  std::vector<digmap::Layer> true_grounds;  // empty layers where unknown
 };
 
 absl::StatusOr<Site> SiteFromData(std::vector<digmap::LayeredRaster> dems,
                                   const std::vector<pl::FlightTruth>& truths,
+                                  std::vector<digmap::Layer> true_grounds,
                                   const pl::PerceptionParams& params) {
   Site site;
   site.dems = std::move(dems);
+  site.true_grounds = std::move(true_grounds);
+  site.true_grounds.resize(site.dems.size());
   std::vector<const digmap::LayeredRaster*> ptrs;
   for (const auto& d : site.dems) ptrs.push_back(&d);
   absl::StatusOr<std::vector<pl::LabelledFlight>> f = pl::SegmentLabelledDays(ptrs, truths, params);
@@ -283,19 +351,21 @@ absl::StatusOr<Site> MakeSite(const sim::SimConfig& config, const pl::Perception
   if (!s.ok()) return s.status();
   std::vector<digmap::LayeredRaster> dems;
   std::vector<pl::FlightTruth> truths;
+  std::vector<digmap::Layer> grounds;
   for (int d = 0; d < config.num_days; ++d) {
     absl::StatusOr<sim::DayFlight> day = s->Day(d);
     if (!day.ok()) return day.status();
     truths.push_back(digmap::simdata::TruthFromSim(*day, params.clusters.min_height_m));
     dems.push_back(std::move(day->dem));
+    grounds.push_back(std::move(day->truth.ground));
   }
-  return SiteFromData(std::move(dems), truths, params);
+  return SiteFromData(std::move(dems), truths, std::move(grounds), params);
 }
 
 absl::StatusOr<Site> ReadSite(const std::string& dir, const pl::PerceptionParams& params) {
   absl::StatusOr<digmap::eval::FolderFlights> f = digmap::eval::ReadFolder(dir);
   if (!f.ok()) return f.status();
-  return SiteFromData(std::move(f->dems), f->truths, params);
+  return SiteFromData(std::move(f->dems), f->truths, std::move(f->true_grounds), params);
 }
 
 }  // namespace
@@ -311,7 +381,7 @@ int main(int argc, char** argv) {
   train.forest.num_trees = opt.trees;
   train.forest.seed = opt.seed;
   train.fragment_max_iou = opt.fragment_iou;
-  train.fragments_as_noise = opt.fragments;
+  train.fragments = opt.fragments;
 
   if (!opt.train_default.empty()) {
     sim::SimConfig config = digmap::simdata::DefaultModelSimConfig();
@@ -369,6 +439,15 @@ int main(int argc, char** argv) {
   std::vector<std::vector<DayResult>> hold_rows(opt.holdout_days);
   std::vector<std::array<double, 4>> val_weights_acc;
   const int n = opt.days;
+  std::optional<pl::PerceptionModel> fixed_model;
+  if (!opt.model.empty()) {
+    absl::StatusOr<pl::PerceptionModel> m = pl::PerceptionModel::LoadFile(opt.model);
+    if (!m.ok()) {
+      std::fprintf(stderr, "%s\n", std::string(m.status().message()).c_str());
+      return 1;
+    }
+    fixed_model = *std::move(m);
+  }
   for (int test = 0; test < n; ++test) {
     const int val = (test + 1) % n;
     std::vector<const pl::LabelledFlight*> tr, va = {&site->flights[val]};
@@ -376,18 +455,21 @@ int main(int argc, char** argv) {
       if (d != test && d != val) tr.push_back(&site->flights[d]);
     }
     const double t0 = Now();
-    absl::StatusOr<pl::PerceptionModel> model = pl::TrainModel(tr, va, train);
+    absl::StatusOr<pl::PerceptionModel> model =
+        fixed_model ? absl::StatusOr<pl::PerceptionModel>(*fixed_model) : pl::TrainModel(tr, va, train);
     if (!model.ok()) {
       std::fprintf(stderr, "fold %d: %s\n", test, std::string(model.status().message()).c_str());
       return 1;
     }
     DayResult r = Evaluate(absl::StrCat("same ", test + 1), site->dems[test], site->flights[test],
-                           *model, params);
+                           *model, params, site->true_grounds[test]);
     r.seconds_train = Now() - t0;
     same_rows.push_back(r);
-    for (int h = 0; h < opt.holdout_days; ++h) {
+    // A fixed model evaluates each hold-out day once; trained folds each evaluate them all.
+    for (int h = 0; h < opt.holdout_days && (!fixed_model || test == 0); ++h) {
       hold_rows[h].push_back(Evaluate(absl::StrCat("holdout ", h + 1), holdout->dems[h],
-                                      holdout->flights[h], *model, params));
+                                      holdout->flights[h], *model, params,
+                                      holdout->true_grounds[h]));
     }
     if (test == 0 && !opt.png_dir.empty()) {
       const auto& f = site->flights[test];
@@ -426,6 +508,8 @@ int main(int argc, char** argv) {
       }
       for (int m = 0; m < 5; ++m) a.selection[m] += r.selection[m] / hold_rows[h].size();
       a.split_trees = r.split_trees;
+      a.metrics.failures.Add(r.metrics.failures);
+      a.ground = r.ground;
     }
     hold_avg.push_back(a);
   }
@@ -476,6 +560,38 @@ int main(int argc, char** argv) {
   };
   print_sel(same_rows, "average");
   if (!hold_avg.empty()) print_sel(hold_avg, "hold-out avg");
+  auto print_quality = [](const char* title, const std::vector<DayResult>& rows) {
+    std::printf("\n%s\n%-14s %8s %8s %8s %8s %7s %7s %7s %7s %7s %7s\n", title, "test day",
+                "gnd rmse", "bias", "p95", "max", "objects", "->noise", "frag", "merge",
+                "speck", "spike");
+    pl::FailureCounts total;
+    for (const DayResult& r : rows) {
+      const pl::FailureCounts& f = r.metrics.failures;
+      if (r.ground.cells > 0) {
+        std::printf("%-14s %8.3f %8.3f %8.3f %8.2f", r.name.c_str(), r.ground.rmse, r.ground.bias,
+                    r.ground.p95_abs, r.ground.max_abs);
+      } else {
+        std::printf("%-14s %8s %8s %8s %8s", r.name.c_str(), "-", "-", "-", "-");
+      }
+      std::printf(" %7lld %7lld %7lld %7lld %7lld %7lld\n",
+                  static_cast<long long>(f.true_objects), static_cast<long long>(f.true_to_noise),
+                  static_cast<long long>(f.fragments), static_cast<long long>(f.merges),
+                  static_cast<long long>(f.specks), static_cast<long long>(f.spikes));
+      total.Add(f);
+    }
+    const double to = std::max<double>(1, total.true_objects);
+    std::printf("%-14s %35s %7lld %6.1f%% %6.1f%% %6.1f%% %7lld %7lld\n", "total", "",
+                static_cast<long long>(total.true_objects), 100.0 * total.true_to_noise / to,
+                100.0 * total.fragments / to, 100.0 * total.merges / to,
+                static_cast<long long>(total.specks), static_cast<long long>(total.spikes));
+  };
+  print_quality("Ground (vs true ground, m) and failures (true objects of the 6 classes, "
+                "-> noise, fragments, merges, specks), same layout",
+                same_rows);
+  if (!hold_avg.empty()) {
+    print_quality("Ground and failures, hold-out (failure counts summed over the models)",
+                  hold_avg);
+  }
   std::printf("\nMean object-level IoU: same layout %.4f (paper RF 0.657), hold-out %.4f "
               "(paper RF 0.49)\n",
               MeanOf(same_rows, false), MeanOf(hold_avg, false));

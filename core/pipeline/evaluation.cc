@@ -102,18 +102,21 @@ std::vector<int> OracleCut(const segment::SubclusterTree& tree,
 void AppendTrainingSamples(const SegmentedFlight& flight, const FlightTruth& truth,
                            const NodeMatches& matches,
                            std::vector<classify::FeatureVector>& features,
-                           std::vector<ObjectClass>& labels, bool fragments_as_noise,
+                           std::vector<int>& labels, FragmentLabel fragments,
                            double fragment_max_iou) {
+  constexpr int kNoise = ToIndex(ObjectClass::kNoise);
   for (std::size_t i = 0; i < flight.trees.size(); ++i) {
     for (std::size_t n = 0; n < flight.trees[i].nodes.size(); ++n) {
       const NodeMatch& m = matches[i][n];
       if (m.object >= 0) {
         features.push_back(flight.node_features[i][n]);
-        labels.push_back(truth.objects[m.object].object_class);
-      } else if ((n == 0 && !m.touches_truth) ||
-                 (fragments_as_noise && m.iou < fragment_max_iou)) {
+        labels.push_back(ToIndex(truth.objects[m.object].object_class));
+      } else if (n == 0 && !m.touches_truth) {
         features.push_back(flight.node_features[i][n]);
-        labels.push_back(ObjectClass::kNoise);
+        labels.push_back(kNoise);
+      } else if (fragments != FragmentLabel::kSkip && m.iou < fragment_max_iou) {
+        features.push_back(flight.node_features[i][n]);
+        labels.push_back(fragments == FragmentLabel::kPart ? classify::kPartLabel : kNoise);
       }
     }
   }
@@ -162,8 +165,45 @@ void ClassCounts::Add(const ClassCounts& o) {
   }
 }
 
+void FailureCounts::Add(const FailureCounts& o) {
+  true_objects += o.true_objects;
+  true_to_noise += o.true_to_noise;
+  detections += o.detections;
+  fragments += o.fragments;
+  merges += o.merges;
+  specks += o.specks;
+  spikes += o.spikes;
+}
+
+GroundError CompareGround(const Layer& estimate, const Layer& truth, const Layer* mask) {
+  GroundError e;
+  if (estimate.rows() != truth.rows() || estimate.cols() != truth.cols()) return e;
+  if (mask != nullptr && (mask->rows() != truth.rows() || mask->cols() != truth.cols())) return e;
+  std::vector<float> abs_err;
+  double sum = 0, sum2 = 0;
+  for (std::int64_t i = 0; i < truth.size(); ++i) {
+    const float a = estimate.data()[i], b = truth.data()[i];
+    if (IsMissing(a) || IsMissing(b)) continue;
+    if (mask != nullptr && (IsMissing(mask->data()[i]) || mask->data()[i] == 0.0f)) continue;
+    const double d = static_cast<double>(a) - b;
+    sum += d;
+    sum2 += d * d;
+    abs_err.push_back(static_cast<float>(std::abs(d)));
+  }
+  e.cells = static_cast<std::int64_t>(abs_err.size());
+  if (e.cells == 0) return e;
+  e.rmse = std::sqrt(sum2 / e.cells);
+  e.bias = sum / e.cells;
+  const std::size_t k = static_cast<std::size_t>(0.95 * (abs_err.size() - 1));
+  std::nth_element(abs_err.begin(), abs_err.begin() + static_cast<std::ptrdiff_t>(k), abs_err.end());
+  e.p95_abs = abs_err[k];
+  e.max_abs = *std::max_element(abs_err.begin(), abs_err.end());
+  return e;
+}
+
 FlightMetrics EvaluateDetections(const SiteGrid& grid, std::span<const Detection> detections,
-                                 const FlightTruth& truth, const EvalParams& params) {
+                                 const FlightTruth& truth, const EvalParams& params,
+                                 const Layer* lowest, const Layer* ground) {
   FlightMetrics m;
   std::vector<std::int64_t> sizes;
   const std::vector<std::int32_t> ids = ObjectIdRaster(grid, truth, &sizes);
@@ -199,6 +239,7 @@ FlightMetrics EvaluateDetections(const SiteGrid& grid, std::span<const Detection
     obj_match[p.obj] = p.det;
   }
   constexpr int kNone = kNumObjectClasses;
+  m.correct.assign(detections.size(), 0);
   for (std::size_t o = 0; o < truth.objects.size(); ++o) {
     if (sizes[o] == 0) continue;  // fully covered by another object or outside: ignored
     const int tc = ToIndex(truth.objects[o].object_class);
@@ -211,6 +252,7 @@ FlightMetrics EvaluateDetections(const SiteGrid& grid, std::span<const Detection
     ++m.confusion[tc][pc];
     if (pc == tc) {
       ++m.objects.tp[tc];
+      m.correct[obj_match[o]] = 1;
     } else {
       ++m.objects.fn[tc];
       ++m.objects.fp[pc];
@@ -233,6 +275,7 @@ FlightMetrics EvaluateDetections(const SiteGrid& grid, std::span<const Detection
       ++m.confusion[kN][pc];
       if (pc == kN) {
         ++m.objects.tp[kN];
+        m.correct[d] = 1;
       } else {
         ++m.objects.fn[kN];
         ++m.objects.fp[pc];
@@ -241,6 +284,63 @@ FlightMetrics EvaluateDetections(const SiteGrid& grid, std::span<const Detection
     }
     ++m.objects.fp[pc];
     ++m.confusion[kNone][pc];
+  }
+
+  // Failure modes.
+  FailureCounts& f = m.failures;
+  f.detections = static_cast<std::int64_t>(detections.size());
+  for (std::size_t o = 0; o < truth.objects.size(); ++o) {
+    if (sizes[o] == 0 || truth.objects[o].object_class == ObjectClass::kNoise) continue;
+    ++f.true_objects;
+    if (obj_match[o] >= 0 && detections[obj_match[o]].object_class == ObjectClass::kNoise) {
+      ++f.true_to_noise;
+    }
+  }
+  for (std::size_t d = 0; d < detections.size(); ++d) {
+    if (det_match[d] >= 0) continue;
+    std::unordered_map<std::int32_t, std::int64_t> inter;
+    bool near_truth = false;
+    for (CellIndex c : detections[d].footprint.cells) {
+      for (int dr = -1; dr <= 1; ++dr) {
+        for (int dc = -1; dc <= 1; ++dc) {
+          const CellIndex n{c.row + dr, c.col + dc};
+          if (!grid.Contains(n)) continue;
+          const std::int32_t id = ids[grid.LinearIndex(n)];
+          if (id < 0) continue;
+          near_truth = true;
+          if (dr == 0 && dc == 0) ++inter[id];
+        }
+      }
+    }
+    if (!near_truth) {
+      // Ground error when most cells' own lowest value stands above the object threshold.
+      std::int64_t raised = 0, known = 0;
+      for (CellIndex c : detections[d].footprint.cells) {
+        if (lowest == nullptr || ground == nullptr || !grid.Contains(c)) continue;
+        const float lo = lowest->ValueOr(c, kMissing), g = ground->ValueOr(c, kMissing);
+        if (IsMissing(lo) || IsMissing(g)) continue;
+        ++known;
+        raised += lo - g > 0.5f;
+      }
+      if (lowest != nullptr && ground != nullptr && 2 * raised <= known && known > 0) {
+        ++f.spikes;
+      } else {
+        ++f.specks;
+      }
+      continue;
+    }
+    std::int64_t on = 0, best = 0;
+    for (auto [id, n] : inter) {
+      on += n;
+      best = std::max(best, n);
+    }
+    const auto size = static_cast<std::int64_t>(detections[d].footprint.size());
+    if (2 * on < size) continue;  // mostly off the truth: beside an object (halo), not a part
+    if (2 * best >= on) {
+      ++f.fragments;
+    } else {
+      ++f.merges;
+    }
   }
 
   // Cell level.

@@ -18,7 +18,8 @@
 namespace digmap::pipeline {
 namespace {
 
-constexpr char kModelMagic[] = "DIGMAP-MODEL 1";
+constexpr char kModelMagic[] = "DIGMAP-MODEL 2";
+constexpr char kModelMagicV1[] = "DIGMAP-MODEL 1";
 
 double Seconds(std::chrono::steady_clock::time_point t0) {
   return std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
@@ -41,17 +42,18 @@ absl::StatusOr<std::string> PerceptionModel::ToBytes() const {
   DIGMAP_ASSIGN_OR_RETURN(std::string forest_bytes, forest.ToBytes());
   std::string out = absl::StrCat(kModelMagic, "\nweights:");
   for (double w : weights) absl::StrAppend(&out, " ", absl::StrFormat("%.17g", w));
-  out += "\n";
+  absl::StrAppend(&out, "\ncalibration: ", calibration.ToString(), "\n");
   out += forest_bytes;
   return out;
 }
 
 absl::StatusOr<PerceptionModel> PerceptionModel::FromBytes(const std::string& bytes) {
   const std::size_t l1 = bytes.find('\n');
-  if (l1 == std::string::npos || bytes.compare(0, l1, kModelMagic) != 0) {
+  const bool v2 = l1 != std::string::npos && bytes.compare(0, l1, kModelMagic) == 0;
+  if (l1 == std::string::npos || (!v2 && bytes.compare(0, l1, kModelMagicV1) != 0)) {
     return absl::DataLossError("not a digmap perception model (bad magic)");
   }
-  const std::size_t l2 = bytes.find('\n', l1 + 1);
+  std::size_t l2 = bytes.find('\n', l1 + 1);
   if (l2 == std::string::npos) return absl::DataLossError("perception model truncated");
   absl::string_view line(bytes.data() + l1 + 1, l2 - l1 - 1);
   if (!absl::ConsumePrefix(&line, "weights:")) {
@@ -69,9 +71,22 @@ absl::StatusOr<PerceptionModel> PerceptionModel::FromBytes(const std::string& by
       return absl::DataLossError(absl::StrCat("bad class weight '", parts[k], "'"));
     }
   }
+  classify::Calibration calibration;
+  if (v2) {
+    const std::size_t l3 = bytes.find('\n', l2 + 1);
+    if (l3 == std::string::npos) return absl::DataLossError("perception model truncated");
+    absl::string_view cal(bytes.data() + l2 + 1, l3 - l2 - 1);
+    if (!absl::ConsumePrefix(&cal, "calibration:")) {
+      return absl::DataLossError("perception model lacks its calibration line");
+    }
+    absl::StatusOr<classify::Calibration> parsed = classify::Calibration::Parse(std::string(cal));
+    if (!parsed.ok()) return absl::DataLossError(parsed.status().message());
+    calibration = *std::move(parsed);
+    l2 = l3;
+  }
   DIGMAP_ASSIGN_OR_RETURN(classify::ForestClassifier forest,
                           classify::ForestClassifier::FromBytes(bytes.substr(l2 + 1)));
-  return PerceptionModel{std::move(forest), w};
+  return PerceptionModel{std::move(forest), w, std::move(calibration)};
 }
 
 absl::Status PerceptionModel::SaveFile(const std::string& path) const {
@@ -126,44 +141,21 @@ absl::Status SegmentFlight(const LayeredRaster& dem, std::span<const Layer* cons
   out.node_points.clear();
   out.seconds_trees = out.seconds_features = 0.0;
   auto t0 = std::chrono::steady_clock::now();
-  ground::GroundWorkspace& gws = ws.ground;
-  DIGMAP_ASSIGN_OR_RETURN(std::int64_t ground_cells,
-                          ground::ExtractDayGround(*layers.lowest, grid.cell_size, params.ground,
-                                                   gws, out.day_ground, cancel));
-  if (ground_cells == 0) {
-    return absl::FailedPreconditionError("the DEM has no flat ground region");
-  }
-  if (!previous.empty()) {
-    // The check edits every day in place: run it on copies (reused across calls).
-    std::vector<Layer>& copies = ws.day_copies;
-    copies.resize(previous.size());
-    std::vector<Layer*> ptrs;
-    for (std::size_t k = 0; k < previous.size(); ++k) {
-      copies[k] = *previous[k];
-      ptrs.push_back(&copies[k]);
-    }
-    ptrs.push_back(&out.day_ground);
-    DIGMAP_RETURN_IF_ERROR(
-        ground::ApplyMultiDayConsistency(ptrs, params.ground, gws, cancel).status());
-  }
-  std::vector<const Layer*> all(previous.begin(), previous.end());
-  all.push_back(&out.day_ground);
-  DIGMAP_RETURN_IF_ERROR(ground::FuseGrounds(all, out.fused_ground));
-  // Holes are cells measured on this flight (the previous days' DEMs are not kept).
-  const Layer* measured[] = {layers.top};
-  DIGMAP_RETURN_IF_ERROR(ground::FillGroundHoles(out.fused_ground, grid.cell_size,
-                                                 params.ground, gws, measured, cancel)
-                             .status());
-  DIGMAP_RETURN_IF_ERROR(ground::ComputeHeightAboveGround(*layers.top, out.day_ground,
-                                                          out.fused_ground,
-                                                          out.height_above_ground));
-  out.ground.Reset(grid.rows, grid.cols);
-  {
-    const float* d = out.day_ground.data();
-    const float* f = out.fused_ground.data();
-    float* g = out.ground.data();
-    for (std::int64_t i = 0; i < out.ground.size(); ++i) g[i] = IsMissing(d[i]) ? f[i] : d[i];
-  }
+  ground::FlightGround& fg = ws.flight_ground;
+  // The outputs move into `out` and back into the workspace next time (buffers reused).
+  std::swap(fg.day_ground, out.day_ground);
+  std::swap(fg.ground, out.ground);
+  std::swap(fg.height_above_ground, out.height_above_ground);
+  std::swap(fg.source, out.ground_source);
+  DIGMAP_RETURN_IF_ERROR(ground::EstimateFlightGround(*layers.lowest, *layers.top, previous,
+                                                      grid.cell_size, params.ground, ws.ground,
+                                                      fg, cancel));
+  std::swap(fg.day_ground, out.day_ground);
+  std::swap(fg.ground, out.ground);
+  std::swap(fg.height_above_ground, out.height_above_ground);
+  std::swap(fg.source, out.ground_source);
+  out.ground_bump_cells = fg.bump_cells;
+  out.ground_history = fg.history;
   out.seconds_ground = Seconds(t0);
   t0 = std::chrono::steady_clock::now();
   DIGMAP_ASSIGN_OR_RETURN(out.clusters,
@@ -278,7 +270,12 @@ std::vector<Detection> MakeDetections(const LayeredRaster& dem, const SegmentedF
       const classify::Prediction& p = predictions[i][n];
       d.object_class = p.object_class;
       d.confidence = p.confidence;
-      d.probabilities = p.probabilities;
+      // A distribution over the classes (the forest's "part" share, the votes that this is
+      // not one whole object, lowers the confidence but is no class).
+      const float whole = 1.0f - p.part;
+      for (int k = 0; k < kNumObjectClasses; ++k) {
+        d.probabilities[k] = whole > 0.0f ? p.probabilities[k] / whole : 0.0f;
+      }
       d.footprint.cells = node.cells;
       absl::StatusOr<classify::ObjectPoints> pts =
           classify::CollectObjectPoints(*view, node.cells, params.features);
@@ -335,12 +332,20 @@ absl::Status PerceiveFlight(const LayeredRaster& dem, std::span<const Layer* con
   out.seconds_segment = Seconds(t0);
   t0 = std::chrono::steady_clock::now();
   DIGMAP_RETURN_IF_ERROR(cancel.Check());
-  const NodePredictions pred = PredictNodes(out.segmented, model.forest);
-  const auto selected = SelectNodes(out.segmented, pred, params.selection, model.weights,
-                                    params.collapse_noise_splits);
-  out.detections = MakeDetections(dem, out.segmented, pred, selected, params);
+  out.detections = DetectObjects(dem, out.segmented, model, params);
   out.seconds_classify = Seconds(t0);
   return absl::OkStatus();
+}
+
+std::vector<Detection> DetectObjects(const LayeredRaster& dem, const SegmentedFlight& flight,
+                                     const PerceptionModel& model,
+                                     const PerceptionParams& params) {
+  const NodePredictions pred = PredictNodes(flight, model.forest);
+  const auto selected = SelectNodes(flight, pred, params.selection, model.weights,
+                                    params.collapse_noise_splits);
+  std::vector<Detection> out = MakeDetections(dem, flight, pred, selected, params);
+  for (Detection& d : out) d.confidence = model.calibration.Apply(d.confidence);
+  return out;
 }
 
 segment::ClusterScorer MakeClusterScorer(const classify::DemView& view,

@@ -7,6 +7,7 @@
 #include <vector>
 
 #include "absl/status/statusor.h"
+#include "core/classify/calibration.h"
 #include "core/classify/class_weights.h"
 #include "core/classify/features.h"
 #include "core/classify/forest.h"
@@ -42,14 +43,18 @@ struct PerceptionParams {
   [[nodiscard]] absl::Status Validate() const;
 };
 
-// A trained classifier with its subcluster class weights.
+// A trained classifier with its subcluster class weights and confidence calibration.
 struct PerceptionModel {
   classify::ForestClassifier forest;
   classify::ClassWeights weights = classify::UnitClassWeights();
+  // Maps a detection's vote share to the observed share of correct detections on flights
+  // the forest was not trained on (identity when not fitted).
+  classify::Calibration calibration;
 
-  // Bytes: "DIGMAP-MODEL 1\nweights: w0 ... w6\n" followed by the forest's bytes
-  // (ForestClassifier::ToBytes). FromBytes refuses what the forest refuses (version, class
-  // list: FAILED_PRECONDITION) and a bad envelope (DATA_LOSS).
+  // Bytes: "DIGMAP-MODEL 2\nweights: w0 ... w6\ncalibration: x:y ...\n" followed by the
+  // forest's bytes (ForestClassifier::ToBytes); version 1 (no calibration line) is read with
+  // the identity. FromBytes refuses what the forest refuses (version, class list:
+  // FAILED_PRECONDITION) and a bad envelope (DATA_LOSS).
   [[nodiscard]] absl::StatusOr<std::string> ToBytes() const;
   [[nodiscard]] static absl::StatusOr<PerceptionModel> FromBytes(const std::string& bytes);
   [[nodiscard]] absl::Status SaveFile(const std::string& path) const;
@@ -59,17 +64,21 @@ struct PerceptionModel {
 // Model-independent part of one flight: ground, clusters, trees and per-node features.
 struct SegmentedFlight {
   SiteGrid grid;
-  Layer day_ground;          // this day's ground after the consistency check [m] (NaN off)
-  Layer fused_ground;        // hole-filled fused ground of the previous days and this one [m]
-  Layer ground;              // day ground where it exists, else fused: heights are above it
+  Layer day_ground;          // this day's accepted ground [m] (NaN off): later flights' input
+  Layer ground;              // the ground heights are above: this day's, else an earlier
+                             // flight's moved by the change around it, else filled; NaN
+                             // where no ground is within reach (ground::FlightGround)
+  std::vector<std::uint8_t> ground_source;  // ground::GroundSource per cell
   Layer height_above_ground; // top surface above `ground` [m]
+  std::int64_t ground_bump_cells = 0;       // flat-read pile cells removed from the ground
+  ground::HistoryStats ground_history;
   std::vector<segment::Cluster> clusters;
   std::vector<segment::SubclusterTree> trees;  // one per cluster
   // Per tree, per node: features and the aligned frame (for boxes).
   std::vector<std::vector<classify::FeatureVector>> node_features;
   std::vector<std::vector<classify::ObjectPoints>> node_points;  // only when kept (see below)
   // Wall time of the stages [s].
-  double seconds_ground = 0.0;    // day ground, consistency, fusion, holes, height
+  double seconds_ground = 0.0;    // day ground, piles, history, holes, height
   double seconds_clusters = 0.0;
   double seconds_trees = 0.0;     // subcluster trees
   double seconds_features = 0.0;  // features of every tree node
@@ -84,17 +93,15 @@ struct SegmentOptions {
 // machines matters: a first touch costs ~10 us per 4 KiB page. Not thread-safe.
 struct PerceptionWorkspace {
   ground::GroundWorkspace ground;
+  ground::FlightGround flight_ground;
   segment::ClusterWorkspace clusters;
   segment::SubclusterWorkspace subclusters;
-  std::vector<Layer> day_copies;
 };
 
 // Ground for this flight given the previous days' grounds (each the `day_ground` of an
-// earlier SegmentedFlight on the same grid; may be empty): ExtractDayGround on the DEM's
-// lowest surface, multi-day consistency over previous + this day (only this day's result
-// is kept; the previous layers are not modified), fused = mean of all days, holes filled,
-// height above ground with the day/fused preference. Then clusters, subcluster trees, and
-// features of every tree node.
+// earlier SegmentedFlight on the same grid, oldest first; may be empty):
+// ground::EstimateFlightGround on the DEM's lowest and top surfaces. Then clusters,
+// subcluster trees, and features of every tree node.
 // INVALID_ARGUMENT for bad params or a previous ground of another size; FAILED_PRECONDITION
 // when the DEM has no flat ground; errors of the stages; CANCELLED / DEADLINE_EXCEEDED from
 // `cancel`. The second form writes into `out`, reusing its layers and `workspace`.
@@ -126,15 +133,23 @@ using NodePredictions = std::vector<std::vector<classify::Prediction>>;
                                                         const classify::ClassWeights& weights,
                                                         bool collapse_noise = false);
 
-// Detections of the selected nodes: ids 1..n in tree order, class/confidence/probabilities
-// from the forest, footprint = node cells, box = the bounding box of the node's cells in
+// Detections of the selected nodes: ids 1..n in tree order, class and confidence (its vote
+// share, lowered by the votes for "not one whole object") from the forest, probabilities =
+// the class vote shares normalised over the classes, footprint = node cells, box = the bounding box of the node's cells in
 // the frame aligned on the points' main eigenvector (world coordinates, length >= width,
 // yaw in [-pi, pi]), max height above ground.
 [[nodiscard]] std::vector<Detection> MakeDetections(
     const LayeredRaster& dem, const SegmentedFlight& flight, const NodePredictions& predictions,
     const std::vector<std::vector<int>>& selected, const PerceptionParams& params);
 
-// The whole chain: SegmentFlight, PredictNodes, SelectNodes(params.selection), MakeDetections.
+// The classification half on a segmented flight: PredictNodes, SelectNodes(params.selection),
+// MakeDetections, then the model's calibration on each detection's confidence.
+[[nodiscard]] std::vector<Detection> DetectObjects(const LayeredRaster& dem,
+                                                  const SegmentedFlight& flight,
+                                                  const PerceptionModel& model,
+                                                  const PerceptionParams& params);
+
+// The whole chain: SegmentFlight, then DetectObjects.
 struct FlightPerception {
   SegmentedFlight segmented;
   std::vector<Detection> detections;
