@@ -47,7 +47,8 @@ void CallWatcher::End(std::uint64_t id) {
 
 void CallWatcher::Run() {
   MutexLock lock(&mu_);
-  while (!AwaitWithTimeout(mu_, absl::Condition(this, &CallWatcher::Stopping), poll_)) {
+  while (!AwaitWithTimeout(
+      mu_, [this]() ABSL_EXCLUSIVE_LOCKS_REQUIRED(mu_) { return Stopping(); }, poll_)) {
     // Under the lock: a watched call's handler cannot return (End waits), so its context
     // lives while it is polled.
     for (auto& [id, w] : watched_) {

@@ -27,7 +27,7 @@ std::vector<ProgressEvent> ProgressHub::WaitForEvents(std::int64_t site_id, std:
   MutexLock lock(&mu_);
   const std::uint64_t seen = *cursor;
   auto newer = [this, seen]() ABSL_EXCLUSIVE_LOCKS_REQUIRED(mu_) { return next_seq_ - 1 > seen; };
-  (void)AwaitWithTimeout(mu_, absl::Condition(&newer), timeout);
+  (void)AwaitWithTimeout(mu_, newer, timeout);
   std::vector<ProgressEvent> out;
   for (const auto& [seq, ev] : events_) {
     if (seq > *cursor && ev.site_id == site_id) out.push_back(ev);
@@ -89,7 +89,7 @@ void IngestQueue::Run() {
     Job job;
     {
       MutexLock lock(&mu_);
-      Await(mu_, absl::Condition(this, &IngestQueue::HasWork));
+      Await(mu_, [this]() ABSL_EXCLUSIVE_LOCKS_REQUIRED(mu_) { return HasWork(); });
       if (stopping_ || jobs_.empty()) return;
       job = std::move(jobs_.front());
       jobs_.pop_front();

@@ -96,19 +96,40 @@ class TryMutexLock {
   const bool held_;
 };
 
-// Releases `mu` (held exclusively) until `condition` holds, then holds it again.
-inline void Await(absl::Mutex& mu, const absl::Condition& condition)
-    ABSL_EXCLUSIVE_LOCKS_REQUIRED(mu) {
+namespace sync_internal {
+// A condition absl::Mutex evaluates, wherever it does (the waiting thread, or the one that
+// unlocks), seen by ThreadSanitizer as evaluated under the lock.
+template <typename Cond>
+struct AnnotatedCondition {
+  const absl::Mutex* mu;
+  const Cond* cond;
+  static bool Eval(AnnotatedCondition* c) ABSL_NO_THREAD_SAFETY_ANALYSIS {
+    Acquired(c->mu);
+    const bool met = (*c->cond)();
+    Releasing(c->mu);
+    return met;
+  }
+};
+}  // namespace sync_internal
+
+// Releases `mu` (held exclusively) until `condition()` holds, then holds it again.
+// `condition` is evaluated with `mu` held (annotate it ABSL_EXCLUSIVE_LOCKS_REQUIRED(mu)).
+template <typename Cond>
+void Await(absl::Mutex& mu, const Cond& condition) ABSL_EXCLUSIVE_LOCKS_REQUIRED(mu) {
+  sync_internal::AnnotatedCondition<Cond> c{&mu, &condition};
   sync_internal::Releasing(&mu);
-  mu.Await(condition);
+  mu.Await(absl::Condition(&sync_internal::AnnotatedCondition<Cond>::Eval, &c));
   sync_internal::Acquired(&mu);
 }
 
-// Await for at most `timeout`; whether `condition` holds.
-inline bool AwaitWithTimeout(absl::Mutex& mu, const absl::Condition& condition,
-                             std::chrono::nanoseconds timeout) ABSL_EXCLUSIVE_LOCKS_REQUIRED(mu) {
+// Await for at most `timeout`; whether `condition()` holds.
+template <typename Cond>
+bool AwaitWithTimeout(absl::Mutex& mu, const Cond& condition, std::chrono::nanoseconds timeout)
+    ABSL_EXCLUSIVE_LOCKS_REQUIRED(mu) {
+  sync_internal::AnnotatedCondition<Cond> c{&mu, &condition};
   sync_internal::Releasing(&mu);
-  const bool met = mu.AwaitWithTimeout(condition, absl::FromChrono(timeout));
+  const bool met = mu.AwaitWithTimeout(
+      absl::Condition(&sync_internal::AnnotatedCondition<Cond>::Eval, &c), absl::FromChrono(timeout));
   sync_internal::Acquired(&mu);
   return met;
 }

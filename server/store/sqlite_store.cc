@@ -976,7 +976,8 @@ class SqliteStore final : public Store {
     while (true) {
       {
         MutexLock lock(&checkpoint_mu_);
-        Await(checkpoint_mu_, absl::Condition(this, &SqliteStore::CheckpointDue));
+        Await(checkpoint_mu_,
+              [this]() ABSL_EXCLUSIVE_LOCKS_REQUIRED(checkpoint_mu_) { return CheckpointDue(); });
         if (stopping_) return;
         checkpoint_wanted_ = false;
       }
