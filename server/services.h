@@ -31,10 +31,11 @@
 namespace digmap::server {
 
 // In construction order (destroyed in reverse: the services first, the store last). Use:
-// construct, LoadModels, Open, register All(); Stop before destruction.
+// construct, LoadModels, Open, register All().
 class Services {
  public:
   Services(const ServerConfig& config, std::unique_ptr<Store> store, Clock& clock);
+  ~Services() { Stop(); }  // no ingest may outlive the state it writes
   Services(const Services&) = delete;
   Services& operator=(const Services&) = delete;
 
