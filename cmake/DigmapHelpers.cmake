@@ -31,14 +31,18 @@ function(digmap_executable name)
   target_link_libraries(${name} PRIVATE ${ARG_DEPS})
 endfunction()
 
-# digmap_test(<name> SOURCES ... [DEPS ...] [LABELS ...] [TIMEOUT seconds])
+# digmap_test(<name> SOURCES ... [DEPS ...] [LABELS ...] [TIMEOUT seconds] [LAUNCHER ...])
 # A GoogleTest binary whose cases ctest lists one by one (gtest_discover_tests, named
 # "<name>.<Suite>.<Case>", each run in its own process from the build dir) with a timeout
-# per case (default 300 s).
+# per case (default 300 s). LAUNCHER: a command the binary runs under, for the listing and
+# the runs alike (e.g. "env;TSAN_OPTIONS=...").
 function(digmap_test name)
-  cmake_parse_arguments(ARG "" "TIMEOUT" "SOURCES;DEPS;LABELS" ${ARGN})
+  cmake_parse_arguments(ARG "" "TIMEOUT" "SOURCES;DEPS;LABELS;LAUNCHER" ${ARGN})
   digmap_executable(${name} SOURCES ${ARG_SOURCES} DEPS ${ARG_DEPS} GTest::gtest GTest::gmock
                     GTest::gtest_main)
+  if(ARG_LAUNCHER)
+    set_target_properties(${name} PROPERTIES CROSSCOMPILING_EMULATOR "${ARG_LAUNCHER}")
+  endif()
   if(NOT ARG_TIMEOUT)
     set(ARG_TIMEOUT 300)
   endif()

@@ -16,10 +16,14 @@ target_compile_definitions(pipeline_processor_test PRIVATE
 add_dependencies(pipeline_processor_test default_model)
 
 # The server under concurrent load for 30 s (stress_test.cc), plain and, with
-# DIGMAP_SANITIZER_TESTS, on the ASan and TSan builds of the server libraries.
+# DIGMAP_SANITIZER_TESTS, on the ASan and TSan builds of the server libraries. Each runs
+# about 31-45 s on 2 cores (TSan the slowest), so CI (scripts/test.sh) runs all three;
+# the option is off by default only for the two extra builds of server/ it costs. The TSan
+# run reads tsan.supp (third-party libraries only); LAUNCHER applies it to gtest discovery
+# too, where static initializers of Debian's libraries already report.
 function(digmap_stress_test name server_lib)
-  cmake_parse_arguments(ARG "" "" "FLAGS;ENVIRONMENT" ${ARGN})
-  digmap_test(${name} SOURCES stress_test.cc TIMEOUT 240
+  cmake_parse_arguments(ARG "" "" "FLAGS;LAUNCHER" ${ARGN})
+  digmap_test(${name} SOURCES stress_test.cc TIMEOUT 240 LAUNCHER ${ARG_LAUNCHER}
               DEPS ${server_lib} digmap::sim digmap::export gRPC::grpc++)
   target_compile_definitions(${name} PRIVATE DIGMAP_DEFAULT_MODEL="${DIGMAP_DEFAULT_MODEL}"
                              DIGMAP_DEFAULT_SURFACE_MODEL="${DIGMAP_DEFAULT_SURFACE_MODEL}")
@@ -29,8 +33,11 @@ endfunction()
 digmap_stress_test(server_stress_test digmap::server)
 if(DIGMAP_SANITIZER_TESTS)
   digmap_stress_test(server_stress_test_asan digmap::server_asan
-                     FLAGS -fsanitize=address -fno-omit-frame-pointer)
-  digmap_stress_test(server_stress_test_tsan digmap::server_tsan FLAGS -fsanitize=thread)
+                     FLAGS -fsanitize=address -fno-omit-frame-pointer
+                     LAUNCHER env ASAN_OPTIONS=detect_leaks=1)
+  digmap_stress_test(server_stress_test_tsan digmap::server_tsan FLAGS -fsanitize=thread
+                     LAUNCHER env
+                     TSAN_OPTIONS=suppressions=${CMAKE_CURRENT_SOURCE_DIR}/tsan.supp:second_deadlock_stack=1)
 endif()
 digmap_test(store_test SOURCES store/sqlite_store_test.cc DEPS digmap::store ZLIB::ZLIB)
 digmap_test(daemon_test SOURCES daemon_test.cc DEPS digmap::server digmap::sim digmap::export)
