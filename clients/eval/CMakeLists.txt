@@ -1,7 +1,7 @@
 # digmap-eval: the papers' evaluation protocol over simulated flights (in memory or from a
 # folder written by digmap-sim).
 digmap_executable(digmap-eval
-  SOURCES eval_main.cc folder_input.cc
+  SOURCES eval_main.cc folder_input.cc flight_eval.cc generalization.cc
   DEPS digmap::pipeline digmap::simdata digmap::classify digmap::sim digmap::io absl::strings
        absl::str_format)
 

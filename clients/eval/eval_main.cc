@@ -16,6 +16,9 @@
 #include "absl/strings/str_cat.h"
 #include "absl/strings/str_format.h"
 #include "absl/strings/str_join.h"
+#include "absl/strings/str_split.h"
+#include "clients/eval/flight_eval.h"
+#include "clients/eval/generalization.h"
 #include "clients/eval/folder_input.h"
 #include "clients/simdata/default_models.h"
 #include "core/classify/birdseye.h"
@@ -31,6 +34,9 @@ using digmap::ObjectClass;
 using digmap::kNumObjectClasses;
 namespace pl = digmap::pipeline;
 namespace sim = digmap::sim;
+using digmap::eval::DayResult;
+using digmap::eval::Fmt;
+using digmap::eval::JsonNum;
 
 struct Options {
   int days = 6;                 // same-layout days (the paper: 6)
@@ -57,12 +63,18 @@ void Usage() {
                "                   [--json FILE|-] [--png-dir DIR]\n"
                "                   [--from SIM_DIR] [--holdout-from SIM_DIR] [--model FILE]\n"
                "       digmap-eval --train-default MODEL_FILE [--seed S] [--trees N]\n"
+               "       digmap-eval --generalization [--families 0,1,2,3] [--sites N] [--days D]\n"
+               "                   [--size W H] [--seed S] [--trees N] [--threads K]\n"
+               "                   [--foreign DIR]... [--json FILE|-] [--write-model FILE]\n"
                "Simulates a site (SimConfig::Default(), layout 0) for --days days and the\n"
                "hold-out layout 1 for --holdout-days days, then runs the paper's protocol:\n"
                "per test day, train on 4 days, validate on 1 (class weights), test on 1.\n"
                "--from / --holdout-from read folders written by digmap-sim instead (all\n"
                "their days; truth footprints as written, see docs/evaluation.md).\n"
-               "--model FILE evaluates that model on every day instead of training folds.\n");
+               "--model FILE evaluates that model on every day instead of training folds.\n"
+               "--generalization: the held-out-family protocol (docs/evaluation.md): per\n"
+               "family, a model trained on the others is tested on it; --foreign folders are\n"
+               "evaluated with the model trained on every family (never trained on).\n");
 }
 
 bool ParseArgs(int argc, char** argv, Options* o) {
@@ -111,152 +123,9 @@ bool ParseArgs(int argc, char** argv, Options* o) {
   return o->days >= 3 && o->holdout_days >= 0 && o->trees >= 1;
 }
 
-struct DayResult {
-  std::string name;
-  pl::FlightMetrics metrics;
-  pl::ClassCounts strict_objects;  // object level without implicit noise objects
-  // Selection accuracy over trees with a split: weighted + noise collapse (the pipeline's
-  // default), weighted, unweighted, No-SC, Max-SC.
-  std::array<double, 5> selection{};
-  int split_trees = 0;
-  double seconds_train = 0.0;
-  pl::GroundError ground;  // heights' ground against the true ground (cells == 0: none)
-};
-
 double Now() {
   return std::chrono::duration<double>(std::chrono::steady_clock::now().time_since_epoch())
       .count();
-}
-
-std::string Fmt(double v) { return std::isnan(v) ? "  -   " : absl::StrFormat("%.4f", v); }
-std::string JsonNum(double v) { return std::isnan(v) ? "null" : absl::StrFormat("%.4f", v); }
-
-// Selection accuracies of one flight under a model.
-void SelectionAccuracies(const pl::LabelledFlight& f, const pl::NodePredictions& pred,
-                         const digmap::classify::ClassWeights& weights, DayResult* r) {
-  const pl::SelectionMode modes[] = {pl::SelectionMode::kWeighted, pl::SelectionMode::kWeighted,
-                                     pl::SelectionMode::kUnweighted,
-                                     pl::SelectionMode::kNoSubclusters,
-                                     pl::SelectionMode::kMaxSubclusters};
-  std::vector<std::vector<int>> oracle(f.segmented.trees.size());
-  int split = 0;
-  for (std::size_t i = 0; i < f.segmented.trees.size(); ++i) {
-    oracle[i] = pl::OracleCut(f.segmented.trees[i], f.matches[i]);
-    std::sort(oracle[i].begin(), oracle[i].end());
-    split += !f.segmented.trees[i].nodes.empty() && !f.segmented.trees[i].nodes[0].children.empty();
-  }
-  r->split_trees = split;
-  for (int m = 0; m < 5; ++m) {
-    auto sel = pl::SelectNodes(f.segmented, pred, modes[m], weights, m == 0);
-    int correct = 0;
-    for (std::size_t i = 0; i < sel.size(); ++i) {
-      const auto& tree = f.segmented.trees[i];
-      if (tree.nodes.empty() || tree.nodes[0].children.empty()) continue;
-      std::sort(sel[i].begin(), sel[i].end());
-      correct += sel[i] == oracle[i];
-    }
-    r->selection[m] = split == 0 ? std::nan("") : static_cast<double>(correct) / split;
-  }
-}
-
-DayResult Evaluate(const std::string& name, const digmap::LayeredRaster& dem,
-                   const pl::LabelledFlight& f, const pl::PerceptionModel& model,
-                   const pl::PerceptionParams& params, const digmap::Layer& true_ground) {
-  DayResult r;
-  r.name = name;
-  if (true_ground.size() > 0) r.ground = pl::CompareGround(f.segmented.ground, true_ground);
-  const pl::NodePredictions pred = pl::PredictNodes(f.segmented, model.forest);
-  const auto selected = pl::SelectNodes(f.segmented, pred, pl::SelectionMode::kWeighted,
-                                       model.weights, params.collapse_noise_splits);
-  const std::vector<digmap::Detection> det =
-      pl::MakeDetections(dem, f.segmented, pred, selected, params);
-  absl::StatusOr<digmap::ground::DemLayers> dl = digmap::ground::ResolveDemLayers(dem);
-  r.metrics = pl::EvaluateDetections(f.segmented.grid, det, f.truth, {},
-                                     dl.ok() ? dl->lowest : nullptr, &f.segmented.ground);
-  pl::EvalParams strict;
-  strict.implicit_noise = false;
-  r.strict_objects = pl::EvaluateDetections(f.segmented.grid, det, f.truth, strict).objects;
-  SelectionAccuracies(f, pred, model.weights, &r);
-  if (std::getenv("DIGMAP_EVAL_FRAGMENTS") != nullptr) {
-    // Unmatched detections lying mostly on one true object: sizes and classes.
-    std::vector<std::int32_t> owner(static_cast<std::size_t>(f.segmented.grid.num_cells()), -1);
-    for (std::size_t o = 0; o < f.truth.objects.size(); ++o)
-      for (digmap::CellIndex c : f.truth.objects[o].cells) owner[f.segmented.grid.LinearIndex(c)] = static_cast<std::int32_t>(o);
-    for (const auto& d : det) {
-      std::map<int, int> inter;
-      for (digmap::CellIndex c : d.footprint.cells) {
-        const int o = owner[f.segmented.grid.LinearIndex(c)];
-        if (o >= 0) ++inter[o];
-      }
-      int best = -1, bn = 0;
-      for (auto [o, k] : inter) if (k > bn) { bn = k; best = o; }
-      if (best < 0 || 2 * bn < static_cast<int>(d.footprint.cells.size())) continue;
-      const double iou = static_cast<double>(bn) / (d.footprint.cells.size() + f.truth.objects[best].cells.size() - bn);
-      if (iou >= 0.5) continue;
-      std::fprintf(stderr, "%s fragment %zu cells (%s %.2f) of %s with %zu cells, iou %.2f h %.2f\n", name.c_str(),
-                   d.footprint.cells.size(), std::string(digmap::ObjectClassName(d.object_class)).c_str(), d.confidence,
-                   std::string(digmap::ObjectClassName(f.truth.objects[best].object_class)).c_str(),
-                   f.truth.objects[best].cells.size(), iou, d.max_height);
-    }
-  }
-  if (std::getenv("DIGMAP_EVAL_SPECKS") != nullptr) {
-    // Detections with no cell on or beside a true footprint: size, height, ground sources.
-    std::vector<char> near(static_cast<std::size_t>(f.segmented.grid.num_cells()), 0);
-    for (const auto& o : f.truth.objects) {
-      for (digmap::CellIndex c : o.cells) {
-        for (int dr = -1; dr <= 1; ++dr)
-          for (int dc = -1; dc <= 1; ++dc) {
-            const digmap::CellIndex n{c.row + dr, c.col + dc};
-            if (f.segmented.grid.Contains(n)) near[f.segmented.grid.LinearIndex(n)] = 1;
-          }
-      }
-    }
-    for (const auto& d : det) {
-      bool any = false;
-      std::array<int, 5> src{};
-      for (digmap::CellIndex c : d.footprint.cells) {
-        const auto i = f.segmented.grid.LinearIndex(c);
-        any = any || near[i];
-        ++src[f.segmented.ground_source[i]];
-      }
-      if (any) continue;
-      const digmap::CellIndex c0 = d.footprint.cells[0];
-      std::fprintf(stderr, "%s speck at (%d,%d) cells %zu h %.2f class %s src obs %d earlier %d plane %d near %d\n",
-                   name.c_str(), c0.row, c0.col, d.footprint.cells.size(), d.max_height,
-                   std::string(digmap::ObjectClassName(d.object_class)).c_str(), src[1], src[2],
-                   src[3], src[4]);
-    }
-  }
-  if (std::getenv("DIGMAP_EVAL_DEBUG") != nullptr) {
-    // Which true objects some tree node matches at all (segmentation recall per class).
-    std::array<int, kNumObjectClasses> total{}, reachable{};
-    std::vector<char> hit(f.truth.objects.size(), 0);
-    for (const auto& tm : f.matches) {
-      for (const auto& m : tm) {
-        if (m.object >= 0) hit[m.object] = 1;
-      }
-    }
-    for (std::size_t o = 0; o < f.truth.objects.size(); ++o) {
-      ++total[digmap::ToIndex(f.truth.objects[o].object_class)];
-      reachable[digmap::ToIndex(f.truth.objects[o].object_class)] += hit[o];
-    }
-    std::fprintf(stderr, "%s reachable:", name.c_str());
-    for (int k = 0; k < kNumObjectClasses; ++k) std::fprintf(stderr, " %d/%d", reachable[k], total[k]);
-    // Wrong selections: oracle vs chosen, with classes.
-    for (std::size_t i = 0; i < selected.size(); ++i) {
-      auto o = pl::OracleCut(f.segmented.trees[i], f.matches[i]);
-      auto s = selected[i];
-      std::sort(o.begin(), o.end());
-      std::sort(s.begin(), s.end());
-      if (o == s) continue;
-      std::fprintf(stderr, "\n  tree %zu (%zu nodes): oracle", i, f.segmented.trees[i].nodes.size());
-      for (int n : o) std::fprintf(stderr, " %d:%s/%.2f", n, std::string(digmap::ObjectClassName(pred[i][n].object_class)).c_str(), pred[i][n].confidence);
-      std::fprintf(stderr, " chosen");
-      for (int n : s) std::fprintf(stderr, " %d:%s/%.2f", n, std::string(digmap::ObjectClassName(pred[i][n].object_class)).c_str(), pred[i][n].confidence);
-    }
-    std::fprintf(stderr, "\n");
-  }
-  return r;
 }
 
 void PrintIouTable(const char* title, const std::vector<DayResult>& rows, bool cells) {
@@ -370,7 +239,62 @@ absl::StatusOr<Site> ReadSite(const std::string& dir, const pl::PerceptionParams
 
 }  // namespace
 
+// digmap-eval --generalization [--families 0,1,2,3] [--sites N] [--days D] [--size W H]
+//   [--seed S] [--trees N] [--threads K] [--foreign DIR]... [--json FILE|-]
+//   [--write-model FILE]
+bool ParseGeneralization(int argc, char** argv, digmap::eval::GeneralizationOptions* o) {
+  for (int i = 1; i < argc; ++i) {
+    const std::string a = argv[i];
+    auto next = [&](std::string* v) {
+      if (i + 1 >= argc) return false;
+      *v = argv[++i];
+      return true;
+    };
+    std::string v, w;
+    if (a == "--generalization") continue;
+    if (a == "--families" && next(&v)) {
+      o->families.clear();
+      for (absl::string_view part : absl::StrSplit(v, ',')) {
+        int f = 0;
+        if (!absl::SimpleAtoi(part, &f)) return false;
+        o->families.push_back(f);
+      }
+    } else if (a == "--sites" && next(&v)) {
+      if (!absl::SimpleAtoi(v, &o->sites_per_family)) return false;
+    } else if (a == "--days" && next(&v)) {
+      if (!absl::SimpleAtoi(v, &o->days)) return false;
+    } else if (a == "--size" && next(&v) && next(&w)) {
+      if (!absl::SimpleAtod(v, &o->width_m) || !absl::SimpleAtod(w, &o->height_m)) return false;
+    } else if (a == "--seed" && next(&v)) {
+      if (!absl::SimpleAtoi(v, &o->seed)) return false;
+    } else if (a == "--trees" && next(&v)) {
+      if (!absl::SimpleAtoi(v, &o->trees)) return false;
+    } else if (a == "--threads" && next(&v)) {
+      if (!absl::SimpleAtoi(v, &o->threads)) return false;
+    } else if (a == "--foreign" && next(&v)) {
+      o->foreign.push_back(v);
+    } else if (a == "--json" && next(&v)) {
+      o->json_path = v;
+    } else if (a == "--write-model" && next(&v)) {
+      o->write_model = v;
+    } else {
+      return false;
+    }
+  }
+  return o->sites_per_family >= 2 && o->days >= 1 && o->trees >= 1 && o->threads >= 1;
+}
+
 int main(int argc, char** argv) {
+  for (int i = 1; i < argc; ++i) {
+    if (std::string(argv[i]) == "--generalization") {
+      digmap::eval::GeneralizationOptions g;
+      if (!ParseGeneralization(argc, argv, &g)) {
+        Usage();
+        return 2;
+      }
+      return digmap::eval::RunGeneralization(g);
+    }
+  }
   Options opt;
   if (!ParseArgs(argc, argv, &opt)) {
     Usage();
@@ -461,13 +385,13 @@ int main(int argc, char** argv) {
       std::fprintf(stderr, "fold %d: %s\n", test, std::string(model.status().message()).c_str());
       return 1;
     }
-    DayResult r = Evaluate(absl::StrCat("same ", test + 1), site->dems[test], site->flights[test],
+    DayResult r = digmap::eval::EvaluateFlight(absl::StrCat("same ", test + 1), site->dems[test], site->flights[test],
                            *model, params, site->true_grounds[test]);
     r.seconds_train = Now() - t0;
     same_rows.push_back(r);
     // A fixed model evaluates each hold-out day once; trained folds each evaluate them all.
     for (int h = 0; h < opt.holdout_days && (!fixed_model || test == 0); ++h) {
-      hold_rows[h].push_back(Evaluate(absl::StrCat("holdout ", h + 1), holdout->dems[h],
+      hold_rows[h].push_back(digmap::eval::EvaluateFlight(absl::StrCat("holdout ", h + 1), holdout->dems[h],
                                       holdout->flights[h], *model, params,
                                       holdout->true_grounds[h]));
     }
@@ -500,15 +424,9 @@ int main(int argc, char** argv) {
     a.name = absl::StrCat("holdout ", h + 1);
     // Sum counts over folds (IoU of the pooled counts) and average the selection accuracy.
     for (const DayResult& r : hold_rows[h]) {
-      a.metrics.objects.Add(r.metrics.objects);
-      a.metrics.cells.Add(r.metrics.cells);
-      a.strict_objects.Add(r.strict_objects);
-      for (int i = 0; i <= kNumObjectClasses; ++i) {
-        for (int j = 0; j <= kNumObjectClasses; ++j) a.metrics.confusion[i][j] += r.metrics.confusion[i][j];
-      }
+      a.Pool(r);
       for (int m = 0; m < 5; ++m) a.selection[m] += r.selection[m] / hold_rows[h].size();
       a.split_trees = r.split_trees;
-      a.metrics.failures.Add(r.metrics.failures);
       a.ground = r.ground;
     }
     hold_avg.push_back(a);

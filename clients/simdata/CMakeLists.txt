@@ -1,7 +1,7 @@
 # digmap::simdata: what the simulator gives the tools (never digmapd): the truth of simulated
 # days, the default models trained on them, the simulator's truth JSON.
 digmap_library(simdata
-  SOURCES default_models.cc truth_json.cc
+  SOURCES default_models.cc training_set.cc truth_json.cc
   DEPS digmap::pipeline digmap::sim digmap::surface digmap::common absl::status absl::statusor
   PRIVATE_DEPS digmap::ground absl::strings absl::str_format)
 

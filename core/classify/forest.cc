@@ -43,8 +43,9 @@ Prediction FromVotes(const cv::Mat& votes, int row) {
     if (label < 0 || label >= kNumObjectClasses) continue;
     p.probabilities[label] = share;
   }
-  int best = 0;
-  for (int k = 1; k < kNumObjectClasses; ++k) {
+  // Every vote for "not one whole object": noise with no confidence.
+  int best = ToIndex(ObjectClass::kNoise);
+  for (int k = 0; k < kNumObjectClasses; ++k) {
     if (p.probabilities[k] > p.probabilities[best]) best = k;
   }
   p.object_class = static_cast<ObjectClass>(best);

@@ -32,6 +32,7 @@ absl::Status PerceptionParams::Validate() const {
   DIGMAP_RETURN_IF_ERROR(clusters.Validate());
   DIGMAP_RETURN_IF_ERROR(subclusters.Validate());
   DIGMAP_RETURN_IF_ERROR(features.Validate());
+  DIGMAP_RETURN_IF_ERROR(groups.Validate());
   if (min_detection_cells < 1) {
     return absl::InvalidArgumentError("PerceptionParams.min_detection_cells must be >= 1");
   }
@@ -165,14 +166,19 @@ absl::Status SegmentFlight(const LayeredRaster& dem, std::span<const Layer* cons
   DIGMAP_ASSIGN_OR_RETURN(classify::DemView view, classify::DemView::Create(dem, out.ground));
   segment::SubclusterWorkspace& sws = ws.subclusters;
   out.trees.reserve(out.clusters.size());
-  out.node_features.reserve(out.clusters.size());
+  t0 = std::chrono::steady_clock::now();
   for (std::size_t i = 0; i < out.clusters.size(); ++i) {
     if (i % 256 == 0) DIGMAP_RETURN_IF_ERROR(cancel.Check());
-    t0 = std::chrono::steady_clock::now();
     out.trees.push_back(segment::BuildSubclusterTree(out.clusters[i], params.subclusters, sws));
-    out.seconds_trees += Seconds(t0);
-    t0 = std::chrono::steady_clock::now();
-    const segment::SubclusterTree& tree = out.trees.back();
+  }
+  DIGMAP_RETURN_IF_ERROR(segment::GroupClusters(grid.rows, grid.cols, grid.cell_size,
+                                                params.groups, out.clusters, out.trees));
+  out.seconds_trees += Seconds(t0);
+  out.node_features.reserve(out.trees.size());
+  t0 = std::chrono::steady_clock::now();
+  for (std::size_t i = 0; i < out.trees.size(); ++i) {
+    if (i % 256 == 0) DIGMAP_RETURN_IF_ERROR(cancel.Check());
+    const segment::SubclusterTree& tree = out.trees[i];
     std::vector<classify::FeatureVector> feats(tree.nodes.size());
     std::vector<classify::ObjectPoints> pts;
     for (std::size_t n = 0; n < tree.nodes.size(); ++n) {
@@ -184,8 +190,8 @@ absl::Status SegmentFlight(const LayeredRaster& dem, std::span<const Layer* cons
     }
     out.node_features.push_back(std::move(feats));
     if (options.keep_node_points) out.node_points.push_back(std::move(pts));
-    out.seconds_features += Seconds(t0);
   }
+  out.seconds_features += Seconds(t0);
   return absl::OkStatus();
 }
 
@@ -276,6 +282,7 @@ std::vector<Detection> MakeDetections(const LayeredRaster& dem, const SegmentedF
       for (int k = 0; k < kNumObjectClasses; ++k) {
         d.probabilities[k] = whole > 0.0f ? p.probabilities[k] / whole : 0.0f;
       }
+      if (!(whole > 0.0f)) d.probabilities[ToIndex(ObjectClass::kNoise)] = 1.0f;
       d.footprint.cells = node.cells;
       absl::StatusOr<classify::ObjectPoints> pts =
           classify::CollectObjectPoints(*view, node.cells, params.features);

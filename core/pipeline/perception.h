@@ -17,6 +17,7 @@
 #include "core/ground/ground.h"
 #include "core/objects/detection.h"
 #include "core/segment/clusters.h"
+#include "core/segment/groups.h"
 #include "core/segment/subclusters.h"
 
 namespace digmap::pipeline {
@@ -33,6 +34,7 @@ struct PerceptionParams {
   ground::GroundParams ground;
   segment::ClusterParams clusters;
   segment::SubclusterParams subclusters;
+  segment::GroupParams groups;  // competing groupings of nearby clusters (digmap extension)
   classify::FeatureParams features;
   SelectionMode selection = SelectionMode::kWeighted;
   int min_detection_cells = 1;  // selected nodes with fewer cells are dropped
@@ -72,7 +74,7 @@ struct SegmentedFlight {
   Layer height_above_ground; // top surface above `ground` [m]
   std::int64_t ground_bump_cells = 0;       // flat-read pile cells removed from the ground
   ground::HistoryStats ground_history;
-  std::vector<segment::Cluster> clusters;
+  std::vector<segment::Cluster> clusters;      // after grouping (segment::GroupClusters)
   std::vector<segment::SubclusterTree> trees;  // one per cluster
   // Per tree, per node: features and the aligned frame (for boxes).
   std::vector<std::vector<classify::FeatureVector>> node_features;

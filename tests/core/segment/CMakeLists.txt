@@ -1,5 +1,5 @@
 digmap_test(segment_test
-  SOURCES clusters_test.cc subclusters_test.cc
+  SOURCES clusters_test.cc subclusters_test.cc groups_test.cc
   DEPS digmap::segment digmap::ground)
 # Accuracy on the simulated site (needs digmap::sim from core/sim).
 if(TARGET digmap::sim)
