@@ -55,6 +55,21 @@ void EvaluateSite(const simdata::LabelledSite& site, const pl::PerceptionModel& 
   }
 }
 
+void PrintConfusion(const Row& row) {
+  std::printf("  confusion of %s (rows true, columns predicted; none = unmatched)\n  %-12s",
+              row.name.c_str(), "");
+  for (ObjectClass c : kAllObjectClasses) std::printf(" %7.7s", std::string(ObjectClassName(c)).c_str());
+  std::printf(" %7s\n", "none");
+  const auto& m = row.pooled.metrics.confusion;
+  for (int i = 0; i <= kNumObjectClasses; ++i) {
+    std::printf("  %-12.12s", i < kNumObjectClasses
+                                  ? std::string(ObjectClassName(kAllObjectClasses[i])).c_str()
+                                  : "none");
+    for (int j = 0; j <= kNumObjectClasses; ++j) std::printf(" %7lld", static_cast<long long>(m[i][j]));
+    std::printf("\n");
+  }
+}
+
 void PrintHeader(const char* title) {
   std::printf("\n%s\n%-22s", title, "");
   for (ObjectClass c : kAllObjectClasses) {
@@ -240,6 +255,9 @@ int RunGeneralization(const GeneralizationOptions& opt) {
               " failures (share of true objects; specks and spikes counted), ground RMSE [m], ECE");
   for (const Row& r : held) PrintRow(r);
   PrintMean("mean of held-out", held);
+  if (opt.confusion) {
+    for (const Row& r : held) PrintConfusion(r);
+  }
   PrintHeader("Same distribution (trained with the family's other sites)");
   for (const Row& r : same) PrintRow(r);
   PrintMean("mean of seen", same);
@@ -247,6 +265,9 @@ int RunGeneralization(const GeneralizationOptions& opt) {
     PrintHeader("Foreign folders (evaluation only; the model trained on every site)");
     for (const Row& r : foreign) PrintRow(r);
     PrintMean("mean of foreign", foreign);
+    if (opt.confusion) {
+      for (const Row& r : foreign) PrintConfusion(r);
+    }
   }
   if (!opt.json_path.empty()) {
     auto rows_json = [](const std::vector<Row>& rows) {

@@ -24,6 +24,7 @@ struct GeneralizationOptions {
   std::vector<std::string> foreign;  // folders in the digmap-sim / forge layout
   std::string json_path;             // "" none, "-" stdout
   std::string write_model;           // the all-families model, when set
+  bool confusion = false;            // print the pooled confusion matrices
 };
 
 // Runs the protocol and prints its tables; returns the process exit code.

@@ -175,6 +175,7 @@ absl::StatusOr<std::int64_t> RemoveGroundBumps(const Layer& surface, double cell
   std::vector<char> is_pile(cands.size(), 0);
   std::vector<std::int64_t> seen_stamp(static_cast<std::size_t>(0));
   std::vector<std::int32_t> ring;
+  std::vector<float> flank;
   for (std::size_t k = 0; k < cands.size(); ++k) {
     if (k % 256 == 0) DIGMAP_RETURN_IF_ERROR(cancel.Check());
     const std::int32_t comp = cands[k];
@@ -206,6 +207,7 @@ absl::StatusOr<std::int64_t> RemoveGroundBumps(const Layer& surface, double cell
     (void)sums.Solve(&a, &b, &c);
     double max_rise = -1e30, sum_rise = 0;
     std::int64_t m = 0;
+    flank.clear();
     for (std::int64_t q = 0; q < count; ++q) {
       const std::int32_t i = cs[q];
       if (IsMissing(d[i])) continue;
@@ -214,8 +216,16 @@ absl::StatusOr<std::int64_t> RemoveGroundBumps(const Layer& surface, double cell
       max_rise = std::max(max_rise, e);
       sum_rise += e;
       ++m;
+      const double incl =
+          internal::CellInclinationDeg(surface, cell_size, r, cc, params.min_fit_cells);
+      if (!std::isnan(incl)) flank.push_back(static_cast<float>(incl));
     }
-    if (m > 0 && max_rise > params.bump_min_rise_m && sum_rise > 0.0) is_pile[k] = 1;
+    if (m == 0 || !(max_rise > params.bump_min_rise_m) || !(sum_rise > 0.0) || flank.empty()) {
+      continue;
+    }
+    std::nth_element(flank.begin(), flank.begin() + static_cast<std::ptrdiff_t>(flank.size() / 2),
+                     flank.end());
+    if (flank[flank.size() / 2] >= params.bump_min_flank_deg) is_pile[k] = 1;
   }
   // Remove the piles' ground cells and the flat tops they enclose.
   std::int64_t removed = 0;

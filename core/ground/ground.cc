@@ -84,6 +84,13 @@ absl::Status ComputeSlopeMask(const Layer& s, double cell_size, double max_deg, 
   return absl::OkStatus();
 }
 
+double CellInclinationDeg(const Layer& surface, double cell_size, int row, int col,
+                          int min_fit_cells) {
+  double gx = 0, gy = 0;
+  if (!FitSlopeGeneral(surface, row, col, min_fit_cells, &gx, &gy)) return std::nan("");
+  return std::atan(std::sqrt(gx * gx + gy * gy) / cell_size) / kDegToRad;
+}
+
 }  // namespace internal
 
 namespace {
@@ -109,7 +116,8 @@ absl::Status GroundParams::Validate() const {
   if (!(bump_slope_deg > 0.0 && bump_slope_deg < max_inclination_deg))
     return absl::InvalidArgumentError("bump_slope_deg must be in (0, max_inclination_deg)");
   if (!finite_nonneg(bump_min_rise_m) || !(bump_max_top_share >= 0.0 && bump_max_top_share <= 1.0) ||
-      !finite_nonneg(bump_max_area_m2) || !finite_nonneg(bump_max_extent_m))
+      !finite_nonneg(bump_max_area_m2) || !finite_nonneg(bump_max_extent_m) ||
+      !(bump_min_flank_deg >= 0.0 && bump_min_flank_deg < 90.0))
     return absl::InvalidArgumentError("bump_* must be finite, >= 0, top share <= 1");
   if (bump_ring_cells < 1 || bump_ring_cells > 8)
     return absl::InvalidArgumentError("bump_ring_cells must be in [1, 8]");

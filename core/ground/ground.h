@@ -44,14 +44,17 @@ struct GroundParams {
   // cells that are not flat ground (non-ground cells, and ground steeper than
   // bump_slope_deg), together with the flat ground it encloses, is a pile when its ground
   // cells rise more than bump_min_rise_m above the plane through the flat ground ring around
-  // it and the enclosed flat ground (a plateau top) is less than bump_max_top_share of it;
-  // its ground cells are then not ground. Pits (below the ring), fill embankments (a large
-  // flat top) and gentle terrain (flatter than bump_slope_deg) are left alone.
+  // it, their median inclination is at least bump_min_flank_deg (granular material at its
+  // angle of repose; built embankments and berms are flatter) and the enclosed flat ground
+  // (a plateau top) is less than bump_max_top_share of it; its ground cells are then not
+  // ground. Pits (below the ring), fill embankments (a large flat top, gentler sides) and
+  // gentle terrain (flatter than bump_slope_deg) are left alone.
   double bump_slope_deg = 12.0;      // [deg]
   double bump_min_rise_m = 0.5;      // [m]
-  double bump_max_top_share = 0.2;   // of the region's area
-  double bump_max_area_m2 = 2500.0;  // [m^2] larger regions are terrain
-  double bump_max_extent_m = 40.0;   // [m] so is a region whose bounding box is longer (a berm)
+  double bump_min_flank_deg = 24.0;  // [deg]
+  double bump_max_top_share = 0.3;   // of the region's area
+  double bump_max_area_m2 = 4000.0;  // [m^2] larger regions are terrain
+  double bump_max_extent_m = 70.0;   // [m] so is a region whose bounding box is longer
   int bump_ring_cells = 2;           // [cells] width of the ring the plane is fitted to
 
   // Ground history (step 3). Earlier flights' grounds, moved by the change measured around
@@ -61,7 +64,9 @@ struct GroundParams {
   // rise_accept_m2 (a fill lift); lower ground is always accepted (excavation, an object
   // driven away).
   double max_rise_m = 0.5;          // [m]; the object threshold
-  double rise_accept_m2 = 150.0;    // [m^2]
+  // [m^2] a dumped pile covers at most a few hundred m^2; fill is placed in lifts of
+  // 0.2-0.4 m, so a larger area rising more than max_rise_m at once is a big fill operation.
+  double rise_accept_m2 = 1000.0;
   double trend_block_m = 8.0;       // [m] blocks of the local change estimate
   int trend_min_samples = 16;       // cells observed on both flights a block needs
   double max_trend_m = 0.6;         // [m] per flight; larger block changes are not applied

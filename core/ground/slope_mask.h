@@ -16,4 +16,8 @@ namespace digmap::ground::internal {
                                             int min_fit_cells, std::uint8_t* out,
                                             const CancelToken& cancel);
 
+// Inclination [deg] of the same plane fit at one cell; NaN where it cannot be fitted.
+[[nodiscard]] double CellInclinationDeg(const Layer& surface, double cell_size, int row, int col,
+                                        int min_fit_cells);
+
 }  // namespace digmap::ground::internal

@@ -206,6 +206,31 @@ TEST(GroundTest, PersistentPileReadAsGroundIsRemovedByItsShape) {
   }
 }
 
+TEST(GroundTest, LargeTruncatedStockpileIsAPileAndABermIsNot) {
+  // A stockpile 22 m across, 4.4 m high, 31-degree flanks and a 6 m flat top, present from
+  // the first flight, against a 60 m long, 2 m high berm with 20-degree sides.
+  const int rows = 240, cols = 400;
+  const double t31 = std::tan(31.0 * 3.14159265358979 / 180.0);
+  const double t20 = std::tan(20.0 * 3.14159265358979 / 180.0);
+  const Layer s = Day(rows, cols, 0, [&](Layer& l) {
+    for (int r = 0; r < rows; ++r) {
+      for (int c = 0; c < cols; ++c) {
+        const double d = std::hypot(r - 70.0, c - 70.0) * kCell;  // [m] from the pile's axis
+        const double pile = std::clamp((11.0 - d) * t31, 0.0, 4.4);
+        const double across = std::abs(r - 180.0) * kCell;
+        const double along = std::max(0.0, std::abs(c - 240.0) * kCell - 30.0);
+        const double berm = std::clamp(2.0 - std::hypot(across, along) * t20, 0.0, 2.0);
+        l.at(r, c) += static_cast<float>(pile + berm);
+      }
+    }
+  });
+  const auto out = RunDays({s});
+  EXPECT_TRUE(std::isnan(out[0].day_ground.at(70, 70)));
+  EXPECT_NEAR(out[0].height_above_ground.at(70, 70), 4.4, 0.1);
+  EXPECT_NEAR(out[0].day_ground.at(180, 240), 2.0, 0.03);
+  EXPECT_NEAR(out[0].height_above_ground.at(180, 240), 0.0, 0.03);
+}
+
 TEST(GroundTest, FillEmbankmentWithAFlatTopStaysGround) {
   // A 1.2 m fill pad with 22-degree sides and a 10 x 10 m top is terrain, not a pile.
   const int rows = 120, cols = 120;
@@ -281,26 +306,26 @@ TEST(GroundTest, HiddenGroundFollowsADeepeningPit) {
 }
 
 TEST(GroundTest, LargeFillLiftIsAcceptedAsTerrain) {
-  // A 25 x 25 m area rises 0.6 m in one day (a fill lift with gentle edges): larger than
+  // A 40 x 40 m area rises 0.6 m in one day (a fill lift with gentle edges): larger than
   // rise_accept_m2, so it is terrain, not an object.
-  const int rows = 200, cols = 200;
+  const int rows = 240, cols = 240;
   std::vector<Layer> days;
   for (int d = 0; d < 2; ++d) {
     days.push_back(Day(rows, cols, d, [&](Layer& s) {
       if (d == 0) return;
       for (int r = 0; r < rows; ++r) {
         for (int c = 0; c < cols; ++c) {
-          const double inside = 50.0 + 8.0 - std::max(std::abs(r - 100.0), std::abs(c - 100.0));
+          const double inside = 80.0 + 8.0 - std::max(std::abs(r - 120.0), std::abs(c - 120.0));
           s.at(r, c) += static_cast<float>(0.6 * std::clamp(inside / 8.0, 0.0, 1.0));
         }
       }
     }));
   }
   const auto out = RunDays(days);
-  EXPECT_GT(out[1].history.accepted_rise_cells, 5000);
+  EXPECT_GT(out[1].history.accepted_rise_cells, 20000);
   EXPECT_EQ(out[1].history.refused_cells, 0);
-  EXPECT_NEAR(out[1].ground.at(100, 100), 0.6, 0.03);
-  EXPECT_NEAR(out[1].height_above_ground.at(100, 100), 0.0, 0.03);
+  EXPECT_NEAR(out[1].ground.at(120, 120), 0.6, 0.03);
+  EXPECT_NEAR(out[1].height_above_ground.at(120, 120), 0.0, 0.03);
 }
 
 TEST(GroundTest, PitFloorBehindSteepBanksIsGround) {
