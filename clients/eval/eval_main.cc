@@ -66,7 +66,7 @@ void Usage() {
                "       digmap-eval --generalization [--families 0,1,2,3] [--sites N] [--days D]\n"
                "                   [--size W H] [--seed S] [--trees N] [--threads K]\n"
                "                   [--foreign DIR]... [--json FILE|-] [--write-model FILE]\n"
-               "                   [--confusion]\n"
+               "                   [--confusion] [--max-depth N] [--min-samples N] [--active-vars N]\n"
                "Simulates a site (SimConfig::Default(), layout 0) for --days days and the\n"
                "hold-out layout 1 for --holdout-days days, then runs the paper's protocol:\n"
                "per test day, train on 4 days, validate on 1 (class weights), test on 1.\n"
@@ -278,6 +278,12 @@ bool ParseGeneralization(int argc, char** argv, digmap::eval::GeneralizationOpti
       o->json_path = v;
     } else if (a == "--write-model" && next(&v)) {
       o->write_model = v;
+    } else if (a == "--max-depth" && next(&v)) {
+      if (!absl::SimpleAtoi(v, &o->max_depth)) return false;
+    } else if (a == "--min-samples" && next(&v)) {
+      if (!absl::SimpleAtoi(v, &o->min_samples)) return false;
+    } else if (a == "--active-vars" && next(&v)) {
+      if (!absl::SimpleAtoi(v, &o->active_vars)) return false;
     } else if (a == "--confusion") {
       o->confusion = true;
     } else {

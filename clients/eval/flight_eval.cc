@@ -20,6 +20,10 @@ void DayResult::Pool(const DayResult& o) {
     for (int j = 0; j <= kNumObjectClasses; ++j) metrics.confusion[i][j] += o.metrics.confusion[i][j];
   }
   metrics.failures.Add(o.metrics.failures);
+  for (int k = 0; k < kNumObjectClasses; ++k) {
+    true_objects[k] += o.true_objects[k];
+    reachable[k] += o.reachable[k];
+  }
   scores.insert(scores.end(), o.scores.begin(), o.scores.end());
   correct.insert(correct.end(), o.correct.begin(), o.correct.end());
 }
@@ -73,6 +77,18 @@ DayResult EvaluateFlight(const std::string& name, const digmap::LayeredRaster& d
   strict.implicit_noise = false;
   r.strict_objects = pl::EvaluateDetections(f.segmented.grid, det, f.truth, strict).objects;
   SelectionAccuracies(f, pred, model.weights, &r);
+  {
+    std::vector<char> hit(f.truth.objects.size(), 0);
+    for (const auto& tm : f.matches) {
+      for (const auto& m : tm) {
+        if (m.object >= 0) hit[m.object] = 1;
+      }
+    }
+    for (std::size_t o = 0; o < f.truth.objects.size(); ++o) {
+      ++r.true_objects[digmap::ToIndex(f.truth.objects[o].object_class)];
+      r.reachable[digmap::ToIndex(f.truth.objects[o].object_class)] += hit[o];
+    }
+  }
   for (std::size_t i = 0; i < det.size(); ++i) {
     r.scores.push_back(std::clamp(det[i].confidence, 0.0f, 1.0f));
     r.correct.push_back(r.metrics.correct[i]);

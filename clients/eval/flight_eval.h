@@ -31,6 +31,10 @@ struct DayResult {
   // Per detection: calibrated confidence and whether it is right (for calibration error).
   std::vector<float> scores;
   std::vector<std::uint8_t> correct;
+  // Per class: true objects, and those some candidate node matches (IoU >= 0.5): what
+  // segmentation makes reachable for the selection and classification.
+  std::array<std::int64_t, kNumObjectClasses> true_objects{};
+  std::array<std::int64_t, kNumObjectClasses> reachable{};
 
   // Adds another flight's counts (IoU over pooled counts), failures, confusion, scores; the
   // ground error and selection accuracies are averaged by the caller.

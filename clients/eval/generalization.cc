@@ -66,6 +66,10 @@ void PrintConfusion(const Row& row) {
                                   ? std::string(ObjectClassName(kAllObjectClasses[i])).c_str()
                                   : "none");
     for (int j = 0; j <= kNumObjectClasses; ++j) std::printf(" %7lld", static_cast<long long>(m[i][j]));
+    if (i < kNumObjectClasses) {
+      std::printf("   reachable %lld / %lld", static_cast<long long>(row.pooled.reachable[i]),
+                  static_cast<long long>(row.pooled.true_objects[i]));
+    }
     std::printf("\n");
   }
 }
@@ -142,6 +146,9 @@ int RunGeneralization(const GeneralizationOptions& opt) {
   pl::PerceptionParams params;
   pl::TrainParams train;
   train.forest.num_trees = opt.trees;
+  train.forest.max_depth = opt.max_depth;
+  train.forest.min_sample_count = opt.min_samples;
+  train.forest.active_var_count = opt.active_vars;
   train.forest.seed = opt.seed;
   simdata::SiteSpace space;
   space.families = opt.families;

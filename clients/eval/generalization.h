@@ -20,6 +20,9 @@ struct GeneralizationOptions {
   double height_m = 120.0;
   std::uint64_t seed = 1;
   int trees = 100;
+  int max_depth = 20;        // forest parameters (classify::ForestParams)
+  int min_samples = 2;
+  int active_vars = 0;
   int threads = 2;
   std::vector<std::string> foreign;  // folders in the digmap-sim / forge layout
   std::string json_path;             // "" none, "-" stdout

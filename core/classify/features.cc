@@ -66,9 +66,13 @@ std::string FeatureName(int i) {
     return absl::StrCat("angle_bin_y", k / kNumPitchBins, "_p", k % kNumPitchBins);
   }
   static constexpr const char* kStat[] = {"max", "mean", "var"};
-  static constexpr const char* kShape[] = {"area",          "fill_ratio",    "volume",
-                                           "mean_height",   "std_height",    "median_height",
-                                           "p90_height",    "elongation",    "top_share"};
+  static constexpr const char* kShape[] = {
+      "area",           "fill_ratio",     "volume",         "mean_height",    "std_height",
+      "median_height",  "p90_height",     "elongation",     "top_share",      "slice0_height_ratio",
+      "slice1_height_ratio", "slice2_height_ratio", "slice3_height_ratio", "slice4_height_ratio",
+      "slice0_width_ratio", "slice1_width_ratio", "slice2_width_ratio", "slice3_width_ratio",
+      "slice4_width_ratio", "eigen_ratio_21", "eigen_ratio_31", "height_to_length",
+      "width_to_length", "trough_share",   "edge_share"};
   static_assert(sizeof(kShape) / sizeof(kShape[0]) == kNumShapeFeatures);
   if (i >= kAreaOffset) return kShape[i - kAreaOffset];
   if (i < kSliceWidthOffset) {
@@ -133,6 +137,7 @@ absl::StatusOr<ObjectPoints> CollectObjectPoints(const DemView& view,
     double x, y;
     float h;
     int cell;
+    int row, col;
   };
   std::vector<Raw> raw;
   raw.reserve(cells.size());
@@ -153,7 +158,8 @@ absl::StatusOr<ObjectPoints> CollectObjectPoints(const DemView& view,
     if (IsMissing(top)) continue;
     const float h = top - g;
     if (h > params.min_height_m) {
-      raw.push_back({(c.col - ref.col) * cs, -(c.row - ref.row) * cs, h, static_cast<int>(i)});
+      raw.push_back({(c.col - ref.col) * cs, -(c.row - ref.row) * cs, h, static_cast<int>(i),
+                     c.row - ref.row, c.col - ref.col});
     }
   }
   if (raw.empty()) {
@@ -213,6 +219,8 @@ absl::StatusOr<ObjectPoints> CollectObjectPoints(const DemView& view,
     p.nv = normals[r.cell].y();
     p.nz = normals[r.cell].z();
     p.cell = r.cell;
+    p.row = r.row;
+    p.col = r.col;
     out.points.push_back(p);
   }
   return out;
@@ -327,6 +335,49 @@ FeatureVector ComputeFeatures(const ObjectPoints& op) {
   f[kP90HeightOffset] = rank(0.9);
   f[kElongationOffset] = length / width;
   f[kTopShareOffset] = static_cast<float>(top / n);
+
+  // Scale-free profiles.
+  for (int s = 0; s < kNumSlices; ++s) {
+    f[kSliceHeightRatioOffset + s] = hmax > 0.0f ? f[kSliceHeightOffset + 3 * s] / hmax : 0.0f;
+    f[kSliceWidthRatioOffset + s] = width > 0.0f ? f[kSliceWidthOffset + 3 * s + 1] / width : 0.0f;
+  }
+  const float l1 = f[kEigenvalueOffset];
+  f[kEigenRatioOffset] = l1 > 0.0f ? f[kEigenvalueOffset + 1] / l1 : 0.0f;
+  f[kEigenRatioOffset + 1] = l1 > 0.0f ? f[kEigenvalueOffset + 2] / l1 : 0.0f;
+  f[kHeightToLengthOffset] = hmax / length;
+  f[kWidthToLengthOffset] = width / length;
+
+  // Top-surface structure on a local raster of the points' cells.
+  int r0 = pts[0].row, r1 = r0, c0 = pts[0].col, c1 = c0;
+  for (const auto& p : pts) {
+    r0 = std::min(r0, p.row);
+    r1 = std::max(r1, p.row);
+    c0 = std::min(c0, p.col);
+    c1 = std::max(c1, p.col);
+  }
+  const int lr = r1 - r0 + 1, lc = c1 - c0 + 1;
+  std::vector<float> top_h(static_cast<std::size_t>(lr) * lc, kMissing);
+  for (const auto& p : pts) top_h[static_cast<std::size_t>(p.row - r0) * lc + (p.col - c0)] = p.h;
+  auto at = [&](int r, int c) {
+    if (r < 0 || c < 0 || r >= lr || c >= lc) return kMissing;
+    return top_h[static_cast<std::size_t>(r) * lc + c];
+  };
+  int trough = 0, edge = 0;
+  for (int r = 0; r < lr; ++r) {
+    for (int c = 0; c < lc; ++c) {
+      const float h = at(r, c);
+      if (IsMissing(h)) continue;
+      const bool across_rows = !IsMissing(at(r - 2, c)) && !IsMissing(at(r + 2, c)) &&
+                               at(r - 2, c) - h >= 0.15f && at(r + 2, c) - h >= 0.15f;
+      const bool across_cols = !IsMissing(at(r, c - 2)) && !IsMissing(at(r, c + 2)) &&
+                               at(r, c - 2) - h >= 0.15f && at(r, c + 2) - h >= 0.15f;
+      trough += across_rows || across_cols;
+      edge += IsMissing(at(r - 1, c)) || IsMissing(at(r + 1, c)) || IsMissing(at(r, c - 1)) ||
+              IsMissing(at(r, c + 1));
+    }
+  }
+  f[kTroughOffset] = static_cast<float>(trough / n);
+  f[kEdgeOffset] = static_cast<float>(edge / n);
   return f;
 }
 

@@ -28,7 +28,7 @@ inline constexpr int kNumSlices = 5;         // along the length
 inline constexpr int kNumPaperFeatures = kNumEigenvalues + kNumDimensions + kNumHeightBins +
                                          kNumYawBins * kNumPitchBins + 2 * 3 * kNumSlices;
 static_assert(kNumPaperFeatures == 80);
-inline constexpr int kNumShapeFeatures = 9;
+inline constexpr int kNumShapeFeatures = 25;
 inline constexpr int kNumFeatures = kNumPaperFeatures + kNumShapeFeatures;
 
 // Offsets of each block in the vector.
@@ -50,6 +50,16 @@ inline constexpr int kMedianHeightOffset = 85;  // [m]
 inline constexpr int kP90HeightOffset = 86;   // 90th percentile of the heights [m]
 inline constexpr int kElongationOffset = 87;  // length / width
 inline constexpr int kTopShareOffset = 88;    // share of points within 20 % of max height
+// Scale-free profiles: the same shape at another size gives the same values.
+inline constexpr int kSliceHeightRatioOffset = 89;  // 5: slice max height / max height
+inline constexpr int kSliceWidthRatioOffset = 94;   // 5: slice mean strip width / width
+inline constexpr int kEigenRatioOffset = 99;        // 2: l2 / l1, l3 / l1
+inline constexpr int kHeightToLengthOffset = 101;   // height / length
+inline constexpr int kWidthToLengthOffset = 102;    // width / length
+// Structure of the top surface, from the cells' 4-neighbours inside the object.
+inline constexpr int kTroughOffset = 103;  // share of cells >= 0.15 m below the cells two
+                                           // steps away on both sides along a grid axis
+inline constexpr int kEdgeOffset = 104;    // share of cells with a 4-neighbour outside it
 
 using FeatureVector = std::array<float, kNumFeatures>;
 
@@ -106,6 +116,8 @@ struct ObjectPoints {
     float nv = 0.0f;
     float nz = 1.0f;
     int cell = 0;     // index into the object's cell span
+    int row = 0;      // grid row and column of the cell, relative to the span's first cell
+    int col = 0;
   };
   std::vector<Point> points;
   double centroid_x = 0.0;  // world centroid of the points' xy [m]
@@ -145,7 +157,10 @@ struct ObjectPoints {
 // - shape statistics (offsets kAreaOffset...): area = points * cs^2; fill = area /
 //   (length * width); volume = sum(h) * cs^2; mean, population standard deviation, median
 //   and 90th percentile (nearest rank) of h; elongation = length / width; top share = share
-//   of points with h >= 0.8 * max h.
+//   of points with h >= 0.8 * max h; the scale-free ratios above; trough share: cells whose
+//   top is at least 0.15 m below the tops two cells away on both sides (along the rows or
+//   the columns; a truck bed, a trough between stacks); edge share: cells with a
+//   4-neighbour that is not a point of the object.
 [[nodiscard]] FeatureVector ComputeFeatures(const ObjectPoints& points);
 
 // CollectObjectPoints + ComputeFeatures.

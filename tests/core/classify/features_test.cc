@@ -32,7 +32,7 @@ TEST(FeaturesTest, NamesAreUniqueAndCoverAll) {
   std::set<std::string> names;
   for (int i = 0; i < kNumFeatures; ++i) names.insert(FeatureName(i));
   EXPECT_EQ(names.size(), static_cast<std::size_t>(kNumFeatures));
-  EXPECT_EQ(kNumFeatures, 89);
+  EXPECT_EQ(kNumFeatures, 105);
   EXPECT_EQ(FeatureName(kAreaOffset), "area");
   EXPECT_EQ(FeatureName(kTopShareOffset), "top_share");
   EXPECT_EQ(FeatureName(kHeightOffset), "height");
