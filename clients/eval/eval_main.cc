@@ -284,6 +284,8 @@ bool ParseGeneralization(int argc, char** argv, digmap::eval::GeneralizationOpti
       if (!absl::SimpleAtoi(v, &o->min_samples)) return false;
     } else if (a == "--active-vars" && next(&v)) {
       if (!absl::SimpleAtoi(v, &o->active_vars)) return false;
+    } else if (a == "--drop-features" && next(&v)) {
+      for (absl::string_view g : absl::StrSplit(v, ',')) o->drop_features.emplace_back(g);
     } else if (a == "--confusion") {
       o->confusion = true;
     } else {

@@ -172,6 +172,36 @@ int RunGeneralization(const GeneralizationOptions& opt) {
     std::fprintf(stderr, "simulating the sites: %s\n", std::string(sites.status().message()).c_str());
     return 1;
   }
+  if (!opt.drop_features.empty() && (!opt.foreign.empty() || !opt.write_model.empty())) {
+    std::fprintf(stderr, "--drop-features is an ablation of the simulated protocol only\n");
+    return 2;
+  }
+  if (!opt.drop_features.empty()) {
+    std::vector<std::pair<int, int>> ranges;  // [first, last)
+    for (const std::string& g : opt.drop_features) {
+      if (g == "eigen") ranges.push_back({classify::kEigenvalueOffset, classify::kHeightOffset});
+      else if (g == "dims") ranges.push_back({classify::kHeightOffset, classify::kHeightBinOffset});
+      else if (g == "heightbins") ranges.push_back({classify::kHeightBinOffset, classify::kAngleBinOffset});
+      else if (g == "angles") ranges.push_back({classify::kAngleBinOffset, classify::kSliceHeightOffset});
+      else if (g == "slices") ranges.push_back({classify::kSliceHeightOffset, classify::kAreaOffset});
+      else if (g == "shape") ranges.push_back({classify::kAreaOffset, classify::kSliceHeightRatioOffset});
+      else if (g == "ratios") ranges.push_back({classify::kSliceHeightRatioOffset, classify::kTroughOffset});
+      else if (g == "structure") ranges.push_back({classify::kTroughOffset, classify::kNumFeatures});
+      else {
+        std::fprintf(stderr, "unknown feature group '%s'\n", g.c_str());
+        return 2;
+      }
+    }
+    for (simdata::LabelledSite& s : *sites) {
+      for (pl::LabelledFlight& f : s.flights) {
+        for (auto& tree : f.segmented.node_features) {
+          for (auto& fv : tree) {
+            for (auto [a, b] : ranges) std::fill(fv.begin() + a, fv.begin() + b, 0.0f);
+          }
+        }
+      }
+    }
+  }
   const double t_sites = Now();
   auto pick = [&](auto&& keep) {
     std::vector<const simdata::LabelledSite*> out;

@@ -28,6 +28,9 @@ struct GeneralizationOptions {
   std::string json_path;             // "" none, "-" stdout
   std::string write_model;           // the all-families model, when set
   bool confusion = false;            // print the pooled confusion matrices
+  // Feature groups zeroed on every node before training and testing (an ablation):
+  // eigen, dims, heightbins, angles, slices, shape, ratios, structure.
+  std::vector<std::string> drop_features;
 };
 
 // Runs the protocol and prints its tables; returns the process exit code.
