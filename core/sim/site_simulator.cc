@@ -75,8 +75,6 @@ absl::Status SimConfig::Validate() const {
       return absl::InvalidArgumentError(
           absl::StrCat("SimConfig.", name, " must be in [0, 3], got ", v));
   }
-  if (terrain_family != 0)
-    return absl::InvalidArgumentError("SimConfig: terrain families are not available yet");
   if (density_pts_m2.has_value() && !(*density_pts_m2 >= 1.0 && *density_pts_m2 <= 1000.0))
     return absl::InvalidArgumentError("SimConfig.density_pts_m2 must be in [1, 1000]");
   if (range_noise_m.has_value() && !(*range_noise_m >= 0.0 && *range_noise_m <= 0.2))
@@ -142,12 +140,17 @@ absl::StatusOr<SiteSimulator> SiteSimulator::Create(const SimConfig& config) {
 
   auto layout = std::make_shared<Layout>();
   internal::BuildClassicLayout(config, grid, layout.get());
-  internal::FillClassicTerrain(config, grid, *layout, &sim.site_.true_terrain);
   layout->classic = IsClassic(config);
+  internal::FamilySite& fs = layout->family;
+  if (config.terrain_family == 0) {
+    internal::FillClassicTerrain(config, grid, *layout, &sim.site_.true_terrain);
+  } else {
+    fs.terrain = internal::PlanFamilyTerrain(config, grid, *layout, &sim.site_.true_terrain);
+  }
   if (!layout->classic) {
-    internal::FamilySite& fs = layout->family;
     for (int d = 0; d < config.num_days; ++d)
-      fs.works.push_back(internal::ClassicEarthworks(*layout, d));
+      fs.works.push_back(config.terrain_family == 0 ? internal::ClassicEarthworks(*layout, d)
+                                                    : internal::FamilyEarthworks(fs.terrain, d));
     fs.plan = internal::PlanObjects(config, *layout, fs.works);
   }
 
