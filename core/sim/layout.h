@@ -100,12 +100,22 @@ struct LayoutData {
   // Randomized layouts: fill areas and regraded strips (rotated rectangles, local metres) and
   // the pits' rotated frames (pits[k].rect is the bounding box).
   std::vector<AreaFrame> fills, strips, pit_frames;
-  double road_width = kRoadWidth;  // [m]
+  std::vector<AreaFrame> next_pits;  // the pit dug after change_day
+  double road_width = kRoadWidth;    // [m]
 };
 
 // The classic layout (layouts 0 and 1): blocks of about 200 x 150 m with an east-west road,
 // the usual areas north and south of it, one pit and one embankment per block, the office,
 // toilets, poles and the entrance fences. Deterministic for (seed, layout).
 void BuildClassicLayout(const SimConfig& cfg, const SiteGrid& grid, LayoutData* lay);
+
+// The randomized layout (layout 2): per block of about 200 x 150 m a bent trunk road (the
+// blocks' roads joined into a serpentine route from the entrance), an optional branch road,
+// and zones as rotated rectangles (some cut into polygons) placed at random without overlap:
+// parking with the site office and toilets, material yard, construction vehicles, dump
+// trucks, backhoes beside a pit, sediment, a pit, a fill, a regraded strip, a free zone (the
+// material yard moves there after change_day) and the pit dug after the change day. Road
+// width 5-10 m. Deterministic for the seed.
+void BuildRandomLayout(const SimConfig& cfg, const SiteGrid& grid, LayoutData* lay);
 
 }  // namespace digmap::sim::internal

@@ -65,9 +65,9 @@ absl::Status SimConfig::Validate() const {
   if (num_days < 1 || num_days > 366)
     return absl::InvalidArgumentError(
         absl::StrCat("SimConfig.num_days must be in [1, 366], got ", num_days));
-  if (layout < 0 || layout > 1)
+  if (layout < 0 || layout > 2)
     return absl::InvalidArgumentError(
-        absl::StrCat("SimConfig.layout must be 0 or 1, got ", layout));
+        absl::StrCat("SimConfig.layout must be 0, 1 or 2, got ", layout));
   for (const auto& [name, v] : {std::pair<const char*, int>{"object_family", object_family},
                                 {"terrain_family", terrain_family},
                                 {"sensor_family", sensor_family}}) {
@@ -139,7 +139,11 @@ absl::StatusOr<SiteSimulator> SiteSimulator::Create(const SimConfig& config) {
   if (absl::Status st = grid.Validate(); !st.ok()) return absl::InvalidArgumentError(st.message());
 
   auto layout = std::make_shared<Layout>();
-  internal::BuildClassicLayout(config, grid, layout.get());
+  if (config.layout == 2) {
+    internal::BuildRandomLayout(config, grid, layout.get());
+  } else {
+    internal::BuildClassicLayout(config, grid, layout.get());
+  }
   layout->classic = IsClassic(config);
   internal::FamilySite& fs = layout->family;
   if (config.terrain_family == 0) {
@@ -158,8 +162,17 @@ absl::StatusOr<SiteSimulator> SiteSimulator::Create(const SimConfig& config) {
   for (const internal::AreaDef& a : layout->areas) {
     UsualArea u;
     u.object_class = a.cls;
-    u.polygon = {world(a.rect.x0, a.rect.y0), world(a.rect.x1, a.rect.y0),
-                 world(a.rect.x1, a.rect.y1), world(a.rect.x0, a.rect.y1)};
+    if (!a.poly.empty()) {
+      for (const WorldPoint& p : a.poly) u.polygon.push_back(world(p.x, p.y));
+    } else if (a.hl > 0.0) {
+      const double c = std::cos(a.yaw), s = std::sin(a.yaw);
+      for (const auto& [su, sv] : {std::pair{-1.0, -1.0}, {1.0, -1.0}, {1.0, 1.0}, {-1.0, 1.0}})
+        u.polygon.push_back(
+            world(a.cx + su * a.hl * c - sv * a.hw * s, a.cy + su * a.hl * s + sv * a.hw * c));
+    } else {
+      u.polygon = {world(a.rect.x0, a.rect.y0), world(a.rect.x1, a.rect.y0),
+                   world(a.rect.x1, a.rect.y1), world(a.rect.x0, a.rect.y1)};
+    }
     u.first_day = a.first_day;
     u.last_day = a.last_day;
     sim.site_.areas.push_back(std::move(u));
@@ -168,8 +181,10 @@ absl::StatusOr<SiteSimulator> SiteSimulator::Create(const SimConfig& config) {
   const int last = config.num_days - 1;
   for (const internal::AreaDef& a : layout->areas) {
     if (a.first_day > last || a.last_day < last) continue;
+    const WorldPoint centre =
+        a.hl > 0.0 ? WorldPoint{a.cx, a.cy} : WorldPoint{a.rect.cx(), a.rect.cy()};
     sim.site_.landmarks.push_back(
-        Landmark{std::string(ObjectClassName(a.cls)), world(a.rect.cx(), a.rect.cy())});
+        Landmark{std::string(ObjectClassName(a.cls)), world(centre.x, centre.y)});
   }
   for (const internal::StaticDef& s : layout->statics) {
     if (s.shape.kind == "site_office" || s.shape.kind == "toilet" || s.shape.kind == "pole")
@@ -186,7 +201,7 @@ absl::StatusOr<SiteSimulator> SiteSimulator::Create(const SimConfig& config) {
     for (const WorldPoint& p : layout->route) route.push_back(world(p.x, p.y));
     sim.site_.roads.insert(sim.site_.roads.begin(), std::move(route));
   }
-  sim.site_.road_width = internal::kRoadWidth;
+  sim.site_.road_width = layout->road_width;
   const WorldPoint a = layout->route[0], b = layout->route[1];
   sim.site_.entrance.position = world(a.x, a.y);
   sim.site_.entrance.yaw = std::atan2(b.y - a.y, b.x - a.x);

@@ -247,9 +247,8 @@ Zones ZonesOf(const SimConfig& cfg, const LayoutData& lay) {
     z.pits = lay.pit_frames;
     z.fills = lay.fills;
     z.strips = lay.strips;
-    if (z.pits.size() >= 2) {
-      z.new_pit = z.pits.back();
-      z.pits.pop_back();
+    if (!lay.next_pits.empty()) {
+      z.new_pit = lay.next_pits.front();
       z.has_new_pit = true;
     }
     return z;

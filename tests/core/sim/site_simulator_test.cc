@@ -42,7 +42,7 @@ TEST(SimConfigTest, RejectsBadConfigs) {
   c.num_days = 0;
   EXPECT_EQ(SiteSimulator::Create(c).status().code(), absl::StatusCode::kInvalidArgument);
   c = SimConfig::Tiny();
-  c.layout = 2;
+  c.layout = 3;
   EXPECT_EQ(SiteSimulator::Create(c).status().code(), absl::StatusCode::kInvalidArgument);
   c = SimConfig::Tiny();
   c.first_date = "April 1st";
