@@ -473,9 +473,11 @@ class Planner {
 
   void PlaceExcavators(const AreaDef& a, const AreaFrame& f, double target, double covered,
                        Rng& rng) {
-    // At a pit rim (reaching down into it) or in the pit.
+    // At a pit rim (reaching down into it) or in the pit, for the pits of the area's block.
+    const Rect block = BlockRect(a.block);
     for (const EarthworkState& w : works_[day_]) {
       if (w.type != EarthworkState::Type::kPit || w.depth < 0.6) continue;
+      if (!block.Contains(w.outer.cx, w.outer.cy)) continue;
       if (rng.Bernoulli(style_.rim)) PlaceAtRim(w, rng);
       if (rng.Bernoulli(style_.in_pit)) PlaceInPit(w, rng);
     }
@@ -742,7 +744,7 @@ class Planner {
           in.y = rng.Bernoulli(0.5) ? inset : lay_.height - inset;
       } else if (name == "light_tower" && rng.Bernoulli(0.7)) {
         for (const EarthworkState& w : works_[day_]) {
-          if (w.type != EarthworkState::Type::kPit) continue;
+          if (w.type != EarthworkState::Type::kPit || !b.Contains(w.outer.cx, w.outer.cy)) continue;
           const WorldPoint p =
               AreaPoint(w.outer, (w.outer.hl + 3.0) * (rng.Bernoulli(0.5) ? 1 : -1),
                         rng.Uniform(-w.outer.hw, w.outer.hw));

@@ -11,6 +11,7 @@
 #include "absl/time/civil_time.h"
 #include "core/sim/family_day.h"
 #include "core/sim/layout.h"
+#include "core/sim/objects.h"
 #include "core/sim/objects_classic.h"
 #include "core/sim/placement.h"
 #include "core/sim/rng.h"
@@ -47,6 +48,16 @@ HeightRange ClassHeightRange(ObjectClass c) {
       return {0.1f, 9.5f};
   }
   return {0.0f, 10.0f};
+}
+
+HeightRange ClassHeightRange(ObjectClass c, const SimConfig& config) {
+  if (config.object_family == 0 && config.terrain_family == 0 && config.sensor_family == 0 &&
+      config.layout != 2)
+    return ClassHeightRange(c);
+  auto [lo, hi] = FamilyHeightRange(config.object_family, c);
+  HeightRange r{std::max(0.5f, lo - 0.6f), hi + 0.35f};
+  if (c == ObjectClass::kNoise && config.sensor_family != 0) r.max = 61.0f;
+  return r;
 }
 
 absl::Status SimConfig::Validate() const {

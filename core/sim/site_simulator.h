@@ -108,12 +108,18 @@ struct Pose2D {
 };
 
 // The stated range of a class's max height above local ground [m]: every TruthObject of the
-// class has min <= height <= max (the simulator's shapes are built to stay inside it).
+// class has min <= height <= max (the simulator's shapes are built to stay inside it). This
+// one is the classic simulator's (every family 0).
 struct HeightRange {
   float min = 0.0f;
   float max = 0.0f;
 };
 [[nodiscard]] HeightRange ClassHeightRange(ObjectClass c);
+// The range for a site of `config`'s families: the union of the object family's kinds'
+// ranges, widened for seating on uneven ground and cell-centre sampling of small objects
+// (min - 0.6 m, at least 0.5 m; max + 0.35 m); noise reaches
+// 61 m with a sensor family (airborne artefacts). The classic range when every family is 0.
+[[nodiscard]] HeightRange ClassHeightRange(ObjectClass c, const SimConfig& config);
 
 struct SiteTruth {
   SiteGrid grid;
@@ -201,9 +207,18 @@ struct DriveStep {
 //   (60 m altitude, 40 m spacing); 0.3 % scattered dropouts, puddles and a ragged 0.3-2 m
 //   band of dropouts along the site border.
 //
+// Families (SimConfig::object_family, terrain_family, sensor_family, layout 2) replace the
+// parts above (clients/sim/README.md lists what each draws): objects of other kinds and
+// styles seated on a plane fitted to the ground (core/sim/objects.h, solids.h, placement.h),
+// terrain with daily earthworks (terrain.h), a line-scanning LiDAR ray-cast against the true
+// surface (sensor.h), randomized layouts (layout.h); the truth is then the true surface
+// (DayTruth::cells_are_true_surface). With every family 0 and layout 0 or 1 the output is
+// the classic simulator's, byte for byte.
+//
 // Deterministic: every result depends only on the config. Thread-safe: Day() and Drive()
 // may run concurrently (each thread keeps its own scratch buffers, reused across days).
-// Cost: Tiny ~5 ms per day, Default ~40 ms, Large ~2-4 s and ~450 MB per day.
+// Cost: Tiny ~5 ms per day, Default ~40 ms, Large ~2-4 s and ~450 MB per day (classic);
+// with families see clients/sim/README.md (line-scan sensor: ~0.2 us per pulse).
 class SiteSimulator {
  public:
   // INVALID_ARGUMENT for a bad config.

@@ -141,6 +141,9 @@ TEST(FamilySiteTest, TruthInvariants) {
         // Height above the true ground, within the kind's range (seating on uneven ground
         // moves it by up to ~0.3 m).
         EXPECT_GT(o.height, 0.5f) << o.kind;
+        const HeightRange range = ClassHeightRange(o.object_class, FamilyConfig(f));
+        EXPECT_GE(o.height, range.min) << o.kind;
+        EXPECT_LE(o.height, range.max) << o.kind;
         if (const KindSpec* k = FindKind(o.kind)) {
           // Cell-centre samples of a small or thin object may miss its peak.
           if (o.cells.size() >= 6 && o.box.width >= 0.8) {
@@ -233,6 +236,23 @@ TEST(FamilySiteTest, FamiliesDrawDifferentKinds) {
       EXPECT_LT(both.size() * 10, std::min(kinds[a].size(), kinds[b].size()) * 6)
           << a << " vs " << b;
     }
+  }
+}
+
+TEST(FamilySiteTest, CountsScaleWithTheSite) {
+  // Four blocks: about four times the objects of one, a few machines per backhoe area.
+  for (int f = 1; f <= 3; ++f) {
+    SimConfig c = FamilyConfig(f, 2);
+    c.width_m = 400.0, c.height_m = 300.0, c.num_days = 1;
+    auto sim = SiteSimulator::Create(c);
+    ASSERT_TRUE(sim.ok());
+    const DayFlight day = *sim->Day(0);
+    std::map<ObjectClass, int> n;
+    for (const TruthObject& o : day.truth.objects) ++n[o.object_class];
+    EXPECT_LE(n[ObjectClass::kBackhoe], 4 * 14) << f;
+    EXPECT_GE(n[ObjectClass::kBackhoe], 4) << f;
+    EXPECT_GE(n[ObjectClass::kSediment], 4) << f;
+    EXPECT_LE(static_cast<int>(day.truth.objects.size()), 4 * 450) << f;
   }
 }
 
