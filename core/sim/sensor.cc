@@ -494,6 +494,19 @@ void RunLidar(const LidarParams& p, const LidarInput& in, LidarOutput* out) {
     const double bx = srng.Normal() * p.strip_bias, by = srng.Normal() * p.strip_bias,
                  bz = srng.Normal() * p.strip_bias;
     const double dir = strip % 2 == 0 ? 1.0 : -1.0;
+    // The pulses of a line whose nominal ground point can fall on the site (scan angles
+    // widened by the roll wobble).
+    const double slack = 1.31 * p.roll_amp + 0.01;
+    const double h_lo = std::max(1.0, p.altitude - p.alt_amp - 2.0),
+                 h_hi = p.altitude + p.alt_amp + 2.0;
+    const double n_lo = a0 - ac - p.drift_amp - 2.0, n_hi = a1 - ac + p.drift_amp + 2.0;
+    const double t_lo = std::min(std::atan(n_lo / h_lo), std::atan(n_lo / h_hi));
+    const double t_hi = std::max(std::atan(n_hi / h_lo), std::atan(n_hi / h_hi));
+    const double th_lo = (dir > 0 ? t_lo : -t_hi) - slack, th_hi = (dir > 0 ? t_hi : -t_lo) + slack;
+    const int i_lo =
+        std::clamp(static_cast<int>(std::floor((th_lo + p.half_angle) / dtheta)) - 1, 0, per_line);
+    const int i_hi =
+        std::clamp(static_cast<int>(std::ceil((th_hi + p.half_angle) / dtheta)) + 1, 0, per_line);
     std::uint64_t line = 0;
     for (double sa = b0 - 5.0; sa <= b1 + 5.0; sa += dl, ++line) {
       const double t = (dir > 0 ? sa - b0 : b1 - sa) / p.speed + strip * 40.0;
@@ -511,7 +524,7 @@ void RunLidar(const LidarParams& p, const LidarInput& in, LidarOutput* out) {
       const double sp = std::sin(pitch), cp = std::cos(pitch);
       const double sr = std::sin(roll), cr = std::cos(roll);
       const std::uint64_t lkey = Mix64(p.seed ^ (static_cast<std::uint64_t>(strip) << 40) ^ line);
-      for (int i = 0; i < per_line; ++i) {
+      for (int i = i_lo; i < i_hi; ++i) {
         const std::uint64_t h = Mix64(lkey + static_cast<std::uint64_t>(i) * 0x9E3779B97F4A7C15ull);
         // sin / cos of the scan angle + roll + a small jitter (first order in the jitter).
         const double jit = 0.3 * (UnitFromBits(h, 0) - 0.5) * dtheta;
