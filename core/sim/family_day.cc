@@ -162,7 +162,9 @@ void FamilyDay::Rasterize() {
   const int fcols = 2 * cols_;
   const double q = 0.25 * cs_;
   static constexpr double kOff[4][2] = {{-1, 1}, {1, 1}, {-1, -1}, {1, -1}};  // NW NE SW SE
-  for (int idx = 0; idx < static_cast<int>(objects_.size()); ++idx) {
+  // Fine owners are 16 bit: at most 65534 objects a day are rasterized.
+  const int num = std::min(static_cast<int>(objects_.size()), 65534);
+  for (int idx = 0; idx < num; ++idx) {
     const Seated& o = objects_[idx];
     for (const Solid& solid : o.model.solids) {
       double u0, u1, v0, v1;
@@ -409,6 +411,7 @@ void FamilyDay::Build(DayFlight* flight) {
     RunLidar(lidar, in, &out);
     // Airborne artefacts that raised a cell more than 0.5 m: noise objects of their own.
     std::int64_t id = kDailyIdBase * (day_ + 1) + 900000;
+    for (const TruthObject& o : flight->truth.objects) id = std::max(id, o.id + 1);
     for (const LidarArtefact& a : out.artefacts) {
       const std::size_t li = static_cast<std::size_t>(a.cell.row) * cols_ + a.cell.col;
       if (!std::isnan(flight->truth.labels.data()[li])) continue;
