@@ -9,6 +9,7 @@
 
 #include "absl/strings/str_format.h"
 #include "core/ground/dem_layers.h"
+#include "core/ground/ground.h"
 
 namespace digmap::eval {
 
@@ -92,6 +93,24 @@ DayResult EvaluateFlight(const std::string& name, const digmap::LayeredRaster& d
   for (std::size_t i = 0; i < det.size(); ++i) {
     r.scores.push_back(std::clamp(det[i].confidence, 0.0f, 1.0f));
     r.correct.push_back(r.metrics.correct[i]);
+  }
+  if (std::getenv("DIGMAP_EVAL_GROUND") != nullptr && true_ground.size() > 0) {
+    // Ground error by where the ground came from.
+    std::fprintf(stderr, "%s ground:", name.c_str());
+    for (int src = 0; src < digmap::ground::kNumGroundSources; ++src) {
+      digmap::Layer mask(true_ground.rows(), true_ground.cols(), 0.0f);
+      for (std::int64_t i = 0; i < mask.size(); ++i) {
+        mask.data()[i] = f.segmented.ground_source[static_cast<std::size_t>(i)] == src ? 1.0f : 0.0f;
+      }
+      const pl::GroundError e = pl::CompareGround(f.segmented.ground, true_ground, &mask);
+      std::fprintf(stderr, " %s n=%lld rmse=%.3f bias=%.3f p95=%.3f |", 
+                   digmap::ground::GroundSourceName(static_cast<digmap::ground::GroundSource>(src)),
+                   static_cast<long long>(e.cells), e.rmse, e.bias, e.p95_abs);
+    }
+    std::fprintf(stderr, " bumps %lld refused %lld accepted-rise %lld\n",
+                 static_cast<long long>(f.segmented.ground_bump_cells),
+                 static_cast<long long>(f.segmented.ground_history.refused_cells),
+                 static_cast<long long>(f.segmented.ground_history.accepted_rise_cells));
   }
   if (std::getenv("DIGMAP_EVAL_FRAGMENTS") != nullptr) {
     // Unmatched detections lying mostly on one true object: sizes and classes.

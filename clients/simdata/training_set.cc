@@ -33,9 +33,9 @@ std::vector<sim::SimConfig> SiteConfigs(const SiteSpace& space) {
       c.height_m = space.height_m;
       c.num_days = space.days;
       c.object_family = f;
-      c.terrain_family = 0;  // terrain families: not merged yet
+      c.terrain_family = f;
       c.sensor_family = f;
-      c.layout = k % 2;  // randomized layout: not merged yet (space.layout)
+      c.layout = f == 0 ? k % 2 : space.layout;
       out.push_back(c);
     }
   }

@@ -361,8 +361,8 @@ absl::Status EstimateFlightGround(const Layer& lowest, const Layer& top,
   GroundHistory& history = ws.history;
   DIGMAP_RETURN_IF_ERROR(BuildGroundHistory(earlier, cell_size, params, ws, history, cancel));
   if (history.flights > 0) {
-    DIGMAP_ASSIGN_OR_RETURN(out.history, ApplyGroundHistory(out.day_ground, cell_size, params, ws,
-                                                            history, cancel));
+    DIGMAP_ASSIGN_OR_RETURN(out.history, ApplyGroundHistory(lowest, out.day_ground, cell_size,
+                                                            params, ws, history, cancel));
   }
   // Today's ground, else the history's, then the holes.
   const std::int64_t n = top.size();

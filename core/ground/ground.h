@@ -59,10 +59,11 @@ struct GroundParams {
 
   // Ground history (step 3). Earlier flights' grounds, moved by the change measured around
   // them since, stand in where today's ground is hidden. Today's ground more than
-  // max_rise_m above that estimate is something placed on it (a pile dumped today, a
-  // flat-topped object read as ground) and is refused, unless the risen area is at least
-  // rise_accept_m2 (a fill lift); lower ground is always accepted (excavation, an object
-  // driven away).
+  // max_rise_m above that estimate is refused as something placed on it (a pile dumped
+  // today) when the risen area is shaped like it: smaller than rise_accept_m2 and sloping
+  // like a pile's flanks (median inclination >= bump_min_flank_deg); a smooth rise (a
+  // regraded plane, a fill lift, a backfilled pit) is terrain. Lower ground is always
+  // accepted (excavation, an object driven away).
   double max_rise_m = 0.5;          // [m]; the object threshold
   // [m^2] a dumped pile covers at most a few hundred m^2; fill is placed in lifts of
   // 0.2-0.4 m, so a larger area rising more than max_rise_m at once is a big fill operation.
@@ -152,17 +153,18 @@ struct GroundWorkspace {
 
 struct HistoryStats {
   std::int64_t refused_cells = 0;   // today's ground cells refused as placed on the ground
-  std::int64_t accepted_rise_cells = 0;  // risen by more than max_rise_m but accepted (fill)
+  std::int64_t accepted_rise_cells = 0;  // risen by more than max_rise_m but smooth: terrain
   std::int64_t moved_cells = 0;     // hidden cells whose estimate moved by the local change
 };
 
-// Step 3 for this flight, in place: refuses today's ground cells that rose more than
-// max_rise_m above `history` (keeping large risen areas), then moves the history's estimate
-// of the cells today does not see by the change measured around them. `history` becomes the
-// estimate for today's hidden cells (its estimate is not replaced by today's ground).
+// Step 3 for this flight, in place: refuses today's ground cells (of the candidate surface
+// `surface`) that rose more than max_rise_m above `history` in a pile-shaped area, then
+// moves the history's estimate of the cells today does not see by the change measured
+// around them. `history` becomes the estimate for today's hidden cells (its estimate is not
+// replaced by today's ground).
 [[nodiscard]] absl::StatusOr<HistoryStats> ApplyGroundHistory(
-    Layer& day_ground, double cell_size, const GroundParams& params, GroundWorkspace& workspace,
-    GroundHistory& history, const CancelToken& cancel = CancelToken());
+    const Layer& surface, Layer& day_ground, double cell_size, const GroundParams& params,
+    GroundWorkspace& workspace, GroundHistory& history, const CancelToken& cancel = CancelToken());
 
 struct HoleFillStats {
   std::int64_t holes = 0;  // enclosed holes filled by a ring plane (or the ring's mean)

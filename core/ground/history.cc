@@ -15,6 +15,7 @@
 
 #include "core/common/status_macros.h"
 #include "core/ground/ground.h"
+#include "core/ground/slope_mask.h"
 #include "core/ground/union_find.h"
 
 namespace digmap::ground {
@@ -182,16 +183,17 @@ absl::Status BuildGroundHistory(std::span<const Layer* const> days, double cell_
   return absl::OkStatus();
 }
 
-absl::StatusOr<HistoryStats> ApplyGroundHistory(Layer& day_ground, double cell_size,
-                                                const GroundParams& params, GroundWorkspace& ws,
-                                                GroundHistory& history,
+absl::StatusOr<HistoryStats> ApplyGroundHistory(const Layer& surface, Layer& day_ground,
+                                                double cell_size, const GroundParams& params,
+                                                GroundWorkspace& ws, GroundHistory& history,
                                                 const CancelToken& cancel) {
   DIGMAP_RETURN_IF_ERROR(params.Validate());
   HistoryStats stats;
   if (history.flights == 0) return stats;
   const int rows = day_ground.rows(), cols = day_ground.cols();
   if (history.estimate.rows() != rows || history.estimate.cols() != cols ||
-      history.age.size() != static_cast<std::size_t>(day_ground.size())) {
+      history.age.size() != static_cast<std::size_t>(day_ground.size()) ||
+      surface.rows() != rows || surface.cols() != cols) {
     return absl::InvalidArgumentError("ground history and day ground differ in size");
   }
   const std::int64_t n = day_ground.size();
@@ -239,16 +241,42 @@ absl::StatusOr<HistoryStats> ApplyGroundHistory(Layer& day_ground, double cell_s
         }
       }
     }
+    // Per component: is it shaped like something placed (flanks at the angle of repose) or
+    // like terrain (a regraded plane, a fill lift: smooth)?
     const double accept_cells = std::ceil(params.rise_accept_m2 / (cell_size * cell_size));
+    std::vector<std::int32_t> roots;
+    for (std::int64_t i = 0; i < n; ++i) {
+      if (rise[i] && p[i] < 0) roots.push_back(static_cast<std::int32_t>(i));
+    }
+    std::vector<std::vector<float>> slopes(roots.size());
     for (std::int64_t i = 0; i < n; ++i) {
       if (i % kCancelStride == 0) DIGMAP_RETURN_IF_ERROR(cancel.Check());
       if (!rise[i]) continue;
       const std::int32_t root = internal::Find(p, static_cast<std::int32_t>(i));
-      if (-p[root] >= accept_cells) {
-        ++stats.accepted_rise_cells;
-      } else {
+      const auto k = static_cast<std::size_t>(
+          std::lower_bound(roots.begin(), roots.end(), root) - roots.begin());
+      const double incl = internal::CellInclinationDeg(surface, cell_size, static_cast<int>(i / cols),
+                                                       static_cast<int>(i % cols),
+                                                       params.min_fit_cells);
+      if (!std::isnan(incl)) slopes[k].push_back(static_cast<float>(incl));
+    }
+    std::vector<char> placed(roots.size(), 0);
+    for (std::size_t k = 0; k < roots.size(); ++k) {
+      if (-p[roots[k]] >= accept_cells || slopes[k].empty()) continue;
+      std::vector<float>& v = slopes[k];
+      std::nth_element(v.begin(), v.begin() + static_cast<std::ptrdiff_t>(v.size() / 2), v.end());
+      placed[k] = v[v.size() / 2] >= params.bump_min_flank_deg;
+    }
+    for (std::int64_t i = 0; i < n; ++i) {
+      if (!rise[i]) continue;
+      const std::int32_t root = internal::Find(p, static_cast<std::int32_t>(i));
+      const auto k = static_cast<std::size_t>(
+          std::lower_bound(roots.begin(), roots.end(), root) - roots.begin());
+      if (placed[k]) {
         d[i] = kMissing;
         ++stats.refused_cells;
+      } else {
+        ++stats.accepted_rise_cells;
       }
     }
   }

@@ -250,23 +250,49 @@ TEST(GroundTest, FillEmbankmentWithAFlatTopStaysGround) {
 }
 
 TEST(GroundTest, PileDumpedOnALaterDayIsRefusedByTheHistory) {
-  // A gentle pile (0.8 m over a 4 m radius, 11 degrees: below the pile-shape slope) appears
-  // on day 2: its rise above the earlier flights' ground marks it as placed on the ground.
+  // A pile (1.5 m, 26-degree flanks, below the 30-degree region-growing limit) dumped on day
+  // 2 against the site's edge: its shape region touches the border, so only its rise above
+  // the earlier flights' ground, sloping like a pile's flanks, marks it as placed.
   const int rows = 60, cols = 60;
+  const double radius = 1.5 / std::tan(26.0 * 3.14159265358979 / 180.0) / kCell;  // cells
   std::vector<Layer> days;
   for (int d = 0; d < 3; ++d) {
     days.push_back(Day(rows, cols, d, [&](Layer& s) {
-      if (d == 2) AddPile(s, 30, 30, 16.0, 0.8);
+      if (d == 2) AddPile(s, 0, 30, radius, 1.5);
     }));
   }
   const auto out = RunDays(days);
   EXPECT_EQ(out[2].bump_cells, 0);
   EXPECT_GT(out[2].history.refused_cells, 0);
-  // The centre rose > 0.5 m: not ground today, the history's ground stands in.
-  EXPECT_TRUE(std::isnan(out[2].day_ground.at(30, 30)));
-  EXPECT_EQ(out[2].source[30 * cols + 30], static_cast<std::uint8_t>(GroundSource::kEarlierFlight));
-  EXPECT_NEAR(out[2].ground.at(30, 30), 0.0, 0.03);
-  EXPECT_NEAR(out[2].height_above_ground.at(30, 30), 0.8, 0.03);
+  // A flank cell rose > 0.5 m: not ground today, the history's ground stands in.
+  const int r = static_cast<int>(0.4 * radius);
+  EXPECT_TRUE(std::isnan(out[2].day_ground.at(r, 30)));
+  EXPECT_EQ(out[2].source[r * cols + 30], static_cast<std::uint8_t>(GroundSource::kEarlierFlight));
+  EXPECT_NEAR(out[2].ground.at(r, 30), 0.0, 0.03);
+  EXPECT_NEAR(out[2].height_above_ground.at(r, 30), 1.5 * (1.0 - r / radius), 0.03);
+}
+
+TEST(GroundTest, SmoothRiseIsTerrainWhateverItsSize) {
+  // A 12 x 12 m area regraded 0.8 m up to a plane in one day, with gentle 10-degree edges:
+  // smaller than rise_accept_m2 but smooth, so terrain.
+  const int rows = 120, cols = 120;
+  const double run = 0.8 / std::tan(10.0 * 3.14159265358979 / 180.0) / kCell;
+  std::vector<Layer> days;
+  for (int d = 0; d < 2; ++d) {
+    days.push_back(Day(rows, cols, d, [&](Layer& s) {
+      if (d == 0) return;
+      for (int r = 0; r < rows; ++r) {
+        for (int c = 0; c < cols; ++c) {
+          const double inside = 24.0 + run - std::max(std::abs(r - 60.0), std::abs(c - 60.0));
+          s.at(r, c) += static_cast<float>(0.8 * std::clamp(inside / run, 0.0, 1.0));
+        }
+      }
+    }));
+  }
+  const auto out = RunDays(days);
+  EXPECT_EQ(out[1].history.refused_cells, 0);
+  EXPECT_GT(out[1].history.accepted_rise_cells, 1000);
+  EXPECT_NEAR(out[1].height_above_ground.at(60, 60), 0.0, 0.03);
 }
 
 TEST(GroundTest, HiddenGroundFollowsADeepeningPit) {
