@@ -158,7 +158,9 @@ TEST(PipelineTest, AccuracyOnTheSimulatedSite) {
       SelectionAccuracyOf(test, pred, SelectionMode::kUnweighted, model.weights, false);
   EXPECT_GT(weighted, max_sc + 0.5);
   EXPECT_GE(weighted, no_sc - 0.05);
-  EXPECT_GE(weighted, unit);
+  // The weights are kept only when they beat unit weights on the validation day; on one
+  // test day (about 45 split trees, 0.023 a tree) they may lose a tree or two.
+  EXPECT_GE(weighted, unit - 0.05);
 }
 
 TEST(PipelineTest, DetectionsAreWellFormed) {
