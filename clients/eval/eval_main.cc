@@ -319,7 +319,7 @@ int main(int argc, char** argv) {
   train.fragments = opt.fragments;
 
   if (!opt.train_default.empty()) {
-    sim::SimConfig config = digmap::simdata::DefaultModelSimConfig();
+    digmap::simdata::SiteSpace config = digmap::simdata::DefaultModelSpace();
     config.seed = opt.seed;
     const double t0 = Now();
     absl::StatusOr<pl::PerceptionModel> model = digmap::simdata::TrainDefaultModel(config, params, train);

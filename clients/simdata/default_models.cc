@@ -40,12 +40,30 @@ pipeline::FlightTruth TruthFromSim(const sim::DayFlight& day, double min_height_
   return truth;
 }
 
-sim::SimConfig DefaultModelSimConfig() { return sim::SimConfig::Default(); }
+SiteSpace DefaultModelSpace() {
+  SiteSpace space;
+  space.families = {0, 1, 2, 3};
+  space.sites_per_family = 4;
+  space.days = 3;
+  return space;
+}
 
-absl::StatusOr<pipeline::PerceptionModel> TrainDefaultModel(const sim::SimConfig& config,
+absl::StatusOr<pipeline::PerceptionModel> TrainDefaultModel(const SiteSpace& space,
                                                             const pipeline::PerceptionParams& params,
                                                             const pipeline::TrainParams& train,
-                                                            const CancelToken& cancel) {
+                                                            int threads, const CancelToken& cancel) {
+  DIGMAP_RETURN_IF_ERROR(space.Validate());
+  const std::vector<sim::SimConfig> configs = SiteConfigs(space);
+  DIGMAP_ASSIGN_OR_RETURN(std::vector<LabelledSite> sites,
+                          MakeLabelledSites(configs, params, threads, cancel));
+  std::vector<const LabelledSite*> ptrs;
+  for (const LabelledSite& s : sites) ptrs.push_back(&s);
+  return TrainOnSites(ptrs, train, cancel);
+}
+
+absl::StatusOr<pipeline::PerceptionModel> TrainOnSimulatedSite(
+    const sim::SimConfig& config, const pipeline::PerceptionParams& params,
+    const pipeline::TrainParams& train, const CancelToken& cancel) {
   DIGMAP_ASSIGN_OR_RETURN(sim::SiteSimulator simulator, sim::SiteSimulator::Create(config));
   if (config.num_days < 2) {
     return absl::InvalidArgumentError("the default model needs at least 2 simulated days");

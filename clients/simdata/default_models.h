@@ -9,27 +9,35 @@
 #include "core/pipeline/evaluation.h"
 #include "core/pipeline/perception.h"
 #include "core/pipeline/training.h"
+#include "clients/simdata/training_set.h"
 #include "core/sim/site_simulator.h"
 #include "core/surface/colour_depth.h"
 
 namespace digmap::simdata {
 
-// The truth of a simulated day: objects with their visible footprint, i.e. their cells
-// whose top surface stands more than `min_height_m` above the day's true ground.
+// The truth of a simulated day: objects with their cells standing more than `min_height_m`
+// above the day's true ground (family days: the true surface as the simulator made it;
+// classic days: the DEM's top surface).
 [[nodiscard]] pipeline::FlightTruth TruthFromSim(const sim::DayFlight& day,
                                                  double min_height_m = 0.5);
 
-// The simulated site the default model learns from: SimConfig::Default() (layout 0,
-// 6 days, seed 1). The hold-out layout (1) is never used.
-[[nodiscard]] sim::SimConfig DefaultModelSimConfig();
+// The simulated sites the default model learns from: every family (classic and 1-3; objects,
+// terrain and sensor drawn together), 4 sites of 3 days each, 160 x 120 m (docs/evaluation.md
+// measures what this gives on families and folders it never saw).
+[[nodiscard]] SiteSpace DefaultModelSpace();
 
-// Simulates `config`, segments its days, trains the forest on all days but the last and
-// fits the class weights on the last. Deterministic for a config. Takes a few seconds on
-// the default config (see docs/evaluation.md).
+// Simulates the sites of `space` on `threads` threads and trains on all of them
+// (TrainOnSites: the last site of each family validates the class weights and the
+// calibration). Deterministic for a space. About a minute on two cores.
 [[nodiscard]] absl::StatusOr<pipeline::PerceptionModel> TrainDefaultModel(
-    const sim::SimConfig& config = DefaultModelSimConfig(),
-    const pipeline::PerceptionParams& params = {}, const pipeline::TrainParams& train = {},
-    const CancelToken& cancel = {});
+    const SiteSpace& space = DefaultModelSpace(), const pipeline::PerceptionParams& params = {},
+    const pipeline::TrainParams& train = {}, int threads = 2, const CancelToken& cancel = {});
+
+// One simulated site: trains the forest on all its days but the last and fits the class
+// weights and calibration on the last (tests and quick experiments).
+[[nodiscard]] absl::StatusOr<pipeline::PerceptionModel> TrainOnSimulatedSite(
+    const sim::SimConfig& config, const pipeline::PerceptionParams& params = {},
+    const pipeline::TrainParams& train = {}, const CancelToken& cancel = {});
 
 // The simulated site the default surface model learns from: the default site with
 // orthophotos, 4 days.

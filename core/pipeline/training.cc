@@ -48,7 +48,7 @@ absl::StatusOr<PerceptionModel> TrainModel(std::span<const LabelledFlight* const
   DIGMAP_ASSIGN_OR_RETURN(
       classify::ForestClassifier forest,
       classify::ForestClassifier::Train(features, labels, params.forest, cancel));
-  PerceptionModel model{std::move(forest), classify::UnitClassWeights()};
+  PerceptionModel model{std::move(forest), classify::UnitClassWeights(), classify::Calibration{}};
   if (params.fit_weights && !validation.empty()) {
     std::vector<classify::ScoredTree> trees;
     for (const LabelledFlight* f : validation) {

@@ -19,9 +19,9 @@ namespace {
 // The default model (100 trees, trained on SimConfig::Default()), built once.
 const pipeline::PerceptionModel& Model() {
   static const pipeline::PerceptionModel* m = [] {
-    absl::StatusOr<pipeline::PerceptionModel> model = simdata::TrainDefaultModel();
+    absl::StatusOr<pipeline::PerceptionModel> model = simdata::TrainOnSimulatedSite(sim::SimConfig::Default());
     if (!model.ok()) {
-      std::fprintf(stderr, "TrainDefaultModel: %s\n", std::string(model.status().message()).c_str());
+      std::fprintf(stderr, "TrainOnSimulatedSite: %s\n", std::string(model.status().message()).c_str());
       std::abort();
     }
     return new pipeline::PerceptionModel(*std::move(model));

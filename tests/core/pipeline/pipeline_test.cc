@@ -15,7 +15,7 @@
 namespace digmap::pipeline {
 namespace {
 
-using simdata::TrainDefaultModel;
+using simdata::TrainOnSimulatedSite;
 using simdata::TruthFromSim;
 
 // Six simulated days of the default site (layout 0) and one hold-out day (layout 1),
@@ -259,7 +259,7 @@ TEST(PipelineTest, DefaultModelTrainsFromATinySite) {
   tiny.num_days = 3;
   TrainParams train = FastTraining();
   train.forest.num_trees = 10;
-  absl::StatusOr<PerceptionModel> model = TrainDefaultModel(tiny, {}, train);
+  absl::StatusOr<PerceptionModel> model = TrainOnSimulatedSite(tiny, {}, train);
   ASSERT_TRUE(model.ok()) << model.status();
   EXPECT_EQ(model->forest.info().num_trees, 10);
   EXPECT_GT(model->forest.info().num_training_samples, 10);
