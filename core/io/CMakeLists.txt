@@ -3,6 +3,6 @@
 # point_cloud_pcl.cc includes PCL headers (PCL's imported targets bring their include dirs).
 find_package(PCL 1.13 REQUIRED COMPONENTS common io)
 digmap_library(io
-  SOURCES dem_reader.cc point_cloud.cc point_cloud_pcl.cc
+  SOURCES crs.cc dem_reader.cc gdal_util.cc point_cloud.cc point_cloud_pcl.cc
   DEPS digmap::grid digmap::common absl::status absl::statusor absl::strings
   PRIVATE_DEPS GDAL::GDAL ${PCL_LIBRARIES})

@@ -138,7 +138,9 @@ TEST_F(DemReaderTest, AlignedSubAreaLandsInItsWindow) {
   const double gt[6] = {site.origin_x + 12 * 0.25,       0.25, 0,
                         site.origin_y + (40 - 5) * 0.25, 0,    -0.25};
   const std::string path = WriteTiff("tile.tif", 10, 10, {Ramp(10, 10)}, gt, "EPSG:6677");
-  auto dem = ReadDem(path, site);
+  DemReadOptions small_tile;  // 6.25% of the site: below the default minimum coverage
+  small_tile.min_site_coverage = 0.05;
+  auto dem = ReadDem(path, site, small_tile);
   ASSERT_TRUE(dem.ok()) << dem.status();
   const Layer& e = dem->at(layers::kElevation);
   EXPECT_EQ(e.CountValid(), 100);
