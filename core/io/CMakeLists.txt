@@ -1,8 +1,7 @@
-# Ingest: GeoTIFF DEMs through GDAL, point clouds through PCL (PCD/PLY) and a LAS reader.
-# GDAL and PCL stay private: the public headers show only digmap types, and only
-# point_cloud_pcl.cc includes PCL headers (PCL's imported targets bring their include dirs).
-find_package(PCL 1.13 REQUIRED COMPONENTS common io)
+# Ingest: GeoTIFF DEMs and orthophotos through GDAL (GTiff driver only), point clouds (PCD,
+# PLY, LAS) by hand. GDAL stays private: the public headers show only digmap types.
 digmap_library(io
-  SOURCES crs.cc dem_reader.cc gdal_util.cc point_cloud.cc point_cloud_pcl.cc
+  SOURCES crs.cc dem_reader.cc gdal_util.cc las_reader.cc pcd_reader.cc ply_reader.cc
+          point_cloud.cc point_cloud_formats.cc
   DEPS digmap::grid digmap::common absl::status absl::statusor absl::strings
-  PRIVATE_DEPS GDAL::GDAL ${PCL_LIBRARIES})
+  PRIVATE_DEPS GDAL::GDAL)

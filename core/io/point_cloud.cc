@@ -1,34 +1,55 @@
-// Point-cloud rasterization and the hand-written LAS 1.2-1.4 reader.
+// Point-cloud rasterization: the format parsers' points, transformed to the site CRS when the
+// cloud names another, into max/min/mean/count layers; coverage and plausibility checks.
 #include "core/io/point_cloud.h"
 
+#include <fcntl.h>
+#include <sys/mman.h>
+#include <sys/stat.h>
 #include <unistd.h>
 
 #include <algorithm>
-#include <atomic>
 #include <cctype>
 #include <cmath>
-#include <cstring>
 #include <filesystem>
-#include <fstream>
-#include <functional>
 #include <limits>
 
 #include "absl/strings/str_cat.h"
+#include "absl/strings/str_format.h"
 #include "core/common/status_macros.h"
-#include "core/io/point_cloud_pcl.h"
+#include "core/io/crs.h"
+#include "core/io/gdal_util.h"
+#include "core/io/point_cloud_formats.h"
 
 namespace digmap::io {
 namespace {
 
-// Incremental max/min/mean/count rasterizer.
+struct Box {
+  double x0 = std::numeric_limits<double>::infinity(), y0 = x0;
+  double x1 = -std::numeric_limits<double>::infinity(), y1 = x1;
+  void Add(double x, double y) {
+    x0 = std::min(x0, x);
+    x1 = std::max(x1, x);
+    y0 = std::min(y0, y);
+    y1 = std::max(y1, y);
+  }
+  bool empty() const { return !(x0 <= x1); }
+};
+
+// Incremental max/min/mean/count rasterizer; the points' boxes for the checks.
 class Rasterizer {
  public:
-  explicit Rasterizer(const SiteGrid& site) : out_{LayeredRaster(site)} {
+  Rasterizer(const SiteGrid& site, const CancelToken& cancel)
+      : out_{LayeredRaster(site), 0, 0, ""}, cancel_(cancel) {
     max_ = &out_.raster.Add(layers::kMax, kMissing);
     min_ = &out_.raster.Add(layers::kMin, kMissing);
     mean_ = &out_.raster.Add(layers::kMean, kMissing);
     count_ = &out_.raster.Add(layers::kCount, 0.0f);
     top_ = site.origin_y + site.rows * site.cell_size;
+  }
+
+  [[nodiscard]] absl::Status Add(std::span<const Point3d> batch) {
+    for (const Point3d& p : batch) Add(p.x, p.y, p.z);
+    return cancel_.Check();
   }
 
   void Add(double x, double y, double z) {
@@ -40,6 +61,7 @@ class Rasterizer {
     if (fc < 0 || fr < 0 || fc >= g.cols || fr >= g.rows) return;
     const std::int64_t i = static_cast<std::int64_t>(fr) * g.cols + static_cast<std::int64_t>(fc);
     ++out_.points_on_grid;
+    on_grid_.Add(x, y);
     const float zf = static_cast<float>(z);
     float& n = count_->data()[i];
     float& mx = max_->data()[i];
@@ -55,6 +77,9 @@ class Rasterizer {
     }
   }
 
+  const Box& on_grid() const { return on_grid_; }
+  PointCloudRaster& result() { return out_; }
+
   absl::StatusOr<PointCloudRaster> Finish(const std::string& label) && {
     if (out_.points_on_grid == 0) {
       return absl::InvalidArgumentError(absl::StrCat(label, ": no finite point on the site grid (",
@@ -65,137 +90,187 @@ class Rasterizer {
 
  private:
   PointCloudRaster out_;
+  const CancelToken& cancel_;
   Layer* max_ = nullptr;
   Layer* min_ = nullptr;
   Layer* mean_ = nullptr;
   Layer* count_ = nullptr;
   double top_ = 0.0;
+  Box on_grid_;
 };
 
-// Random access to the bytes of a file or a buffer.
-class ByteSource {
+// A parser's points: into the site CRS (when the cloud names another), then rasterized.
+class SiteSink final : public internal::PointSink {
  public:
-  virtual ~ByteSource() = default;
-  [[nodiscard]] virtual std::uint64_t size() const = 0;
-  // False when [offset, offset + n) is not inside.
-  [[nodiscard]] virtual bool Read(std::uint64_t offset, std::size_t n, std::uint8_t* dst) = 0;
-};
+  SiteSink(const SiteGrid& site, const PointCloudOptions& options, const std::string& label,
+           const CancelToken& cancel)
+      : site_(site), options_(options), label_(label), raster_(site, cancel) {}
 
-class BufferSource final : public ByteSource {
- public:
-  explicit BufferSource(std::span<const std::uint8_t> b) : b_(b) {}
-  std::uint64_t size() const override { return b_.size(); }
-  bool Read(std::uint64_t offset, std::size_t n, std::uint8_t* dst) override {
-    if (offset > b_.size() || n > b_.size() - offset) return false;
-    std::memcpy(dst, b_.data() + offset, n);
-    return true;
-  }
-
- private:
-  std::span<const std::uint8_t> b_;
-};
-
-class FileSource final : public ByteSource {
- public:
-  FileSource(std::ifstream f, std::uint64_t size) : f_(std::move(f)), size_(size) {}
-  std::uint64_t size() const override { return size_; }
-  bool Read(std::uint64_t offset, std::size_t n, std::uint8_t* dst) override {
-    if (offset > size_ || n > size_ - offset) return false;
-    f_.seekg(static_cast<std::streamoff>(offset));
-    f_.read(reinterpret_cast<char*>(dst), static_cast<std::streamsize>(n));
-    return static_cast<bool>(f_);
-  }
-
- private:
-  std::ifstream f_;
-  std::uint64_t size_;
-};
-
-template <typename T>
-T Le(const std::uint8_t* p) {
-  T v;
-  std::memcpy(&v, p, sizeof(T));  // LAS is little-endian; so are the supported hosts
-  return v;
-}
-
-// Minimum record length of LAS point formats 0-10.
-constexpr int kLasMinRecord[11] = {20, 28, 26, 34, 57, 63, 30, 36, 38, 59, 67};
-
-absl::Status ReadLas(ByteSource& src, const std::string& label, std::int64_t max_points,
-                     const std::function<void(double, double, double)>& sink) {
-  if (src.size() == 0) return absl::InvalidArgumentError(absl::StrCat(label, ": empty file"));
-  std::uint8_t h[375] = {};
-  const std::size_t head = static_cast<std::size_t>(std::min<std::uint64_t>(375, src.size()));
-  if (head < 227 || !src.Read(0, head, h) || std::memcmp(h, "LASF", 4) != 0)
-    return absl::InvalidArgumentError(absl::StrCat(label, ": not a LAS file"));
-  const int major = h[24], minor = h[25];
-  if (major != 1 || minor < 2 || minor > 4) {
-    return absl::UnimplementedError(
-        absl::StrCat(label, ": LAS ", major, ".", minor, " not supported (1.2-1.4 are)"));
-  }
-  const std::uint16_t header_size = Le<std::uint16_t>(h + 94);
-  const std::uint32_t data_offset = Le<std::uint32_t>(h + 96);
-  const std::uint8_t format_byte = h[104];
-  const std::uint16_t record_len = Le<std::uint16_t>(h + 105);
-  std::uint64_t count = Le<std::uint32_t>(h + 107);
-  if (format_byte & 0xC0) {
-    return absl::UnimplementedError(
-        absl::StrCat(label, ": compressed LAS (LAZ) is not supported; decompress it first"));
-  }
-  const int format = format_byte & 0x3F;
-  if (format > 10)
-    return absl::InvalidArgumentError(absl::StrCat(label, ": unknown LAS point format ", format));
-  if (record_len < kLasMinRecord[format]) {
-    return absl::InvalidArgumentError(absl::StrCat(label, ": record length ", record_len,
-                                                   " too short for point format ", format));
-  }
-  if (minor == 4) {
-    if (header_size < 375 || head < 375)
-      return absl::InvalidArgumentError(absl::StrCat(label, ": LAS 1.4 header truncated"));
-    const std::uint64_t count14 = Le<std::uint64_t>(h + 247);
-    if (count14 != 0 || format >= 6) count = count14;
-  }
-  const double sx = Le<double>(h + 131), sy = Le<double>(h + 139), sz = Le<double>(h + 147);
-  const double ox = Le<double>(h + 155), oy = Le<double>(h + 163), oz = Le<double>(h + 171);
-  if (!(sx != 0 && sy != 0 && sz != 0) || !std::isfinite(sx + sy + sz + ox + oy + oz))
-    return absl::InvalidArgumentError(absl::StrCat(label, ": bad LAS scale/offset"));
-  if (count == 0) return absl::InvalidArgumentError(absl::StrCat(label, ": LAS has no points"));
-  if (count > static_cast<std::uint64_t>(max_points)) {
-    return absl::ResourceExhaustedError(
-        absl::StrCat(label, ": ", count, " points exceed max_points ", max_points));
-  }
-  if (data_offset < header_size || data_offset > src.size() ||
-      (src.size() - data_offset) / record_len < count) {
-    return absl::InvalidArgumentError(absl::StrCat(label, ": LAS point data truncated (", count,
-                                                   " points of ", record_len, " bytes announced)"));
-  }
-  constexpr std::uint64_t kChunk = 65536;
-  std::vector<std::uint8_t> buf(static_cast<std::size_t>(std::min(count, kChunk)) * record_len);
-  for (std::uint64_t done = 0; done < count;) {
-    const std::uint64_t k = std::min(kChunk, count - done);
-    if (!src.Read(data_offset + done * record_len, static_cast<std::size_t>(k * record_len),
-                  buf.data()))
-      return absl::InvalidArgumentError(absl::StrCat(label, ": LAS read failed"));
-    for (std::uint64_t i = 0; i < k; ++i) {
-      const std::uint8_t* p = buf.data() + i * record_len;
-      sink(Le<std::int32_t>(p) * sx + ox, Le<std::int32_t>(p + 4) * sy + oy,
-           Le<std::int32_t>(p + 8) * sz + oz);
+  absl::Status Begin(const internal::CloudInfo& info) override {
+    crs_ = !info.crs.empty() ? info.crs : options_.crs;
+    if (crs_.empty()) return absl::OkStatus();
+    auto src = internal::ParseCrs(crs_);
+    if (!src.ok()) {
+      return absl::InvalidArgumentError(absl::StrCat(
+          label_, ": ", info.crs.empty() ? "the given " : "the file's ", src.status().message()));
     }
-    done += k;
+    auto dst = internal::ParseCrs(site_.crs);
+    if (!dst.ok()) return absl::InvalidArgumentError(absl::StrCat("site ", dst.status().message()));
+    source_ = internal::HorizontalCopy(src->get());
+    site_srs_ = std::move(*dst);
+    crs_name_ = internal::CrsName(source_.get());
+    if (OSRIsSame(source_.get(), site_srs_.get())) return absl::OkStatus();
+    internal::QuietGdalErrors quiet;
+    transform_.reset(OCTNewCoordinateTransformation(source_.get(), site_srs_.get()));
+    if (transform_ == nullptr) {
+      return absl::FailedPreconditionError(absl::StrCat(label_, ": no transformation from ",
+                                                        crs_name_, " to the site CRS ", site_.crs));
+    }
+    return absl::OkStatus();
   }
-  return absl::OkStatus();
+
+  absl::Status Add(std::span<Point3d> batch) override {
+    for (const Point3d& p : batch)
+      if (std::isfinite(p.x) && std::isfinite(p.y)) file_box_.Add(p.x, p.y);
+    if (transform_ != nullptr) {
+      xs_.resize(batch.size());
+      ys_.resize(batch.size());
+      ok_.resize(batch.size());
+      for (std::size_t i = 0; i < batch.size(); ++i) {
+        xs_[i] = batch[i].x;
+        ys_[i] = batch[i].y;
+      }
+      internal::QuietGdalErrors quiet;
+      OCTTransformEx(transform_.get(), static_cast<int>(batch.size()), xs_.data(), ys_.data(),
+                     nullptr, ok_.data());
+      for (std::size_t i = 0; i < batch.size(); ++i) {
+        const double nan = std::numeric_limits<double>::quiet_NaN();
+        batch[i].x = ok_[i] ? xs_[i] : nan;
+        batch[i].y = ok_[i] ? ys_[i] : nan;
+      }
+    }
+    return raster_.Add(batch);
+  }
+
+  // The coverage and plausibility checks, then the raster.
+  absl::StatusOr<PointCloudRaster> Finish() && {
+    const bool assumed = crs_.empty();
+    const std::string where = WhereText();
+    const std::string hint =
+        assumed ? absl::StrCat("; the file names no CRS, so its coordinates were taken to be in "
+                               "the site's (",
+                               site_.crs, "): give the cloud's CRS (the upload's crs, e.g. "
+                               "\"EPSG:4326\" for longitude/latitude) if they are not")
+                : "";
+    if (raster_.result().points_on_grid == 0) {
+      return absl::InvalidArgumentError(absl::StrCat(label_, ": no finite point on the site grid (",
+                                                     raster_.result().points_read,
+                                                     " points read); ", where, hint));
+    }
+    const Box& b = raster_.on_grid();
+    const double area = std::max(0.0, b.x1 - b.x0) * std::max(0.0, b.y1 - b.y0);
+    const double share = area / (site_.width_m() * site_.height_m());
+    if (share < options_.min_site_coverage) {
+      return absl::InvalidArgumentError(absl::StrFormat(
+          "%s: covers %.2f%% of the site (the box around its %d points on the grid; at least "
+          "%.4g%% required); %s%s",
+          label_, 100.0 * share, raster_.result().points_on_grid,
+          100.0 * options_.min_site_coverage, where, hint));
+    }
+    PointCloudRaster out = std::move(raster_.result());
+    out.source_crs = transform_ != nullptr ? crs_name_ : "";
+    return out;
+  }
+
+ private:
+  std::string WhereText() const {
+    const std::string site_text =
+        absl::StrFormat("the site spans x %.1f..%.1f, y %.1f..%.1f", site_.origin_x,
+                        site_.origin_x + site_.width_m(), site_.origin_y,
+                        site_.origin_y + site_.height_m());
+    if (file_box_.empty()) return absl::StrCat("no point has finite x/y; ", site_text);
+    const Box& f = file_box_;
+    std::string text = absl::StrFormat("its points span x %.6g..%.6g, y %.6g..%.6g", f.x0, f.x1,
+                                       f.y0, f.y1);
+    if (!crs_.empty()) absl::StrAppend(&text, " in ", crs_name_);
+    if (std::fabs(f.x0) <= 180 && std::fabs(f.x1) <= 180 && std::fabs(f.y0) <= 90 &&
+        std::fabs(f.y1) <= 90 && (transform_ == nullptr))
+      text += " (they look like longitude/latitude degrees)";
+    return absl::StrCat(text, "; ", site_text);
+  }
+
+  const SiteGrid& site_;
+  const PointCloudOptions& options_;
+  const std::string& label_;
+  Rasterizer raster_;
+  std::string crs_;
+  std::string crs_name_;
+  internal::SrsPtr source_, site_srs_;
+  internal::TransformPtr transform_;
+  std::vector<double> xs_, ys_;
+  std::vector<int> ok_;
+  Box file_box_;
+};
+
+class CollectSink final : public internal::PointSink {
+ public:
+  explicit CollectSink(std::vector<Point3d>& out) : out_(out) {}
+  absl::Status Begin(const internal::CloudInfo& /*info*/) override { return absl::OkStatus(); }
+  absl::Status Add(std::span<Point3d> batch) override {
+    out_.insert(out_.end(), batch.begin(), batch.end());
+    return absl::OkStatus();
+  }
+
+ private:
+  std::vector<Point3d>& out_;
+};
+
+absl::Status Parse(std::span<const std::uint8_t> bytes, PointCloudFormat format,
+                   const std::string& label, std::int64_t max_points, internal::PointSink& sink) {
+  switch (format) {
+    case PointCloudFormat::kPcd:
+      return internal::ReadPcd(bytes, label, max_points, sink);
+    case PointCloudFormat::kPly:
+      return internal::ReadPly(bytes, label, max_points, sink);
+    case PointCloudFormat::kLas:
+      return internal::ReadLas(bytes, label, max_points, sink);
+  }
+  return absl::InvalidArgumentError("unknown point cloud format");
 }
 
-absl::StatusOr<FileSource> OpenFile(const std::string& path) {
-  std::error_code ec;
-  if (!std::filesystem::exists(path, ec))
-    return absl::NotFoundError(absl::StrCat("point cloud not found: ", path));
-  const std::uint64_t size = std::filesystem::file_size(path, ec);
-  if (ec) return absl::InvalidArgumentError(absl::StrCat(path, ": cannot stat"));
-  std::ifstream f(path, std::ios::binary);
-  if (!f) return absl::InvalidArgumentError(absl::StrCat(path, ": cannot open"));
-  return FileSource(std::move(f), size);
-}
+// A file mapped read-only for the object's lifetime.
+class MappedFile {
+ public:
+  static absl::StatusOr<std::unique_ptr<MappedFile>> Open(const std::string& path) {
+    std::error_code ec;
+    if (!std::filesystem::exists(path, ec))
+      return absl::NotFoundError(absl::StrCat("point cloud not found: ", path));
+    auto f = std::unique_ptr<MappedFile>(new MappedFile);
+    f->fd_ = ::open(path.c_str(), O_RDONLY | O_CLOEXEC);
+    struct stat st {};
+    if (f->fd_ < 0 || ::fstat(f->fd_, &st) != 0 || !S_ISREG(st.st_mode))
+      return absl::InvalidArgumentError(absl::StrCat(path, ": cannot open"));
+    f->size_ = static_cast<std::size_t>(st.st_size);
+    if (f->size_ == 0) return f;
+    void* p = ::mmap(nullptr, f->size_, PROT_READ, MAP_PRIVATE, f->fd_, 0);
+    if (p == MAP_FAILED) return absl::InvalidArgumentError(absl::StrCat(path, ": cannot map"));
+    f->data_ = static_cast<const std::uint8_t*>(p);
+    return f;
+  }
+  ~MappedFile() {
+    if (data_ != nullptr) ::munmap(const_cast<std::uint8_t*>(data_), size_);
+    if (fd_ >= 0) ::close(fd_);
+  }
+  MappedFile(const MappedFile&) = delete;
+  MappedFile& operator=(const MappedFile&) = delete;
+  std::span<const std::uint8_t> bytes() const { return {data_, size_}; }
+
+ private:
+  MappedFile() = default;
+  int fd_ = -1;
+  const std::uint8_t* data_ = nullptr;
+  std::size_t size_ = 0;
+};
 
 absl::Status CheckSite(const SiteGrid& site, const PointCloudOptions& options) {
   DIGMAP_RETURN_IF_ERROR(options.Validate());
@@ -207,13 +282,41 @@ absl::Status CheckSite(const SiteGrid& site, const PointCloudOptions& options) {
   return absl::OkStatus();
 }
 
-std::atomic<std::uint64_t> g_temp_counter{0};
+absl::StatusOr<PointCloudRaster> ReadOntoSite(std::span<const std::uint8_t> bytes,
+                                              PointCloudFormat format, const SiteGrid& site,
+                                              const PointCloudOptions& options,
+                                              const std::string& label,
+                                              const CancelToken& cancel) {
+  DIGMAP_RETURN_IF_ERROR(CheckSite(site, options));
+  if (bytes.empty()) return absl::InvalidArgumentError(absl::StrCat(label, " is empty"));
+  SiteSink sink(site, options, label, cancel);
+  DIGMAP_RETURN_IF_ERROR(Parse(bytes, format, label, options.max_points, sink));
+  return std::move(sink).Finish();
+}
+
+const char* FormatName(PointCloudFormat f) {
+  switch (f) {
+    case PointCloudFormat::kPcd:
+      return "PCD upload";
+    case PointCloudFormat::kPly:
+      return "PLY upload";
+    case PointCloudFormat::kLas:
+      return "LAS upload";
+  }
+  return "point cloud upload";
+}
 
 }  // namespace
 
 absl::Status PointCloudOptions::Validate() const {
   if (max_points < 1) return absl::InvalidArgumentError("max_points must be >= 1");
   if (max_site_cells < 1) return absl::InvalidArgumentError("max_site_cells must be >= 1");
+  if (!(min_site_coverage >= 0 && min_site_coverage <= 1))
+    return absl::InvalidArgumentError("min_site_coverage must be in [0, 1]");
+  if (!crs.empty()) {
+    if (absl::Status st = ValidateInputCrs(crs); !st.ok())
+      return absl::InvalidArgumentError(absl::StrCat("crs: ", st.message()));
+  }
   return absl::OkStatus();
 }
 
@@ -224,7 +327,7 @@ absl::StatusOr<PointCloudFormat> PointCloudFormatFromPath(const std::string& pat
   if (ext == ".pcd") return PointCloudFormat::kPcd;
   if (ext == ".ply") return PointCloudFormat::kPly;
   if (ext == ".las") return PointCloudFormat::kLas;
-  if (ext == ".laz") return absl::UnimplementedError("LAZ (compressed LAS) is not supported");
+  if (ext == ".laz") return absl::UnimplementedError(internal::kLazMessage);
   return absl::InvalidArgumentError(absl::StrCat("unknown point cloud extension: ", path));
 }
 
@@ -232,75 +335,41 @@ absl::StatusOr<std::vector<Point3d>> LoadPointCloud(const std::string& path,
                                                     PointCloudFormat format,
                                                     const PointCloudOptions& options) {
   DIGMAP_RETURN_IF_ERROR(options.Validate());
-  DIGMAP_ASSIGN_OR_RETURN(FileSource src, OpenFile(path));
-  if (src.size() == 0) return absl::InvalidArgumentError(absl::StrCat(path, ": empty file"));
+  DIGMAP_ASSIGN_OR_RETURN(auto file, MappedFile::Open(path));
+  if (file->bytes().empty()) return absl::InvalidArgumentError(absl::StrCat(path, ": empty file"));
   std::vector<Point3d> points;
-  if (format == PointCloudFormat::kLas) {
-    DIGMAP_RETURN_IF_ERROR(
-        ReadLas(src, path, options.max_points, [&](double x, double y, double z) {
-          points.push_back({x, y, z});
-        }));
-    return points;
-  }
-  DIGMAP_ASSIGN_OR_RETURN(points, internal::LoadPclPoints(path, format, options.max_points));
-  if (points.empty()) return absl::InvalidArgumentError(absl::StrCat(path, ": no points"));
+  CollectSink sink(points);
+  DIGMAP_RETURN_IF_ERROR(Parse(file->bytes(), format, path, options.max_points, sink));
   return points;
 }
 
 absl::StatusOr<PointCloudRaster> RasterizePoints(std::span<const Point3d> points,
                                                  const SiteGrid& site,
-                                                 const PointCloudOptions& options) {
+                                                 const PointCloudOptions& options,
+                                                 const CancelToken& cancel) {
   DIGMAP_RETURN_IF_ERROR(CheckSite(site, options));
-  Rasterizer r(site);
-  for (const Point3d& p : points) r.Add(p.x, p.y, p.z);
+  Rasterizer r(site, cancel);
+  constexpr std::size_t kBatch = 1 << 16;
+  for (std::size_t i = 0; i < points.size(); i += kBatch)
+    DIGMAP_RETURN_IF_ERROR(r.Add(points.subspan(i, std::min(kBatch, points.size() - i))));
   return std::move(r).Finish("point cloud");
 }
 
 absl::StatusOr<PointCloudRaster> ReadPointCloud(const std::string& path, const SiteGrid& site,
-                                                const PointCloudOptions& options) {
+                                                const PointCloudOptions& options,
+                                                const CancelToken& cancel) {
   DIGMAP_RETURN_IF_ERROR(CheckSite(site, options));
   DIGMAP_ASSIGN_OR_RETURN(PointCloudFormat format, PointCloudFormatFromPath(path));
-  if (format == PointCloudFormat::kLas) {
-    DIGMAP_ASSIGN_OR_RETURN(FileSource src, OpenFile(path));
-    Rasterizer r(site);
-    DIGMAP_RETURN_IF_ERROR(ReadLas(src, path, options.max_points,
-                                   [&](double x, double y, double z) { r.Add(x, y, z); }));
-    return std::move(r).Finish(path);
-  }
-  DIGMAP_ASSIGN_OR_RETURN(std::vector<Point3d> points, LoadPointCloud(path, format, options));
-  Rasterizer r(site);
-  for (const Point3d& p : points) r.Add(p.x, p.y, p.z);
-  return std::move(r).Finish(path);
+  DIGMAP_ASSIGN_OR_RETURN(auto file, MappedFile::Open(path));
+  return ReadOntoSite(file->bytes(), format, site, options, path, cancel);
 }
 
 absl::StatusOr<PointCloudRaster> ReadPointCloudFromBuffer(std::span<const std::uint8_t> bytes,
                                                           PointCloudFormat format,
                                                           const SiteGrid& site,
-                                                          const PointCloudOptions& options) {
-  DIGMAP_RETURN_IF_ERROR(CheckSite(site, options));
-  if (bytes.empty()) return absl::InvalidArgumentError("point cloud upload is empty");
-  if (format == PointCloudFormat::kLas) {
-    BufferSource src(bytes);
-    Rasterizer r(site);
-    DIGMAP_RETURN_IF_ERROR(ReadLas(src, "LAS upload", options.max_points,
-                                   [&](double x, double y, double z) { r.Add(x, y, z); }));
-    return std::move(r).Finish("LAS upload");
-  }
-  std::error_code ec;
-  const std::filesystem::path tmp =
-      std::filesystem::temp_directory_path(ec) /
-      absl::StrCat("digmap_upload_", ::getpid(), "_", g_temp_counter.fetch_add(1),
-                   format == PointCloudFormat::kPcd ? ".pcd" : ".ply");
-  if (ec) return absl::InternalError("no temporary directory for the point cloud upload");
-  {
-    std::ofstream f(tmp, std::ios::binary);
-    f.write(reinterpret_cast<const char*>(bytes.data()),
-            static_cast<std::streamsize>(bytes.size()));
-    if (!f) return absl::InternalError(absl::StrCat("cannot write ", tmp.string()));
-  }
-  absl::StatusOr<PointCloudRaster> result = ReadPointCloud(tmp.string(), site, options);
-  std::filesystem::remove(tmp, ec);
-  return result;
+                                                          const PointCloudOptions& options,
+                                                          const CancelToken& cancel) {
+  return ReadOntoSite(bytes, format, site, options, FormatName(format), cancel);
 }
 
 }  // namespace digmap::io

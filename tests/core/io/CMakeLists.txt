@@ -4,3 +4,11 @@ digmap_test(io_test
   SOURCES dem_reader_test.cc dem_security_test.cc dem_inputs_test.cc point_cloud_test.cc
           test_rasters.cc
   DEPS digmap::io digmap::export GDAL::GDAL)
+
+# Our PCD / PLY readers against PCL's writer and reader: PCL only in this test binary.
+find_package(PCL 1.13 QUIET COMPONENTS common io)
+if(PCL_FOUND)
+  digmap_test(io_pcl_compare_test
+    SOURCES point_cloud_pcl_test.cc
+    DEPS digmap::io ${PCL_LIBRARIES})
+endif()
