@@ -11,15 +11,17 @@ build_pkgs=(
   libabsl-dev libpcl-dev libeigen3-dev libopencv-dev libopencv-contrib-dev
   libsqlite3-dev sqlite3 zlib1g-dev libdeflate-dev libssl-dev libspdlog-dev libfmt-dev libgdal-dev gdal-bin
   libgtest-dev libgmock-dev libbenchmark-dev
+  clang-14 libclang-rt-14-dev
   python3-grpcio python3-protobuf python3-numpy python3-skimage python3-pil
 )
+# clang-14 + libclang-rt-14-dev: the libFuzzer targets' clang sub-build (ctest fuzz_smoke).
 # Exactly the packages of the shared libraries digmapd and digmap link (their NEEDED entries;
 # the rest comes with these packages' dependencies). tests/deploy checks this list against the
 # built binaries: scripts/runtime-packages.py needed build/server/digmapd build/clients/cli/digmap
 runtime_pkgs=(
   libabsl20220623 libdeflate0 libfmt9 libgdal32 libgrpc++1.51 libgrpc29 libopencv-core406
-  libopencv-imgcodecs406 libopencv-imgproc406 libopencv-ml406 libpcl-io1.13 libprotobuf32
-  libspdlog1.10 libsqlite3-0 libssl3
+  libopencv-imgcodecs406 libopencv-imgproc406 libopencv-ml406 libprotobuf32 libspdlog1.10
+  libsqlite3-0 libssl3
 )
 
 pkgs=("${build_pkgs[@]}")

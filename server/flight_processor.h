@@ -18,6 +18,7 @@ struct UploadedFlight {
   std::string format;        // "geotiff", "pcd", "ply", "las"
   std::string capture_time;  // ISO 8601
   std::string content_hash;  // hex SHA-256 over main file + orthophoto
+  std::string crs;           // of the main file's coordinates when it names none ("" = none)
   std::vector<std::uint8_t> bytes;
   std::vector<std::uint8_t> ortho;  // optional RGB GeoTIFF
 };

@@ -10,6 +10,7 @@
 #include <future>
 
 #include "absl/strings/str_cat.h"
+#include "core/io/crs.h"
 #include "server/call_context.h"
 #include "server/convert.h"
 #include "server/status_util.h"
@@ -82,6 +83,9 @@ grpc::Status FlightService::UploadFlight(grpc::ServerContext* context,
     return Error(grpc::StatusCode::INVALID_ARGUMENT, "capture_time is too long");
   }
   if (auto days = CaptureTimeDays(header.capture_time()); !days.ok()) return ToGrpc(days.status());
+  if (!header.crs().empty()) {
+    if (auto st = io::ValidateInputCrs(header.crs()); !st.ok()) return ToGrpc(st);
+  }
   if (header.total_bytes() <= 0 || header.ortho_bytes() < 0) {
     return Error(grpc::StatusCode::INVALID_ARGUMENT,
                  "total_bytes must be > 0 and ortho_bytes >= 0");
@@ -100,6 +104,7 @@ grpc::Status FlightService::UploadFlight(grpc::ServerContext* context,
   UploadedFlight flight;
   flight.format = *format;
   flight.capture_time = header.capture_time();
+  flight.crs = header.crs();
   flight.bytes.reserve(static_cast<std::size_t>(header.total_bytes()));
   flight.ortho.reserve(static_cast<std::size_t>(header.ortho_bytes()));
   Sha256 sha;

@@ -22,13 +22,14 @@ namespace digmap::server {
 namespace {
 
 absl::StatusOr<LayeredRaster> Decode(const UploadedFlight& flight, const SiteGrid& grid,
-                                     std::int64_t max_source_cells) {
+                                     std::int64_t max_source_cells, const CancelToken& cancel) {
   const std::span<const std::uint8_t> bytes(flight.bytes);
   if (flight.format == "geotiff") {
     io::DemReadOptions opts;
     opts.max_source_cells = max_source_cells;
     opts.max_site_cells = grid.num_cells();
-    return io::ReadDemFromBuffer(bytes, grid, opts);
+    opts.crs = flight.crs;
+    return io::ReadDemFromBuffer(bytes, grid, opts, cancel);
   }
   io::PointCloudFormat format;
   if (flight.format == "pcd") {
@@ -40,7 +41,11 @@ absl::StatusOr<LayeredRaster> Decode(const UploadedFlight& flight, const SiteGri
   } else {
     return absl::InvalidArgumentError(absl::StrCat("unsupported format '", flight.format, "'"));
   }
-  DIGMAP_ASSIGN_OR_RETURN(auto cloud, io::ReadPointCloudFromBuffer(bytes, format, grid));
+  io::PointCloudOptions opts;
+  opts.max_site_cells = grid.num_cells();
+  opts.crs = flight.crs;
+  DIGMAP_ASSIGN_OR_RETURN(auto cloud,
+                          io::ReadPointCloudFromBuffer(bytes, format, grid, opts, cancel));
   cloud.raster.Remove("count");
   return std::move(cloud.raster);
 }
@@ -66,10 +71,12 @@ absl::StatusOr<FlightData> PipelineProcessor::Process(const SiteSnapshot& site,
                                                       const ProgressFn& progress) {
   progress(v1::STAGE_DECODING, 0.0, "decoding");
   const auto t0 = std::chrono::steady_clock::now();
-  auto dem = Decode(flight, site.site.grid, options_.max_source_cells);
+  auto dem = Decode(flight, site.site.grid, options_.max_source_cells, cancel);
   if (!dem.ok()) {
-    // Every decode failure is the upload's fault except resource limits.
-    if (absl::IsResourceExhausted(dem.status())) return dem.status();
+    // Every decode failure is the upload's fault except resource limits and cancellation.
+    if (absl::IsResourceExhausted(dem.status()) || absl::IsCancelled(dem.status()) ||
+        absl::IsDeadlineExceeded(dem.status()))
+      return dem.status();
     return absl::InvalidArgumentError(
         absl::StrCat("cannot decode the ", flight.format, " upload: ", dem.status().message()));
   }

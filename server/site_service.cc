@@ -8,6 +8,7 @@
 #include <set>
 
 #include "absl/strings/str_cat.h"
+#include "core/io/crs.h"
 #include "server/convert.h"
 #include "server/status_util.h"
 
@@ -24,6 +25,7 @@ absl::StatusOr<SiteRecord> SiteFromRequest(const v1::CreateSiteRequest& req,
   if (!req.has_grid()) return absl::InvalidArgumentError("grid is required");
   auto grid = FromProto(req.grid());
   if (!grid.ok()) return grid.status();
+  if (auto st = io::ValidateSiteCrs(grid->crs); !st.ok()) return st;
   if (grid->num_cells() > limits.max_site_cells) {
     return absl::InvalidArgumentError(absl::StrCat(
         "site has ", grid->num_cells(), " cells, more than the limit of ", limits.max_site_cells));

@@ -2,6 +2,7 @@
 add_subdirectory(core)
 add_subdirectory(server)
 add_subdirectory(deploy)
+add_subdirectory(fuzz)
 foreach(dir clients bench)
   file(GLOB subdirs LIST_DIRECTORIES true ${CMAKE_CURRENT_SOURCE_DIR}/${dir}/*)
   foreach(sub ${subdirs})

@@ -40,12 +40,9 @@ absl::Status ValidateSiteCrs(const std::string& crs) {
 absl::Status ValidateInputCrs(const std::string& crs) {
   auto srs = internal::ParseCrs(crs);
   if (!srs.ok()) return srs.status();
-  internal::SrsPtr horizontal = internal::HorizontalCopy(srs->get());
-  if (!OSRIsProjected(horizontal.get()) && !OSRIsGeographic(horizontal.get())) {
-    return absl::InvalidArgumentError(absl::StrCat(
-        "CRS ", internal::CrsName(srs->get()), " is neither projected nor geographic"));
-  }
-  return absl::OkStatus();
+  const absl::Status st =
+      internal::CheckHorizontal(internal::HorizontalCopy(srs->get()).get(), "CRS");
+  return st.ok() ? st : absl::InvalidArgumentError(st.message());
 }
 
 }  // namespace digmap::io

@@ -82,8 +82,8 @@ std::string WhereText(const Footprint& f, const SiteGrid& site, const std::strin
   if (dx == 0 && dy == 0) return absl::StrCat(text, ", overlapping the site (", site_text, ")");
   const double ex = 0.5 * (f.x0 + f.x1) - 0.5 * (sx0 + sx1);
   const double ey = 0.5 * (f.y0 + f.y1) - 0.5 * (sy0 + sy1);
-  static const char* kDirs[8] = {"east",  "north-east", "north",  "north-west",
-                                 "west",  "south-west", "south", "south-east"};
+  static const char* kDirs[8] = {"east", "north-east", "north", "north-west",
+                                 "west", "south-west", "south", "south-east"};
   const double angle = std::atan2(ey, ex);
   const int octant = static_cast<int>(std::lround(angle / (M_PI / 4))) & 7;
   const double d = std::hypot(dx, dy);
@@ -164,10 +164,12 @@ absl::StatusOr<SourceGeo> ResolveGeo(GDALDatasetH ds, const SiteGrid& site,
   } else if (options.assume_site_crs) {
     geo.srs = internal::HorizontalCopy(site_srs);
   } else {
-    return absl::FailedPreconditionError(absl::StrCat(
-        label, ": has no CRS; embed it (gdal_edit.py -a_srs ", site.crs,
-        " FILE) or give the upload's crs (an EPSG code or WKT)"));
+    return absl::FailedPreconditionError(
+        absl::StrCat(label, ": has no CRS; embed it (gdal_edit.py -a_srs ", site.crs,
+                     " FILE) or give the upload's crs (an EPSG code or WKT)"));
   }
+  DIGMAP_RETURN_IF_ERROR(
+      internal::CheckHorizontal(geo.srs.get(), absl::StrCat(label, ": its CRS")));
   geo.same_crs = OSRIsSame(geo.srs.get(), site_srs) != 0;
   TransformPtr ct;
   if (!geo.same_crs) {
@@ -283,8 +285,7 @@ absl::StatusOr<std::vector<Layer>> PlaceBands(GDALDatasetH ds, const SourceGeo& 
       if (GDALRasterIOEx(band, GF_Read, fc, fr, w, h, dst, w, h, GDT_Float32, 0,
                          static_cast<GSpacing>(site.cols) * sizeof(float), &extra) != CE_None) {
         DIGMAP_RETURN_IF_ERROR(cancel.Check());
-        return absl::InvalidArgumentError(absl::StrCat(label, ": reading band ", b + 1,
-                                                       " failed (",
+        return absl::InvalidArgumentError(absl::StrCat(label, ": reading band ", b + 1, " failed (",
                                                        internal::GdalErrorText(hide, label), ")"));
       }
       DIGMAP_RETURN_IF_ERROR(ApplySourceMask(band, layer, static_cast<int>(r0),
@@ -441,8 +442,8 @@ absl::Status CheckHeights(const std::vector<Layer>& bands, const HeightConversio
   if (!check.enabled) return absl::OkStatus();
   std::vector<float> sample;
   const std::int64_t n = site.num_cells();
-  const std::int64_t stride = std::max<std::int64_t>(1, n * static_cast<std::int64_t>(bands.size()) /
-                                                            (1 << 20));
+  const std::int64_t stride =
+      std::max<std::int64_t>(1, n * static_cast<std::int64_t>(bands.size()) / (1 << 20));
   std::int64_t k = 0;
   for (const Layer& l : bands) {
     const float* v = l.data();
@@ -453,13 +454,14 @@ absl::Status CheckHeights(const std::vector<Layer>& bands, const HeightConversio
   const auto [lo_it, hi_it] = std::minmax_element(sample.begin(), sample.end());
   const double lo = *lo_it, hi = *hi_it;
   auto raw = [&](double m) { return (m / c.unit_m - c.offset) / c.scale; };
-  const std::string values = absl::StrFormat(
-      "%s values %g to %g read as %g to %g m (unit %s, scale %g, offset %g)", c.type_name, raw(lo),
-      raw(hi), lo, hi, c.unit_text, c.scale, c.offset);
+  const std::string values =
+      absl::StrFormat("%s values %g to %g read as %g to %g m (unit %s, scale %g, offset %g)",
+                      c.type_name, raw(lo), raw(hi), lo, hi, c.unit_text, c.scale, c.offset);
   if (lo < check.min_height_m || hi > check.max_height_m) {
     return absl::InvalidArgumentError(
-        absl::StrFormat("%s: implausible heights: %s, outside [%g, %g] m; %s", label, values,
-                        check.min_height_m, check.max_height_m, kDeclareUnitHint));
+        absl::StrFormat("%s: implausible heights: %s, outside [%g, %g] m; a fill value such as "
+                        "-9999 needs a declared nodata (gdal_edit.py -a_nodata -9999 FILE); %s",
+                        label, values, check.min_height_m, check.max_height_m, kDeclareUnitHint));
   }
   const std::size_t i_lo = sample.size() / 1000, i_hi = sample.size() - 1 - sample.size() / 1000;
   std::nth_element(sample.begin(), sample.begin() + i_lo, sample.end());
@@ -505,9 +507,9 @@ absl::Status CheckHeights(const std::vector<Layer>& bands, const HeightConversio
 
 absl::StatusOr<LayeredRaster> ReadDemOpened(GDALDatasetH ds, const SiteGrid& site,
                                             OGRSpatialReferenceH site_srs,
-                                            const DemReadOptions& options,
-                                            std::uint64_t file_bytes, const std::string& label,
-                                            const std::string& hide, const CancelToken& cancel) {
+                                            const DemReadOptions& options, std::uint64_t file_bytes,
+                                            const std::string& label, const std::string& hide,
+                                            const CancelToken& cancel) {
   DIGMAP_RETURN_IF_ERROR(CheckHeader(ds, options, file_bytes, label));
   const int bands = GDALGetRasterCount(ds);
   if (bands != 1 && bands != 3) {
@@ -538,8 +540,9 @@ absl::StatusOr<LayeredRaster> ReadDemOpened(GDALDatasetH ds, const SiteGrid& sit
   const std::string crs_name = internal::CrsName(site_srs);
   if (covered == 0) {
     return absl::InvalidArgumentError(
-        absl::StrCat(label, ": no valid height on the site grid (all nodata, or no overlap with "
-                            "the site); ",
+        absl::StrCat(label,
+                     ": no valid height on the site grid (all nodata, or no overlap with "
+                     "the site); ",
                      WhereText(geo.footprint, site, crs_name)));
   }
   const double share = static_cast<double>(covered) / static_cast<double>(n);
@@ -563,16 +566,15 @@ enum class OrthoLayout { kRgb, kRgba, kPalette };
 absl::StatusOr<OrthoLayout> LayoutOf(GDALDatasetH ds, const std::string& label) {
   const int bands = GDALGetRasterCount(ds);
   if (bands == 3) return OrthoLayout::kRgb;
-  if (bands == 4 &&
-      GDALGetRasterColorInterpretation(GDALGetRasterBand(ds, 4)) == GCI_AlphaBand)
+  if (bands == 4 && GDALGetRasterColorInterpretation(GDALGetRasterBand(ds, 4)) == GCI_AlphaBand)
     return OrthoLayout::kRgba;
   if (bands == 1 && GDALGetRasterColorTable(GDALGetRasterBand(ds, 1)) != nullptr)
     return OrthoLayout::kPalette;
   std::string interp;
   for (int b = 1; b <= bands; ++b) {
-    absl::StrAppend(&interp, b > 1 ? ", " : "",
-                    GDALGetColorInterpretationName(
-                        GDALGetRasterColorInterpretation(GDALGetRasterBand(ds, b))));
+    absl::StrAppend(
+        &interp, b > 1 ? ", " : "",
+        GDALGetColorInterpretationName(GDALGetRasterColorInterpretation(GDALGetRasterBand(ds, b))));
   }
   return absl::InvalidArgumentError(absl::StrCat(
       label, ": has ", bands, " band", bands == 1 ? "" : "s", " (", interp,
@@ -586,8 +588,7 @@ std::uint8_t ToByte(float v) {
 absl::StatusOr<OrthophotoRaster> ReadOrthoOpened(GDALDatasetH ds, const SiteGrid& site,
                                                  OGRSpatialReferenceH site_srs,
                                                  const DemReadOptions& options,
-                                                 std::uint64_t file_bytes,
-                                                 const std::string& label,
+                                                 std::uint64_t file_bytes, const std::string& label,
                                                  const std::string& hide,
                                                  const CancelToken& cancel) {
   DIGMAP_RETURN_IF_ERROR(CheckHeader(ds, options, file_bytes, label));
@@ -692,8 +693,8 @@ absl::Status DemReadOptions::Validate() const {
       return absl::InvalidArgumentError(absl::StrCat("height_unit: ", u.status().message()));
   }
   const HeightCheck& h = height_check;
-  if (!(h.min_height_m < h.max_height_m) || !(h.max_relief_m > 0) ||
-      !(h.max_integer_step_m > 0) || !(h.max_steep_share >= 0 && h.max_steep_share <= 1))
+  if (!(h.min_height_m < h.max_height_m) || !(h.max_relief_m > 0) || !(h.max_integer_step_m > 0) ||
+      !(h.max_steep_share >= 0 && h.max_steep_share <= 1))
     return absl::InvalidArgumentError("height_check: bad bounds");
   return absl::OkStatus();
 }
@@ -720,8 +721,8 @@ absl::StatusOr<double> MetresPerHeightUnit(const std::string& unit) {
     for (const char* const* name = k.names; *name != nullptr; ++name)
       if (u == *name) return k.metres;
   }
-  return absl::InvalidArgumentError(absl::StrCat(
-      "unknown height unit '", unit.substr(0, 40), "' (known: m, dm, cm, mm, ft, us-ft)"));
+  return absl::InvalidArgumentError(absl::StrCat("unknown height unit '", unit.substr(0, 40),
+                                                 "' (known: m, dm, cm, mm, ft, us-ft)"));
 }
 
 absl::StatusOr<LayeredRaster> ReadDem(const std::string& path, const SiteGrid& site,
@@ -737,16 +738,14 @@ absl::StatusOr<LayeredRaster> ReadDem(const std::string& path, const SiteGrid& s
 }
 
 absl::StatusOr<LayeredRaster> ReadDemFromBuffer(std::span<const std::uint8_t> bytes,
-                                                const SiteGrid& site,
-                                                const DemReadOptions& options,
+                                                const SiteGrid& site, const DemReadOptions& options,
                                                 const CancelToken& cancel) {
   DIGMAP_ASSIGN_OR_RETURN(SrsPtr site_srs, PrepareRead(site, options));
   const std::string label = "DEM upload";
-  return WithUpload(bytes, label,
-                    [&](GDALDatasetH ds, const std::string& name) -> absl::StatusOr<LayeredRaster> {
-                      return ReadDemOpened(ds, site, site_srs.get(), options, bytes.size(), label,
-                                           name, cancel);
-                    });
+  return WithUpload(
+      bytes, label, [&](GDALDatasetH ds, const std::string& name) -> absl::StatusOr<LayeredRaster> {
+        return ReadDemOpened(ds, site, site_srs.get(), options, bytes.size(), label, name, cancel);
+      });
 }
 
 absl::StatusOr<OrthophotoRaster> ReadOrthophotoFromBuffer(std::span<const std::uint8_t> bytes,

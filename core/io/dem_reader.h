@@ -40,14 +40,14 @@ struct HeightCheck {
 struct DemReadOptions {
   // Limits against absurd inputs (RESOURCE_EXHAUSTED above them), checked on the header
   // before any pixel is read or any buffer of that size allocated.
-  std::int64_t max_source_cells = 1'000'000'000;  // rows x cols of the file
-  std::int64_t max_site_cells = 1'000'000'000;    // rows x cols of the target site grid
+  std::int64_t max_source_cells = 1'000'000'000;           // rows x cols of the file
+  std::int64_t max_site_cells = 1'000'000'000;             // rows x cols of the target site grid
   std::int64_t max_block_bytes = std::int64_t{256} << 20;  // one TIFF tile or strip, decoded
   // Declared pixel bytes (rows x cols x bands x sample size) per byte of the file; above it
   // the file is INVALID_ARGUMENT (DEFLATE cannot exceed ~1032:1; a small file claiming a
   // huge raster is a decompression bomb). Files declaring at most 64 MiB are exempt.
   double max_compression_ratio = 4096.0;
-  Resampling resampling = Resampling::kNearest;   // used only when warping
+  Resampling resampling = Resampling::kNearest;  // used only when warping
   // The CRS of a file that names none (EPSG code or WKT; ValidateInputCrs). Empty: such a
   // file is FAILED_PRECONDITION unless assume_site_crs.
   std::string crs;
@@ -76,10 +76,10 @@ struct DemInfo {
   std::string crs_wkt;  // empty when the file has no CRS
   bool has_nodata = false;
   double nodata = 0.0;
-  std::string data_type;   // of band 1, GDAL's name ("Float32", "Int16", ...)
-  std::string unit;        // of band 1 as declared ("" = none)
-  double scale = 1.0;      // of band 1
-  double offset = 0.0;     // of band 1
+  std::string data_type;  // of band 1, GDAL's name ("Float32", "Int16", ...)
+  std::string unit;       // of band 1 as declared ("" = none)
+  double scale = 1.0;     // of band 1
+  double offset = 0.0;    // of band 1
 };
 
 // Reads a GeoTIFF DEM (or COG; no other format) onto `site`. 1 band -> layer "elevation";

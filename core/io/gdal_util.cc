@@ -86,20 +86,37 @@ std::string GdalErrorText(const std::string& hide, const std::string& label) {
 
 absl::StatusOr<SrsPtr> ParseCrs(const std::string& crs) {
   EnsureGdal();
+  // PROJ's database lookup takes milliseconds; the few CRSs a server sees are parsed once.
+  static std::mutex mu;
+  static std::vector<std::pair<std::string, SrsPtr>> cache;  // at most kCached, newest last
+  constexpr std::size_t kCached = 32;
+  {
+    std::lock_guard lock(mu);
+    for (const auto& [text, srs] : cache) {
+      if (text == crs) {
+        SrsPtr copy(OSRClone(srs.get()));
+        OSRSetAxisMappingStrategy(copy.get(), OAMS_TRADITIONAL_GIS_ORDER);
+        return copy;
+      }
+    }
+  }
   auto shown = [&] { return crs.size() > 60 ? crs.substr(0, 57) + "..." : crs; };
   if (crs.empty()) return absl::InvalidArgumentError("CRS is empty");
   if (crs.size() > 16384) return absl::InvalidArgumentError("CRS string longer than 16 KiB");
   auto srs = std::make_unique<OGRSpatialReference>();
   QuietGdalErrors quiet;
-  if (srs->SetFromUserInput(crs.c_str(),
-                            OGRSpatialReference::SET_FROM_USER_INPUT_LIMITATIONS_get()) !=
-      OGRERR_NONE) {
-    return absl::InvalidArgumentError(
-        absl::StrCat("CRS '", shown(), "' is not one PROJ knows (an EPSG code such as "
-                     "\"EPSG:6677\", or WKT)"));
+  if (srs->SetFromUserInput(
+          crs.c_str(), OGRSpatialReference::SET_FROM_USER_INPUT_LIMITATIONS_get()) != OGRERR_NONE) {
+    return absl::InvalidArgumentError(absl::StrCat("CRS '", shown(),
+                                                   "' is not one PROJ knows (an EPSG code such as "
+                                                   "\"EPSG:6677\", or WKT)"));
   }
   srs->SetAxisMappingStrategy(OAMS_TRADITIONAL_GIS_ORDER);
-  return SrsPtr(OGRSpatialReference::ToHandle(srs.release()));
+  SrsPtr out(OGRSpatialReference::ToHandle(srs.release()));
+  std::lock_guard lock(mu);
+  if (cache.size() >= kCached) cache.erase(cache.begin());
+  cache.emplace_back(crs, SrsPtr(OSRClone(out.get())));
+  return out;
 }
 
 SrsPtr HorizontalCopy(OGRSpatialReferenceH srs) {
@@ -107,6 +124,13 @@ SrsPtr HorizontalCopy(OGRSpatialReferenceH srs) {
   if (OSRIsCompound(copy.get())) OSRStripVertical(copy.get());
   OSRSetAxisMappingStrategy(copy.get(), OAMS_TRADITIONAL_GIS_ORDER);
   return copy;
+}
+
+absl::Status CheckHorizontal(OGRSpatialReferenceH srs, const std::string& what) {
+  if (OSRIsProjected(srs) || OSRIsGeographic(srs)) return absl::OkStatus();
+  return absl::FailedPreconditionError(
+      absl::StrCat(what, " ", CrsName(srs),
+                   " is neither projected nor geographic: no transformation to a site"));
 }
 
 std::string CrsName(OGRSpatialReferenceH srs) {
@@ -139,9 +163,9 @@ absl::StatusOr<DatasetPtr> OpenGeoTiff(const std::string& path, const std::strin
   GDALDatasetH ds =
       GDALOpenEx(path.c_str(), GDAL_OF_RASTER | GDAL_OF_READONLY, drivers, nullptr, nullptr);
   if (ds == nullptr) {
-    return absl::InvalidArgumentError(absl::StrCat(
-        label, ": not a raster GDAL can read as a GeoTIFF (GeoTIFF and COG only; ",
-        GdalErrorText(path, label), ")"));
+    return absl::InvalidArgumentError(
+        absl::StrCat(label, ": not a raster GDAL can read as a GeoTIFF (GeoTIFF and COG only; ",
+                     GdalErrorText(path, label), ")"));
   }
   DatasetPtr out(ds);
   const char* driver = GDALGetDriverShortName(GDALGetDatasetDriver(ds));
@@ -154,9 +178,9 @@ absl::StatusOr<DatasetPtr> OpenGeoTiff(const std::string& path, const std::strin
   }
   CSLDestroy(files);
   if (others > 0) {
-    return absl::InvalidArgumentError(
-        absl::StrCat(label, ": refers to ", others, " other file(s); only self-contained GeoTIFFs "
-                                                    "are read"));
+    return absl::InvalidArgumentError(absl::StrCat(label, ": refers to ", others,
+                                                   " other file(s); only self-contained GeoTIFFs "
+                                                   "are read"));
   }
   return out;
 }

@@ -78,6 +78,11 @@ using TransformPtr = std::unique_ptr<void, TransformDeleter>;
 // A copy of `srs` without its vertical part (compound -> horizontal), GIS axis order.
 [[nodiscard]] SrsPtr HorizontalCopy(OGRSpatialReferenceH srs);
 
+// OK when `srs` (its horizontal part) is projected or geographic; FAILED_PRECONDITION naming
+// `what` otherwise (a vertical, geocentric or engineering CRS has no 2D transformation to a
+// site, and PROJ may search seconds for one: found by fuzzing LAS GeoKeys).
+[[nodiscard]] absl::Status CheckHorizontal(OGRSpatialReferenceH srs, const std::string& what);
+
 // A short name for messages: "EPSG:6677" when it has one, else the CRS's name.
 [[nodiscard]] std::string CrsName(OGRSpatialReferenceH srs);
 

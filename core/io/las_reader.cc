@@ -48,7 +48,8 @@ std::string LasCrs(std::span<const std::uint8_t> bytes, std::size_t header_size,
         const std::uint8_t* e = k + 8 + 8 * j;
         const std::uint16_t id = Le<std::uint16_t>(e), location = Le<std::uint16_t>(e + 2);
         const std::uint16_t value = Le<std::uint16_t>(e + 6);
-        if (location == 0 && value > 0 && value < 32767 && (id == 3072 || (id == 2048 && epsg.empty())))
+        if (location == 0 && value > 0 && value < 32767 &&
+            (id == 3072 || (id == 2048 && epsg.empty())))
           epsg = absl::StrCat("EPSG:", value);
       }
     }
@@ -97,21 +98,22 @@ absl::Status ReadLas(std::span<const std::uint8_t> bytes, const std::string& lab
   if (!(sx != 0 && sy != 0 && sz != 0) || !std::isfinite(sx + sy + sz + ox + oy + oz))
     return absl::InvalidArgumentError(absl::StrCat(label, ": bad LAS scale/offset"));
   if (count == 0) return absl::InvalidArgumentError(absl::StrCat(label, ": LAS has no points"));
-  if (count > static_cast<std::uint64_t>(max_points)) {
-    return absl::ResourceExhaustedError(
-        absl::StrCat(label, ": ", count, " points exceed max_points ", max_points));
-  }
   if (data_offset < header_size || data_offset > bytes.size() ||
       (bytes.size() - data_offset) / record_len < count) {
     return absl::InvalidArgumentError(absl::StrCat(label, ": LAS point data truncated (", count,
                                                    " points of ", record_len, " bytes announced)"));
+  }
+  if (count > static_cast<std::uint64_t>(max_points)) {
+    return absl::ResourceExhaustedError(
+        absl::StrCat(label, ": ", count, " points exceed max_points ", max_points));
   }
   DIGMAP_RETURN_IF_ERROR(sink.Begin({LasCrs(bytes, header_size, num_vlrs, data_offset), count}));
   PointBatcher out(sink);
   const std::uint8_t* base = bytes.data() + data_offset;
   for (std::uint64_t i = 0; i < count; ++i) {
     const std::uint8_t* p = base + i * record_len;
-    DIGMAP_RETURN_IF_ERROR(out.Push(Le<std::int32_t>(p) * sx + ox, Le<std::int32_t>(p + 4) * sy + oy,
+    DIGMAP_RETURN_IF_ERROR(out.Push(Le<std::int32_t>(p) * sx + ox,
+                                    Le<std::int32_t>(p + 4) * sy + oy,
                                     Le<std::int32_t>(p + 8) * sz + oz));
   }
   return out.Flush();

@@ -104,8 +104,7 @@ absl::Status ReadPcd(std::span<const std::uint8_t> bytes, const std::string& lab
       return absl::OkStatus();
     };
     auto count = [&](std::uint64_t* out) -> absl::Status {
-      if (t.size() != 2 ||
-          !absl::SimpleAtoi(absl::string_view(t[1].data(), t[1].size()), out))
+      if (t.size() != 2 || !absl::SimpleAtoi(absl::string_view(t[1].data(), t[1].size()), out))
         return absl::InvalidArgumentError(absl::StrCat(label, ": bad PCD ", key, " line"));
       return absl::OkStatus();
     };
@@ -254,8 +253,8 @@ absl::Status ReadPcd(std::span<const std::uint8_t> bytes, const std::string& lab
     }
     return out.Flush();
   }
-  return absl::InvalidArgumentError(absl::StrCat(
-      label, ": PCD DATA '", data.substr(0, 40), "' unknown (ascii, binary, binary_compressed)"));
+  return absl::InvalidArgumentError(absl::StrCat(label, ": PCD DATA '", data.substr(0, 40),
+                                                 "' unknown (ascii, binary, binary_compressed)"));
 }
 
 }  // namespace digmap::io::internal

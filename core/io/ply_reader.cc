@@ -97,9 +97,8 @@ absl::Status ReadPly(std::span<const std::uint8_t> bytes, const std::string& lab
       } else if (t[1] == "binary_big_endian") {
         format = PlyFormat::kBig;
       } else {
-        return absl::InvalidArgumentError(absl::StrCat(label, ": PLY format '",
-                                                       std::string(t[1].substr(0, 30)),
-                                                       "' unknown"));
+        return absl::InvalidArgumentError(
+            absl::StrCat(label, ": PLY format '", std::string(t[1].substr(0, 30)), "' unknown"));
       }
       has_format = true;
     } else if (t[0] == "element") {
@@ -126,8 +125,8 @@ absl::Status ReadPly(std::span<const std::uint8_t> bytes, const std::string& lab
       }
       elements.back().props.push_back(std::move(p));
     } else {
-      return absl::InvalidArgumentError(absl::StrCat(
-          label, ": unknown PLY header keyword '", std::string(t[0].substr(0, 30)), "'"));
+      return absl::InvalidArgumentError(absl::StrCat(label, ": unknown PLY header keyword '",
+                                                     std::string(t[0].substr(0, 30)), "'"));
     }
   }
   if (!has_format) return absl::InvalidArgumentError(absl::StrCat(label, ": PLY has no format"));
@@ -204,8 +203,8 @@ absl::Status ReadPly(std::span<const std::uint8_t> bytes, const std::string& lab
         if (vertex.props[p].is_list) {
           double n = 0;
           if (!ParseNumber(t[k], &n) || !(n >= 0) || n > static_cast<double>(t.size()))
-            return absl::InvalidArgumentError(absl::StrCat(label, ": PLY vertex ", r + 1,
-                                                           ": bad list"));
+            return absl::InvalidArgumentError(
+                absl::StrCat(label, ": PLY vertex ", r + 1, ": bad list"));
           k += 1 + static_cast<std::size_t>(n);
           continue;
         }
@@ -236,8 +235,8 @@ absl::Status ReadPly(std::span<const std::uint8_t> bytes, const std::string& lab
     for (int a = 0; a < 3; ++a)
       if (static_cast<int>(p) == axis[a]) offsets[a] = record;
     if (vertex.props[p].is_list) fixed = false;
-    record += SampleSize(vertex.props[p].is_list ? vertex.props[p].count_type
-                                                  : vertex.props[p].type);
+    record +=
+        SampleSize(vertex.props[p].is_list ? vertex.props[p].count_type : vertex.props[p].type);
   }
   if (points > (size - pos) / record) return truncated(vertex);  // a lower bound per record
   DIGMAP_RETURN_IF_ERROR(sink.Begin({crs, points}));

@@ -117,6 +117,9 @@ class SiteSink final : public internal::PointSink {
     auto dst = internal::ParseCrs(site_.crs);
     if (!dst.ok()) return absl::InvalidArgumentError(absl::StrCat("site ", dst.status().message()));
     source_ = internal::HorizontalCopy(src->get());
+    const std::string what =
+        absl::StrCat(label_, info.crs.empty() ? ": the given CRS" : ": its CRS");
+    DIGMAP_RETURN_IF_ERROR(internal::CheckHorizontal(source_.get(), what));
     site_srs_ = std::move(*dst);
     crs_name_ = internal::CrsName(source_.get());
     if (OSRIsSame(source_.get(), site_srs_.get())) return absl::OkStatus();
@@ -157,10 +160,12 @@ class SiteSink final : public internal::PointSink {
     const bool assumed = crs_.empty();
     const std::string where = WhereText();
     const std::string hint =
-        assumed ? absl::StrCat("; the file names no CRS, so its coordinates were taken to be in "
-                               "the site's (",
-                               site_.crs, "): give the cloud's CRS (the upload's crs, e.g. "
-                               "\"EPSG:4326\" for longitude/latitude) if they are not")
+        assumed ? absl::StrCat(
+                      "; the file names no CRS, so its coordinates were taken to be in "
+                      "the site's (",
+                      site_.crs,
+                      "): give the cloud's CRS (the upload's crs, e.g. "
+                      "\"EPSG:4326\" for longitude/latitude) if they are not")
                 : "";
     if (raster_.result().points_on_grid == 0) {
       return absl::InvalidArgumentError(absl::StrCat(label_, ": no finite point on the site grid (",
@@ -184,14 +189,13 @@ class SiteSink final : public internal::PointSink {
 
  private:
   std::string WhereText() const {
-    const std::string site_text =
-        absl::StrFormat("the site spans x %.1f..%.1f, y %.1f..%.1f", site_.origin_x,
-                        site_.origin_x + site_.width_m(), site_.origin_y,
-                        site_.origin_y + site_.height_m());
+    const std::string site_text = absl::StrFormat(
+        "the site spans x %.1f..%.1f, y %.1f..%.1f", site_.origin_x,
+        site_.origin_x + site_.width_m(), site_.origin_y, site_.origin_y + site_.height_m());
     if (file_box_.empty()) return absl::StrCat("no point has finite x/y; ", site_text);
     const Box& f = file_box_;
-    std::string text = absl::StrFormat("its points span x %.6g..%.6g, y %.6g..%.6g", f.x0, f.x1,
-                                       f.y0, f.y1);
+    std::string text =
+        absl::StrFormat("its points span x %.6g..%.6g, y %.6g..%.6g", f.x0, f.x1, f.y0, f.y1);
     if (!crs_.empty()) absl::StrAppend(&text, " in ", crs_name_);
     if (std::fabs(f.x0) <= 180 && std::fabs(f.x1) <= 180 && std::fabs(f.y0) <= 90 &&
         std::fabs(f.y1) <= 90 && (transform_ == nullptr))
@@ -285,8 +289,7 @@ absl::Status CheckSite(const SiteGrid& site, const PointCloudOptions& options) {
 absl::StatusOr<PointCloudRaster> ReadOntoSite(std::span<const std::uint8_t> bytes,
                                               PointCloudFormat format, const SiteGrid& site,
                                               const PointCloudOptions& options,
-                                              const std::string& label,
-                                              const CancelToken& cancel) {
+                                              const std::string& label, const CancelToken& cancel) {
   DIGMAP_RETURN_IF_ERROR(CheckSite(site, options));
   if (bytes.empty()) return absl::InvalidArgumentError(absl::StrCat(label, " is empty"));
   SiteSink sink(site, options, label, cancel);

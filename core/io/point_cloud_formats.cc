@@ -9,10 +9,11 @@
 namespace digmap::io::internal {
 
 const char kLazMessage[] =
-    "LAZ (compressed LAS) is not supported: Debian 12 packages no LASzip decompressor. "
-    "Convert it to LAS first, e.g. `pdal translate in.laz out.las` (PDAL), `las2las -i in.laz "
-    "-o out.las` (LAStools) or `laszip -i in.laz -o out.las`, or in Python `laspy` with the "
-    "lazrs backend, then upload the .las";
+    "LAZ (compressed LAS) is not supported: Debian 12 packages no LASzip decompressor "
+    "(apt-cache search laszip finds none). Convert it to LAS where one is installed, e.g. "
+    "`pdal translate in.laz out.las` (PDAL, conda-forge), `laszip -i in.laz -o out.las` "
+    "(LASzip / LAStools), or Python `pip install 'laspy[lazrs]'` and "
+    "`laspy.read('in.laz').write('out.las')`, then upload the .las";
 
 int SampleSize(Sample s) {
   switch (s) {
@@ -88,8 +89,9 @@ absl::StatusOr<TextHeader> SplitHeader(std::span<const std::uint8_t> bytes, std:
   while (pos < limit) {
     const void* nl = std::memchr(bytes.data() + pos, '\n', bytes.size() - pos);
     const std::size_t end =
-        nl != nullptr ? static_cast<std::size_t>(static_cast<const std::uint8_t*>(nl) - bytes.data())
-                      : bytes.size();
+        nl != nullptr
+            ? static_cast<std::size_t>(static_cast<const std::uint8_t*>(nl) - bytes.data())
+            : bytes.size();
     if (end > limit) break;
     std::string line(reinterpret_cast<const char*>(bytes.data()) + pos, end - pos);
     if (!line.empty() && line.back() == '\r') line.pop_back();
@@ -103,8 +105,7 @@ absl::StatusOr<TextHeader> SplitHeader(std::span<const std::uint8_t> bytes, std:
     if (nl == nullptr) break;
   }
   return absl::InvalidArgumentError(absl::StrCat(label, ": header has no '", std::string(last),
-                                                 "' line within its first ", max_header,
-                                                 " bytes"));
+                                                 "' line within its first ", max_header, " bytes"));
 }
 
 std::vector<std::string_view> Tokens(std::string_view line) {

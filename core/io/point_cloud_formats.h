@@ -15,8 +15,8 @@ namespace digmap::io::internal {
 
 // What a file's header says, before its points.
 struct CloudInfo {
-  std::string crs;            // the CRS the file names ("" = none)
-  std::uint64_t points = 0;   // declared point count
+  std::string crs;           // the CRS the file names ("" = none)
+  std::uint64_t points = 0;  // declared point count
 };
 
 class PointSink {

@@ -21,3 +21,11 @@ add_test(NAME python_health_test
           --default-model ${DIGMAP_DEFAULT_MODEL})
 set_tests_properties(python_health_test PROPERTIES TIMEOUT 120)
 
+
+# Real-world inputs through the daemon: integer and scaled DEMs, point clouds and their CRS,
+# RGBA orthophotos, refusals (GDAL writes the inputs).
+find_package(GDAL CONFIG REQUIRED)
+digmap_test(inputs_e2e_test SOURCES inputs_e2e_test.cc
+            DEPS digmap::proto digmap::sim digmap::export gRPC::grpc++ absl::strings GDAL::GDAL)
+add_dependencies(inputs_e2e_test digmapd default_model)
+target_compile_definitions(inputs_e2e_test PRIVATE DIGMAPD_PATH="$<TARGET_FILE:digmapd>")

@@ -164,11 +164,12 @@ inline digmap::v1::CreateSiteRequest SiteRequest(const std::string& name, const 
   return req;
 }
 
-inline grpc::Status UploadGeoTiff(const std::shared_ptr<grpc::Channel>& channel,
-                                  std::int64_t site_id, const std::string& bytes,
-                                  const std::string& capture_time,
-                                  digmap::v1::UploadFlightResponse* response,
-                                  const std::string& ortho = "") {
+// One upload of any format; `crs` goes into the header (empty: none).
+inline grpc::Status UploadFile(const std::shared_ptr<grpc::Channel>& channel, std::int64_t site_id,
+                               const std::string& bytes, const std::string& capture_time,
+                               digmap::v1::UploadFlightResponse* response,
+                               const std::string& ortho, digmap::v1::FlightFormat format,
+                               const std::string& crs = "") {
   auto stub = digmap::v1::FlightService::NewStub(channel);
   grpc::ClientContext ctx;
   ctx.set_deadline(std::chrono::system_clock::now() + std::chrono::seconds(120));
@@ -176,7 +177,8 @@ inline grpc::Status UploadGeoTiff(const std::shared_ptr<grpc::Channel>& channel,
   digmap::v1::UploadFlightRequest msg;
   msg.mutable_header()->set_site_id(site_id);
   msg.mutable_header()->set_capture_time(capture_time);
-  msg.mutable_header()->set_format(digmap::v1::FLIGHT_FORMAT_GEOTIFF);
+  msg.mutable_header()->set_format(format);
+  msg.mutable_header()->set_crs(crs);
   msg.mutable_header()->set_total_bytes(static_cast<std::int64_t>(bytes.size()));
   msg.mutable_header()->set_ortho_bytes(static_cast<std::int64_t>(ortho.size()));
   writer->Write(msg);
@@ -190,6 +192,15 @@ inline grpc::Status UploadGeoTiff(const std::shared_ptr<grpc::Channel>& channel,
   }
   writer->WritesDone();
   return writer->Finish();
+}
+
+inline grpc::Status UploadGeoTiff(const std::shared_ptr<grpc::Channel>& channel,
+                                  std::int64_t site_id, const std::string& bytes,
+                                  const std::string& capture_time,
+                                  digmap::v1::UploadFlightResponse* response,
+                                  const std::string& ortho = "") {
+  return UploadFile(channel, site_id, bytes, capture_time, response, ortho,
+                    digmap::v1::FLIGHT_FORMAT_GEOTIFF);
 }
 
 }  // namespace digmap::server

@@ -371,6 +371,14 @@ TEST_F(E2eTest, Step7GarbageGetsClearStatusesAndLosesNothing) {
   // A truncated GeoTIFF.
   st = Upload(site_id_, Data().tiffs[0].substr(0, Data().tiffs[0].size() / 3), "2026-05-02", &resp);
   EXPECT_EQ(st.error_code(), grpc::StatusCode::INVALID_ARGUMENT) << st.error_message();
+  // A VRT reading a server file (issue 15): refused, and no server path in the answer.
+  st = Upload(site_id_,
+              "<VRTDataset rasterXSize=\"8\" rasterYSize=\"8\"><VRTRasterBand dataType=\"Byte\" "
+              "band=\"1\" subClass=\"VRTRawRasterBand\"><SourceFilename>/etc/passwd"
+              "</SourceFilename></VRTRasterBand></VRTDataset>",
+              "2026-05-02", &resp);
+  EXPECT_EQ(st.error_code(), grpc::StatusCode::INVALID_ARGUMENT) << st.error_message();
+  EXPECT_EQ(st.error_message().find('/'), std::string::npos) << st.error_message();
   st = Upload(site_id_, Data().tiffs[0], "not a date", &resp);
   EXPECT_EQ(st.error_code(), grpc::StatusCode::INVALID_ARGUMENT) << st.error_message();
   st = Upload(987654, Data().tiffs[0], "2026-05-03", &resp);

@@ -111,6 +111,12 @@ TEST_F(SiteServiceTest, BadInputGetsPreciseCodes) {
        grpc::StatusCode::INVALID_ARGUMENT},
       {"too many cells", [](auto& r) { r.mutable_grid()->set_rows(100000); },
        grpc::StatusCode::INVALID_ARGUMENT},
+      {"unknown CRS", [](auto& r) { r.mutable_grid()->set_crs("EPSG:99999"); },
+       grpc::StatusCode::INVALID_ARGUMENT},
+      {"garbage CRS", [](auto& r) { r.mutable_grid()->set_crs("not a crs"); },
+       grpc::StatusCode::INVALID_ARGUMENT},
+      {"geographic CRS", [](auto& r) { r.mutable_grid()->set_crs("EPSG:4326"); },
+       grpc::StatusCode::INVALID_ARGUMENT},
       {"entrance outside",
        [](auto& r) {
          r.mutable_entrance()->set_x(0);

@@ -200,8 +200,7 @@ TEST(DemInputsTest, ImplausibleFloatHeightsAreRefused) {
   const SiteGrid site = TestSite(20, 20);
   auto st = ReadDemFromBuffer(TiffBytes(OnGrid(site, 54300.0)), site);  // mm read as m
   ASSERT_EQ(st.status().code(), absl::StatusCode::kInvalidArgument);
-  EXPECT_NE(Message(st.status()).find("outside [-1000, 9000] m"), std::string::npos)
-      << st.status();
+  EXPECT_NE(Message(st.status()).find("outside [-1000, 9000] m"), std::string::npos) << st.status();
 }
 
 TEST(DemInputsTest, RgbaOrthophotoAlphaZeroIsNoData) {

@@ -14,6 +14,7 @@
 #include "gdal.h"
 #include "gtest/gtest.h"
 #include "ogr_srs_api.h"
+#include "tests/core/io/test_rasters.h"
 
 namespace digmap::io {
 namespace {
@@ -69,14 +70,7 @@ class DemReaderTest : public ::testing::Test {
 };
 
 SiteGrid Site(int rows, int cols, double cell = 0.25) {
-  SiteGrid g;
-  g.crs = "EPSG:6677";
-  g.origin_x = 381000.0;
-  g.origin_y = 3951000.0;
-  g.cell_size = cell;
-  g.rows = rows;
-  g.cols = cols;
-  return g;
+  return testing::TestSite(rows, cols, cell);
 }
 
 std::vector<float> Ramp(int rows, int cols, float scale = 0.01f) {

@@ -134,8 +134,8 @@ TEST_F(DemSecurityTest, VrtWithVsicurlSourceConnectsNowhere) {
   GDALDatasetH ds = GDALOpenEx(name.c_str(), GDAL_OF_RASTER, nullptr, nullptr, nullptr);
   ASSERT_NE(ds, nullptr);
   float v = 0;
-  const CPLErr read = GDALRasterIO(GDALGetRasterBand(ds, 1), GF_Read, 0, 0, 1, 1, &v, 1, 1,
-                                   GDT_Float32, 0, 0);
+  const CPLErr read =
+      GDALRasterIO(GDALGetRasterBand(ds, 1), GF_Read, 0, 0, 1, 1, &v, 1, 1, GDT_Float32, 0, 0);
   EXPECT_NE(read, CE_None);  // nobody answers
   GDALClose(ds);
   CPLSetThreadLocalConfigOption("GDAL_HTTP_TIMEOUT", nullptr);
@@ -145,8 +145,9 @@ TEST_F(DemSecurityTest, VrtWithVsicurlSourceConnectsNowhere) {
 
 TEST_F(DemSecurityTest, OtherFormatsAreRefused) {
   // A format GDAL reads that is not a GeoTIFF (an ASCII grid) and junk.
-  ExpectRefused(Bytes("ncols 2\nnrows 2\nxllcorner 381000\nyllcorner 3951000\ncellsize 0.25\n"
-                      "1 2\n3 4\n"));
+  ExpectRefused(
+      Bytes("ncols 2\nnrows 2\nxllcorner 381000\nyllcorner 3951000\ncellsize 0.25\n"
+            "1 2\n3 4\n"));
   ExpectRefused(Bytes("this is not a tiff"));
 }
 
@@ -207,10 +208,9 @@ TEST_F(DemSecurityTest, CancelledReadStops) {
   cancel.Cancel();
   EXPECT_EQ(ReadDemFromBuffer(bytes, site, {}, cancel).status().code(),
             absl::StatusCode::kCancelled);
-  EXPECT_EQ(ReadDemFromBuffer(testing::TiffBytes(OnGrid(site, 3.0)), site, {}, cancel)
-                .status()
-                .code(),
-            absl::StatusCode::kCancelled);
+  EXPECT_EQ(
+      ReadDemFromBuffer(testing::TiffBytes(OnGrid(site, 3.0)), site, {}, cancel).status().code(),
+      absl::StatusCode::kCancelled);
   EXPECT_TRUE(ReadDemFromBuffer(bytes, site).ok());
 }
 
@@ -227,9 +227,8 @@ TEST_F(DemSecurityTest, SiteCrsIsValidated) {
   // A path or a URL is not followed.
   Listener listener;
   EXPECT_EQ(ValidateSiteCrs("/etc/passwd").code(), absl::StatusCode::kInvalidArgument);
-  EXPECT_EQ(
-      ValidateSiteCrs(absl::StrCat("http://127.0.0.1:", listener.port(), "/crs.wkt")).code(),
-      absl::StatusCode::kInvalidArgument);
+  EXPECT_EQ(ValidateSiteCrs(absl::StrCat("http://127.0.0.1:", listener.port(), "/crs.wkt")).code(),
+            absl::StatusCode::kInvalidArgument);
   EXPECT_FALSE(listener.Connected());
   EXPECT_TRUE(ValidateInputCrs("EPSG:4326").ok());
   EXPECT_EQ(ValidateInputCrs("EPSG:99999").code(), absl::StatusCode::kInvalidArgument);

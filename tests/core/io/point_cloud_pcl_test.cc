@@ -74,7 +74,8 @@ TEST_F(PointCloudPclTest, PcdAsciiBinaryAndCompressedMatchPcl) {
   ASSERT_EQ(pcl::io::savePCDFileASCII(Path("a.pcd"), xyz), 0);
   ASSERT_EQ(pcl::io::savePCDFileBinary(Path("b.pcd"), xyz), 0);
   ASSERT_EQ(pcl::io::savePCDFileBinaryCompressed(Path("c.pcd"), xyz), 0);
-  for (const char* n : {"a.pcd", "b.pcd", "c.pcd"}) ExpectSame(Path(n), PointCloudFormat::kPcd, xyz);
+  for (const char* n : {"a.pcd", "b.pcd", "c.pcd"})
+    ExpectSame(Path(n), PointCloudFormat::kPcd, xyz);
   // More fields around x/y/z (colour packed in a float, normals, curvature).
   const auto rich = RandomCloud<pcl::PointXYZRGBNormal>(777);
   ASSERT_EQ(pcl::io::savePCDFileASCII(Path("ra.pcd"), rich), 0);

@@ -70,10 +70,9 @@ void WriteTiff(const std::string& path, const TiffSpec& spec) {
       GDALSetRasterColorTable(band, t);
       GDALDestroyColorTable(t);
     }
-    if (!spec.bands[b].empty() &&
-        GDALRasterIO(band, GF_Write, 0, 0, spec.cols, spec.rows,
-                     const_cast<double*>(spec.bands[b].data()), spec.cols, spec.rows, GDT_Float64,
-                     0, 0) != CE_None)
+    if (!spec.bands[b].empty() && GDALRasterIO(band, GF_Write, 0, 0, spec.cols, spec.rows,
+                                               const_cast<double*>(spec.bands[b].data()), spec.cols,
+                                               spec.rows, GDT_Float64, 0, 0) != CE_None)
       throw std::runtime_error("GDALRasterIO failed");
   }
   GDALClose(ds);

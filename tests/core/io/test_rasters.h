@@ -22,9 +22,9 @@ struct TiffSpec {
   std::optional<double> nodata;
   std::string unit;  // band unit type ("" = none)
   std::optional<std::pair<double, double>> scale_offset;
-  std::vector<GDALColorInterp> interp;          // per band, optional
-  std::vector<std::array<short, 4>> palette;    // colour table of band 1, optional
-  std::vector<std::string> creation_options;    // e.g. "COMPRESS=DEFLATE"
+  std::vector<GDALColorInterp> interp;        // per band, optional
+  std::vector<std::array<short, 4>> palette;  // colour table of band 1, optional
+  std::vector<std::string> creation_options;  // e.g. "COMPRESS=DEFLATE"
 };
 
 // The site the tests use: EPSG:6677 at (381000, 3951000), 0.25 m cells.
