@@ -41,21 +41,30 @@ std::string MemBytes(const std::string& name) {
   return out;
 }
 
-// The day's DEM as Int16: value = round(height / step); `unit` and `scale` declared.
-std::string IntegerDem(double step, const std::string& unit, double scale) {
+// A GeoTIFF in GDAL's memory on the simulated grid, georeferenced, `bands` of `type`.
+GDALDatasetH CreateOnGrid(const std::string& name, int bands, GDALDataType type,
+                          const char* option = nullptr) {
   GDALAllRegister();
-  const LayeredRaster& dem = Day().dem;
-  const SiteGrid& g = dem.grid();
-  const auto names = dem.LayerNames();
-  const std::string name = "/vsimem/inputs_e2e_int.tif";
-  GDALDatasetH ds = GDALCreate(GDALGetDriverByName("GTiff"), name.c_str(), g.cols, g.rows,
-                               static_cast<int>(names.size()), GDT_Int16, nullptr);
+  const SiteGrid& g = Day().dem.grid();
+  const char* co[] = {option, nullptr};
+  GDALDatasetH ds = GDALCreate(GDALGetDriverByName("GTiff"), name.c_str(), g.cols, g.rows, bands,
+                               type, const_cast<char**>(co));
   std::array<double, 6> gt = g.GeoTransform();
   GDALSetGeoTransform(ds, gt.data());
   OGRSpatialReferenceH srs = OSRNewSpatialReference(nullptr);
   OSRSetFromUserInput(srs, g.crs.c_str());
   GDALSetSpatialRef(ds, srs);
   OSRDestroySpatialReference(srs);
+  return ds;
+}
+
+// The day's DEM as Int16: value = round(height / step); `unit` and `scale` declared.
+std::string IntegerDem(double step, const std::string& unit, double scale) {
+  const LayeredRaster& dem = Day().dem;
+  const SiteGrid& g = dem.grid();
+  const auto names = dem.LayerNames();
+  const std::string name = "/vsimem/inputs_e2e_int.tif";
+  GDALDatasetH ds = CreateOnGrid(name, static_cast<int>(names.size()), GDT_Int16);
   for (std::size_t b = 0; b < names.size(); ++b) {
     GDALRasterBandH band = GDALGetRasterBand(ds, static_cast<int>(b) + 1);
     GDALSetDescription(band, names[b].c_str());
@@ -81,15 +90,7 @@ std::string RgbaOrtho() {
   const SiteGrid& g = Day().dem.grid();
   const auto& rgb = Day().ortho->rgb;
   const std::string name = "/vsimem/inputs_e2e_rgba.tif";
-  const char* co[] = {"ALPHA=YES", nullptr};
-  GDALDatasetH ds = GDALCreate(GDALGetDriverByName("GTiff"), name.c_str(), g.cols, g.rows, 4,
-                               GDT_Byte, const_cast<char**>(co));
-  std::array<double, 6> gt = g.GeoTransform();
-  GDALSetGeoTransform(ds, gt.data());
-  OGRSpatialReferenceH srs = OSRNewSpatialReference(nullptr);
-  OSRSetFromUserInput(srs, g.crs.c_str());
-  GDALSetSpatialRef(ds, srs);
-  OSRDestroySpatialReference(srs);
+  GDALDatasetH ds = CreateOnGrid(name, 4, GDT_Byte, "ALPHA=YES");
   std::vector<std::uint8_t> plane(static_cast<std::size_t>(g.num_cells()));
   for (int b = 0; b < 4; ++b) {
     for (std::size_t i = 0; i < plane.size(); ++i)

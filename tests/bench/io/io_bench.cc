@@ -59,12 +59,11 @@ void Ours(benchmark::State& state, const char* file, digmap::io::PointCloudForma
   state.SetItemsProcessed(state.iterations() * kPoints);
 }
 
-template <bool kPcd>
-void Pcl(benchmark::State& state, const char* file) {
+void Pcl(benchmark::State& state, const char* file, bool pcd) {
   const std::string path = Dir() + "/" + file;
   for (auto _ : state) {
     pcl::PointCloud<pcl::PointXYZ> cloud;
-    const int rc = kPcd ? pcl::io::loadPCDFile(path, cloud) : pcl::io::loadPLYFile(path, cloud);
+    const int rc = pcd ? pcl::io::loadPCDFile(path, cloud) : pcl::io::loadPLYFile(path, cloud);
     if (rc != 0) state.SkipWithError("PCL failed");
     benchmark::DoNotOptimize(cloud);
   }
@@ -76,10 +75,10 @@ BENCHMARK_CAPTURE(Ours, pcd_binary, "b.pcd", F::kPcd)->Unit(benchmark::kMillisec
 BENCHMARK_CAPTURE(Ours, pcd_compressed, "c.pcd", F::kPcd)->Unit(benchmark::kMillisecond);
 BENCHMARK_CAPTURE(Ours, pcd_ascii, "a.pcd", F::kPcd)->Unit(benchmark::kMillisecond);
 BENCHMARK_CAPTURE(Ours, ply_binary, "b.ply", F::kPly)->Unit(benchmark::kMillisecond);
-BENCHMARK_CAPTURE(Pcl<true>, pcd_binary_load_only, "b.pcd")->Unit(benchmark::kMillisecond);
-BENCHMARK_CAPTURE(Pcl<true>, pcd_compressed_load_only, "c.pcd")->Unit(benchmark::kMillisecond);
-BENCHMARK_CAPTURE(Pcl<true>, pcd_ascii_load_only, "a.pcd")->Unit(benchmark::kMillisecond);
-BENCHMARK_CAPTURE(Pcl<false>, ply_binary_load_only, "b.ply")->Unit(benchmark::kMillisecond);
+BENCHMARK_CAPTURE(Pcl, pcd_binary_load_only, "b.pcd", true)->Unit(benchmark::kMillisecond);
+BENCHMARK_CAPTURE(Pcl, pcd_compressed_load_only, "c.pcd", true)->Unit(benchmark::kMillisecond);
+BENCHMARK_CAPTURE(Pcl, pcd_ascii_load_only, "a.pcd", true)->Unit(benchmark::kMillisecond);
+BENCHMARK_CAPTURE(Pcl, ply_binary_load_only, "b.ply", false)->Unit(benchmark::kMillisecond);
 
 // The 166-byte PCD header claiming 1e8 points: refused from the header.
 void LyingHeader(benchmark::State& state) {
