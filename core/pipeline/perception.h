@@ -7,6 +7,7 @@
 #include <vector>
 
 #include "absl/status/statusor.h"
+#include "core/classify/calibration.h"
 #include "core/classify/class_weights.h"
 #include "core/classify/features.h"
 #include "core/classify/forest.h"
@@ -16,6 +17,7 @@
 #include "core/ground/ground.h"
 #include "core/objects/detection.h"
 #include "core/segment/clusters.h"
+#include "core/segment/groups.h"
 #include "core/segment/subclusters.h"
 
 namespace digmap::pipeline {
@@ -32,6 +34,7 @@ struct PerceptionParams {
   ground::GroundParams ground;
   segment::ClusterParams clusters;
   segment::SubclusterParams subclusters;
+  segment::GroupParams groups;  // competing groupings of nearby clusters (digmap extension)
   classify::FeatureParams features;
   SelectionMode selection = SelectionMode::kWeighted;
   int min_detection_cells = 1;  // selected nodes with fewer cells are dropped
@@ -42,14 +45,18 @@ struct PerceptionParams {
   [[nodiscard]] absl::Status Validate() const;
 };
 
-// A trained classifier with its subcluster class weights.
+// A trained classifier with its subcluster class weights and confidence calibration.
 struct PerceptionModel {
   classify::ForestClassifier forest;
   classify::ClassWeights weights = classify::UnitClassWeights();
+  // Maps a detection's vote share to the observed share of correct detections on flights
+  // the forest was not trained on (identity when not fitted).
+  classify::Calibration calibration;
 
-  // Bytes: "DIGMAP-MODEL 1\nweights: w0 ... w6\n" followed by the forest's bytes
-  // (ForestClassifier::ToBytes). FromBytes refuses what the forest refuses (version, class
-  // list: FAILED_PRECONDITION) and a bad envelope (DATA_LOSS).
+  // Bytes: "DIGMAP-MODEL 2\nweights: w0 ... w6\ncalibration: x:y ...\n" followed by the
+  // forest's bytes (ForestClassifier::ToBytes); version 1 (no calibration line) is read with
+  // the identity. FromBytes refuses what the forest refuses (version, class list:
+  // FAILED_PRECONDITION) and a bad envelope (DATA_LOSS).
   [[nodiscard]] absl::StatusOr<std::string> ToBytes() const;
   [[nodiscard]] static absl::StatusOr<PerceptionModel> FromBytes(const std::string& bytes);
   [[nodiscard]] absl::Status SaveFile(const std::string& path) const;
@@ -67,7 +74,7 @@ struct SegmentedFlight {
   Layer height_above_ground; // top surface above `ground` [m]
   std::int64_t ground_bump_cells = 0;       // flat-read pile cells removed from the ground
   ground::HistoryStats ground_history;
-  std::vector<segment::Cluster> clusters;
+  std::vector<segment::Cluster> clusters;      // after grouping (segment::GroupClusters)
   std::vector<segment::SubclusterTree> trees;  // one per cluster
   // Per tree, per node: features and the aligned frame (for boxes).
   std::vector<std::vector<classify::FeatureVector>> node_features;
@@ -137,7 +144,14 @@ using NodePredictions = std::vector<std::vector<classify::Prediction>>;
     const LayeredRaster& dem, const SegmentedFlight& flight, const NodePredictions& predictions,
     const std::vector<std::vector<int>>& selected, const PerceptionParams& params);
 
-// The whole chain: SegmentFlight, PredictNodes, SelectNodes(params.selection), MakeDetections.
+// The classification half on a segmented flight: PredictNodes, SelectNodes(params.selection),
+// MakeDetections, then the model's calibration on each detection's confidence.
+[[nodiscard]] std::vector<Detection> DetectObjects(const LayeredRaster& dem,
+                                                  const SegmentedFlight& flight,
+                                                  const PerceptionModel& model,
+                                                  const PerceptionParams& params);
+
+// The whole chain: SegmentFlight, then DetectObjects.
 struct FlightPerception {
   SegmentedFlight segmented;
   std::vector<Detection> detections;
