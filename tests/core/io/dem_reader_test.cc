@@ -14,6 +14,7 @@
 #include "gdal.h"
 #include "gtest/gtest.h"
 #include "ogr_srs_api.h"
+#include "tests/core/io/test_rasters.h"
 
 namespace digmap::io {
 namespace {
@@ -69,14 +70,7 @@ class DemReaderTest : public ::testing::Test {
 };
 
 SiteGrid Site(int rows, int cols, double cell = 0.25) {
-  SiteGrid g;
-  g.crs = "EPSG:6677";
-  g.origin_x = 381000.0;
-  g.origin_y = 3951000.0;
-  g.cell_size = cell;
-  g.rows = rows;
-  g.cols = cols;
-  return g;
+  return testing::TestSite(rows, cols, cell);
 }
 
 std::vector<float> Ramp(int rows, int cols, float scale = 0.01f) {
@@ -138,7 +132,9 @@ TEST_F(DemReaderTest, AlignedSubAreaLandsInItsWindow) {
   const double gt[6] = {site.origin_x + 12 * 0.25,       0.25, 0,
                         site.origin_y + (40 - 5) * 0.25, 0,    -0.25};
   const std::string path = WriteTiff("tile.tif", 10, 10, {Ramp(10, 10)}, gt, "EPSG:6677");
-  auto dem = ReadDem(path, site);
+  DemReadOptions small_tile;  // 6.25% of the site: below the default minimum coverage
+  small_tile.min_site_coverage = 0.05;
+  auto dem = ReadDem(path, site, small_tile);
   ASSERT_TRUE(dem.ok()) << dem.status();
   const Layer& e = dem->at(layers::kElevation);
   EXPECT_EQ(e.CountValid(), 100);
