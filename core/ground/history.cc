@@ -17,6 +17,7 @@
 #include "core/ground/ground.h"
 #include "core/ground/slope_mask.h"
 #include "core/ground/union_find.h"
+#include "core/grid/plane_fit.h"
 
 namespace digmap::ground {
 namespace {
@@ -148,6 +149,91 @@ std::int64_t Advance(const Layer& today, const BlockGrid& bg, const std::vector<
   return moved;
 }
 
+// A small risen area whose ground now stands more than max_rise_m above the plane through the
+// unrisen ground ring around it is something placed on the ground, however gentle its slopes
+// (a pile's flat or truncated top passes the flatness test and lowers the median slope):
+// a backfilled pit ends level with its surroundings, and a regraded or filled area meets
+// them over ramps, so its mean height above the ring stays below the object threshold.
+// Sets placed[k] for such components k (roots sorted; p the union-find forest of `rise`).
+absl::Status MarkProtrudingRises(const Layer& day_ground, const std::uint8_t* rise,
+                                 std::int32_t* p, const std::vector<std::int32_t>& roots,
+                                 double accept_cells, const GroundParams& params,
+                                 GroundWorkspace& ws, std::vector<char>& placed,
+                                 const CancelToken& cancel) {
+  const int rows = day_ground.rows(), cols = day_ground.cols();
+  const std::int64_t n = day_ground.size();
+  const float* d = day_ground.data();
+  const std::size_t m = roots.size();
+  auto index_of = [&](std::int32_t i) {
+    const std::int32_t root = internal::Find(p, i);
+    return static_cast<std::size_t>(std::lower_bound(roots.begin(), roots.end(), root) -
+                                    roots.begin());
+  };
+  // Component cell lists (CSR), only for the small components not already placed.
+  std::vector<std::int64_t> offsets(m + 1, 0);
+  std::vector<char> check(m, 0);
+  for (std::size_t k = 0; k < m; ++k) check[k] = !placed[k] && -p[roots[k]] < accept_cells;
+  ws.labels.assign(static_cast<std::size_t>(n), -1);
+  std::int32_t* comp = ws.labels.data();
+  for (std::int64_t i = 0; i < n; ++i) {
+    if (!rise[i]) continue;
+    const std::size_t k = index_of(static_cast<std::int32_t>(i));
+    comp[i] = static_cast<std::int32_t>(k);
+    if (check[k]) ++offsets[k + 1];
+  }
+  for (std::size_t k = 0; k < m; ++k) offsets[k + 1] += offsets[k];
+  std::vector<std::int32_t> cells(static_cast<std::size_t>(offsets[m]));
+  {
+    std::vector<std::int64_t> fill(offsets.begin(), offsets.end() - 1);
+    for (std::int64_t i = 0; i < n; ++i) {
+      if (rise[i] && check[static_cast<std::size_t>(comp[i])]) {
+        cells[static_cast<std::size_t>(fill[static_cast<std::size_t>(comp[i])]++)] =
+            static_cast<std::int32_t>(i);
+      }
+    }
+  }
+  const int w = std::max(1, params.bump_ring_cells);
+  ws.mask2.assign(static_cast<std::size_t>(n), 0);
+  std::uint8_t* in_ring = ws.mask2.data();
+  std::vector<std::int32_t> ring;
+  for (std::size_t k = 0; k < m; ++k) {
+    if (!check[k]) continue;
+    if (k % 256 == 0) DIGMAP_RETURN_IF_ERROR(cancel.Check());
+    const std::int32_t* cs = cells.data() + offsets[k];
+    const std::int64_t count = offsets[k + 1] - offsets[k];
+    const int r0 = cs[0] / cols, c0 = cs[0] % cols;
+    PlaneFitSums sums;
+    ring.clear();
+    for (std::int64_t q = 0; q < count; ++q) {
+      const int r = cs[q] / cols, c = cs[q] % cols;
+      for (int dr = -w; dr <= w; ++dr) {
+        const int rr = r + dr;
+        if (rr < 0 || rr >= rows) continue;
+        for (int dc = -w; dc <= w; ++dc) {
+          const int cc = c + dc;
+          if (cc < 0 || cc >= cols) continue;
+          const std::int64_t j = static_cast<std::int64_t>(rr) * cols + cc;
+          if (rise[j] || in_ring[j] || IsMissing(d[j])) continue;
+          in_ring[j] = 1;
+          ring.push_back(static_cast<std::int32_t>(j));
+          sums.Add(cc - c0, r0 - rr, d[j]);
+        }
+      }
+    }
+    for (std::int32_t j : ring) in_ring[j] = 0;
+    if (sums.n < 3) continue;  // no ground around it to compare with: leave it to the slope test
+    double a = 0, b = 0, c = sums.sz / sums.n;
+    (void)sums.Solve(&a, &b, &c);
+    double above = 0;
+    for (std::int64_t q = 0; q < count; ++q) {
+      const int r = cs[q] / cols, cc = cs[q] % cols;
+      above += d[cs[q]] - (a * (cc - c0) + b * (r0 - r) + c);
+    }
+    placed[k] = above / static_cast<double>(count) > params.max_rise_m;
+  }
+  return absl::OkStatus();
+}
+
 }  // namespace
 
 absl::Status BuildGroundHistory(std::span<const Layer* const> days, double cell_size,
@@ -267,6 +353,8 @@ absl::StatusOr<HistoryStats> ApplyGroundHistory(const Layer& surface, Layer& day
       std::nth_element(v.begin(), v.begin() + static_cast<std::ptrdiff_t>(v.size() / 2), v.end());
       placed[k] = v[v.size() / 2] >= params.bump_min_flank_deg;
     }
+    DIGMAP_RETURN_IF_ERROR(MarkProtrudingRises(day_ground, rise, p, roots, accept_cells, params,
+                                               ws, placed, cancel));
     for (std::int64_t i = 0; i < n; ++i) {
       if (!rise[i]) continue;
       const std::int32_t root = internal::Find(p, static_cast<std::int32_t>(i));

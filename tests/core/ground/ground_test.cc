@@ -272,6 +272,31 @@ TEST(GroundTest, PileDumpedOnALaterDayIsRefusedByTheHistory) {
   EXPECT_NEAR(out[2].height_above_ground.at(r, 30), 1.5 * (1.0 - r / radius), 0.03);
 }
 
+TEST(GroundTest, GentleFlatToppedPileIsRefusedByTheHistory) {
+  // A truncated pile dumped on day 1: 2 m high, a 12 x 12 m flat top and 20-degree flanks.
+  // Its flat top is too large a share for the shape test and its median slope is below the
+  // angle of repose, but it stands well above the unchanged ground around it: placed.
+  const int rows = 140, cols = 140;
+  const double run = 2.0 / std::tan(20.0 * 3.14159265358979 / 180.0) / kCell;
+  std::vector<Layer> days;
+  for (int d = 0; d < 2; ++d) {
+    days.push_back(Day(rows, cols, d, [&](Layer& s) {
+      if (d == 0) return;
+      for (int r = 0; r < rows; ++r) {
+        for (int c = 0; c < cols; ++c) {
+          const double inside = 24.0 + run - std::max(std::abs(r - 70.0), std::abs(c - 70.0));
+          s.at(r, c) += static_cast<float>(2.0 * std::clamp(inside / run, 0.0, 1.0));
+        }
+      }
+    }));
+  }
+  const auto out = RunDays(days);
+  EXPECT_GT(out[1].history.refused_cells, 2304);
+  EXPECT_EQ(out[1].history.accepted_rise_cells, 0);
+  EXPECT_NEAR(out[1].ground.at(70, 70), 0.0, 0.03);
+  EXPECT_NEAR(out[1].height_above_ground.at(70, 70), 2.0, 0.03);
+}
+
 TEST(GroundTest, SmoothRiseIsTerrainWhateverItsSize) {
   // A 12 x 12 m area regraded 0.8 m up to a plane in one day, with gentle 10-degree edges:
   // smaller than rise_accept_m2 but smooth, so terrain.
