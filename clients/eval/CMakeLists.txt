@@ -1,9 +1,16 @@
+# digmap::eval: evaluation of flights against their truth and the held-out-family protocol,
+# shared by digmap-eval and the generalization test.
+digmap_library(eval
+  SOURCES flight_eval.cc generalization.cc
+  DEPS digmap::pipeline digmap::simdata digmap::classify digmap::sim
+  PRIVATE_DEPS absl::strings absl::str_format)
+
 # digmap-eval: the papers' evaluation protocol over simulated flights (in memory or from a
 # folder written by digmap-sim).
 digmap_executable(digmap-eval
-  SOURCES eval_main.cc folder_input.cc flight_eval.cc generalization.cc
-  DEPS digmap::pipeline digmap::simdata digmap::classify digmap::sim digmap::io absl::strings
-       absl::str_format)
+  SOURCES eval_main.cc folder_input.cc
+  DEPS digmap::eval digmap::pipeline digmap::simdata digmap::classify digmap::sim digmap::io
+       absl::strings absl::str_format)
 
 if(DIGMAP_BUILD_TESTS)
   # Smoke run of the protocol on a short simulation (a few seconds).
