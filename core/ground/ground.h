@@ -69,7 +69,8 @@ struct GroundParams {
   // 0.2-0.4 m, so a larger area rising more than max_rise_m at once is a big fill operation.
   double rise_accept_m2 = 1000.0;
   double trend_block_m = 8.0;       // [m] blocks of the local change estimate
-  int trend_min_samples = 16;       // cells observed on both flights a block needs
+  int trend_min_samples = 16;       // sampled cells (every other row and column) observed
+                                    // on both flights a block needs
   double max_trend_m = 0.6;         // [m] per flight; larger block changes are not applied
 
   // Hole filling (step 4).

@@ -25,6 +25,7 @@ namespace {
 constexpr std::uint8_t kAgeNever = 255;
 constexpr std::uint8_t kAgeMax = 254;
 constexpr std::int64_t kCancelStride = 1 << 16;
+constexpr int kTrendStride = 2;  // BlockTrend samples every kTrendStride-th row and column
 
 struct BlockGrid {
   int block = 1;  // cells per block side
@@ -55,11 +56,14 @@ absl::Status BlockTrend(const Layer& today, const GroundHistory& h, const BlockG
     for (int bc = 0; bc < bg.bcols; ++bc) {
       v.clear();
       const int r1 = std::min(rows, (br + 1) * bg.block), c1 = std::min(cols, (bc + 1) * bg.block);
-      for (int r = br * bg.block; r < r1; ++r) {
+      // Every other row and column: a block's median from a quarter of its cells (256 of an
+      // 8 m block's 1024 at 0.25 m) is as good a change estimate at a quarter of the cost;
+      // the server folds up to 10 earlier flights per upload.
+      for (int r = br * bg.block; r < r1; r += kTrendStride) {
         const float* t = today.row_ptr(r);
         const float* e = h.estimate.row_ptr(r);
         const std::uint8_t* a = h.age.data() + static_cast<std::size_t>(r) * cols;
-        for (int c = bc * bg.block; c < c1; ++c) {
+        for (int c = bc * bg.block; c < c1; c += kTrendStride) {
           if (a[c] != 0 || IsMissing(t[c]) || IsMissing(e[c])) continue;
           const float diff = t[c] - e[c];
           if (std::fabs(diff) < lim) v.push_back(diff);
@@ -119,16 +123,56 @@ float TrendAt(const std::vector<float>& trend, const BlockGrid& bg, int r, int c
   return static_cast<float>(top + (bot - top) * fy);
 }
 
+// The block trend along one row: bilinear between block centres as TrendAt, with the row
+// interpolation done once per row and the column weights once per grid.
+class RowTrend {
+ public:
+  RowTrend(const std::vector<float>& trend, const BlockGrid& bg, int cols)
+      : trend_(trend), bg_(bg), c0_(cols), c1_(cols), fx_(cols), row_(bg.bcols) {
+    for (int c = 0; c < cols; ++c) {
+      const double x = (c + 0.5) / bg.block - 0.5;
+      const int c0 = std::clamp(static_cast<int>(std::floor(x)), 0, bg.bcols - 1);
+      c0_[c] = c0;
+      c1_[c] = std::min(c0 + 1, bg.bcols - 1);
+      fx_[c] = static_cast<float>(std::clamp(x - c0, 0.0, 1.0));
+    }
+    all_zero_ = std::all_of(trend.begin(), trend.end(), [](float t) { return t == 0.0f; });
+  }
+  [[nodiscard]] bool all_zero() const { return all_zero_; }
+  void SetRow(int r) {
+    const double y = (r + 0.5) / bg_.block - 0.5;
+    const int r0 = std::clamp(static_cast<int>(std::floor(y)), 0, bg_.brows - 1);
+    const int r1 = std::min(r0 + 1, bg_.brows - 1);
+    const float fy = static_cast<float>(std::clamp(y - r0, 0.0, 1.0));
+    const float* a = trend_.data() + static_cast<std::size_t>(r0) * bg_.bcols;
+    const float* b = trend_.data() + static_cast<std::size_t>(r1) * bg_.bcols;
+    for (int bc = 0; bc < bg_.bcols; ++bc) row_[bc] = a[bc] + (b[bc] - a[bc]) * fy;
+  }
+  [[nodiscard]] float At(int c) const {
+    const float a = row_[c0_[c]];
+    return a + (row_[c1_[c]] - a) * fx_[c];
+  }
+
+ private:
+  const std::vector<float>& trend_;
+  BlockGrid bg_;
+  std::vector<int> c0_, c1_;
+  std::vector<float> fx_, row_;
+  bool all_zero_ = true;
+};
+
 // Moves the estimate of the cells `today` does not see by the block trend; today's cells
 // replace the estimate when `replace`. Returns the number of moved cells.
 std::int64_t Advance(const Layer& today, const BlockGrid& bg, const std::vector<float>& trend,
                      bool replace, GroundHistory& h) {
   const int rows = today.rows(), cols = today.cols();
   std::int64_t moved = 0;
+  RowTrend rt(trend, bg, cols);
   for (int r = 0; r < rows; ++r) {
     const float* t = today.row_ptr(r);
     float* e = h.estimate.row_ptr(r);
     std::uint8_t* a = h.age.data() + static_cast<std::size_t>(r) * cols;
+    if (!rt.all_zero()) rt.SetRow(r);
     for (int c = 0; c < cols; ++c) {
       if (!IsMissing(t[c])) {
         if (replace) {
@@ -138,10 +182,12 @@ std::int64_t Advance(const Layer& today, const BlockGrid& bg, const std::vector<
         continue;
       }
       if (IsMissing(e[c])) continue;
-      const float dz = TrendAt(trend, bg, r, c);
-      if (dz != 0.0f) {
-        e[c] += dz;
-        ++moved;
+      if (!rt.all_zero()) {
+        const float dz = rt.At(c);
+        if (dz != 0.0f) {
+          e[c] += dz;
+          ++moved;
+        }
       }
       if (replace && a[c] < kAgeMax) ++a[c];
     }

@@ -302,6 +302,51 @@ void BM_Chain(benchmark::State& state) {
   state.counters["object_cells_as_ground"] = static_cast<double>(obj_cells_as_ground);
 }
 
+// The production per-flight chain (what pipeline::SegmentFlight runs before features):
+// EstimateFlightGround with the earlier flights' accepted grounds (range(1) of them; the
+// server passes up to 10) (steps 1-5: region growing,
+// piles read as ground, the ground history, hole filling, height above ground), then
+// clusters and subcluster trees. BM_Chain above is the single-day chain without steps 2-3.
+void BM_ChainWithHistory(benchmark::State& state) {
+  const SynthSite& s = Site(static_cast<int>(state.range(0)));
+  const auto dem = Dem(s);
+  Chain ch;
+  ground::FlightGround first, out;
+  if (!ground::EstimateFlightGround(*dem.lowest, *dem.top, {}, kCell, ch.gp, ch.gws, first).ok())
+    std::abort();
+  // Earlier flights 3 cm apart (a site excavated everywhere), so every block has a trend.
+  std::vector<Layer> grounds(static_cast<std::size_t>(state.range(1)), first.day_ground);
+  std::vector<const Layer*> earlier;
+  for (std::size_t k = 0; k < grounds.size(); ++k) {
+    const float dz = 0.03f * static_cast<float>(grounds.size() - k);
+    for (float& v : grounds[k].values()) v += dz;
+    earlier.push_back(&grounds[k]);
+  }
+  auto run = [&] {
+    if (!ground::EstimateFlightGround(*dem.lowest, *dem.top, earlier, kCell, ch.gp, ch.gws, out)
+             .ok()) {
+      std::abort();
+    }
+    auto c = segment::ExtractClusters(dem, out.height_above_ground, ch.cp, ch.cws);
+    if (!c.ok()) std::abort();
+    ch.clusters = *std::move(c);
+    ch.Trees();
+  };
+  run();  // warm: buffers sized
+  for (auto _ : state) {
+    run();
+    benchmark::DoNotOptimize(ch.trees.data());
+  }
+  SetNsPerCell(state, s.grid.num_cells());
+  state.counters["earlier_flight_cells"] = static_cast<double>(
+      out.source_cells[static_cast<int>(ground::GroundSource::kEarlierFlight)]);
+}
+BENCHMARK(BM_ChainWithHistory)
+    ->Args({2048, 2})
+    ->Args({4096, 2})
+    ->Args({4096, 10})
+    ->Unit(benchmark::kMillisecond);
+
 // PCL's APMF vs ours on the same (smaller) DEM: time, and ground error at the cells each
 // method calls ground, object cells taken as ground, ground cells missed.
 void GroundQuality(benchmark::State& state, const SynthSite& s, const std::vector<std::uint8_t>& g,
