@@ -9,6 +9,9 @@ option(DIGMAP_WERROR "Treat warnings as errors (CI sets this)" OFF)
 option(DIGMAP_SANITIZER_TESTS
        "Also build the server libraries and their stress test with ASan and TSan (CI sets this)"
        OFF)
+# libFuzzer targets (tests/fuzz; needs clang). A test build with gcc builds them in a clang
+# sub-build instead when clang is present (DIGMAP_FUZZ_SMOKE, ctest fuzz_smoke).
+option(DIGMAP_BUILD_FUZZERS "Build the libFuzzer targets (configure with clang++)" OFF)
 
 if(NOT CMAKE_BUILD_TYPE AND NOT CMAKE_CONFIGURATION_TYPES)
   set(CMAKE_BUILD_TYPE RelWithDebInfo CACHE STRING "Build type" FORCE)
@@ -38,6 +41,8 @@ add_subdirectory(proto)
 add_subdirectory(server)
 add_subdirectory(clients)
 add_subdirectory(deploy)
-if(DIGMAP_BUILD_TESTS)
+if(DIGMAP_BUILD_FUZZERS)
+  add_subdirectory(tests/fuzz)
+elseif(DIGMAP_BUILD_TESTS)
   add_subdirectory(tests)
 endif()

@@ -19,6 +19,7 @@ struct UploadedFlight {
   InputFormat format = InputFormat::kGeoTiff;
   std::string capture_time;  // ISO 8601
   std::string content_hash;  // hex SHA-256 over main file + orthophoto
+  std::string crs;           // of the main file's coordinates when it names none ("" = none)
   std::vector<std::uint8_t> bytes;
   std::vector<std::uint8_t> ortho;  // optional RGB GeoTIFF
 };

@@ -76,10 +76,14 @@ absl::StatusOr<FlightData> PipelineProcessor::Process(const SiteSnapshot& site,
   const auto t0 = std::chrono::steady_clock::now();
   io::FlightInputOptions input;
   input.max_source_cells = options_.max_source_cells;
-  auto dem = io::ReadFlightInput(flight.bytes, flight.format, site.site.grid, input);
+  input.crs = flight.crs;
+  auto dem = io::ReadFlightInput(flight.bytes, flight.format, site.site.grid, input, cancel);
   if (!dem.ok()) {
-    // Every decode failure is the upload's fault except resource limits.
-    if (absl::IsResourceExhausted(dem.status())) return dem.status();
+    // Every decode failure is the upload's fault except resource limits and cancellation.
+    if (absl::IsResourceExhausted(dem.status()) || absl::IsCancelled(dem.status()) ||
+        absl::IsDeadlineExceeded(dem.status())) {
+      return dem.status();
+    }
     return absl::InvalidArgumentError(absl::StrCat("cannot decode the ",
                                                    std::string(InputFormatName(flight.format)),
                                                    " upload: ", dem.status().message()));

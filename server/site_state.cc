@@ -9,6 +9,7 @@
 
 #include "absl/strings/str_cat.h"
 #include "core/common/status_macros.h"
+#include "core/io/crs.h"
 #include "core/reloc/map_file.h"
 #include "core/sitemap/fusion.h"
 #include "core/sitemap/latest_flight.h"
@@ -31,7 +32,7 @@ bool IsOperational(const absl::Status& st) {
 }
 
 // Stored orthophotos passed the upload's limits; only the reader's own bound applies.
-constexpr std::int64_t kStoredOrthophotoCells = io::DemReadOptions().max_source_cells;
+const std::int64_t kStoredOrthophotoCells = io::DemReadOptions().max_source_cells;
 
 absl::Status NoOrthophotoError(std::int64_t flight_id) {
   return absl::FailedPreconditionError(absl::StrCat(
@@ -210,6 +211,7 @@ absl::StatusOr<ActiveSurfaceModel> SiteState::SurfaceModel(std::int64_t site_id)
 
 absl::StatusOr<std::shared_ptr<const SiteSnapshot>> SiteState::CreateSite(SiteRecord site) {
   DIGMAP_RETURN_IF_ERROR(site.grid.Validate());
+  DIGMAP_RETURN_IF_ERROR(io::ValidateSiteCrs(site.grid.crs));
   if (site.grid.num_cells() > options_.max_site_cells) {
     return absl::InvalidArgumentError(absl::StrCat("site has ", site.grid.num_cells(),
                                                    " cells, more than the limit of ",

@@ -134,8 +134,8 @@ class SiteState {
   // --- Writes: serialized per site. ---
 
   // Validates and stores a new site (ids are never reused), publishes its empty snapshot.
-  // INVALID_ARGUMENT for a bad grid or one over max_site_cells; ALREADY_EXISTS for a
-  // taken name.
+  // INVALID_ARGUMENT for a bad grid, a CRS that is no projected metre CRS
+  // (io::ValidateSiteCrs) or a grid over max_site_cells; ALREADY_EXISTS for a taken name.
   [[nodiscard]] absl::StatusOr<std::shared_ptr<const SiteSnapshot>> CreateSite(SiteRecord site);
   // Deletes the site with its flights and models, and everything cached for it. Waits for
   // the site's running change. NOT_FOUND when unknown (or deleted meanwhile).

@@ -9,14 +9,16 @@ namespace digmap::io {
 
 absl::StatusOr<LayeredRaster> ReadFlightInput(std::span<const std::uint8_t> bytes,
                                               InputFormat format, const SiteGrid& grid,
-                                              const FlightInputOptions& options) {
+                                              const FlightInputOptions& options,
+                                              const CancelToken& cancel) {
   PointCloudFormat cloud_format = PointCloudFormat::kPcd;
   switch (format) {
     case InputFormat::kGeoTiff: {
       DemReadOptions opts;
       opts.max_source_cells = options.max_source_cells;
       opts.max_site_cells = grid.num_cells();
-      return ReadDemFromBuffer(bytes, grid, opts);
+      opts.crs = options.crs;
+      return ReadDemFromBuffer(bytes, grid, opts, cancel);
     }
     case InputFormat::kPcd:
       cloud_format = PointCloudFormat::kPcd;
@@ -28,7 +30,11 @@ absl::StatusOr<LayeredRaster> ReadFlightInput(std::span<const std::uint8_t> byte
       cloud_format = PointCloudFormat::kLas;
       break;
   }
-  DIGMAP_ASSIGN_OR_RETURN(auto cloud, ReadPointCloudFromBuffer(bytes, cloud_format, grid));
+  PointCloudOptions opts;
+  opts.max_site_cells = grid.num_cells();
+  opts.crs = options.crs;
+  DIGMAP_ASSIGN_OR_RETURN(auto cloud,
+                          ReadPointCloudFromBuffer(bytes, cloud_format, grid, opts, cancel));
   cloud.raster.Remove(layers::kCount);
   return std::move(cloud.raster);
 }

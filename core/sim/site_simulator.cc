@@ -11,6 +11,7 @@
 #include "absl/time/civil_time.h"
 #include "core/sim/family_day.h"
 #include "core/sim/layout.h"
+#include "core/sim/objects.h"
 #include "core/sim/objects_classic.h"
 #include "core/sim/placement.h"
 #include "core/sim/rng.h"
@@ -49,6 +50,16 @@ HeightRange ClassHeightRange(ObjectClass c) {
   return {0.0f, 10.0f};
 }
 
+HeightRange ClassHeightRange(ObjectClass c, const SimConfig& config) {
+  if (config.object_family == 0 && config.terrain_family == 0 && config.sensor_family == 0 &&
+      config.layout != 2)
+    return ClassHeightRange(c);
+  auto [lo, hi] = FamilyHeightRange(config.object_family, c);
+  HeightRange r{std::max(0.5f, lo - 0.6f), hi + 0.35f};
+  if (c == ObjectClass::kNoise && config.sensor_family != 0) r.max = 61.0f;
+  return r;
+}
+
 absl::Status SimConfig::Validate() const {
   if (crs.empty()) return absl::InvalidArgumentError("SimConfig.crs is empty");
   if (!std::isfinite(origin_x) || !std::isfinite(origin_y))
@@ -65,9 +76,9 @@ absl::Status SimConfig::Validate() const {
   if (num_days < 1 || num_days > 366)
     return absl::InvalidArgumentError(
         absl::StrCat("SimConfig.num_days must be in [1, 366], got ", num_days));
-  if (layout < 0 || layout > 1)
+  if (layout < 0 || layout > 2)
     return absl::InvalidArgumentError(
-        absl::StrCat("SimConfig.layout must be 0 or 1, got ", layout));
+        absl::StrCat("SimConfig.layout must be 0, 1 or 2, got ", layout));
   for (const auto& [name, v] : {std::pair<const char*, int>{"object_family", object_family},
                                 {"terrain_family", terrain_family},
                                 {"sensor_family", sensor_family}}) {
@@ -75,8 +86,6 @@ absl::Status SimConfig::Validate() const {
       return absl::InvalidArgumentError(
           absl::StrCat("SimConfig.", name, " must be in [0, 3], got ", v));
   }
-  if (terrain_family != 0)
-    return absl::InvalidArgumentError("SimConfig: terrain families are not available yet");
   if (density_pts_m2.has_value() && !(*density_pts_m2 >= 1.0 && *density_pts_m2 <= 1000.0))
     return absl::InvalidArgumentError("SimConfig.density_pts_m2 must be in [1, 1000]");
   if (range_noise_m.has_value() && !(*range_noise_m >= 0.0 && *range_noise_m <= 0.2))
@@ -141,13 +150,22 @@ absl::StatusOr<SiteSimulator> SiteSimulator::Create(const SimConfig& config) {
   if (absl::Status st = grid.Validate(); !st.ok()) return absl::InvalidArgumentError(st.message());
 
   auto layout = std::make_shared<Layout>();
-  internal::BuildClassicLayout(config, grid, layout.get());
-  internal::FillClassicTerrain(config, grid, *layout, &sim.site_.true_terrain);
+  if (config.layout == 2) {
+    internal::BuildRandomLayout(config, grid, layout.get());
+  } else {
+    internal::BuildClassicLayout(config, grid, layout.get());
+  }
   layout->classic = IsClassic(config);
+  internal::FamilySite& fs = layout->family;
+  if (config.terrain_family == 0) {
+    internal::FillClassicTerrain(config, grid, *layout, &sim.site_.true_terrain);
+  } else {
+    fs.terrain = internal::PlanFamilyTerrain(config, grid, *layout, &sim.site_.true_terrain);
+  }
   if (!layout->classic) {
-    internal::FamilySite& fs = layout->family;
     for (int d = 0; d < config.num_days; ++d)
-      fs.works.push_back(internal::ClassicEarthworks(*layout, d));
+      fs.works.push_back(config.terrain_family == 0 ? internal::ClassicEarthworks(*layout, d)
+                                                    : internal::FamilyEarthworks(fs.terrain, d));
     fs.plan = internal::PlanObjects(config, *layout, fs.works);
   }
 
@@ -155,8 +173,17 @@ absl::StatusOr<SiteSimulator> SiteSimulator::Create(const SimConfig& config) {
   for (const internal::AreaDef& a : layout->areas) {
     UsualArea u;
     u.object_class = a.cls;
-    u.polygon = {world(a.rect.x0, a.rect.y0), world(a.rect.x1, a.rect.y0),
-                 world(a.rect.x1, a.rect.y1), world(a.rect.x0, a.rect.y1)};
+    if (!a.poly.empty()) {
+      for (const WorldPoint& p : a.poly) u.polygon.push_back(world(p.x, p.y));
+    } else if (a.hl > 0.0) {
+      const double c = std::cos(a.yaw), s = std::sin(a.yaw);
+      for (const auto& [su, sv] : {std::pair{-1.0, -1.0}, {1.0, -1.0}, {1.0, 1.0}, {-1.0, 1.0}})
+        u.polygon.push_back(
+            world(a.cx + su * a.hl * c - sv * a.hw * s, a.cy + su * a.hl * s + sv * a.hw * c));
+    } else {
+      u.polygon = {world(a.rect.x0, a.rect.y0), world(a.rect.x1, a.rect.y0),
+                   world(a.rect.x1, a.rect.y1), world(a.rect.x0, a.rect.y1)};
+    }
     u.first_day = a.first_day;
     u.last_day = a.last_day;
     sim.site_.areas.push_back(std::move(u));
@@ -165,8 +192,10 @@ absl::StatusOr<SiteSimulator> SiteSimulator::Create(const SimConfig& config) {
   const int last = config.num_days - 1;
   for (const internal::AreaDef& a : layout->areas) {
     if (a.first_day > last || a.last_day < last) continue;
+    const WorldPoint centre =
+        a.hl > 0.0 ? WorldPoint{a.cx, a.cy} : WorldPoint{a.rect.cx(), a.rect.cy()};
     sim.site_.landmarks.push_back(
-        Landmark{std::string(ObjectClassName(a.cls)), world(a.rect.cx(), a.rect.cy())});
+        Landmark{std::string(ObjectClassName(a.cls)), world(centre.x, centre.y)});
   }
   for (const internal::StaticDef& s : layout->statics) {
     if (s.shape.kind == "site_office" || s.shape.kind == "toilet" || s.shape.kind == "pole")
@@ -183,7 +212,7 @@ absl::StatusOr<SiteSimulator> SiteSimulator::Create(const SimConfig& config) {
     for (const WorldPoint& p : layout->route) route.push_back(world(p.x, p.y));
     sim.site_.roads.insert(sim.site_.roads.begin(), std::move(route));
   }
-  sim.site_.road_width = internal::kRoadWidth;
+  sim.site_.road_width = layout->road_width;
   const WorldPoint a = layout->route[0], b = layout->route[1];
   sim.site_.entrance.position = world(a.x, a.y);
   sim.site_.entrance.yaw = std::atan2(b.y - a.y, b.x - a.x);

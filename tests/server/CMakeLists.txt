@@ -17,7 +17,7 @@ add_dependencies(pipeline_processor_test default_model)
 
 # The server under concurrent load for 30 s (stress_test.cc), plain and, with
 # DIGMAP_SANITIZER_TESTS, on the ASan and TSan builds of the server libraries. Each runs
-# about 31-45 s on 2 cores (TSan the slowest), so CI (scripts/test.sh) runs all three;
+# about 31-60 s on 2 busy cores (TSan the slowest), so CI (scripts/test.sh) runs all three;
 # the option is off by default only for the two extra builds of server/ it costs. The TSan
 # run reads tsan.supp (third-party libraries only); LAUNCHER applies it to gtest discovery
 # too, where static initializers of Debian's libraries already report.
@@ -70,3 +70,11 @@ if(DIGMAP_CLANGXX)
             --clang ${DIGMAP_CLANGXX})
   set_tests_properties(server_thread_safety PROPERTIES TIMEOUT 600)
 endif()
+
+# Real-world inputs through the daemon: integer and scaled DEMs, point clouds and their CRS,
+# RGBA orthophotos, refusals (GDAL writes the inputs).
+find_package(GDAL CONFIG REQUIRED)
+digmap_test(inputs_e2e_test SOURCES inputs_e2e_test.cc
+            DEPS digmap::proto digmap::sim digmap::export gRPC::grpc++ absl::strings GDAL::GDAL)
+add_dependencies(inputs_e2e_test digmapd default_model)
+target_compile_definitions(inputs_e2e_test PRIVATE DIGMAPD_PATH="$<TARGET_FILE:digmapd>")

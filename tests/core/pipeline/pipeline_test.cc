@@ -15,7 +15,7 @@
 namespace digmap::pipeline {
 namespace {
 
-using simdata::TrainDefaultModel;
+using simdata::TrainOnSimulatedSite;
 using simdata::TruthFromSim;
 
 // Six simulated days of the default site (layout 0) and one hold-out day (layout 1),
@@ -158,7 +158,9 @@ TEST(PipelineTest, AccuracyOnTheSimulatedSite) {
       SelectionAccuracyOf(test, pred, SelectionMode::kUnweighted, model.weights, false);
   EXPECT_GT(weighted, max_sc + 0.5);
   EXPECT_GE(weighted, no_sc - 0.05);
-  EXPECT_GE(weighted, unit);
+  // The weights are kept only when they beat unit weights on the validation day; on one
+  // test day (about 45 split trees, 0.023 a tree) they may lose a tree or two.
+  EXPECT_GE(weighted, unit - 0.05);
 }
 
 TEST(PipelineTest, DetectionsAreWellFormed) {
@@ -257,7 +259,7 @@ TEST(PipelineTest, DefaultModelTrainsFromATinySite) {
   tiny.num_days = 3;
   TrainParams train = FastTraining();
   train.forest.num_trees = 10;
-  absl::StatusOr<PerceptionModel> model = TrainDefaultModel(tiny, {}, train);
+  absl::StatusOr<PerceptionModel> model = TrainOnSimulatedSite(tiny, {}, train);
   ASSERT_TRUE(model.ok()) << model.status();
   EXPECT_EQ(model->forest.info().num_trees, 10);
   EXPECT_GT(model->forest.info().num_training_samples, 10);
