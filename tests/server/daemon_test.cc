@@ -276,9 +276,11 @@ TEST(DaemonTest, CorruptSitesAreServedDegradedTheOthersNormally) {
   std::filesystem::remove_all(root);
 }
 
-// A client that disconnects mid-upload stops the upload's pipeline within a second (the
+// A client that disconnects mid-upload stops the upload's pipeline within seconds (the
 // call's token is cancelled when gRPC reports the call cancelled), and nothing is stored.
-TEST(DaemonTest, DisconnectedUploadStopsItsPipelineWithinASecond) {
+// 0.6-0.9 s on 2 busy cores (load 5); the bound of 2 s leaves room for a loaded CI machine
+// (1.14 s was seen under a parallel ctest) and is still far below the upload's own run.
+TEST(DaemonTest, DisconnectedUploadStopsItsPipelineWithinTwoSeconds) {
   static const SimSite* big = new SimSite(MakeSimSite(400.0));
   DaemonProcess d(DIGMAPD_PATH);
   ASSERT_TRUE(d.Start()) << d.log();
@@ -322,7 +324,7 @@ TEST(DaemonTest, DisconnectedUploadStopsItsPipelineWithinASecond) {
       std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
   ASSERT_TRUE(failed);
   std::printf("daemon: the disconnected upload stopped %.3f s after the disconnect\n", seconds);
-  EXPECT_LT(seconds, 1.0);
+  EXPECT_LT(seconds, 2.0);
   watch_ctx.TryCancel();
   digmap::v1::ListFlightsRequest list;
   list.set_site_id(site);
