@@ -3,8 +3,8 @@
 // whether the chain generalizes; same-distribution numbers are not evidence of that.
 // `digmap-eval --generalization --sites 3 --seed 7` (3 sites x 3 days of 160 x 120 m per
 // family, 100 trees; about a minute on 2 cores), another seed than docs/evaluation.md's; the thresholds sit about 0.05 below what it
-// measured when written (object IoU 0.617, cell 0.633, true->noise 2.8%, worst day's ground
-// RMSE 0.069 m; printed on every run).
+// measured when written (object IoU 0.623, cell 0.648, true->noise 2.3%, worst day's ground
+// RMSE 0.072 m; printed on every run).
 #include <cmath>
 #include <cstdio>
 #include <string>
