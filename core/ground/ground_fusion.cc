@@ -8,6 +8,7 @@
 #include "core/common/status_macros.h"
 #include "core/grid/plane_fit.h"
 #include "core/ground/ground.h"
+#include "core/ground/ring.h"
 #include "core/ground/union_find.h"
 
 namespace digmap::ground {
@@ -125,23 +126,12 @@ absl::StatusOr<HoleFillStats> FillGroundHoles(Layer& ground, double cell_size,
     const std::int32_t count = hole_size[h];
     const int r0 = cells[0] / cols, c0 = cells[0] % cols;
     PlaneFitSums sums;
-    ring.clear();
-    for (std::int32_t k = 0; k < count; ++k) {
-      const int r = cells[k] / cols, c = cells[k] % cols;
-      for (int dr = -w; dr <= w; ++dr) {
-        const int rr = r + dr;
-        if (rr < 0 || rr >= rows) continue;
-        for (int dc = -w; dc <= w; ++dc) {
-          const int cc = c + dc;
-          if (cc < 0 || cc >= cols) continue;
-          const std::int64_t j = static_cast<std::int64_t>(rr) * cols + cc;
-          if ((mask[j] & (kGap | kRing | kUnmeasured | kFilled)) || std::isnan(g[j])) continue;
-          mask[j] |= kRing;
-          ring.push_back(static_cast<std::int32_t>(j));
-          sums.Add(cc - c0, r0 - rr, g[j]);
-        }
-      }
-    }
+    internal::GatherRing(
+        std::span<const std::int32_t>(cells, static_cast<std::size_t>(count)), rows, cols, w, g,
+        [&](std::int32_t j) {
+          return !(mask[j] & (kGap | kRing | kUnmeasured | kFilled)) && !std::isnan(g[j]);
+        },
+        [&](std::int32_t j) { mask[j] |= kRing; }, ring, sums);
     for (std::int32_t j : ring) mask[j] &= static_cast<std::uint8_t>(~kRing);
     // No ground around it (a hole walled in by unmeasured cells): nothing to fill from here,
     // the open-gap fill decides (within reach of ground, or NaN).

@@ -16,8 +16,8 @@
 #include "core/common/status_macros.h"
 #include "core/ground/ground.h"
 #include "core/ground/slope_mask.h"
+#include "core/ground/ring.h"
 #include "core/ground/union_find.h"
-#include "core/grid/plane_fit.h"
 
 namespace digmap::ground {
 namespace {
@@ -249,23 +249,10 @@ absl::Status MarkProtrudingRises(const Layer& day_ground, const std::uint8_t* ri
     const std::int64_t count = offsets[k + 1] - offsets[k];
     const int r0 = cs[0] / cols, c0 = cs[0] % cols;
     PlaneFitSums sums;
-    ring.clear();
-    for (std::int64_t q = 0; q < count; ++q) {
-      const int r = cs[q] / cols, c = cs[q] % cols;
-      for (int dr = -w; dr <= w; ++dr) {
-        const int rr = r + dr;
-        if (rr < 0 || rr >= rows) continue;
-        for (int dc = -w; dc <= w; ++dc) {
-          const int cc = c + dc;
-          if (cc < 0 || cc >= cols) continue;
-          const std::int64_t j = static_cast<std::int64_t>(rr) * cols + cc;
-          if (rise[j] || in_ring[j] || IsMissing(d[j])) continue;
-          in_ring[j] = 1;
-          ring.push_back(static_cast<std::int32_t>(j));
-          sums.Add(cc - c0, r0 - rr, d[j]);
-        }
-      }
-    }
+    internal::GatherRing(
+        std::span<const std::int32_t>(cs, static_cast<std::size_t>(count)), rows, cols, w, d,
+        [&](std::int32_t j) { return !rise[j] && !in_ring[j] && !IsMissing(d[j]); },
+        [&](std::int32_t j) { in_ring[j] = 1; }, ring, sums);
     for (std::int32_t j : ring) in_ring[j] = 0;
     if (sums.n < 3) continue;  // no ground around it to compare with: leave it to the slope test
     double a = 0, b = 0, c = sums.sz / sums.n;

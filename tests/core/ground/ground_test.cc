@@ -272,25 +272,33 @@ TEST(GroundTest, PileDumpedOnALaterDayIsRefusedByTheHistory) {
   EXPECT_NEAR(out[2].height_above_ground.at(r, 30), 1.5 * (1.0 - r / radius), 0.03);
 }
 
-TEST(GroundTest, GentleFlatToppedPileIsRefusedByTheHistory) {
-  // A truncated pile dumped on day 1: 2 m high, a 12 x 12 m flat top and 20-degree flanks.
-  // Its flat top is too large a share for the shape test and its median slope is below the
-  // angle of repose, but it stands well above the unchanged ground around it: placed.
-  const int rows = 140, cols = 140;
-  const double run = 2.0 / std::tan(20.0 * 3.14159265358979 / 180.0) / kCell;
+// Two flights of a flat site; on the second, a square of half-side `half` cells around the
+// centre is raised by `height` m, with ramps `run` cells wide around it.
+std::vector<Layer> RaisedSquareOnDay1(int rows, int cols, double half, double run,
+                                      double height) {
   std::vector<Layer> days;
   for (int d = 0; d < 2; ++d) {
     days.push_back(Day(rows, cols, d, [&](Layer& s) {
       if (d == 0) return;
       for (int r = 0; r < rows; ++r) {
         for (int c = 0; c < cols; ++c) {
-          const double inside = 24.0 + run - std::max(std::abs(r - 70.0), std::abs(c - 70.0));
-          s.at(r, c) += static_cast<float>(2.0 * std::clamp(inside / run, 0.0, 1.0));
+          const double inside =
+              half + run - std::max(std::abs(r - rows / 2.0), std::abs(c - cols / 2.0));
+          s.at(r, c) += static_cast<float>(height * std::clamp(inside / run, 0.0, 1.0));
         }
       }
     }));
   }
-  const auto out = RunDays(days);
+  return days;
+}
+
+TEST(GroundTest, GentleFlatToppedPileIsRefusedByTheHistory) {
+  // A truncated pile dumped on day 1: 2 m high, a 12 x 12 m flat top and 20-degree flanks.
+  // Its flat top is too large a share for the shape test and its median slope is below the
+  // angle of repose, but it stands well above the unchanged ground around it: placed.
+  const int rows = 140, cols = 140;
+  const double run = 2.0 / std::tan(20.0 * 3.14159265358979 / 180.0) / kCell;
+  const auto out = RunDays(RaisedSquareOnDay1(rows, cols, 24.0, run, 2.0));
   EXPECT_GT(out[1].history.refused_cells, 2304);
   EXPECT_EQ(out[1].history.accepted_rise_cells, 0);
   EXPECT_NEAR(out[1].ground.at(70, 70), 0.0, 0.03);
@@ -302,19 +310,7 @@ TEST(GroundTest, SmoothRiseIsTerrainWhateverItsSize) {
   // smaller than rise_accept_m2 but smooth, so terrain.
   const int rows = 120, cols = 120;
   const double run = 0.8 / std::tan(10.0 * 3.14159265358979 / 180.0) / kCell;
-  std::vector<Layer> days;
-  for (int d = 0; d < 2; ++d) {
-    days.push_back(Day(rows, cols, d, [&](Layer& s) {
-      if (d == 0) return;
-      for (int r = 0; r < rows; ++r) {
-        for (int c = 0; c < cols; ++c) {
-          const double inside = 24.0 + run - std::max(std::abs(r - 60.0), std::abs(c - 60.0));
-          s.at(r, c) += static_cast<float>(0.8 * std::clamp(inside / run, 0.0, 1.0));
-        }
-      }
-    }));
-  }
-  const auto out = RunDays(days);
+  const auto out = RunDays(RaisedSquareOnDay1(rows, cols, 24.0, run, 0.8));
   EXPECT_EQ(out[1].history.refused_cells, 0);
   EXPECT_GT(out[1].history.accepted_rise_cells, 1000);
   EXPECT_NEAR(out[1].height_above_ground.at(60, 60), 0.0, 0.03);
