@@ -10,7 +10,9 @@
 // acknowledged is present afterwards (also after a restart), and every call's status is one
 // its situation explains (never ALREADY_EXISTS for an upload of new bytes, never INTERNAL,
 // UNKNOWN or DATA_LOSS).
-// Environment: DIGMAP_STRESS_SECONDS (default 30).
+// Environment: DIGMAP_STRESS_SECONDS (default 30). The load runs that long, and on (up to
+// twice as long) until kMinUploads uploads were answered OK: a slow build (TSan on a busy
+// machine runs perception ~10x slower) still puts writes under the deletes and trainings.
 #include <grpcpp/grpcpp.h>
 #include <gtest/gtest.h>
 
@@ -50,6 +52,7 @@ namespace {
 
 constexpr int kDays = 4;
 constexpr int kSites = 3;  // live sites kept
+constexpr int kMinUploads = 4;
 
 struct Days {
   sim::SiteSimulator sim;
@@ -470,7 +473,13 @@ TEST_F(StressTest, ConcurrentUploadsDeletesImportsAndTrainings) {
 
   const auto deadline =
       std::chrono::steady_clock::now() + std::chrono::milliseconds(static_cast<int>(1000 * seconds));
-  auto running = [&] { return std::chrono::steady_clock::now() < deadline; };
+  const auto hard_deadline =
+      deadline + std::chrono::milliseconds(static_cast<int>(1000 * seconds));
+  std::atomic<int> uploaded{0};  // answered OK
+  auto running = [&] {
+    const auto now = std::chrono::steady_clock::now();
+    return now < deadline || (uploaded < kMinUploads && now < hard_deadline);
+  };
   std::vector<std::thread> threads;
 
   // Uploaders: a random day (with its orthophoto) to a random site.
@@ -485,6 +494,7 @@ TEST_F(StressTest, ConcurrentUploadsDeletesImportsAndTrainings) {
         auto st = client->Upload(site, std::uniform_int_distribution<int>(0, kDays - 1)(rng),
                                  &flight, &duplicate);
         statuses.Record("UploadFlight", st, {Code::NOT_FOUND});
+        if (st.ok()) ++uploaded;
         if (st.ok() && !duplicate) ledger.Stored(site, flight);
       }
     });
@@ -574,7 +584,10 @@ TEST_F(StressTest, ConcurrentUploadsDeletesImportsAndTrainings) {
   });
   for (auto& t : threads) t.join();
   statuses.Report();
-  EXPECT_GT(statuses.Count("UploadFlight", Code::OK), 3);
+  std::printf("stress: load ran %.1f s\n",
+              std::chrono::duration<double>(std::chrono::steady_clock::now() - deadline).count() +
+                  seconds);
+  EXPECT_GE(statuses.Count("UploadFlight", Code::OK), kMinUploads);
 
   // Every acknowledged write is present, also after a restart.
   auto check = [&](const char* when) {
