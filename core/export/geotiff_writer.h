@@ -1,11 +1,15 @@
-// GeoTIFF writers (GDAL): Float32 DEMs and layers with NaN nodata, RGB orthophotos.
+// GeoTIFF writers (GDAL): Float32 DEMs and layers with NaN nodata, RGB orthophotos; plain
+// tiled GeoTIFF or Cloud-Optimized GeoTIFF (COG), for the whole site or a cell window.
 #pragma once
 
 #include <cstdint>
+#include <optional>
 #include <string>
 #include <vector>
 
 #include "absl/status/status.h"
+#include "absl/status/statusor.h"
+#include "core/export/window.h"
 #include "core/grid/layer.h"
 #include "core/grid/raster.h"
 #include "core/grid/site_grid.h"
@@ -15,15 +19,28 @@ namespace digmap::exporting {
 struct GeoTiffOptions {
   std::string compress = "DEFLATE";  // GDAL COMPRESS= value: NONE, DEFLATE, LZW, ZSTD
   int zlevel = 1;                    // DEFLATE level [1, 9] (1: fast)
-  bool tiled = true;                 // 256 x 256 tiles
+  bool tiled = true;                 // 256 x 256 tiles (plain GeoTIFF; a COG is always tiled)
+  // Cloud-Optimized GeoTIFF: GDAL's COG driver (CreateCopy from an in-memory dataset), 256 x
+  // 256 tiles, internal overviews down to one tile, IFDs and tile index at the start of the
+  // file, so HTTP range readers (QGIS, rasterio, titiler) fetch only what they show.
+  bool cog = false;
+  // COG overview resampling (GDAL RESAMPLING=): NEAREST keeps class and label values
+  // intact; AVERAGE suits heights and potentials.
+  std::string overview_resampling = "NEAREST";
+  // Write only these cells; the geotransform's origin moves to the window's north-west
+  // corner (WindowGrid). nullopt = the whole grid.
+  std::optional<CellWindow> window;
 
+  // INVALID_ARGUMENT naming the first bad field (the window is checked against the grid
+  // when writing).
   [[nodiscard]] absl::Status Validate() const;
 };
 
 // Writes `bands` (all of the grid's size) as a Float32 GeoTIFF: geotransform from
-// grid.GeoTransform(), CRS from grid.crs (EPSG code or WKT, via OGRSpatialReference
-// SetFromUserInput), nodata NaN on every band, band descriptions from `band_names`.
-// INVALID_ARGUMENT for bad sizes or CRS; INTERNAL when GDAL fails (with its message).
+// grid.GeoTransform() (of the window's grid when options.window is set), CRS from grid.crs
+// (EPSG code or WKT, via OGRSpatialReference SetFromUserInput), nodata NaN on every band,
+// band descriptions from `band_names`. INVALID_ARGUMENT for bad sizes, window or CRS;
+// INTERNAL when GDAL fails (with its message).
 [[nodiscard]] absl::Status WriteFloatGeoTiff(const SiteGrid& grid,
                                              const std::vector<const Layer*>& bands,
                                              const std::vector<std::string>& band_names,
@@ -34,6 +51,12 @@ struct GeoTiffOptions {
 // the "mean" layer). INVALID_ARGUMENT when neither exists.
 [[nodiscard]] absl::Status WriteDemGeoTiff(const LayeredRaster& dem, const std::string& path,
                                            const GeoTiffOptions& options = {});
+
+// WriteFloatGeoTiff into memory (GDAL /vsimem/): the file's bytes, e.g. for an export RPC
+// that streams them.
+[[nodiscard]] absl::StatusOr<std::vector<std::uint8_t>> EncodeFloatGeoTiff(
+    const SiteGrid& grid, const std::vector<const Layer*>& bands,
+    const std::vector<std::string>& band_names, const GeoTiffOptions& options = {});
 
 // WriteDemGeoTiff into memory (GDAL /vsimem/): the file's bytes, e.g. for an upload.
 [[nodiscard]] absl::StatusOr<std::vector<std::uint8_t>> EncodeDemGeoTiff(

@@ -8,6 +8,7 @@
 #include <string>
 
 #include "core/sim/site_simulator.h"
+#include "cpl_vsi.h"
 #include "gdal_priv.h"
 #include "ogr_spatialref.h"
 
@@ -132,6 +133,171 @@ TEST(GeoTiffWriterTest, RgbOrthophoto) {
                          static_cast<GSpacing>(w) * 3, 1, nullptr),
             CE_None);
   EXPECT_EQ(rgb, f.ortho->rgb);
+}
+
+// A 1100 x 900 layer with a smooth surface and NaN holes, on the TinyDay grid's CRS.
+struct BigLayer {
+  SiteGrid grid;
+  Layer layer;
+};
+const BigLayer& Big() {
+  static const BigLayer* b = [] {
+    auto* out = new BigLayer;
+    out->grid.origin_x = 381000.0;
+    out->grid.origin_y = 3951000.0;
+    out->grid.rows = 900;
+    out->grid.cols = 1100;
+    out->layer = Layer(900, 1100);
+    for (int r = 0; r < 900; ++r)
+      for (int c = 0; c < 1100; ++c)
+        out->layer.at(r, c) = (r * 7 + c * 3) % 97 == 0 ? kMissing
+                                                        : 10.0f + 0.01f * r + 0.002f * c;
+    return out;
+  }();
+  return *b;
+}
+
+std::vector<float> ReadWindow(GDALDataset* ds, int band, int x, int y, int w, int h) {
+  std::vector<float> v(static_cast<std::size_t>(w) * h);
+  EXPECT_EQ(ds->GetRasterBand(band)->RasterIO(GF_Read, x, y, w, h, v.data(), w, h, GDT_Float32,
+                                              0, 0),
+            CE_None);
+  return v;
+}
+
+bool SameBitsAsWindow(const std::vector<float>& got, const Layer& l, const CellWindow& w) {
+  if (got.size() != static_cast<std::size_t>(w.rows) * w.cols) return false;
+  for (int r = 0; r < w.rows; ++r)
+    if (std::memcmp(got.data() + static_cast<std::size_t>(r) * w.cols, l.row_ptr(w.row + r) + w.col,
+                    sizeof(float) * w.cols) != 0)
+      return false;
+  return true;
+}
+
+TEST(GeoTiffWriterTest, CogHasTilesOverviewsAndTheSameValues) {
+  const BigLayer& b = Big();
+  const std::string path = testing::TempDir() + "/big_cog.tif";
+  GeoTiffOptions opt;
+  opt.cog = true;
+  opt.overview_resampling = "AVERAGE";
+  ASSERT_TRUE(WriteLayerGeoTiff(b.layer, b.grid, path, "height", opt).ok());
+  Dataset ds = Open(path);
+  ASSERT_NE(ds, nullptr);
+  EXPECT_STREQ(ds->GetDriver()->GetDescription(), "GTiff");
+  const char* layout = ds->GetMetadataItem("LAYOUT", "IMAGE_STRUCTURE");
+  ASSERT_NE(layout, nullptr);
+  EXPECT_STREQ(layout, "COG");
+  EXPECT_STREQ(ds->GetMetadataItem("COMPRESSION", "IMAGE_STRUCTURE"), "DEFLATE");
+  GDALRasterBand* band = ds->GetRasterBand(1);
+  int bx = 0, by = 0;
+  band->GetBlockSize(&bx, &by);
+  EXPECT_EQ(bx, 256);
+  EXPECT_EQ(by, 256);
+  EXPECT_GE(band->GetOverviewCount(), 2);  // 550 x 450, 275 x 225
+  int has = 0;
+  EXPECT_TRUE(std::isnan(band->GetNoDataValue(&has)));
+  EXPECT_TRUE(has);
+  EXPECT_STREQ(band->GetDescription(), "height");
+  double gt[6];
+  ASSERT_EQ(ds->GetGeoTransform(gt), CE_None);
+  const auto want = b.grid.GeoTransform();
+  for (int i = 0; i < 6; ++i) EXPECT_DOUBLE_EQ(gt[i], want[i]) << i;
+  EXPECT_STREQ(ds->GetSpatialRef()->GetAuthorityCode(nullptr), "6691");
+  EXPECT_TRUE(SameBits(ReadBand(ds.get(), 1), b.layer));
+}
+
+TEST(GeoTiffWriterTest, WindowShiftsTheGeotransform) {
+  const BigLayer& b = Big();
+  const CellWindow w{100, 200, 300, 400};
+  for (bool cog : {false, true}) {
+    const std::string path = testing::TempDir() + (cog ? "/window_cog.tif" : "/window.tif");
+    GeoTiffOptions opt;
+    opt.cog = cog;
+    opt.window = w;
+    ASSERT_TRUE(WriteLayerGeoTiff(b.layer, b.grid, path, "height", opt).ok());
+    Dataset ds = Open(path);
+    ASSERT_NE(ds, nullptr);
+    EXPECT_EQ(ds->GetRasterXSize(), 400);
+    EXPECT_EQ(ds->GetRasterYSize(), 300);
+    double gt[6];
+    ASSERT_EQ(ds->GetGeoTransform(gt), CE_None);
+    EXPECT_DOUBLE_EQ(gt[0], 381000.0 + 200 * 0.25);
+    EXPECT_DOUBLE_EQ(gt[3], 3951000.0 + 900 * 0.25 - 100 * 0.25);
+    EXPECT_DOUBLE_EQ(gt[1], 0.25);
+    EXPECT_DOUBLE_EQ(gt[5], -0.25);
+    EXPECT_TRUE(SameBitsAsWindow(ReadWindow(ds.get(), 1, 0, 0, 400, 300), b.layer, w)) << cog;
+    // A cell's world centre reads the same value from the window as from the site.
+    const CellIndex cell{250, 333};
+    const WorldPoint p = b.grid.CellCenter(cell);
+    const int px = static_cast<int>(std::floor((p.x - gt[0]) / gt[1]));
+    const int py = static_cast<int>(std::floor((p.y - gt[3]) / gt[5]));
+    EXPECT_EQ(ReadWindow(ds.get(), 1, px, py, 1, 1)[0], b.layer.at(cell));
+  }
+  // RGB windows too.
+  const sim::DayFlight& f = TinyDay();
+  GeoTiffOptions opt;
+  opt.window = CellWindow{10, 20, 30, 40};
+  const std::string path = testing::TempDir() + "/ortho_window.tif";
+  ASSERT_TRUE(WriteRgbGeoTiff(f.dem.grid(), f.ortho->rgb, path, opt).ok());
+  Dataset ds = Open(path);
+  ASSERT_NE(ds, nullptr);
+  std::vector<std::uint8_t> rgb(40 * 30 * 3);
+  int bands[3] = {1, 2, 3};
+  ASSERT_EQ(ds->RasterIO(GF_Read, 0, 0, 40, 30, rgb.data(), 40, 30, GDT_Byte, 3, bands, 3, 40 * 3,
+                         1, nullptr),
+            CE_None);
+  const int cols = f.dem.grid().cols;
+  for (int r = 0; r < 30; ++r)
+    for (int c = 0; c < 40 * 3; ++c)
+      ASSERT_EQ(rgb[static_cast<std::size_t>(r) * 120 + c],
+                f.ortho->rgb[(static_cast<std::size_t>(r + 10) * cols + 20) * 3 + c]);
+}
+
+TEST(GeoTiffWriterTest, WindowsAreChecked) {
+  const BigLayer& b = Big();
+  GeoTiffOptions opt;
+  opt.window = CellWindow{800, 0, 200, 10};  // leaves the grid to the south
+  EXPECT_EQ(WriteLayerGeoTiff(b.layer, b.grid, testing::TempDir() + "/bad.tif", "v", opt).code(),
+            absl::StatusCode::kInvalidArgument);
+  opt.window = CellWindow{0, 0, 0, 10};
+  EXPECT_EQ(WriteLayerGeoTiff(b.layer, b.grid, testing::TempDir() + "/bad.tif", "v", opt).code(),
+            absl::StatusCode::kInvalidArgument);
+  GeoTiffOptions resampling;
+  resampling.overview_resampling = "LANCZOS9";
+  EXPECT_EQ(resampling.Validate().code(), absl::StatusCode::kInvalidArgument);
+  // World bounds -> window: the cells the rectangle meets, clipped to the site.
+  auto w = WindowFromBounds(b.grid, 381010.1, 3951100.0, 381020.0, 3951110.3);
+  ASSERT_TRUE(w.ok()) << w.status();
+  EXPECT_EQ(w->col, 40);                   // floor(10.1 / 0.25)
+  EXPECT_EQ(w->col + w->cols - 1, 80);     // 20.0 m is on an edge: the cell east of it
+  EXPECT_EQ(w->row, 458);                  // floor((225 - 110.3) / 0.25)
+  EXPECT_EQ(w->row + w->rows - 1, 500);    // floor((225 - 100) / 0.25)
+  auto clipped = WindowFromBounds(b.grid, 380000.0, 3950000.0, 381001.0, 3951001.0);
+  ASSERT_TRUE(clipped.ok());
+  EXPECT_EQ(*clipped, (CellWindow{896, 0, 4, 5}));
+  EXPECT_EQ(WindowFromBounds(b.grid, 0, 0, 1, 1).status().code(),
+            absl::StatusCode::kInvalidArgument);
+  EXPECT_EQ(WindowFromBounds(b.grid, 381020.0, 3951000.0, 381010.0, 3951010.0).status().code(),
+            absl::StatusCode::kInvalidArgument);
+}
+
+TEST(GeoTiffWriterTest, EncodesAnyLayerInMemory) {
+  const BigLayer& b = Big();
+  GeoTiffOptions opt;
+  opt.cog = true;
+  auto bytes = EncodeFloatGeoTiff(b.grid, {&b.layer}, {"height"}, opt);
+  ASSERT_TRUE(bytes.ok()) << bytes.status();
+  const std::string name = "/vsimem/export_test_cog.tif";
+  VSILFILE* fp = VSIFileFromMemBuffer(name.c_str(), bytes->data(), bytes->size(), FALSE);
+  ASSERT_NE(fp, nullptr);
+  VSIFCloseL(fp);
+  {
+    Dataset ds = Open(name);
+    ASSERT_NE(ds, nullptr);
+    EXPECT_STREQ(ds->GetMetadataItem("LAYOUT", "IMAGE_STRUCTURE"), "COG");
+    EXPECT_TRUE(SameBits(ReadBand(ds.get(), 1), b.layer));
+  }
+  VSIUnlink(name.c_str());
 }
 
 TEST(GeoTiffWriterTest, RejectsBadInput) {
