@@ -3,7 +3,7 @@ if(NOT TARGET GDAL::GDAL)
   find_package(GDAL CONFIG REQUIRED)
 endif()
 digmap_test(export_test
-  SOURCES geotiff_writer_test.cc point_cloud_writer_test.cc
+  SOURCES geotiff_writer_test.cc point_cloud_writer_test.cc cell_polygons_test.cc
   DEPS digmap::export digmap::sim GDAL::GDAL)
 
 # Interoperability with the ingest module: what export writes, io reads back unchanged.
