@@ -12,3 +12,10 @@ if(TARGET digmap::io)
     SOURCES export_io_test.cc
     DEPS digmap::export digmap::io digmap::sim)
 endif()
+
+# GeoPackage / GeoJSON features, on results of the real plan/fuse/reloc calls.
+if(TARGET digmap::export_gis)
+  digmap_test(export_gis_test
+    SOURCES feature_writer_test.cc
+    DEPS digmap::export_gis digmap::plan digmap::fuse digmap::reloc GDAL::GDAL absl::strings)
+endif()
