@@ -13,9 +13,9 @@ if(TARGET digmap::io)
     DEPS digmap::export digmap::io digmap::sim)
 endif()
 
-# GeoPackage / GeoJSON features, on results of the real plan/fuse/reloc calls.
+# GeoPackage / GeoJSON features and nav2 maps, on results of the real plan/fuse/reloc calls.
 if(TARGET digmap::export_gis)
   digmap_test(export_gis_test
-    SOURCES feature_writer_test.cc
+    SOURCES feature_writer_test.cc nav2_map_test.cc
     DEPS digmap::export_gis digmap::plan digmap::fuse digmap::reloc GDAL::GDAL absl::strings)
 endif()
