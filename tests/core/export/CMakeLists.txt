@@ -18,4 +18,12 @@ if(TARGET digmap::export_gis)
   digmap_test(export_gis_test
     SOURCES feature_writer_test.cc nav2_map_test.cc
     DEPS digmap::export_gis digmap::plan digmap::fuse digmap::reloc GDAL::GDAL absl::strings)
+  # The same exports opened by GDAL's command-line tools (gdal-bin); skipped without them.
+  digmap_executable(export_samples
+    SOURCES export_samples.cc
+    DEPS digmap::export_gis digmap::export digmap::plan)
+  add_test(NAME export_gdal_cli_test
+    COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/gdal_cli_check.sh $<TARGET_FILE:export_samples>
+            ${CMAKE_CURRENT_BINARY_DIR}/gdal_cli_samples)
+  set_tests_properties(export_gdal_cli_test PROPERTIES SKIP_RETURN_CODE 77 TIMEOUT 120)
 endif()
