@@ -54,17 +54,15 @@ CPLStringList DriverOptions(const GeoTiffOptions& options, GDALDataType type, bo
     opts.SetNameValue("BLOCKSIZE", "256");
     opts.SetNameValue("OVERVIEWS", "AUTO");
     opts.SetNameValue("RESAMPLING", options.overview_resampling.c_str());
-    if (options.compress == "DEFLATE") {
-      opts.SetNameValue("LEVEL", std::to_string(options.zlevel).c_str());
-      // YES picks the floating-point predictor (3) for Float32 and horizontal (2) for Byte.
-      opts.SetNameValue("PREDICTOR", "YES");
-    }
+    if (options.compress == "DEFLATE") opts.SetNameValue("LEVEL", std::to_string(options.zlevel).c_str());
+    // YES picks the floating-point predictor (3) for Float32 and horizontal (2) for Byte.
+    if (options.compress != "NONE") opts.SetNameValue("PREDICTOR", "YES");
     return opts;
   }
-  if (options.compress == "DEFLATE") {
-    opts.SetNameValue("ZLEVEL", std::to_string(options.zlevel).c_str());
-    if (type == GDT_Float32) opts.SetNameValue("PREDICTOR", "3");
-  }
+  if (options.compress == "DEFLATE") opts.SetNameValue("ZLEVEL", std::to_string(options.zlevel).c_str());
+  // The floating-point predictor helps DEFLATE, LZW and ZSTD alike (ZSTD without it came out
+  // 30% larger than DEFLATE on a 4M-cell DEM).
+  if (options.compress != "NONE" && type == GDT_Float32) opts.SetNameValue("PREDICTOR", "3");
   if (options.tiled && out.rows >= 256 && out.cols >= 256) opts.SetNameValue("TILED", "YES");
   if (rgb) opts.SetNameValue("PHOTOMETRIC", "RGB");
   opts.SetNameValue("INTERLEAVE", rgb ? "PIXEL" : "BAND");
