@@ -97,9 +97,8 @@ class Tracer {
         e.used = true;
         walk.push_back(e.from);
         const std::int64_t key = Key(e.to);
-        auto it = std::lower_bound(
-            edges.begin(), edges.end(), key,
-            [](const Edge& x, std::int64_t k) { return x.from_key < k; });
+        auto it = std::lower_bound(edges.begin(), edges.end(), key,
+                                   [](const Edge& x, std::int64_t k) { return x.from_key < k; });
         std::size_t next = edges.size();
         int options = 0;
         for (; it != edges.end() && it->from_key == key; ++it) {

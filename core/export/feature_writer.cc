@@ -105,7 +105,10 @@ const std::vector<LayerSpec>& Specs() {
         {"smoothed_occupied_share", OFTReal},
         {"road_share", OFTReal},
         {"cells", OFTInteger}}},
-      {FeatureLayer::kMapNodes, "map_nodes", wkbPoint, {{"id", OFTInteger}, {"category", OFTString}}},
+      {FeatureLayer::kMapNodes,
+       "map_nodes",
+       wkbPoint,
+       {{"id", OFTInteger}, {"category", OFTString}}},
       {FeatureLayer::kRoadNodes,
        "road_nodes",
        wkbPoint,
@@ -138,7 +141,8 @@ GeometryPtr CellsGeometry(const SiteGrid& grid, const std::vector<CellIndex>& ce
   std::vector<CellPolygon> parts = CellUnionPolygons(grid, cells);
   if (parts.empty()) return nullptr;
   auto multi = std::make_unique<OGRMultiPolygon>();
-  for (const CellPolygon& p : parts) multi->addGeometryDirectly(PolygonOf(p.shell, p.holes).release());
+  for (const CellPolygon& p : parts)
+    multi->addGeometryDirectly(PolygonOf(p.shell, p.holes).release());
   return multi;
 }
 
@@ -227,18 +231,6 @@ absl::Status WriteLayer(FeatureLayer which, const FeatureSet& in, LayerWriter& w
   const double cell_area = grid.cell_size * grid.cell_size;
   switch (which) {
     case FeatureLayer::kDetections:
-      for (const Detection& d : in.detections) {
-        OGRFeature& f = w.Begin();
-        f.SetField("id", static_cast<GIntBig>(d.id));
-        f.SetField("class", ClassName(d.object_class).c_str());
-        f.SetField("class_id", ToIndex(d.object_class));
-        f.SetField("confidence", Decimal(d.confidence));
-        f.SetField("area_m2", d.footprint.AreaM2(grid));
-        f.SetField("cells", static_cast<int>(d.footprint.size()));
-        f.SetField("max_height_m", Decimal(d.max_height));
-        if (auto st = w.Commit(CellsGeometry(grid, d.footprint.cells)); !st.ok()) return st;
-      }
-      return absl::OkStatus();
     case FeatureLayer::kDetectionBoxes:
       for (const Detection& d : in.detections) {
         OGRFeature& f = w.Begin();
@@ -246,10 +238,19 @@ absl::Status WriteLayer(FeatureLayer which, const FeatureSet& in, LayerWriter& w
         f.SetField("class", ClassName(d.object_class).c_str());
         f.SetField("class_id", ToIndex(d.object_class));
         f.SetField("confidence", Decimal(d.confidence));
-        f.SetField("length_m", d.box.length);
-        f.SetField("width_m", d.box.width);
-        f.SetField("yaw_rad", d.box.yaw);
-        if (auto st = w.Commit(BoxGeometry(d.box)); !st.ok()) return st;
+        GeometryPtr g;
+        if (which == FeatureLayer::kDetections) {
+          f.SetField("area_m2", d.footprint.AreaM2(grid));
+          f.SetField("cells", static_cast<int>(d.footprint.size()));
+          f.SetField("max_height_m", Decimal(d.max_height));
+          g = CellsGeometry(grid, d.footprint.cells);
+        } else {
+          f.SetField("length_m", d.box.length);
+          f.SetField("width_m", d.box.width);
+          f.SetField("yaw_rad", d.box.yaw);
+          g = BoxGeometry(d.box);
+        }
+        if (auto st = w.Commit(std::move(g)); !st.ok()) return st;
       }
       return absl::OkStatus();
     case FeatureLayer::kRegions:
@@ -259,8 +260,8 @@ absl::Status WriteLayer(FeatureLayer which, const FeatureSet& in, LayerWriter& w
         f.SetField("id", static_cast<int>(i) + 1);
         f.SetField("class", ClassName(r.object_class).c_str());
         f.SetField("class_id", ToIndex(r.object_class));
-        f.SetField("area_m2", r.cells.empty() ? r.area_m2
-                                              : static_cast<double>(r.cells.size()) * cell_area);
+        f.SetField("area_m2",
+                   r.cells.empty() ? r.area_m2 : static_cast<double>(r.cells.size()) * cell_area);
         f.SetField("cells", static_cast<int>(r.cells.size()));
         f.SetField("mean_potential", Decimal(r.mean_potential));
         f.SetField("max_potential", Decimal(r.max_potential));
@@ -361,14 +362,13 @@ absl::Status VectorOptions::Validate() const {
       return absl::InvalidArgumentError("VectorOptions.layers holds an unknown layer");
     for (std::size_t j = 0; j < i; ++j) {
       if (layers[j] == layers[i])
-        return absl::InvalidArgumentError(absl::StrCat("VectorOptions.layers names ",
-                                                       std::string(FeatureLayerName(layers[i])),
-                                                       " twice"));
+        return absl::InvalidArgumentError(absl::StrCat(
+            "VectorOptions.layers names ", std::string(FeatureLayerName(layers[i])), " twice"));
     }
   }
   if (format == VectorFormat::kGeoJson && layers.size() != 1)
-    return absl::InvalidArgumentError(absl::StrCat(
-        "a GeoJSON file holds one layer; VectorOptions.layers names ", layers.size()));
+    return absl::InvalidArgumentError(
+        absl::StrCat("a GeoJSON file holds one layer; VectorOptions.layers names ", layers.size()));
   return absl::OkStatus();
 }
 
@@ -382,8 +382,8 @@ absl::Status WriteFeatures(const FeatureSet& features, const std::string& path,
   const bool geojson = options.format == VectorFormat::kGeoJson;
   GDALDriver* driver = GetGDALDriverManager()->GetDriverByName(geojson ? "GeoJSON" : "GPKG");
   if (driver == nullptr)
-    return absl::InternalError(absl::StrCat("GDAL has no ", geojson ? "GeoJSON" : "GPKG",
-                                            " driver"));
+    return absl::InternalError(
+        absl::StrCat("GDAL has no ", geojson ? "GeoJSON" : "GPKG", " driver"));
   QuietGdal quiet;
   VSIStatBufL stat;
   if (VSIStatL(path.c_str(), &stat) == 0 && VSIUnlink(path.c_str()) != 0)

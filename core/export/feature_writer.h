@@ -69,10 +69,9 @@ enum class FeatureLayer : std::uint8_t {
 };
 
 inline constexpr std::array<FeatureLayer, 8> kAllFeatureLayers = {
-    FeatureLayer::kDetections,    FeatureLayer::kDetectionBoxes,
-    FeatureLayer::kRegions,       FeatureLayer::kParkingPoses,
-    FeatureLayer::kParkingFootprints, FeatureLayer::kPaths,
-    FeatureLayer::kMapNodes,      FeatureLayer::kRoadNodes};
+    FeatureLayer::kDetections,   FeatureLayer::kDetectionBoxes,    FeatureLayer::kRegions,
+    FeatureLayer::kParkingPoses, FeatureLayer::kParkingFootprints, FeatureLayer::kPaths,
+    FeatureLayer::kMapNodes,     FeatureLayer::kRoadNodes};
 
 // Stable layer name ("detections", "detection_boxes", "regions", "parking_poses",
 // "parking_footprints", "paths", "map_nodes", "road_nodes"); part of the file format.
@@ -85,11 +84,11 @@ struct FeatureSet {
   SiteGrid grid;  // the CRS and the cells that footprints and regions index
   absl::Span<const Detection> detections;
   absl::Span<const fuse::SemanticRegion> regions;
-  absl::Span<const plan::ParkingPose> parking;       // best first
-  std::optional<ObjectClass> parking_class;          // the vehicle class they are for
+  absl::Span<const plan::ParkingPose> parking;  // best first
+  std::optional<ObjectClass> parking_class;     // the vehicle class they are for
   absl::Span<const plan::PlannedPath> paths;
-  std::vector<std::string> path_names;               // parallel to paths; missing: "path_<i>"
-  const reloc::NodeMap* nodes = nullptr;             // null: no map nodes
+  std::vector<std::string> path_names;    // parallel to paths; missing: "path_<i>"
+  const reloc::NodeMap* nodes = nullptr;  // null: no map nodes
   absl::Span<const reloc::RoadNode> road_nodes;
 };
 

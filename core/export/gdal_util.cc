@@ -42,8 +42,7 @@ absl::Status CloseDataset(DatasetPtr ds, const std::string& path) {
 absl::StatusOr<std::vector<std::uint8_t>> EncodeInMemory(
     const std::string& extension, absl::FunctionRef<absl::Status(const std::string&)> write) {
   static std::atomic<std::uint64_t> counter{0};
-  const std::string name =
-      absl::StrCat("/vsimem/digmap_encode_", counter.fetch_add(1), extension);
+  const std::string name = absl::StrCat("/vsimem/digmap_encode_", counter.fetch_add(1), extension);
   if (absl::Status st = write(name); !st.ok()) {
     VSIUnlink(name.c_str());
     return st;

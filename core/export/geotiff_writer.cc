@@ -54,12 +54,14 @@ CPLStringList DriverOptions(const GeoTiffOptions& options, GDALDataType type, bo
     opts.SetNameValue("BLOCKSIZE", "256");
     opts.SetNameValue("OVERVIEWS", "AUTO");
     opts.SetNameValue("RESAMPLING", options.overview_resampling.c_str());
-    if (options.compress == "DEFLATE") opts.SetNameValue("LEVEL", std::to_string(options.zlevel).c_str());
+    if (options.compress == "DEFLATE")
+      opts.SetNameValue("LEVEL", std::to_string(options.zlevel).c_str());
     // YES picks the floating-point predictor (3) for Float32 and horizontal (2) for Byte.
     if (options.compress != "NONE") opts.SetNameValue("PREDICTOR", "YES");
     return opts;
   }
-  if (options.compress == "DEFLATE") opts.SetNameValue("ZLEVEL", std::to_string(options.zlevel).c_str());
+  if (options.compress == "DEFLATE")
+    opts.SetNameValue("ZLEVEL", std::to_string(options.zlevel).c_str());
   // The floating-point predictor helps DEFLATE, LZW and ZSTD alike (ZSTD without it came out
   // 30% larger than DEFLATE on a 4M-cell DEM).
   if (options.compress != "NONE" && type == GDT_Float32) opts.SetNameValue("PREDICTOR", "3");
@@ -83,8 +85,8 @@ absl::Status CreateTarget(const SiteGrid& grid, int bands, GDALDataType type,
   if (absl::Status st = CrsToWkt(grid.crs, &wkt); !st.ok()) return st;
   GDALDriver* driver = GetGDALDriverManager()->GetDriverByName(options.cog ? "MEM" : "GTiff");
   if (driver == nullptr)
-    return absl::InternalError(absl::StrCat("GDAL has no ", options.cog ? "MEM" : "GTiff",
-                                            " driver"));
+    return absl::InternalError(
+        absl::StrCat("GDAL has no ", options.cog ? "MEM" : "GTiff", " driver"));
   CPLStringList opts;
   if (!options.cog) opts = DriverOptions(options, type, rgb, window);
   QuietGdal quiet;
@@ -218,8 +220,8 @@ absl::Status WriteRgbGeoTiff(const SiteGrid& grid, const std::vector<std::uint8_
   const CellWindow& w = t.window;
   auto* data = const_cast<std::uint8_t*>(rgb.data()) +
                (static_cast<std::size_t>(w.row) * grid.cols + w.col) * 3;
-  if (t.ds->RasterIO(GF_Write, 0, 0, w.cols, w.rows, data, w.cols, w.rows, GDT_Byte, 3, band_map,
-                     3, static_cast<GSpacing>(grid.cols) * 3, 1, nullptr) != CE_None)
+  if (t.ds->RasterIO(GF_Write, 0, 0, w.cols, w.rows, data, w.cols, w.rows, GDT_Byte, 3, band_map, 3,
+                     static_cast<GSpacing>(grid.cols) * 3, 1, nullptr) != CE_None)
     return absl::InternalError(absl::StrCat("cannot write '", path, "': ", LastGdalError()));
   return Finish(std::move(t), /*rgb=*/true);
 }

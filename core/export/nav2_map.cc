@@ -30,8 +30,7 @@ std::uint8_t Pixel(std::int8_t v, const Nav2MapOptions& o) {
 std::string Num(double v) { return absl::StrFormat("%.6f", v); }
 
 // Potential F of the weighted classes at every cell (row-major).
-std::vector<float> WeightedPotential(const fuse::SemanticMap& semantic,
-                                     const FilterMaskParams& p) {
+std::vector<float> WeightedPotential(const fuse::SemanticMap& semantic, const FilterMaskParams& p) {
   const SiteGrid& g = semantic.grid;
   std::vector<float> f(static_cast<std::size_t>(g.num_cells()), 0.0f);
   for (ObjectClass c : kAllObjectClasses) {
@@ -46,9 +45,16 @@ std::vector<float> WeightedPotential(const fuse::SemanticMap& semantic,
   return f;
 }
 
-absl::Status CheckSemantic(const fuse::SemanticMap& semantic, const FilterMaskParams& params) {
+// The mask of `value(F)` over the weighted potential F of every cell.
+template <typename Value>
+absl::StatusOr<OccupancyMap> MaskOf(const fuse::SemanticMap& semantic,
+                                    const FilterMaskParams& params, Value value) {
   if (absl::Status st = params.Validate(); !st.ok()) return st;
-  return semantic.grid.Validate();
+  if (absl::Status st = semantic.grid.Validate(); !st.ok()) return st;
+  const std::vector<float> f = WeightedPotential(semantic, params);
+  OccupancyMap map{semantic.grid, std::vector<std::int8_t>(f.size())};
+  for (std::size_t i = 0; i < f.size(); ++i) map.data[i] = value(f[i]);
+  return map;
 }
 
 }  // namespace
@@ -87,8 +93,8 @@ absl::StatusOr<Nav2MapFiles> EncodeNav2Map(const OccupancyMap& map, const std::s
   if (absl::Status st = options.Validate(); !st.ok()) return st;
   if (absl::Status st = map.grid.Validate(); !st.ok()) return st;
   if (static_cast<std::int64_t>(map.data.size()) != map.grid.num_cells())
-    return absl::InvalidArgumentError(absl::StrCat("occupancy has ", map.data.size(),
-                                                   " cells, the grid ", map.grid.num_cells()));
+    return absl::InvalidArgumentError(
+        absl::StrCat("occupancy has ", map.data.size(), " cells, the grid ", map.grid.num_cells()));
   if (image_name.empty() || image_name.find_first_of("\n\r\"'") != std::string::npos)
     return absl::InvalidArgumentError("image name is empty or holds quotes or line breaks");
   const CellWindow w = options.window.value_or(FullWindow(map.grid));
@@ -96,20 +102,20 @@ absl::StatusOr<Nav2MapFiles> EncodeNav2Map(const OccupancyMap& map, const std::s
   if (!out.ok()) return out.status();
 
   Nav2MapFiles files;
-  const std::string header = absl::StrCat("P5\n# digmap ", out->cols, " x ", out->rows,
-                                          " cells of ", Num(out->cell_size), " m\n", out->cols,
-                                          " ", out->rows, "\n255\n");
+  const std::string header =
+      absl::StrCat("P5\n# digmap ", out->cols, " x ", out->rows, " cells of ", Num(out->cell_size),
+                   " m\n", out->cols, " ", out->rows, "\n255\n");
   files.pgm.reserve(header.size() + static_cast<std::size_t>(out->num_cells()));
   files.pgm.assign(header.begin(), header.end());
   for (int r = w.row; r < w.row + w.rows; ++r) {
     for (int c = w.col; c < w.col + w.cols; ++c) {
       const std::int8_t v = map.at({r, c});
       if (v < kOccupancyUnknown || v > kOccupancyOccupied)
-        return absl::InvalidArgumentError(
-            absl::StrCat("occupancy value ", v, " at row ", r, ", col ", c, " is not in [-1, 100]"));
+        return absl::InvalidArgumentError(absl::StrCat("occupancy value ", v, " at row ", r,
+                                                       ", col ", c, " is not in [-1, 100]"));
       if (v == kOccupancyUnknown && options.mode == Nav2Mode::kScale)
-        return absl::InvalidArgumentError(absl::StrCat(
-            "unknown cell at row ", r, ", col ", c, ": a scale-mode PGM has no alpha for it"));
+        return absl::InvalidArgumentError(absl::StrCat("unknown cell at row ", r, ", col ", c,
+                                                       ": a scale-mode PGM has no alpha for it"));
       files.pgm.push_back(Pixel(v, options));
     }
   }
@@ -121,11 +127,12 @@ absl::StatusOr<Nav2MapFiles> EncodeNav2Map(const OccupancyMap& map, const std::s
       options.frame_origin
           ? absl::StrCat("; map frame origin at site x ", Num(frame.x), ", y ", Num(frame.y))
           : std::string("; origin in site coordinates"),
-      "\nimage: \"", image_name, "\"\nmode: ",
-      options.mode == Nav2Mode::kTrinary ? "trinary" : "scale",
+      "\nimage: \"", image_name,
+      "\"\nmode: ", options.mode == Nav2Mode::kTrinary ? "trinary" : "scale",
       "\nresolution: ", Num(out->cell_size), "\norigin: [", Num(out->origin_x - frame.x), ", ",
-      Num(out->origin_y - frame.y), ", 0.0]\nnegate: 0\noccupied_thresh: ",
-      Num(options.occupied_thresh), "\nfree_thresh: ", Num(options.free_thresh), "\n");
+      Num(out->origin_y - frame.y),
+      ", 0.0]\nnegate: 0\noccupied_thresh: ", Num(options.occupied_thresh),
+      "\nfree_thresh: ", Num(options.free_thresh), "\n");
   return files;
 }
 
@@ -163,8 +170,10 @@ absl::StatusOr<OccupancyMap> OccupancyFromCostmap(const plan::Costmap& costmap, 
     for (int c = 0; c < g.cols; ++c) {
       const CellIndex cell{r, c};
       std::int8_t v = kOccupancyFree;
-      if (inflated ? costmap.IsLethal(cell) : costmap.IsObstacle(cell)) v = kOccupancyOccupied;
-      else if (known != nullptr && IsMissing(known->at(cell))) v = kOccupancyUnknown;
+      if (inflated ? costmap.IsLethal(cell) : costmap.IsObstacle(cell))
+        v = kOccupancyOccupied;
+      else if (known != nullptr && IsMissing(known->at(cell)))
+        v = kOccupancyUnknown;
       map.data[static_cast<std::size_t>(g.LinearIndex(cell))] = v;
     }
   }
@@ -173,31 +182,21 @@ absl::StatusOr<OccupancyMap> OccupancyFromCostmap(const plan::Costmap& costmap, 
 
 absl::StatusOr<OccupancyMap> KeepoutMask(const fuse::SemanticMap& semantic,
                                          const FilterMaskParams& params) {
-  if (absl::Status st = CheckSemantic(semantic, params); !st.ok()) return st;
-  const std::vector<float> f = WeightedPotential(semantic, params);
-  OccupancyMap map{semantic.grid, std::vector<std::int8_t>(f.size())};
-  for (std::size_t i = 0; i < f.size(); ++i)
-    map.data[i] = f[i] >= params.keepout_threshold ? kOccupancyOccupied : kOccupancyFree;
-  return map;
+  return MaskOf(semantic, params, [&](float f) {
+    return f >= params.keepout_threshold ? kOccupancyOccupied : kOccupancyFree;
+  });
 }
 
 absl::StatusOr<OccupancyMap> SpeedMask(const fuse::SemanticMap& semantic,
                                        const FilterMaskParams& params) {
-  if (absl::Status st = CheckSemantic(semantic, params); !st.ok()) return st;
-  const std::vector<float> f = WeightedPotential(semantic, params);
-  OccupancyMap map{semantic.grid, std::vector<std::int8_t>(f.size())};
   const double t = params.speed_threshold;
-  for (std::size_t i = 0; i < f.size(); ++i) {
-    if (!(f[i] >= t)) {
-      map.data[i] = 0;  // no limit
-      continue;
-    }
-    const double s = std::min((f[i] - t) / (1.0 - t), 1.0);
-    const double pct = params.max_speed_percent -
-                       (params.max_speed_percent - params.min_speed_percent) * s;
-    map.data[i] = static_cast<std::int8_t>(std::clamp(std::rint(pct), 1.0, 100.0));
-  }
-  return map;
+  return MaskOf(semantic, params, [&](float f) -> std::int8_t {
+    if (!(f >= t)) return 0;  // no limit
+    const double s = std::min((f - t) / (1.0 - t), 1.0);
+    const double pct =
+        params.max_speed_percent - (params.max_speed_percent - params.min_speed_percent) * s;
+    return static_cast<std::int8_t>(std::clamp(std::rint(pct), 1.0, 100.0));
+  });
 }
 
 Nav2MapOptions Nav2MaskOptions(Nav2Mask mask) {
@@ -212,12 +211,12 @@ Nav2MapOptions Nav2MaskOptions(Nav2Mask mask) {
 
 std::string CostmapFilterInfoParams(Nav2Mask mask, std::string_view mask_topic,
                                     std::string_view filter_info_topic) {
-  return absl::StrCat(
-      "# nav2 costmap_filter_info_server parameters for a digmap ",
-      mask == Nav2Mask::kKeepout ? "keepout" : "speed (percent)", " mask\n",
-      "costmap_filter_info_server:\n  ros__parameters:\n    type: ",
-      mask == Nav2Mask::kKeepout ? 0 : 1, "\n    filter_info_topic: \"", std::string(filter_info_topic),
-      "\"\n    mask_topic: \"", std::string(mask_topic), "\"\n    base: 0.0\n    multiplier: 1.0\n");
+  return absl::StrCat("# nav2 costmap_filter_info_server parameters for a digmap ",
+                      mask == Nav2Mask::kKeepout ? "keepout" : "speed (percent)", " mask\n",
+                      "costmap_filter_info_server:\n  ros__parameters:\n    type: ",
+                      mask == Nav2Mask::kKeepout ? 0 : 1, "\n    filter_info_topic: \"",
+                      std::string(filter_info_topic), "\"\n    mask_topic: \"",
+                      std::string(mask_topic), "\"\n    base: 0.0\n    multiplier: 1.0\n");
 }
 
 }  // namespace digmap::exporting

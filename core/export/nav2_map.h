@@ -105,7 +105,7 @@ struct Nav2MapFiles {
 // class_weights[c] x F_c(cell), F_c the fused potential of class c in [0, 1].
 struct FilterMaskParams {
   std::array<float, kNumObjectClasses> class_weights = {1, 1, 1, 1, 1, 1, 0};  // noise: 0
-  float keepout_threshold = 0.5f;  // keepout where F >= this, (0, 1]
+  float keepout_threshold = 0.5f;                         // keepout where F >= this, (0, 1]
   float speed_threshold = fuse::kDefaultRegionThreshold;  // speed-limited where F >= this
   double max_speed_percent = 60.0;  // limit at F = speed_threshold [% of max speed]
   double min_speed_percent = 20.0;  // limit at F = 1 [%], in [1, max_speed_percent]

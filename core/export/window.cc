@@ -11,10 +11,9 @@ namespace digmap::exporting {
 absl::StatusOr<SiteGrid> WindowGrid(const SiteGrid& grid, const CellWindow& window) {
   if (window.rows < 1 || window.cols < 1 || window.row < 0 || window.col < 0 ||
       window.row > grid.rows - window.rows || window.col > grid.cols - window.cols) {
-    return absl::InvalidArgumentError(
-        absl::StrCat("window rows ", window.row, "+", window.rows, ", cols ", window.col, "+",
-                     window.cols, " is empty or leaves the ", grid.rows, " x ", grid.cols,
-                     " cell grid"));
+    return absl::InvalidArgumentError(absl::StrCat(
+        "window rows ", window.row, "+", window.rows, ", cols ", window.col, "+", window.cols,
+        " is empty or leaves the ", grid.rows, " x ", grid.cols, " cell grid"));
   }
   SiteGrid sub = grid;
   sub.rows = window.rows;
@@ -28,9 +27,8 @@ absl::StatusOr<CellWindow> WindowFromBounds(const SiteGrid& grid, double min_x, 
                                             double max_x, double max_y) {
   if (!std::isfinite(min_x) || !std::isfinite(min_y) || !std::isfinite(max_x) ||
       !std::isfinite(max_y) || min_x > max_x || min_y > max_y) {
-    return absl::InvalidArgumentError(absl::StrCat("bounds x ", min_x, "..", max_x, ", y ",
-                                                   min_y, "..", max_y,
-                                                   " are not finite or inverted"));
+    return absl::InvalidArgumentError(absl::StrCat("bounds x ", min_x, "..", max_x, ", y ", min_y,
+                                                   "..", max_y, " are not finite or inverted"));
   }
   const double north = grid.origin_y + grid.height_m();
   // Columns and rows in double first: no int overflow for far-away bounds.
@@ -39,8 +37,8 @@ absl::StatusOr<CellWindow> WindowFromBounds(const SiteGrid& grid, double min_x, 
   const double r0 = std::floor((north - max_y) / grid.cell_size);
   const double r1 = std::floor((north - min_y) / grid.cell_size);
   if (c1 < 0 || r1 < 0 || c0 >= grid.cols || r0 >= grid.rows) {
-    return absl::InvalidArgumentError(absl::StrCat("bounds x ", min_x, "..", max_x, ", y ",
-                                                   min_y, "..", max_y, " miss the site"));
+    return absl::InvalidArgumentError(absl::StrCat("bounds x ", min_x, "..", max_x, ", y ", min_y,
+                                                   "..", max_y, " miss the site"));
   }
   const int col0 = static_cast<int>(std::max(c0, 0.0));
   const int col1 = static_cast<int>(std::min(c1, grid.cols - 1.0));

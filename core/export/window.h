@@ -30,7 +30,6 @@ struct CellWindow {
 // [min_x, max_x] x [min_y, max_y] [m], clipped to the grid. INVALID_ARGUMENT when the
 // rectangle is not finite, inverted, or misses the grid.
 [[nodiscard]] absl::StatusOr<CellWindow> WindowFromBounds(const SiteGrid& grid, double min_x,
-                                                          double min_y, double max_x,
-                                                          double max_y);
+                                                          double min_y, double max_x, double max_y);
 
 }  // namespace digmap::exporting

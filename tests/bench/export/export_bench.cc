@@ -45,8 +45,7 @@ const Site& TheSite() {
 // 2 plain ZSTD, 3 COG ZSTD, 4 plain uncompressed.
 void BM_GeoTiff(benchmark::State& state) {
   const Site& s = TheSite();
-  const Layer& layer =
-      state.range(0) == 0 ? s.day.dem.at(layers::kMean) : s.day.truth.labels;
+  const Layer& layer = state.range(0) == 0 ? s.day.dem.at(layers::kMean) : s.day.truth.labels;
   GeoTiffOptions o;
   const int mode = static_cast<int>(state.range(1));
   o.cog = mode == 1 || mode == 3;
@@ -91,13 +90,19 @@ void BM_Regions(benchmark::State& state) {
   state.counters["bytes"] = static_cast<double>(bytes);
   state.counters["regions"] = static_cast<double>(s.regions.size());
 }
-BENCHMARK(BM_Regions)->Arg(0)->Arg(1)->ArgName("geojson")->Unit(benchmark::kMillisecond)->Iterations(3);
+BENCHMARK(BM_Regions)
+    ->Arg(0)
+    ->Arg(1)
+    ->ArgName("geojson")
+    ->Unit(benchmark::kMillisecond)
+    ->Iterations(3);
 
 // Occupancy (object cells of the truth labels) as nav2 YAML + PGM.
 void BM_Nav2Map(benchmark::State& state) {
   const Site& s = TheSite();
   const Layer& labels = s.day.truth.labels;
-  OccupancyMap map{s.day.dem.grid(), std::vector<std::int8_t>(static_cast<std::size_t>(labels.size()))};
+  OccupancyMap map{s.day.dem.grid(),
+                   std::vector<std::int8_t>(static_cast<std::size_t>(labels.size()))};
   for (std::int64_t i = 0; i < labels.size(); ++i)
     map.data[static_cast<std::size_t>(i)] = IsMissing(labels.data()[i]) ? 0 : 100;
   std::size_t bytes = 0;

@@ -3,7 +3,7 @@ if(NOT TARGET GDAL::GDAL)
   find_package(GDAL CONFIG REQUIRED)
 endif()
 digmap_test(export_test
-  SOURCES geotiff_writer_test.cc point_cloud_writer_test.cc cell_polygons_test.cc
+  SOURCES geotiff_writer_test.cc point_cloud_writer_test.cc
   DEPS digmap::export digmap::sim GDAL::GDAL)
 
 # Interoperability with the ingest module: what export writes, io reads back unchanged.
@@ -13,10 +13,10 @@ if(TARGET digmap::io)
     DEPS digmap::export digmap::io digmap::sim)
 endif()
 
-# GeoPackage / GeoJSON features and nav2 maps, on results of the real plan/fuse/reloc calls.
+# Cell polygons, GeoPackage / GeoJSON features and nav2 maps, on results of the real plan/fuse/reloc calls.
 if(TARGET digmap::export_gis)
   digmap_test(export_gis_test
-    SOURCES feature_writer_test.cc nav2_map_test.cc
+    SOURCES cell_polygons_test.cc feature_writer_test.cc nav2_map_test.cc
     DEPS digmap::export_gis digmap::plan digmap::fuse digmap::reloc GDAL::GDAL absl::strings)
   # The same exports opened by GDAL's command-line tools (gdal-bin); skipped without them.
   digmap_executable(export_samples

@@ -9,19 +9,12 @@
 #include <set>
 
 #include "ogr_geometry.h"
+#include "tests/core/plan/test_maps.h"
 
 namespace digmap::exporting {
 namespace {
 
-SiteGrid Grid(int rows, int cols) {
-  SiteGrid g;
-  g.origin_x = 381000.0;
-  g.origin_y = 3951000.0;
-  g.cell_size = 0.25;
-  g.rows = rows;
-  g.cols = cols;
-  return g;
-}
+using plan::testing::Grid;
 
 std::unique_ptr<OGRMultiPolygon> ToOgr(const std::vector<CellPolygon>& polys) {
   auto multi = std::make_unique<OGRMultiPolygon>();

@@ -36,9 +36,9 @@ int main(int argc, char** argv) {
   const Layer sediment = s.semantic.field(ObjectClass::kSediment).ToLayer();
   GeoTiffOptions window;
   window.window = CellWindow{100, 120, 100, 120};
-  ok &= Check(WriteLayerGeoTiff(sediment, s.grid, dir + "/sediment_window.tif", "potential",
-                                window),
-              "sediment_window.tif");
+  ok &=
+      Check(WriteLayerGeoTiff(sediment, s.grid, dir + "/sediment_window.tif", "potential", window),
+            "sediment_window.tif");
   ok &= Check(WriteFeatures(s.Features(), dir + "/features.gpkg"), "features.gpkg");
   VectorOptions geojson;
   geojson.format = VectorFormat::kGeoJson;

@@ -73,14 +73,16 @@ inline ExportScene BuildExportScene() {
   // hole); two construction-material blobs meeting diagonally (a pinched contour).
   Layer truck(200, 240, 0.0f), sediment(200, 240, 0.0f), material(200, 240, 0.0f);
   for (int r = 60; r < 100; ++r)
-    for (int c = 60; c < 180; ++c) truck.at(r, c) = 0.5f + 0.4f * (1.0f - std::abs(c - 120) / 60.0f);
+    for (int c = 60; c < 180; ++c)
+      truck.at(r, c) = 0.5f + 0.4f * (1.0f - std::abs(c - 120) / 60.0f);
   FillRect(sediment, 120, 150, 170, 200, 0.8f);
   FillRect(sediment, 135, 165, 155, 185, 0.0f);
   FillRect(material, 20, 150, 40, 170, 0.6f);
   FillRect(material, 40, 170, 60, 190, 0.6f);
-  s.semantic = plan::testing::MakeSemantic(s.grid, {{ObjectClass::kDumpTruck, truck},
-                                                    {ObjectClass::kSediment, sediment},
-                                                    {ObjectClass::kConstructionMaterial, material}});
+  s.semantic =
+      plan::testing::MakeSemantic(s.grid, {{ObjectClass::kDumpTruck, truck},
+                                           {ObjectClass::kSediment, sediment},
+                                           {ObjectClass::kConstructionMaterial, material}});
   FillRect(s.objects, 70, 110, 90, 130, 2.0f);  // a parked truck on the hottest spot
   s.objects.at(s.object_cell) = 1.0f;
   plan::CostmapParams cp;

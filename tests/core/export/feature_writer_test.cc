@@ -10,6 +10,7 @@
 #include <sstream>
 #include <string>
 
+#include "core/export/gdal_util.h"
 #include "cpl_error.h"
 #include "export_scene.h"
 #include "gdal_priv.h"
@@ -20,10 +21,7 @@
 namespace digmap::exporting {
 namespace {
 
-struct Closer {
-  void operator()(GDALDataset* d) const { GDALClose(d); }
-};
-using Dataset = std::unique_ptr<GDALDataset, Closer>;
+using Dataset = internal::DatasetPtr;
 
 Dataset OpenVector(const std::string& path) {
   GDALAllRegister();
@@ -60,10 +58,10 @@ TEST(FeatureWriterTest, GeoPackageHoldsEveryLayerInTheSiteCrs) {
   Dataset ds = OpenVector(path);
   ASSERT_NE(ds, nullptr);
   ASSERT_EQ(ds->GetLayerCount(), static_cast<int>(kAllFeatureLayers.size()));
-  const std::size_t expected_counts[] = {s.detections.size(),   s.detections.size(),
-                                         s.semantic.regions.size(), s.parking.poses.size(),
-                                         s.parking.poses.size(), s.paths.size(),
-                                         s.nodes.size(),        s.road_nodes.size()};
+  const std::size_t expected_counts[] = {
+      s.detections.size(),    s.detections.size(),    s.semantic.regions.size(),
+      s.parking.poses.size(), s.parking.poses.size(), s.paths.size(),
+      s.nodes.size(),         s.road_nodes.size()};
   for (std::size_t i = 0; i < kAllFeatureLayers.size(); ++i) {
     const std::string name(FeatureLayerName(kAllFeatureLayers[i]));
     OGRLayer* layer = ds->GetLayerByName(name.c_str());

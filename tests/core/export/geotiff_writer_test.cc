@@ -150,8 +150,7 @@ const BigLayer& Big() {
     out->layer = Layer(900, 1100);
     for (int r = 0; r < 900; ++r)
       for (int c = 0; c < 1100; ++c)
-        out->layer.at(r, c) = (r * 7 + c * 3) % 97 == 0 ? kMissing
-                                                        : 10.0f + 0.01f * r + 0.002f * c;
+        out->layer.at(r, c) = (r * 7 + c * 3) % 97 == 0 ? kMissing : 10.0f + 0.01f * r + 0.002f * c;
     return out;
   }();
   return *b;
@@ -159,9 +158,9 @@ const BigLayer& Big() {
 
 std::vector<float> ReadWindow(GDALDataset* ds, int band, int x, int y, int w, int h) {
   std::vector<float> v(static_cast<std::size_t>(w) * h);
-  EXPECT_EQ(ds->GetRasterBand(band)->RasterIO(GF_Read, x, y, w, h, v.data(), w, h, GDT_Float32,
-                                              0, 0),
-            CE_None);
+  EXPECT_EQ(
+      ds->GetRasterBand(band)->RasterIO(GF_Read, x, y, w, h, v.data(), w, h, GDT_Float32, 0, 0),
+      CE_None);
   return v;
 }
 
@@ -268,10 +267,10 @@ TEST(GeoTiffWriterTest, WindowsAreChecked) {
   // World bounds -> window: the cells the rectangle meets, clipped to the site.
   auto w = WindowFromBounds(b.grid, 381010.1, 3951100.0, 381020.0, 3951110.3);
   ASSERT_TRUE(w.ok()) << w.status();
-  EXPECT_EQ(w->col, 40);                   // floor(10.1 / 0.25)
-  EXPECT_EQ(w->col + w->cols - 1, 80);     // 20.0 m is on an edge: the cell east of it
-  EXPECT_EQ(w->row, 458);                  // floor((225 - 110.3) / 0.25)
-  EXPECT_EQ(w->row + w->rows - 1, 500);    // floor((225 - 100) / 0.25)
+  EXPECT_EQ(w->col, 40);                 // floor(10.1 / 0.25)
+  EXPECT_EQ(w->col + w->cols - 1, 80);   // 20.0 m is on an edge: the cell east of it
+  EXPECT_EQ(w->row, 458);                // floor((225 - 110.3) / 0.25)
+  EXPECT_EQ(w->row + w->rows - 1, 500);  // floor((225 - 100) / 0.25)
   auto clipped = WindowFromBounds(b.grid, 380000.0, 3950000.0, 381001.0, 3951001.0);
   ASSERT_TRUE(clipped.ok());
   EXPECT_EQ(*clipped, (CellWindow{896, 0, 4, 5}));

@@ -52,7 +52,8 @@ std::map<std::string, std::string> ParseYaml(const std::string& text) {
     if (line.empty() || line[0] == '#') continue;
     const std::size_t colon = line.find(':');
     if (colon == absl::string_view::npos) continue;
-    kv[std::string(line.substr(0, colon))] = std::string(absl::StripAsciiWhitespace(line.substr(colon + 1)));
+    kv[std::string(line.substr(0, colon))] =
+        std::string(absl::StripAsciiWhitespace(line.substr(colon + 1)));
   }
   return kv;
 }
@@ -124,6 +125,17 @@ LoadedMap Load(const std::string& yaml_path) {
   return m;
 }
 
+// Cells of `want` whose value the loaded map does not give at their world centre.
+int Mismatches(const LoadedMap& m, const OccupancyMap& want) {
+  int n = 0;
+  for (int r = 0; r < want.grid.rows; ++r)
+    for (int c = 0; c < want.grid.cols; ++c) {
+      const WorldPoint q = want.grid.CellCenter({r, c});
+      n += m.At(q.x, q.y) == want.at({r, c}) ? 0 : 1;
+    }
+  return n;
+}
+
 const testing::ExportScene& Scene() {
   static const auto* s = new testing::ExportScene(testing::BuildExportScene());
   return *s;
@@ -151,17 +163,11 @@ TEST(Nav2MapTest, CostmapOccupancyLoadsWithObstaclesAtTheirWorldPositions) {
   EXPECT_EQ(m.At(p.x + 0.25, p.y), 0);
   EXPECT_EQ(m.At(p.x, p.y - 0.25), 0);
   // The northern edge is image row 0: the unflown north-east corner is unknown.
-  EXPECT_EQ(m.At(s.grid.origin_x + s.grid.width_m() - 0.1, s.grid.origin_y + s.grid.height_m() - 0.1),
-            -1);
+  EXPECT_EQ(
+      m.At(s.grid.origin_x + s.grid.width_m() - 0.1, s.grid.origin_y + s.grid.height_m() - 0.1),
+      -1);
   EXPECT_EQ(m.At(s.grid.origin_x + 0.1, s.grid.origin_y + 0.1), 0);
-  // Cell for cell: every grid cell equals the exported value.
-  int mismatches = 0;
-  for (int r = 0; r < s.grid.rows; ++r)
-    for (int c = 0; c < s.grid.cols; ++c) {
-      const WorldPoint q = s.grid.CellCenter({r, c});
-      mismatches += m.At(q.x, q.y) == occ->at({r, c}) ? 0 : 1;
-    }
-  EXPECT_EQ(mismatches, 0);
+  EXPECT_EQ(Mismatches(m, *occ), 0);  // cell for cell
 
   // Inflated: the neighbour within the 1.25 m inflation radius is occupied too.
   auto inflated = OccupancyFromCostmap(*s.costmap, &s.known, /*inflated=*/true);
@@ -219,13 +225,7 @@ TEST(Nav2MapTest, KeepoutAndSpeedMasksFromTheFusedFields) {
   EXPECT_EQ(v.At(ring.x, ring.y), 30);
   // F = 0.9 at the truck area's middle: 60 - 40 * 0.7 / 0.8 = 25.
   EXPECT_EQ(v.At(truck_mid.x, truck_mid.y), 25);
-  int mismatches = 0;
-  for (int r = 0; r < s.grid.rows; ++r)
-    for (int c = 0; c < s.grid.cols; ++c) {
-      const WorldPoint q = s.grid.CellCenter({r, c});
-      mismatches += v.At(q.x, q.y) == speed->at({r, c}) ? 0 : 1;
-    }
-  EXPECT_EQ(mismatches, 0);
+  EXPECT_EQ(Mismatches(v, *speed), 0);
 
   const std::string info = CostmapFilterInfoParams(Nav2Mask::kSpeedPercent, "/speed_filter_mask",
                                                    "/costmap_filter_info");
@@ -239,7 +239,7 @@ TEST(Nav2MapTest, EveryValueSurvivesBothModes) {
   SiteGrid g = plan::testing::Grid(3, 101);
   OccupancyMap m{g, std::vector<std::int8_t>(static_cast<std::size_t>(g.num_cells()), 0)};
   for (int c = 0; c < 101; ++c) {
-    m.data[static_cast<std::size_t>(c)] = static_cast<std::int8_t>(c);      // north row: 0..100
+    m.data[static_cast<std::size_t>(c)] = static_cast<std::int8_t>(c);  // north row: 0..100
     m.data[101 + static_cast<std::size_t>(c)] = static_cast<std::int8_t>(100 - c);
     m.data[202 + static_cast<std::size_t>(c)] = c % 3 == 0 ? -1 : (c % 3 == 1 ? 0 : 100);
   }
@@ -266,8 +266,7 @@ TEST(Nav2MapTest, EveryValueSurvivesBothModes) {
   EXPECT_EQ(EncodeNav2Map(m, "x.pgm", bad).status().code(), absl::StatusCode::kInvalidArgument);
   Nav2MapOptions outside;
   outside.window = CellWindow{0, 100, 1, 5};
-  EXPECT_EQ(EncodeNav2Map(m, "x.pgm", outside).status().code(),
-            absl::StatusCode::kInvalidArgument);
+  EXPECT_EQ(EncodeNav2Map(m, "x.pgm", outside).status().code(), absl::StatusCode::kInvalidArgument);
   OccupancyMap wrong = m;
   wrong.data[5] = 101;
   EXPECT_EQ(EncodeNav2Map(wrong, "x.pgm").status().code(), absl::StatusCode::kInvalidArgument);
