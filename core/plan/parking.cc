@@ -3,10 +3,12 @@
 
 #include <algorithm>
 #include <cmath>
+#include <limits>
 
 #include "absl/strings/str_cat.h"
 #include "absl/strings/str_format.h"
 #include "core/common/status_macros.h"
+#include "core/fuse/edt.h"
 
 namespace digmap::plan {
 namespace {
@@ -52,7 +54,20 @@ absl::Status ParkingRequest::Validate() const {
     return absl::InvalidArgumentError("ParkingRequest: weights and separation must be >= 0");
   if (!std::isfinite(start.x) || !std::isfinite(start.y))
     return absl::InvalidArgumentError("ParkingRequest.start must be finite");
+  if (!(around_area_m >= 0.0 && around_area_m <= 10000.0) ||
+      !(around_area_weight_per_m >= 0.0 && std::isfinite(around_area_weight_per_m)))
+    return absl::InvalidArgumentError(
+        "ParkingRequest: around_area_m must be in [0, 10000] m, its weight >= 0");
   return absl::OkStatus();
+}
+
+std::string_view PlacementName(ParkingPose::Placement p) {
+  switch (p) {
+    case ParkingPose::Placement::kInsideArea: return "inside_area";
+    case ParkingPose::Placement::kCentreInArea: return "centre_in_area";
+    case ParkingPose::Placement::kOutsideArea: return "outside_area";
+  }
+  return "unknown";
 }
 
 std::string_view ParkingOutcomeName(ParkingOutcome o) {
@@ -206,6 +221,117 @@ absl::StatusOr<std::vector<ParkingPose>> FreeReachablePoses(
   return cands;
 }
 
+absl::StatusOr<std::vector<ParkingPose>> AroundAreaPoses(
+    const Costmap& costmap, const fuse::SemanticMap& semantic,
+    const std::vector<const fuse::SemanticRegion*>& regions, const ParkingRequest& request,
+    ParkingResult& counts, const CancelToken& cancel) {
+  const SiteGrid& g = costmap.grid();
+  const ObjectClass cls = request.vehicle.object_class;
+  const std::int32_t start_comp = costmap.Component(*g.CellAt(request.start));
+  const double L = request.vehicle.length_m + 2 * request.vehicle.margin_m;
+  const double W = request.vehicle.width_m + 2 * request.vehicle.margin_m;
+  const int step = std::max(1, static_cast<int>(std::lround(request.lattice_step_m / g.cell_size)));
+  const fuse::FusedField& field = semantic.field(cls);
+  // The search window: the regions' bounding box grown by around_area_m (the site without
+  // regions), and each window cell's distance to the nearest region cell and that region.
+  int r0 = 0, c0 = 0, r1 = g.rows - 1, c1 = g.cols - 1;
+  if (!regions.empty()) {
+    r0 = g.rows;
+    c0 = g.cols;
+    r1 = c1 = -1;
+    for (const fuse::SemanticRegion* reg : regions) {
+      for (const CellIndex& c : reg->cells) {
+        r0 = std::min(r0, c.row);
+        c0 = std::min(c0, c.col);
+        r1 = std::max(r1, c.row);
+        c1 = std::max(c1, c.col);
+      }
+    }
+    const int grow = static_cast<int>(std::ceil(request.around_area_m / g.cell_size));
+    r0 = std::max(0, r0 - grow);
+    c0 = std::max(0, c0 - grow);
+    r1 = std::min(g.rows - 1, r1 + grow);
+    c1 = std::min(g.cols - 1, c1 + grow);
+  }
+  const int wr = r1 - r0 + 1, wc = c1 - c0 + 1;
+  if (wr <= 0 || wc <= 0) return std::vector<ParkingPose>{};
+  std::vector<float> dist2;
+  std::vector<std::int16_t> owner;  // region index of the nearest region cell (by a seed map)
+  if (!regions.empty()) {
+    std::vector<std::uint8_t> seed(static_cast<std::size_t>(wr) * wc, 0);
+    for (const fuse::SemanticRegion* reg : regions) {
+      for (const CellIndex& c : reg->cells) seed[static_cast<std::size_t>(c.row - r0) * wc + (c.col - c0)] = 1;
+    }
+    DIGMAP_RETURN_IF_ERROR(cancel.Check());
+    fuse::EdtWorkspace edt;
+    edt.SquaredEdt(seed.data(), wr, wc, dist2);
+  }
+  // Yaws: along and across each region's main axis (or the grid axes without regions).
+  std::vector<double> yaws;
+  for (const fuse::SemanticRegion* reg : regions) {
+    yaws.push_back(reg->main_axis_yaw);
+    yaws.push_back(reg->main_axis_yaw + 0.5 * M_PI);
+    if (yaws.size() >= 8) break;  // the largest regions' axes; enough directions
+  }
+  if (yaws.empty()) yaws = {0.0, 0.5 * M_PI};
+  std::vector<std::vector<Offset>> offs;
+  for (double y : yaws) offs.push_back(BoxOffsets(L, W, y, g.cell_size));
+  const double max_dist = request.around_area_m;
+  const float need_clear = static_cast<float>(0.5 * request.vehicle.width_m);
+  std::vector<ParkingPose> cands;
+  int polled = 0;
+  for (int r = r0 - r0 % step + (r0 % step ? step : 0); r <= r1; r += step) {
+    for (int c = c0 - c0 % step + (c0 % step ? step : 0); c <= c1; c += step) {
+      if (++polled % 1024 == 0) DIGMAP_RETURN_IF_ERROR(cancel.Check());
+      const CellIndex cell{r, c};
+      double d_m = 0.0;
+      if (!dist2.empty()) {
+        d_m = std::sqrt(dist2[static_cast<std::size_t>(r - r0) * wc + (c - c0)]) * g.cell_size;
+        if (d_m > max_dist) continue;
+      }
+      // Cheap necessary conditions first: reachable, and no obstacle within the half-width.
+      if (costmap.IsLethal(cell) || costmap.Component(cell) != start_comp) continue;
+      if (costmap.Clearance(cell) < need_clear) continue;
+      ++counts.candidates;
+      double best_sum = -1.0;
+      std::size_t best_yaw = 0;
+      for (std::size_t k = 0; k < yaws.size(); ++k) {
+        double sum = 0.0;
+        const FootprintVerdict v = CheckFootprint(costmap, cell, offs[k], nullptr, field, sum);
+        if (v == FootprintVerdict::kObject) {
+          ++counts.rejected_object;
+        } else if (v == FootprintVerdict::kSteep) {
+          ++counts.rejected_steep;
+        } else if (sum > best_sum) {
+          best_sum = sum;
+          best_yaw = k;
+        }
+      }
+      if (best_sum < 0.0) continue;
+      ParkingPose p;
+      p.position = g.CellCenter(cell);
+      p.yaw = yaws[best_yaw];
+      p.footprint = OrientedBox{p.position, L, W, p.yaw};
+      p.mean_potential =
+          static_cast<float>(best_sum / std::max<std::size_t>(1, offs[best_yaw].size()));
+      p.clearance_m = costmap.Clearance(cell);
+      p.distance_to_start_m =
+          std::hypot(p.position.x - request.start.x, p.position.y - request.start.y);
+      p.placement = ParkingPose::Placement::kOutsideArea;
+      p.distance_to_area_m = d_m;
+      p.region_index = -1;  // the nearest region is found for the poses kept (SuggestParking)
+      p.score = p.mean_potential - request.around_area_weight_per_m * d_m;
+      if (request.target) {
+        p.distance_to_target_m =
+            std::hypot(p.position.x - request.target->x, p.position.y - request.target->y);
+        p.score -= request.target_weight_per_m * p.distance_to_target_m;
+      }
+      cands.push_back(std::move(p));
+    }
+  }
+  return cands;
+}
+
 std::vector<ParkingPose> RankPoses(std::vector<ParkingPose> candidates, double min_separation_m,
                                    int max_results) {
   std::sort(candidates.begin(), candidates.end(), [](const ParkingPose& a, const ParkingPose& b) {
@@ -237,7 +363,7 @@ absl::StatusOr<ParkingResult> SuggestParking(const Costmap& costmap,
   const std::string cname(ObjectClassName(cls));
   ParkingResult res;
   const auto regions = semantic.RegionsOf(cls);
-  if (regions.empty()) {
+  if (regions.empty() && (!request.allow_outside_area || semantic.field(cls).empty())) {
     res.outcome = ParkingOutcome::kNoRegion;
     res.explanation = absl::StrCat("no ", cname, " area in the semantic map (", semantic.num_days,
                                    " days fused)");
@@ -252,6 +378,43 @@ absl::StatusOr<ParkingResult> SuggestParking(const Costmap& costmap,
   }
   DIGMAP_ASSIGN_OR_RETURN(std::vector<ParkingPose> cands,
                           FreeReachablePoses(costmap, semantic, regions, request, res, cancel));
+  // Inside the area, then with only the centre inside it, then around it.
+  std::string fallback;
+  if (cands.empty() && request.footprint_inside_region && !regions.empty()) {
+    ParkingRequest centre = request;
+    centre.footprint_inside_region = false;
+    ParkingResult tier2;
+    DIGMAP_ASSIGN_OR_RETURN(cands,
+                            FreeReachablePoses(costmap, semantic, regions, centre, tier2, cancel));
+    for (ParkingPose& p : cands) p.placement = ParkingPose::Placement::kCentreInArea;
+    if (!cands.empty()) {
+      fallback = absl::StrCat("no ", absl::StrFormat("%.1f x %.1f m", request.vehicle.length_m + 2 * request.vehicle.margin_m, request.vehicle.width_m + 2 * request.vehicle.margin_m), " footprint fits ",
+                              request.region_inset_m, " m inside the ", cname, " area (",
+                              res.rejected_outside_region, " of ", res.candidates,
+                              " candidates too close to its edge); poses with their centre in it");
+    }
+  }
+  if (cands.empty() && request.allow_outside_area) {
+    ParkingResult tier3;
+    DIGMAP_ASSIGN_OR_RETURN(cands,
+                            AroundAreaPoses(costmap, semantic, regions, request, tier3, cancel));
+    if (!cands.empty()) {
+      fallback = regions.empty()
+                     ? absl::StrCat("no ", cname, " area yet; poses ranked by the ", cname,
+                                    " potential over the site")
+                     : absl::StrCat("no free reachable pose inside the ", cname, " area (",
+                                    res.candidates, " candidates: ", res.rejected_outside_region,
+                                    " too close to its edge, ", res.rejected_object,
+                                    " on an object, ", res.rejected_steep, " too steep, ",
+                                    res.rejected_unreachable,
+                                    " not reachable); poses within ", request.around_area_m,
+                                    " m of it, ranked by potential and distance to it");
+    } else {
+      res.candidates += tier3.candidates;
+      res.rejected_object += tier3.rejected_object;
+      res.rejected_steep += tier3.rejected_steep;
+    }
+  }
   if (cands.empty()) {
     const bool any_free = res.rejected_unreachable > 0;
     // (kNoFreePose also covers "the vehicle does not fit inside the area at all".)
@@ -268,19 +431,43 @@ absl::StatusOr<ParkingResult> SuggestParking(const Costmap& costmap,
   res.poses = RankPoses(std::move(cands), request.min_separation_m > 0 ? request.min_separation_m : W,
                         request.max_results);
   for (ParkingPose& p : res.poses) {
-    const fuse::SemanticRegion& reg = *regions[p.region_index];
+    if (p.region_index < 0 && !regions.empty()) {
+      double best = std::numeric_limits<double>::infinity();
+      for (std::size_t ri = 0; ri < regions.size(); ++ri) {
+        for (const CellIndex& c : regions[ri]->cells) {
+          const WorldPoint q = g.CellCenter(c);
+          const double d = std::hypot(q.x - p.position.x, q.y - p.position.y);
+          if (d < best) {
+            best = d;
+            p.region_index = static_cast<int>(ri);
+          }
+        }
+      }
+    }
+    std::string where;
+    if (p.region_index >= 0) {
+      const fuse::SemanticRegion& reg = *regions[p.region_index];
+      where = absl::StrFormat(
+          "%s %s area #%d (%.0f m^2, seen on %d of %d days)",
+          p.placement == ParkingPose::Placement::kInsideArea     ? "inside"
+          : p.placement == ParkingPose::Placement::kCentreInArea ? "centre inside"
+                                                                 : absl::StrFormat("%.1f m outside", p.distance_to_area_m),
+          cname, p.region_index, reg.area_m2, reg.days_observed, semantic.num_days);
+    } else {
+      where = absl::StrCat("no ", cname, " area yet");
+    }
     p.reasons = absl::StrFormat(
-        "inside %s area #%d (%.0f m^2, seen on %d of %d days); mean potential %.2f over the "
-        "%.1f x %.1f m footprint; footprint free of objects and slopes <= %.0f deg; reachable "
-        "from the start (%.1f m away); clearance %.1f m",
-        cname, p.region_index, reg.area_m2, reg.days_observed, semantic.num_days, p.mean_potential,
-        L, W, costmap.params().max_slope_deg, p.distance_to_start_m, p.clearance_m);
+        "%s; mean potential %.2f over the %.1f x %.1f m footprint; footprint free of objects "
+        "and slopes <= %.0f deg; reachable from the start (%.1f m away); clearance %.1f m",
+        where, p.mean_potential, L, W, costmap.params().max_slope_deg, p.distance_to_start_m,
+        p.clearance_m);
     if (request.target)
       p.reasons += absl::StrFormat("; %.1f m from the target", p.distance_to_target_m);
   }
   res.outcome = ParkingOutcome::kOk;
   res.explanation = absl::StrCat(res.poses.size(), " pose(s) from ", valid, " valid of ",
                                  res.candidates, " candidates");
+  if (!fallback.empty()) res.explanation = absl::StrCat(fallback, ": ", res.explanation);
   return res;
 }
 

@@ -40,6 +40,14 @@ struct ParkingRequest {
   // beyond where vehicles actually stood; the inset takes that halo off. [m]
   bool footprint_inside_region = true;
   double region_inset_m = 2.5;
+  // A controller that asks for a goal gets one: when no pose fits inside the usual area,
+  // free reachable poses within around_area_m of it are ranked by the class's potential
+  // over the footprint minus around_area_weight_per_m per metre from the area (the whole
+  // site when the class has potential but no region yet), and the answer says the pose is
+  // outside the area and why. false: only poses inside the area (kNoFreePose otherwise).
+  bool allow_outside_area = true;
+  double around_area_m = 60.0;              // [m]
+  double around_area_weight_per_m = 0.01;   // score penalty per metre outside the area
 
   [[nodiscard]] absl::Status Validate() const;
 };
@@ -53,7 +61,12 @@ struct ParkingPose {
   double clearance_m = 0.0;    // from the pose centre to the nearest obstacle [m]
   double distance_to_target_m = 0.0;  // 0 without a target
   double distance_to_start_m = 0.0;   // straight line [m]
-  int region_index = 0;        // into the class's regions, largest first
+  int region_index = 0;        // into the class's regions, largest first (-1: none)
+  // Where the pose lies: its footprint inside the usual area (as the request's inset asks),
+  // its centre inside it, or outside it (distance_to_area_m from its nearest cell).
+  enum class Placement { kInsideArea, kCentreInArea, kOutsideArea };
+  Placement placement = Placement::kInsideArea;
+  double distance_to_area_m = 0.0;  // [m] 0 unless kOutsideArea
   std::string reasons;         // human-readable why
 };
 
@@ -77,6 +90,7 @@ struct ParkingResult {
 };
 
 [[nodiscard]] std::string_view ParkingOutcomeName(ParkingOutcome o);
+[[nodiscard]] std::string_view PlacementName(ParkingPose::Placement p);
 
 // Parking in three steps (SuggestParking runs them; another ranking can reuse the first):
 //  1. FreeReachablePoses: candidates on a lattice inside the class's regions, yaw along each
@@ -86,11 +100,23 @@ struct ParkingResult {
 //  2. RankPoses: by score, then clearance; poses closer than the separation to a better one
 //     dropped;
 //  3. the reasons of each pose, or the explanation of why there is none.
+// When step 1 finds nothing, it is retried with only the centre inside the area (when the
+// request wants the whole footprint inside), then, with allow_outside_area, around the
+// area (AroundAreaPoses); a pose's `placement` says which found it.
 //
 // Step 1 on `regions` (the vehicle class's, largest first) from `request.start` (in the
 // grid, not lethal): the valid poses (reasons empty), counting every candidate and
 // rejection in `counts`. CANCELLED / DEADLINE_EXCEEDED.
 [[nodiscard]] absl::StatusOr<std::vector<ParkingPose>> FreeReachablePoses(
+    const Costmap& costmap, const fuse::SemanticMap& semantic,
+    const std::vector<const fuse::SemanticRegion*>& regions, const ParkingRequest& request,
+    ParkingResult& counts, const CancelToken& cancel = {});
+
+// Step 1 around the area: lattice cells within request.around_area_m of any of `regions`
+// (every cell of the site when `regions` is empty), yaw along the nearest region's main axis
+// and across it, free and reachable as in step 1; score = mean potential over the footprint
+// - around_area_weight_per_m * distance to the nearest region cell (+ the target term).
+[[nodiscard]] absl::StatusOr<std::vector<ParkingPose>> AroundAreaPoses(
     const Costmap& costmap, const fuse::SemanticMap& semantic,
     const std::vector<const fuse::SemanticRegion*>& regions, const ParkingRequest& request,
     ParkingResult& counts, const CancelToken& cancel = {});

@@ -96,11 +96,53 @@ TEST(ParkingTest, TargetPullsThePoseTowardsIt) {
   EXPECT_GT(res->poses[0].position.x, s.grid.CellCenter({0, 140}).x);
 }
 
+// With allow_outside_area off: only poses inside the usual area, typed outcomes otherwise.
+ParkingRequest StrictRequest(const Scene& s) {
+  ParkingRequest q = Request(s);
+  q.allow_outside_area = false;
+  return q;
+}
+
+TEST(ParkingTest, AGoalComesWhenTheAreaIsFullOrFenced) {
+  // The controller asks for a goal: with the usual area covered, a free reachable pose next
+  // to it comes back, marked outside the area, with why.
+  Scene s = BaseScene();
+  FillRect(s.objects, 50, 50, 110, 190, 1.0f);
+  auto res = RunParking(s, Request(s));
+  ASSERT_TRUE(res.ok()) << res.status();
+  ASSERT_EQ(res->outcome, ParkingOutcome::kOk) << res->explanation;
+  ASSERT_FALSE(res->poses.empty());
+  for (const ParkingPose& p : res->poses) {
+    EXPECT_EQ(p.placement, ParkingPose::Placement::kOutsideArea);
+    EXPECT_GT(p.distance_to_area_m, 0.0);
+    EXPECT_LE(p.distance_to_area_m, Request(s).around_area_m);
+    EXPECT_NE(p.reasons.find("outside"), std::string::npos) << p.reasons;
+    ForEachCellInBox(s.grid, p.footprint, [&](CellIndex c) {
+      EXPECT_FALSE(s.objects.at(c) > 0.0f) << "footprint on an object";
+    });
+  }
+  EXPECT_NE(res->explanation.find("no free reachable pose inside"), std::string::npos)
+      << res->explanation;
+  // Poses hug the area: the best one is within a few metres of it.
+  EXPECT_LT(res->poses[0].distance_to_area_m, 10.0);
+
+  // Fenced: the inside is unreachable, so the pose is outside the fence, reachable.
+  Scene f = BaseScene();
+  FillRect(f.objects, 40, 40, 42, 200, 1.0f);
+  FillRect(f.objects, 118, 40, 120, 200, 1.0f);
+  FillRect(f.objects, 40, 40, 120, 42, 1.0f);
+  FillRect(f.objects, 40, 198, 120, 200, 1.0f);
+  auto fenced = RunParking(f, Request(f));
+  ASSERT_TRUE(fenced.ok());
+  ASSERT_EQ(fenced->outcome, ParkingOutcome::kOk) << fenced->explanation;
+  EXPECT_EQ(fenced->poses[0].placement, ParkingPose::Placement::kOutsideArea);
+}
+
 TEST(ParkingTest, TypedOutcomesWhenNothingFits) {
   {
     Scene s = BaseScene();
     FillRect(s.objects, 50, 50, 110, 190, 1.0f);  // the whole area is covered
-    auto res = RunParking(s, Request(s));
+    auto res = RunParking(s, StrictRequest(s));
     ASSERT_TRUE(res.ok());
     EXPECT_EQ(res->outcome, ParkingOutcome::kNoFreePose);
     EXPECT_TRUE(res->poses.empty());
@@ -113,7 +155,7 @@ TEST(ParkingTest, TypedOutcomesWhenNothingFits) {
     FillRect(s.objects, 118, 40, 120, 200, 1.0f);
     FillRect(s.objects, 40, 40, 120, 42, 1.0f);
     FillRect(s.objects, 40, 198, 120, 200, 1.0f);
-    auto res = RunParking(s, Request(s));
+    auto res = RunParking(s, StrictRequest(s));
     ASSERT_TRUE(res.ok());
     EXPECT_EQ(res->outcome, ParkingOutcome::kNoReachablePose);
     EXPECT_GT(res->rejected_unreachable, 0);
@@ -126,7 +168,7 @@ TEST(ParkingTest, TypedOutcomesWhenNothingFits) {
     EXPECT_EQ(res->outcome, ParkingOutcome::kStartBlocked);
     Layer slope2(200, 240, 0.0f);
     FillRect(slope2, 50, 50, 110, 190, 30.0f);
-    auto res2 = RunParking(s, Request(s), 15.0, &slope2);
+    auto res2 = RunParking(s, StrictRequest(s), 15.0, &slope2);
     ASSERT_TRUE(res2.ok());
     EXPECT_EQ(res2->outcome, ParkingOutcome::kNoFreePose);
     EXPECT_GT(res2->rejected_steep, 0);
