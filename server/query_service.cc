@@ -12,6 +12,15 @@
 namespace digmap::server {
 namespace {
 
+v1::ParkingPlacement PlacementToProto(plan::ParkingPose::Placement p) {
+  switch (p) {
+    case plan::ParkingPose::Placement::kInsideArea: return v1::PARKING_PLACEMENT_INSIDE_AREA;
+    case plan::ParkingPose::Placement::kCentreInArea: return v1::PARKING_PLACEMENT_CENTRE_IN_AREA;
+    case plan::ParkingPose::Placement::kOutsideArea: return v1::PARKING_PLACEMENT_OUTSIDE_AREA;
+  }
+  return v1::PARKING_PLACEMENT_UNSPECIFIED;
+}
+
 // The snapshot with a fused map and a latest flight, or FAILED_PRECONDITION.
 absl::StatusOr<std::shared_ptr<const SiteSnapshot>> ReadySite(const SiteState& sites,
                                                               std::int64_t site_id) {
@@ -129,6 +138,8 @@ grpc::Status QueryService::SuggestParking(grpc::ServerContext* context,
       s->set_potential(p.mean_potential);
       s->set_distance_to_target_m(p.distance_to_target_m);
       s->set_reason(p.reasons);
+      s->set_placement(PlacementToProto(p.placement));
+      s->set_distance_to_area_m(p.distance_to_area_m);
     }
     if (answer->path) FillPath(*answer->path, response->mutable_path());
     return absl::OkStatus();

@@ -388,10 +388,9 @@ absl::StatusOr<ParkingResult> SuggestParking(const Costmap& costmap,
                             FreeReachablePoses(costmap, semantic, regions, centre, tier2, cancel));
     for (ParkingPose& p : cands) p.placement = ParkingPose::Placement::kCentreInArea;
     if (!cands.empty()) {
-      fallback = absl::StrCat("no ", absl::StrFormat("%.1f x %.1f m", request.vehicle.length_m + 2 * request.vehicle.margin_m, request.vehicle.width_m + 2 * request.vehicle.margin_m), " footprint fits ",
-                              request.region_inset_m, " m inside the ", cname, " area (",
+      fallback = absl::StrCat("no ", absl::StrFormat("%.1f x %.1f m", request.vehicle.length_m + 2 * request.vehicle.margin_m, request.vehicle.width_m + 2 * request.vehicle.margin_m), " footprint fits inside the ", cname, " area (",
                               res.rejected_outside_region, " of ", res.candidates,
-                              " candidates too close to its edge); poses with their centre in it");
+                              " candidates leave it); poses with their centre in it");
     }
   }
   if (cands.empty() && request.allow_outside_area) {

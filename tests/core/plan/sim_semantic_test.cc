@@ -13,6 +13,7 @@
 #include "core/grid/region.h"
 #include "core/plan/costmap.h"
 #include "core/plan/parking.h"
+#include "core/plan/snap.h"
 #include "core/plan/path_planner.h"
 #include "absl/strings/str_format.h"
 #include "core/sim/site_simulator.h"
@@ -272,6 +273,113 @@ TEST(SimSemanticTest, ParkingAndPathsOnEveryDay) {
               "semantic %.3f vs obstacle-only %.3f (mean); worst share ratio %.3f, worst length "
               "ratio %.3f\n",
               n, meaningful, sum_sem / n, sum_plain / n, worst_ratio, worst_len);
+}
+
+
+// The dump-truck controller asks for a goal every day: on sites of the randomized families
+// (layout 2: queues on haul roads, angled parking, narrow truck areas), each day's map fused
+// from the days so far. On every day with any dump-truck history a goal comes back, and at
+// the best goal stands where dump trucks stood on the days so far (a goal outside the area
+// says so).
+TEST(SimSemanticTest, ADumpTruckGoalOnEveryDayWithHistory) {
+  int days_with_history = 0, days_with_goal = 0, goals = 0, goals_inside = 0, outside_marked = 0;
+  int best_goals = 0, best_in_area = 0, best_where_used = 0, boxed_in = 0;
+  for (int family = 1; family <= 3; ++family) {
+    sim::SimConfig cfg;
+    cfg.seed = 4100 + static_cast<std::uint64_t>(family);
+    cfg.width_m = 160.0;
+    cfg.height_m = 120.0;
+    cfg.num_days = 8;
+    cfg.object_family = family;
+    cfg.terrain_family = family;
+    cfg.sensor_family = family;
+    cfg.layout = 2;
+    auto sim = sim::SiteSimulator::Create(cfg);
+    ASSERT_TRUE(sim.ok()) << sim.status();
+    const SiteGrid grid = sim->site().grid;
+    auto fm = fuse::FusedMap::Create(grid, {});
+    ASSERT_TRUE(fm.ok());
+    bool seen = false;
+    // Where dump trucks stood on the days so far, grown by 2.5 m (the fused field's halo).
+    std::vector<std::uint8_t> used(static_cast<std::size_t>(grid.num_cells()), 0);
+    const int halo = static_cast<int>(std::lround(2.5 / grid.cell_size));
+    for (int k = 0; k < cfg.num_days; ++k) {
+      auto day = sim->Day(k);
+      ASSERT_TRUE(day.ok()) << day.status();
+      ASSERT_TRUE(fm->AddDay(fuse::DayId{k}, k, ToDetections(day->truth)).ok());
+      for (const auto& o : day->truth.objects) {
+        if (o.object_class != ObjectClass::kDumpTruck) continue;
+        seen = true;
+        for (const CellIndex& c : o.cells) {
+          for (int dr = -halo; dr <= halo; ++dr)
+            for (int dc = -halo; dc <= halo; ++dc) {
+              const CellIndex n{c.row + dr, c.col + dc};
+              if (grid.Contains(n)) used[grid.LinearIndex(n)] = 1;
+            }
+        }
+      }
+      if (!seen) continue;
+      ++days_with_history;
+      auto sm = fuse::BuildSemanticMap(*fm);
+      ASSERT_TRUE(sm.ok());
+      const Layer slope = SlopeDegrees(day->truth.ground, grid.cell_size);
+      auto cm = Costmap::Build(grid, {&day->truth.labels, 0.0f, &slope}, &*sm,
+                               SimCostmapParams(ObjectClass::kSediment));
+      ASSERT_TRUE(cm.ok()) << cm.status();
+      ParkingRequest q;
+      q.vehicle = {ObjectClass::kDumpTruck, 8.0, 2.5, 0.5};
+      // As the server does for a start defaulted to the entrance (on the site's edge).
+      q.start = SnapToFree(*cm, sim->site().entrance.position, 10.0);
+      auto res = SuggestParking(*cm, *sm, q);
+      ASSERT_TRUE(res.ok()) << res.status();
+      // A start boxed in by objects (trucks queued at the gate, family 2) reaches no pose:
+      // the typed answer, with its reason, is right there; nothing else may come back empty.
+      if (res->outcome == ParkingOutcome::kNoReachablePose) {
+        ++boxed_in;
+        std::printf("family %d day %d: %s\n", family, k, res->explanation.c_str());
+        continue;
+      }
+      EXPECT_EQ(res->outcome, ParkingOutcome::kOk)
+          << "family " << family << " day " << k << ": " << res->explanation;
+      if (res->outcome != ParkingOutcome::kOk) continue;
+      ++days_with_goal;
+      for (const ParkingPose& p : res->poses) {
+        ++goals;
+        bool inside = false;
+        for (const sim::UsualArea& a : sim->site().areas) {
+          if (a.object_class == ObjectClass::kDumpTruck && a.first_day <= k && k <= a.last_day &&
+              PolygonContains(a.polygon, p.position)) {
+            inside = true;
+          }
+        }
+        goals_inside += inside;
+        if (&p == &res->poses.front()) {
+          ++best_goals;
+          best_in_area += inside;
+          const auto pc = grid.CellAt(p.position);
+          best_where_used += pc && used[grid.LinearIndex(*pc)];
+        }
+        outside_marked += p.placement == ParkingPose::Placement::kOutsideArea;
+        ForEachCellInBox(grid, p.footprint, [&](CellIndex c) {
+          EXPECT_TRUE(IsMissing(day->truth.labels.at(c))) << "day " << k << " footprint on an object";
+        });
+      }
+    }
+  }
+  std::printf("days with dump-truck history %d (start boxed in on %d), with a goal %d; best "
+              "goals inside the declared area %d of %d, where trucks stood %d; all goals %d, "
+              "inside the declared area %d (%.1f%%), marked outside %d\n",
+              days_with_history, boxed_in, days_with_goal, best_in_area, best_goals,
+              best_where_used, goals, goals_inside, goals ? 100.0 * goals_inside / goals : 0.0,
+              outside_marked);
+  EXPECT_GT(days_with_history, 12);
+  EXPECT_LE(boxed_in, 3);
+  EXPECT_EQ(days_with_goal, days_with_history - boxed_in);
+  // The best goal lies where trucks actually stood. The layout's declared truck area is not
+  // that place on these families (trucks queue on haul roads): printed, not asserted;
+  // ParkingAndPathsOnEveryDay asserts every pose inside the declared area on the classic
+  // layout, where trucks use it.
+  EXPECT_GE(best_where_used, 0.85 * best_goals);
 }
 
 }  // namespace
