@@ -151,6 +151,47 @@ FootprintVerdict CheckFootprint(const Costmap& costmap, CellIndex c,
   return FootprintVerdict::kFree;
 }
 
+// What both candidate searches share: the start's reachability component, the footprint
+// (vehicle + margin), the lattice step in cells and the class's field.
+struct Search {
+  std::int32_t start_comp = 0;
+  double length = 0.0, width = 0.0;  // [m]
+  int step = 1;                      // [cells]
+  const fuse::FusedField* field = nullptr;
+};
+
+Search MakeSearch(const Costmap& costmap, const fuse::SemanticMap& semantic,
+                  const ParkingRequest& request) {
+  const SiteGrid& g = costmap.grid();
+  Search s;
+  s.start_comp = costmap.Component(*g.CellAt(request.start));
+  s.length = request.vehicle.length_m + 2 * request.vehicle.margin_m;
+  s.width = request.vehicle.width_m + 2 * request.vehicle.margin_m;
+  s.step = std::max(1, static_cast<int>(std::lround(request.lattice_step_m / g.cell_size)));
+  s.field = &semantic.field(request.vehicle.object_class);
+  return s;
+}
+
+// A free, reachable pose at `cell`: geometry, potential, clearance, distances, and the score
+// mean potential - penalty (- the target term).
+ParkingPose MakePose(const Costmap& costmap, const ParkingRequest& request, const Search& s,
+                     CellIndex cell, double yaw, double mean_potential, double penalty) {
+  ParkingPose p;
+  p.position = costmap.grid().CellCenter(cell);
+  p.yaw = yaw;
+  p.footprint = OrientedBox{p.position, s.length, s.width, p.yaw};
+  p.mean_potential = static_cast<float>(mean_potential);
+  p.clearance_m = costmap.Clearance(cell);
+  p.distance_to_start_m = std::hypot(p.position.x - request.start.x, p.position.y - request.start.y);
+  p.score = p.mean_potential - penalty;
+  if (request.target) {
+    p.distance_to_target_m =
+        std::hypot(p.position.x - request.target->x, p.position.y - request.target->y);
+    p.score -= request.target_weight_per_m * p.distance_to_target_m;
+  }
+  return p;
+}
+
 }  // namespace
 
 absl::StatusOr<std::vector<ParkingPose>> FreeReachablePoses(
@@ -158,12 +199,11 @@ absl::StatusOr<std::vector<ParkingPose>> FreeReachablePoses(
     const std::vector<const fuse::SemanticRegion*>& regions, const ParkingRequest& request,
     ParkingResult& counts, const CancelToken& cancel) {
   const SiteGrid& g = costmap.grid();
-  const ObjectClass cls = request.vehicle.object_class;
-  const std::int32_t start_comp = costmap.Component(*g.CellAt(request.start));
-  const double L = request.vehicle.length_m + 2 * request.vehicle.margin_m;
-  const double W = request.vehicle.width_m + 2 * request.vehicle.margin_m;
-  const int step = std::max(1, static_cast<int>(std::lround(request.lattice_step_m / g.cell_size)));
-  const fuse::FusedField& field = semantic.field(cls);
+  const Search search = MakeSearch(costmap, semantic, request);
+  const std::int32_t start_comp = search.start_comp;
+  const double L = search.length, W = search.width;
+  const int step = search.step;
+  const fuse::FusedField& field = *search.field;
   std::vector<ParkingPose> cands;
   std::vector<float> storage;
   int polled = 0;
@@ -201,19 +241,9 @@ absl::StatusOr<std::vector<ParkingPose>> FreeReachablePoses(
         ++counts.rejected_unreachable;
         continue;
       }
-      ParkingPose p;
-      p.position = g.CellCenter(c);
-      p.yaw = reg.main_axis_yaw;
-      p.footprint = OrientedBox{p.position, L, W, p.yaw};
-      p.mean_potential = static_cast<float>(sum / std::max<std::size_t>(1, offs.size()));
-      p.clearance_m = costmap.Clearance(c);
-      p.distance_to_start_m = std::hypot(p.position.x - request.start.x, p.position.y - request.start.y);
-      p.score = p.mean_potential;
-      if (request.target) {
-        p.distance_to_target_m =
-            std::hypot(p.position.x - request.target->x, p.position.y - request.target->y);
-        p.score -= request.target_weight_per_m * p.distance_to_target_m;
-      }
+      ParkingPose p = MakePose(costmap, request, search, c, reg.main_axis_yaw,
+                               sum / static_cast<double>(std::max<std::size_t>(1, offs.size())),
+                               0.0);
       p.region_index = static_cast<int>(ri);
       cands.push_back(std::move(p));
     }
@@ -226,12 +256,11 @@ absl::StatusOr<std::vector<ParkingPose>> AroundAreaPoses(
     const std::vector<const fuse::SemanticRegion*>& regions, const ParkingRequest& request,
     ParkingResult& counts, const CancelToken& cancel) {
   const SiteGrid& g = costmap.grid();
-  const ObjectClass cls = request.vehicle.object_class;
-  const std::int32_t start_comp = costmap.Component(*g.CellAt(request.start));
-  const double L = request.vehicle.length_m + 2 * request.vehicle.margin_m;
-  const double W = request.vehicle.width_m + 2 * request.vehicle.margin_m;
-  const int step = std::max(1, static_cast<int>(std::lround(request.lattice_step_m / g.cell_size)));
-  const fuse::FusedField& field = semantic.field(cls);
+  const Search search = MakeSearch(costmap, semantic, request);
+  const std::int32_t start_comp = search.start_comp;
+  const double L = search.length, W = search.width;
+  const int step = search.step;
+  const fuse::FusedField& field = *search.field;
   // The search window: the regions' bounding box grown by around_area_m (the site without
   // regions), and each window cell's distance to the nearest region cell and that region.
   int r0 = 0, c0 = 0, r1 = g.rows - 1, c1 = g.cols - 1;
@@ -308,24 +337,13 @@ absl::StatusOr<std::vector<ParkingPose>> AroundAreaPoses(
         }
       }
       if (best_sum < 0.0) continue;
-      ParkingPose p;
-      p.position = g.CellCenter(cell);
-      p.yaw = yaws[best_yaw];
-      p.footprint = OrientedBox{p.position, L, W, p.yaw};
-      p.mean_potential =
-          static_cast<float>(best_sum / std::max<std::size_t>(1, offs[best_yaw].size()));
-      p.clearance_m = costmap.Clearance(cell);
-      p.distance_to_start_m =
-          std::hypot(p.position.x - request.start.x, p.position.y - request.start.y);
+      ParkingPose p = MakePose(
+          costmap, request, search, cell, yaws[best_yaw],
+          best_sum / static_cast<double>(std::max<std::size_t>(1, offs[best_yaw].size())),
+          request.around_area_weight_per_m * d_m);
       p.placement = ParkingPose::Placement::kOutsideArea;
       p.distance_to_area_m = d_m;
       p.region_index = -1;  // the nearest region is found for the poses kept (SuggestParking)
-      p.score = p.mean_potential - request.around_area_weight_per_m * d_m;
-      if (request.target) {
-        p.distance_to_target_m =
-            std::hypot(p.position.x - request.target->x, p.position.y - request.target->y);
-        p.score -= request.target_weight_per_m * p.distance_to_target_m;
-      }
       cands.push_back(std::move(p));
     }
   }
