@@ -6,7 +6,13 @@
 #include <grpcpp/health_check_service_interface.h>
 #include <spdlog/spdlog.h>
 
+#include <fcntl.h>
+#include <sys/file.h>
+#include <unistd.h>
+
 #include <algorithm>
+#include <cerrno>
+#include <cstring>
 #include <chrono>
 #include <filesystem>
 #include <fstream>
@@ -31,7 +37,10 @@ constexpr const char* kServiceNames[] = {
 
 Daemon::Daemon(ServerConfig config) : config_(std::move(config)) {}
 
-Daemon::~Daemon() { Shutdown(std::chrono::milliseconds(0)); }
+Daemon::~Daemon() {
+  Shutdown(std::chrono::milliseconds(0));
+  if (lock_fd_ >= 0) ::close(lock_fd_);  // releases the data dir's lock
+}
 
 absl::Status Daemon::Configure() {
   if (auto st = config_.Validate(); !st.ok()) return st;
@@ -50,6 +59,30 @@ absl::Status Daemon::Configure() {
     }
   }
   std::filesystem::remove(probe, ec);
+  // One daemon per data dir: two would serve diverging views of one store (and Debian's
+  // SQLite has a WAL bug with two writers). flock is released when the process ends, even on
+  // SIGKILL, so a crash leaves no stale lock.
+  const std::string lock_path = (std::filesystem::path(config_.data_dir) / "digmapd.lock").string();
+  lock_fd_ = ::open(lock_path.c_str(), O_RDWR | O_CREAT | O_CLOEXEC, 0644);
+  if (lock_fd_ < 0) {
+    return absl::FailedPreconditionError(
+        absl::StrCat("cannot open '", lock_path, "': ", std::strerror(errno)));
+  }
+  if (::flock(lock_fd_, LOCK_EX | LOCK_NB) != 0) {
+    char pid[32] = {0};
+    const ssize_t n = ::pread(lock_fd_, pid, sizeof(pid) - 1, 0);
+    ::close(lock_fd_);
+    lock_fd_ = -1;
+    return absl::FailedPreconditionError(absl::StrCat(
+        "data dir '", config_.data_dir, "' is in use by another digmapd",
+        n > 0 ? absl::StrCat(" (pid ", std::string(pid, static_cast<std::size_t>(n)), ")") : "",
+        "; stop it first or give this one another --data-dir"));
+  }
+  const std::string me = std::to_string(::getpid());
+  if (::ftruncate(lock_fd_, 0) != 0 ||
+      ::pwrite(lock_fd_, me.data(), me.size(), 0) != static_cast<ssize_t>(me.size())) {
+    spdlog::warn("could not write the pid into '{}'", lock_path);
+  }
   const std::string db_path = (std::filesystem::path(config_.data_dir) / "digmap.db").string();
   auto store = OpenSqliteStore(db_path);
   if (!store.ok()) {

@@ -48,6 +48,7 @@ class Daemon {
 
  private:
   ServerConfig config_;
+  int lock_fd_ = -1;  // the data dir's digmapd.lock, held (flock) while the daemon lives
   std::unique_ptr<Services> services_;
   std::unique_ptr<grpc::Server> server_;
   int bound_port_ = 0;

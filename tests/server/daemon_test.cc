@@ -89,6 +89,25 @@ TEST(DaemonTest, RefusesACorruptStore) {
   std::filesystem::remove_all(root);
 }
 
+TEST(DaemonTest, ASecondDaemonOnTheSameDataDirIsRefused) {
+  char tmpl[] = "/tmp/digmapd_twice_XXXXXX";
+  const std::string root = mkdtemp(tmpl);
+  DaemonProcess first(DIGMAPD_PATH, {}, root + "/data");
+  ASSERT_TRUE(first.Start()) << first.log();
+  DaemonProcess second(DIGMAPD_PATH, {}, root + "/data");
+  EXPECT_EQ(second.RunToExit(), 1);
+  EXPECT_NE(second.log().find("is in use by another digmapd (pid"), std::string::npos)
+      << second.log();
+  // The first one serves on; after a SIGKILL the lock is gone with it.
+  EXPECT_EQ(HealthCheck(grpc::CreateChannel(first.address(), grpc::InsecureChannelCredentials()), ""),
+            "SERVING");
+  EXPECT_EQ(first.Stop(SIGKILL), 128 + SIGKILL);
+  DaemonProcess third(DIGMAPD_PATH, {}, root + "/data");
+  ASSERT_TRUE(third.Start()) << third.log();
+  EXPECT_EQ(third.Stop(SIGTERM), 0) << third.log();
+  std::filesystem::remove_all(root);
+}
+
 TEST(DaemonTest, StopsCleanlyOnSigint) {
   DaemonProcess d(DIGMAPD_PATH);
   ASSERT_TRUE(d.Start()) << d.log();
