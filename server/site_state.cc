@@ -366,7 +366,12 @@ absl::Status SiteState::LabelDetections(
 absl::Status SiteState::LabelSurface(std::int64_t flight_id, const Layer* labels) {
   DIGMAP_RETURN_IF_ERROR(GetFlight(flight_id).status());
   DIGMAP_ASSIGN_OR_RETURN(const bool has_ortho, store_.HasOrthophoto(flight_id));
-  if (!has_ortho) return NoOrthophotoError(flight_id);
+  if (!has_ortho) {
+    // A flight deleted between the two reads has no orthophoto either: NOT_FOUND, not a
+    // misleading FAILED_PRECONDITION (the stress test's concurrent deletes met this).
+    DIGMAP_RETURN_IF_ERROR(GetFlight(flight_id).status());
+    return NoOrthophotoError(flight_id);
+  }
   return store_.SetSurfaceLabels(flight_id, labels);
 }
 
