@@ -24,14 +24,15 @@ function(digmap_server_libs suffix)
          absl::synchronization absl::time
     PRIVATE_DEPS SQLite::SQLite3 digmap_libdeflate absl::strings)
   digmap_library(server${suffix}
-    SOURCES call_context.cc config.cc convert.cc daemon.cc detection_service.cc
+    SOURCES call_context.cc config.cc convert.cc daemon.cc detection_service.cc export_service.cc
             flight_service.cc ingest_queue.cc model_files.cc model_provider.cc
             pipeline_processor.cc query_service.cc reloc_service.cc semantic_map_service.cc
-            server_info_service.cc services.cc site_model.cc site_service.cc site_snapshot.cc
-            site_state.cc
+            server_info_service.cc services.cc site_model.cc site_queries.cc site_service.cc
+            site_snapshot.cc site_state.cc
             surface_models.cc surface_service.cc
     DEPS digmap::proto digmap::common digmap::store${suffix} digmap::fuse digmap::plan
-         digmap::reloc digmap::render digmap::pipeline digmap::io digmap::sitemap gRPC::grpc++
+         digmap::reloc digmap::render digmap::pipeline digmap::io digmap::sitemap digmap::export_gis
+         gRPC::grpc++
          gRPC::grpc++_reflection spdlog::spdlog absl::status absl::statusor absl::strings
          absl::synchronization absl::time
     PRIVATE_DEPS OpenSSL::Crypto)

@@ -1,21 +1,15 @@
 // digmap.v1.QueryService: parking suggestions and paths, read from the latest snapshot.
 #pragma once
 
-#include <memory>
-#include <vector>
-
-#include "absl/base/thread_annotations.h"
-#include "absl/synchronization/mutex.h"
-#include "core/plan/astar.h"
 #include "digmap/v1/query.grpc.pb.h"
 #include "server/call_context.h"
-#include "server/site_state.h"
+#include "server/site_queries.h"
 
 namespace digmap::server {
 
 class QueryService final : public v1::QueryService::Service {
  public:
-  QueryService(SiteState& sites, CallWatcher& calls) : sites_(sites), calls_(calls) {}
+  QueryService(SiteQueries& queries, CallWatcher& calls) : queries_(queries), calls_(calls) {}
 
   grpc::Status SuggestParking(grpc::ServerContext* context,
                               const v1::SuggestParkingRequest* request,
@@ -24,20 +18,8 @@ class QueryService final : public v1::QueryService::Service {
                         v1::PlanPathResponse* response) override;
 
  private:
-  // Planner workspaces are reused across calls (fresh per-cell buffers cost page faults).
-  class WorkspacePool {
-   public:
-    std::unique_ptr<plan::PlannerWorkspace> Acquire();
-    void Release(std::unique_ptr<plan::PlannerWorkspace> ws);
-
-   private:
-    absl::Mutex mu_;
-    std::vector<std::unique_ptr<plan::PlannerWorkspace>> free_ ABSL_GUARDED_BY(mu_);
-  };
-
-  SiteState& sites_;
+  SiteQueries& queries_;
   CallWatcher& calls_;
-  WorkspacePool workspaces_;
 };
 
 }  // namespace digmap::server

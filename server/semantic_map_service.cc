@@ -15,7 +15,15 @@
 namespace digmap::server {
 namespace {
 
-absl::Status CheckOptions(const v1::FusionOptions& o) {
+std::vector<render::ClassRegion> RegionsOf(const fuse::SemanticMap& map) {
+  std::vector<render::ClassRegion> out;
+  for (const auto& r : map.regions) out.push_back({r.object_class, r.outline});
+  return out;
+}
+
+}  // namespace
+
+absl::StatusOr<FusionOverrides> FusionOverridesOf(const v1::FusionOptions& o) {
   if (o.window_days() < 0) return absl::InvalidArgumentError("window_days must be >= 0");
   if (!std::isfinite(o.half_life_days()) || o.half_life_days() < 0) {
     return absl::InvalidArgumentError("half_life_days must be finite and >= 0");
@@ -24,27 +32,16 @@ absl::Status CheckOptions(const v1::FusionOptions& o) {
       o.region_threshold() > 1) {
     return absl::InvalidArgumentError("region_threshold must be in [0, 1] (0 = default)");
   }
-  return absl::OkStatus();
+  return FusionOverrides{o.window_days(), o.half_life_days(), o.region_threshold()};
 }
 
-std::vector<render::ClassRegion> RegionsOf(const fuse::SemanticMap& map) {
-  std::vector<render::ClassRegion> out;
-  for (const auto& r : map.regions) out.push_back({r.object_class, r.outline});
-  return out;
-}
-
-// The site's map for the request's fusion options (validated here).
 absl::StatusOr<std::pair<std::shared_ptr<const SiteSnapshot>,
                          std::shared_ptr<const fuse::SemanticMap>>>
 MapFor(const SiteState& sites, std::int64_t site_id, const v1::FusionOptions& options,
        const CancelToken& cancel) {
-  DIGMAP_RETURN_IF_ERROR(CheckOptions(options));
-  return sites.SemanticMap(
-      site_id, {options.window_days(), options.half_life_days(), options.region_threshold()},
-      cancel);
+  DIGMAP_ASSIGN_OR_RETURN(const FusionOverrides overrides, FusionOverridesOf(options));
+  return sites.SemanticMap(site_id, overrides, cancel);
 }
-
-}  // namespace
 
 grpc::Status SemanticMapService::GetSemanticMap(grpc::ServerContext* context,
                                                 const v1::GetSemanticMapRequest* request,

@@ -7,6 +7,15 @@
 
 namespace digmap::server {
 
+// The request's fusion options, validated (INVALID_ARGUMENT naming the field).
+[[nodiscard]] absl::StatusOr<FusionOverrides> FusionOverridesOf(const v1::FusionOptions& options);
+
+// The site's map for `options` (SiteState::SemanticMap after FusionOverridesOf).
+[[nodiscard]] absl::StatusOr<std::pair<std::shared_ptr<const SiteSnapshot>,
+                                       std::shared_ptr<const fuse::SemanticMap>>>
+MapFor(const SiteState& sites, std::int64_t site_id, const v1::FusionOptions& options,
+       const CancelToken& cancel);
+
 class SemanticMapService final : public v1::SemanticMapService::Service {
  public:
   SemanticMapService(SiteState& sites, CallWatcher& calls) : sites_(sites), calls_(calls) {}

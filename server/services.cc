@@ -43,7 +43,9 @@ absl::Status Services::Open(const ServerConfig& config) {
                                             FlightLimits{config.max_upload_bytes});
   detections = std::make_unique<DetectionService>(*state, calls);
   semantic = std::make_unique<SemanticMapService>(*state, calls);
-  queries = std::make_unique<QueryService>(*state, calls);
+  site_queries = std::make_unique<SiteQueries>(*state);
+  queries = std::make_unique<QueryService>(*site_queries, calls);
+  exports = std::make_unique<ExportService>(*state, *site_queries, calls);
   reloc = std::make_unique<RelocalizationService>(*state, std::move(sessions));
   surface = std::make_unique<SurfaceService>(*state, calls);
   return absl::OkStatus();
@@ -51,7 +53,7 @@ absl::Status Services::Open(const ServerConfig& config) {
 
 std::vector<grpc::Service*> Services::All() {
   return {&server_info,   sites.get(),   flights.get(), detections.get(),
-          semantic.get(), queries.get(), reloc.get(),   surface.get()};
+          semantic.get(), queries.get(), reloc.get(),   surface.get(), exports.get()};
 }
 
 }  // namespace digmap::server

@@ -14,6 +14,7 @@
 #include "server/clock.h"
 #include "server/config.h"
 #include "server/detection_service.h"
+#include "server/export_service.h"
 #include "server/flight_service.h"
 #include "server/ingest_queue.h"
 #include "server/model_provider.h"
@@ -22,6 +23,7 @@
 #include "server/reloc_service.h"
 #include "server/semantic_map_service.h"
 #include "server/server_info_service.h"
+#include "server/site_queries.h"
 #include "server/site_service.h"
 #include "server/site_state.h"
 #include "server/store/store.h"
@@ -64,9 +66,11 @@ class Services {
   std::unique_ptr<FlightService> flights;
   std::unique_ptr<DetectionService> detections;
   std::unique_ptr<SemanticMapService> semantic;
+  std::unique_ptr<SiteQueries> site_queries;  // shared by queries and exports
   std::unique_ptr<QueryService> queries;
   std::unique_ptr<RelocalizationService> reloc;
   std::unique_ptr<SurfaceService> surface;
+  std::unique_ptr<ExportService> exports;
 };
 
 }  // namespace digmap::server

@@ -173,6 +173,11 @@ absl::StatusOr<FlightDetections> SiteState::Detections(std::int64_t flight_id) c
   return out;
 }
 
+absl::StatusOr<LayeredRaster> SiteState::FlightLayers(
+    std::int64_t flight_id, const std::vector<std::string>& names) const {
+  return store_.LoadLayers(flight_id, names);
+}
+
 absl::StatusOr<std::pair<std::shared_ptr<const SiteSnapshot>,
                          std::shared_ptr<const fuse::SemanticMap>>>
 SiteState::SemanticMap(std::int64_t site_id, const FusionOverrides& overrides,

@@ -120,6 +120,10 @@ class SiteState {
   // A flight of a site that is served: NOT_FOUND, DATA_LOSS (degraded site).
   [[nodiscard]] absl::StatusOr<FlightRecord> GetFlight(std::int64_t flight_id) const;
   [[nodiscard]] absl::StatusOr<FlightDetections> Detections(std::int64_t flight_id) const;
+  // The stored layers `names` of a flight (all when empty), read from the store.
+  // NOT_FOUND for an unknown flight or layer.
+  [[nodiscard]] absl::StatusOr<LayeredRaster> FlightLayers(
+      std::int64_t flight_id, const std::vector<std::string>& names) const;
   // The site's semantic map: the snapshot's, or with `overrides` one fused anew from the
   // stored detections. FAILED_PRECONDITION before the first flight.
   [[nodiscard]] absl::StatusOr<std::pair<std::shared_ptr<const SiteSnapshot>,

@@ -35,6 +35,7 @@
 #include "absl/strings/str_join.h"
 #include "absl/strings/str_split.h"
 #include "digmap/v1/detection.grpc.pb.h"
+#include "digmap/v1/export.grpc.pb.h"
 #include "digmap/v1/flight.grpc.pb.h"
 #include "digmap/v1/query.grpc.pb.h"
 #include "digmap/v1/reloc.grpc.pb.h"
@@ -1046,6 +1047,213 @@ int Render(const Client& c, const Args& a) {
   });
 }
 
+// ---------------------------------------------------------------------------------------
+// Exports (ExportService): the streamed files are written into --out DIR
+
+// A file name the server sent, checked to be a plain name: nothing is written outside DIR,
+// whatever the server says.
+bool PlainFileName(const std::string& name) {
+  return !name.empty() && name.size() <= 128 && name.front() != '.' &&
+         name.find_first_of("/\\") == std::string::npos;
+}
+
+int RunExport(const Client& c, const Args& a, v1::ExportRequest req) {
+  req.set_site_id(a.Int("site"));
+  if (a.Has("flight")) req.set_flight_id(a.Int("flight"));
+  if (a.Has("name")) req.set_name(a.Get("name"));
+  *req.mutable_options() = FusionOptionsOf(a);
+  if (a.Has("cells") && a.Has("bounds")) throw UsageError("give --cells or --bounds, not both");
+  if (a.Has("cells")) {
+    const auto v = ParseNums(a.Get("cells"), "--cells", "ROW,COL,ROWS,COLS", 4, 4);
+    auto* w = req.mutable_window()->mutable_cells();
+    w->set_row(static_cast<int>(v[0]));
+    w->set_col(static_cast<int>(v[1]));
+    w->set_rows(static_cast<int>(v[2]));
+    w->set_cols(static_cast<int>(v[3]));
+  } else if (a.Has("bounds")) {
+    const auto v = ParseNums(a.Get("bounds"), "--bounds", "MINX,MINY,MAXX,MAXY", 4, 4);
+    auto* b = req.mutable_window()->mutable_bounds();
+    b->set_min_x(v[0]);
+    b->set_min_y(v[1]);
+    b->set_max_x(v[2]);
+    b->set_max_y(v[3]);
+  }
+  const std::string dir = a.Get("out", ".");
+  struct Written {
+    std::string path;
+    std::int64_t bytes = 0;
+    std::int64_t declared = 0;
+    std::string media_type;
+  };
+  std::vector<Written> files;
+  std::ofstream out;
+  // Files are written as PATH.part and renamed when the stream ended well, so a failed
+  // export leaves nothing that looks complete.
+  auto discard = [&] {
+    if (out.is_open()) out.close();
+    for (const auto& f : files) std::remove((f.path + ".part").c_str());
+  };
+  auto stub = v1::ExportService::NewStub(c.channel());
+  auto ctx = c.Ctx();
+  auto reader = stub->Export(ctx.get(), req);
+  v1::ExportChunk chunk;
+  std::string failure;
+  while (failure.empty() && reader->Read(&chunk)) {
+    if (!chunk.file_name().empty()) {
+      if (out.is_open()) out.close();
+      if (!PlainFileName(chunk.file_name())) {
+        failure = "the server sent an unsafe file name";
+        break;
+      }
+      files.push_back({dir + "/" + chunk.file_name(), 0, chunk.file_bytes(), chunk.media_type()});
+      out.open(files.back().path + ".part", std::ios::binary | std::ios::trunc);
+      if (!out) failure = "cannot write '" + files.back().path + ".part'";
+    } else if (files.empty()) {
+      failure = "the server sent data before a file name";
+    }
+    if (!failure.empty()) break;
+    out.write(chunk.data().data(), static_cast<std::streamsize>(chunk.data().size()));
+    files.back().bytes += static_cast<std::int64_t>(chunk.data().size());
+    if (!out) failure = "cannot write '" + files.back().path + ".part'";
+  }
+  if (!failure.empty()) ctx->TryCancel();
+  const grpc::Status st = reader->Finish();
+  if (out.is_open()) out.close();
+  for (const auto& f : files) {
+    if (failure.empty() && st.ok() && f.bytes != f.declared) {
+      failure = absl::StrCat(f.path, ": got ", f.bytes, " bytes of ", f.declared);
+    }
+  }
+  if (!failure.empty()) {
+    discard();
+    std::fprintf(stderr, "error: %s\n", failure.c_str());
+    return 1;
+  }
+  if (!st.ok()) {
+    discard();
+    (void)Client::PrintError(st);
+    return 1;
+  }
+  pb::Struct info;
+  auto& list = *(*info.mutable_fields())["files"].mutable_list_value();
+  for (const auto& f : files) {
+    if (std::rename((f.path + ".part").c_str(), f.path.c_str()) != 0) {
+      discard();
+      std::fprintf(stderr, "error: cannot rename '%s.part'\n", f.path.c_str());
+      return 1;
+    }
+    auto& entry = *list.add_values()->mutable_struct_value()->mutable_fields();
+    entry["path"].set_string_value(f.path);
+    entry["bytes"].set_number_value(static_cast<double>(f.bytes));
+    entry["media_type"].set_string_value(f.media_type);
+  }
+  return c.Print(st, info, [&] {
+    for (const auto& f : files) {
+      std::printf("wrote %s (%s, %s)\n", f.path.c_str(), Bytes(static_cast<double>(f.bytes)).c_str(),
+                  f.media_type.c_str());
+    }
+  });
+}
+
+// "dem" -> RASTER_LAYER_DEM, ...
+v1::RasterLayer ParseRasterLayer(const std::string& name) {
+  static const std::map<std::string, v1::RasterLayer> layers = {
+      {"dem", v1::RASTER_LAYER_DEM},
+      {"ground", v1::RASTER_LAYER_GROUND},
+      {"height", v1::RASTER_LAYER_HEIGHT_ABOVE_GROUND},
+      {"field", v1::RASTER_LAYER_FIELD},
+      {"costmap", v1::RASTER_LAYER_COSTMAP},
+      {"surface", v1::RASTER_LAYER_SURFACE_CLASSES}};
+  auto it = layers.find(name);
+  if (it == layers.end()) {
+    throw UsageError("--layer: unknown raster layer '" + name +
+                     "' (dem, ground, height, field, costmap, surface)");
+  }
+  return it->second;
+}
+
+int ExportRaster(const Client& c, const Args& a) {
+  v1::ExportRequest req;
+  auto* r = req.mutable_raster();
+  r->set_layer(ParseRasterLayer(a.Need("layer")));
+  if (a.Has("class")) r->set_object_class(ParseClass(a.Get("class")));
+  r->set_vehicle(a.Get("vehicle"));
+  r->set_obstacle_only(a.Has("obstacle-only"));
+  r->set_cog(a.Has("cog"));
+  r->set_compress(a.Get("compress"));
+  return RunExport(c, a, std::move(req));
+}
+
+int ExportVector(const Client& c, const Args& a) {
+  v1::ExportRequest req;
+  auto* v = req.mutable_vector();
+  const std::string format = a.Get("format", "gpkg");
+  if (format == "gpkg") {
+    v->set_format(v1::VECTOR_FORMAT_GEOPACKAGE);
+  } else if (format == "geojson") {
+    v->set_format(v1::VECTOR_FORMAT_GEOJSON);
+  } else {
+    throw UsageError("--format: 'gpkg' or 'geojson', not '" + format + "'");
+  }
+  if (a.Has("layers")) {
+    for (absl::string_view l : absl::StrSplit(a.Get("layers"), ',', absl::SkipEmpty())) {
+      v->add_layers(std::string(l));
+    }
+  }
+  if (a.Has("vehicle")) {
+    v->mutable_parking()->set_vehicle(a.Get("vehicle"));
+    v->mutable_parking()->set_k(static_cast<int>(a.Int("k", 5)));
+  }
+  for (const std::string& p : a.pos) {  // paths FROM_X,FROM_Y:TO_X,TO_Y
+    const auto colon = p.find(':');
+    if (colon == std::string::npos) throw UsageError("paths are X,Y:X,Y, got '" + p + "'");
+    const auto [fx, fy] = ParsePair(p.substr(0, colon), "the start of '" + p + "'");
+    const auto [tx, ty] = ParsePair(p.substr(colon + 1), "the goal of '" + p + "'");
+    auto* path = v->add_paths();
+    path->set_vehicle(a.Get("vehicle", "dump_truck"));
+    path->mutable_start()->set_x(fx);
+    path->mutable_start()->set_y(fy);
+    path->mutable_goal()->set_x(tx);
+    path->mutable_goal()->set_y(ty);
+  }
+  return RunExport(c, a, std::move(req));
+}
+
+int ExportNav2(const Client& c, const Args& a) {
+  v1::ExportRequest req;
+  auto* n = req.mutable_nav2();
+  const std::string layer = a.Get("layer", "occupancy");
+  if (layer == "occupancy") {
+    n->set_layer(v1::NAV2_LAYER_OCCUPANCY);
+  } else if (layer == "keepout") {
+    n->set_layer(v1::NAV2_LAYER_KEEPOUT);
+  } else if (layer == "speed") {
+    n->set_layer(v1::NAV2_LAYER_SPEED);
+  } else {
+    throw UsageError("--layer: occupancy, keepout or speed, not '" + layer + "'");
+  }
+  n->set_vehicle(a.Get("vehicle"));
+  n->set_inflated(a.Has("inflated"));
+  if (a.Has("frame-origin")) {
+    const auto [x, y] = a.Pair("frame-origin");
+    n->mutable_frame_origin()->set_x(x);
+    n->mutable_frame_origin()->set_y(y);
+  }
+  return RunExport(c, a, std::move(req));
+}
+
+std::vector<Flag> ExportFlags() {
+  return {Optional("out", "DIR", "the folder the files are written to (default .)"),
+          Optional("name", "STEM", "file name stem (default site<ID>_<layer>)"),
+          Optional("flight", "ID", "DEM, ground, height, surface, detections: this flight "
+                                   "(default the latest)")};
+}
+
+std::vector<Flag> WindowFlags() {
+  return {Optional("cells", "ROW,COL,ROWS,COLS", "only these cells (row 0 north)"),
+          Optional("bounds", "MINX,MINY,MAXX,MAXY", "only the cells this rectangle touches [m]")};
+}
+
 int Park(const Client& c, const Args& a) {
   v1::SuggestParkingRequest req;
   req.set_site_id(a.Int("site"));
@@ -1254,6 +1462,64 @@ const std::vector<Command>& Commands() {
                  "detections. With --json prints what was written (path, size, what was "
                  "drawn).",
          .run = Render},
+        {.name = "export raster",
+         .flags = with(with({site, Required("layer", "LAYER",
+                                            "dem, ground, height (above ground), field, "
+                                            "costmap or surface (classes)"),
+                             Optional("class", "CLASS", "field: one class (default all, a band "
+                                                        "each)"),
+                             Optional("vehicle", "NAME", "costmap: the vehicle profile "
+                                                         "(default dump_truck)"),
+                             Switch("obstacle-only", "costmap: plain costs (1 or inf)"),
+                             Switch("cog", "a Cloud-Optimized GeoTIFF"),
+                             Optional("compress", "C", "NONE, DEFLATE (default), LZW, ZSTD")},
+                            with(ExportFlags(), WindowFlags())),
+                       FusionFlags()),
+         .summary = "a raster layer as a GeoTIFF / COG",
+         .help = "Writes a raster layer of the site as a Float32 GeoTIFF with the site CRS and "
+                 "NaN nodata (a COG with --cog): the flight's DEM, ground, height above ground "
+                 "or surface classes, the fused field of one class or all, or a vehicle's "
+                 "planning costmap (inf: lethal). E.g.\n"
+                 "  digmap export raster --site 1 --layer dem --cog --out exports",
+         .run = ExportRaster},
+        {.name = "export vector",
+         .args = "[X,Y:X,Y ...]",
+         .max_pos = 10,
+         .flags = with(with({site, Optional("format", "F", "gpkg (default, site CRS) or geojson "
+                                                          "(WGS 84, one layer)"),
+                             Optional("layers", "L,L", "detections, detection_boxes, regions, "
+                                                       "parking_poses, parking_footprints, "
+                                                       "paths, map_nodes, road_nodes (default "
+                                                       "all)"),
+                             Optional("vehicle", "NAME", "parking and paths: the vehicle "
+                                                         "profile (default dump_truck)"),
+                             Optional("k", "N", "parking: how many suggestions (default 5)")},
+                            ExportFlags()),
+                       FusionFlags()),
+         .summary = "detections, regions, parking, paths, map nodes as GeoPackage / GeoJSON",
+         .help = "Writes the site's vector layers: the flight's detections (footprints and "
+                 "oriented boxes), the fused regions (valid polygons with holes), parking "
+                 "suggestions from the entrance, the paths given as START:GOAL arguments, and "
+                 "the sparse map's nodes. E.g.\n"
+                 "  digmap export vector --site 1 --out exports 381020,3951010:381150,3951100\n"
+                 "  digmap export vector --site 1 --format geojson --layers regions",
+         .run = ExportVector},
+        {.name = "export nav2",
+         .flags = with(with({site, Optional("layer", "L", "occupancy (default), keepout or speed"),
+                             Optional("vehicle", "NAME", "occupancy: the vehicle profile "
+                                                         "(default dump_truck)"),
+                             Switch("inflated", "occupancy: every lethal cell, not only "
+                                                "obstacles"),
+                             Optional("frame-origin", "X,Y", "the site point at (0, 0) of the "
+                                                             "robot's map frame")},
+                            with(ExportFlags(), WindowFlags())),
+                       FusionFlags()),
+         .summary = "nav2 map_server YAML + PGM, keepout and speed filter masks",
+         .help = "Writes a nav2 map_server map (YAML + PGM) of the latest flight's obstacles, "
+                 "or a KeepoutFilter / SpeedFilter mask from the fused fields with the "
+                 "costmap_filter_info_server parameters. E.g.\n"
+                 "  digmap export nav2 --site 1 --layer keepout --out nav2",
+         .run = ExportNav2},
         {.name = "park",
          .flags = {site, Optional("vehicle", "CLASS", "the vehicle class (default dump_truck)"),
                    Optional("k", "N", "how many suggestions (default 3)"),

@@ -43,8 +43,9 @@ digmap_test(store_test SOURCES store/sqlite_store_test.cc DEPS digmap::store ZLI
 digmap_test(daemon_test SOURCES daemon_test.cc DEPS digmap::server digmap::sim digmap::export)
 add_dependencies(daemon_test digmapd)
 target_compile_definitions(daemon_test PRIVATE DIGMAPD_PATH="$<TARGET_FILE:digmapd>")
+find_package(GDAL CONFIG REQUIRED)
 digmap_test(e2e_test SOURCES e2e_test.cc DEPS digmap::proto digmap::sim digmap::export digmap::reloc
-            gRPC::grpc++)
+            gRPC::grpc++ GDAL::GDAL)
 add_dependencies(e2e_test digmapd default_model)
 target_compile_definitions(e2e_test PRIVATE DIGMAPD_PATH="$<TARGET_FILE:digmapd>"
                            DIGMAP_DEFAULT_MODEL="${DIGMAP_DEFAULT_MODEL}"
@@ -73,7 +74,6 @@ endif()
 
 # Real-world inputs through the daemon: integer and scaled DEMs, point clouds and their CRS,
 # RGBA orthophotos, refusals (GDAL writes the inputs).
-find_package(GDAL CONFIG REQUIRED)
 digmap_test(inputs_e2e_test SOURCES inputs_e2e_test.cc
             DEPS digmap::proto digmap::sim digmap::export gRPC::grpc++ absl::strings GDAL::GDAL)
 add_dependencies(inputs_e2e_test digmapd default_model)

@@ -13,7 +13,14 @@
 
 #include <filesystem>
 #include <fstream>
+#include <map>
 #include <sstream>
+
+#include <gdal.h>
+#include <ogr_api.h>
+#include <cpl_conv.h>
+#include <cpl_vsi.h>
+#include <ogr_srs_api.h>
 
 #include "core/export/geotiff_writer.h"
 #include "core/grid/geometry.h"
@@ -21,6 +28,7 @@
 #include "core/reloc/semantic_map.h"
 #include "core/sim/site_simulator.h"
 #include "digmap/v1/detection.grpc.pb.h"
+#include "digmap/v1/export.grpc.pb.h"
 #include "digmap/v1/flight.grpc.pb.h"
 #include "digmap/v1/query.grpc.pb.h"
 #include "digmap/v1/reloc.grpc.pb.h"
@@ -761,6 +769,400 @@ TEST_F(E2eTest, Step9OperatorSurfaceLabelsTrainTheSiteSurfaceModel) {
   auto up = Upload(site, Data().tiffs[kDays - 1], "2026-12-01", &resp, Data().orthos[kDays - 1]);
   EXPECT_TRUE(up.ok()) << up.error_message();
   EXPECT_NE(daemon_->log().find("classifying with the default surface model"), std::string::npos);
+}
+
+
+// Exports as a GIS or robotics user opens them: every file streamed by ExportService reopens
+// with GDAL/OGR, carries the site CRS and geotransform, and holds what the API answers.
+struct ExportedFile {
+  std::string bytes;
+  std::string media_type;
+};
+
+// The files of one Export call by name; the status in `status`.
+std::map<std::string, ExportedFile> RunExport(const std::shared_ptr<grpc::Channel>& channel,
+                                              const v1::ExportRequest& req, grpc::Status* status) {
+  auto ctx = DeadlineContext(120);
+  auto reader = v1::ExportService::NewStub(channel)->Export(ctx.get(), req);
+  std::map<std::string, ExportedFile> files;
+  std::map<std::string, std::int64_t> declared;
+  std::string current;
+  v1::ExportChunk chunk;
+  while (reader->Read(&chunk)) {
+    if (!chunk.file_name().empty()) {
+      current = chunk.file_name();
+      files[current].media_type = chunk.media_type();
+      declared[current] = chunk.file_bytes();
+    }
+    EXPECT_FALSE(current.empty());
+    EXPECT_LE(chunk.data().size(), std::size_t{1} << 20);
+    files[current].bytes += chunk.data();
+  }
+  *status = reader->Finish();
+  for (const auto& [name, f] : files) {
+    EXPECT_EQ(static_cast<std::int64_t>(f.bytes.size()), declared[name]) << name;
+  }
+  return files;
+}
+
+// A GDAL dataset over `bytes` (a /vsimem/ file, removed with the dataset).
+class MemDataset {
+ public:
+  MemDataset(std::string bytes, bool vector) : bytes_(std::move(bytes)) {
+    static int counter = 0;
+    path_ = "/vsimem/e2e_export_" + std::to_string(++counter);
+    VSIFCloseL(VSIFileFromMemBuffer(path_.c_str(),
+                                    reinterpret_cast<GByte*>(bytes_.data()),
+                                    static_cast<vsi_l_offset>(bytes_.size()), FALSE));
+    ds_ = GDALOpenEx(path_.c_str(), (vector ? GDAL_OF_VECTOR : GDAL_OF_RASTER) | GDAL_OF_READONLY,
+                     nullptr, nullptr, nullptr);
+  }
+  ~MemDataset() {
+    if (ds_) GDALClose(ds_);
+    VSIUnlink(path_.c_str());
+  }
+  GDALDatasetH get() const { return ds_; }
+  // Band `b` (1-based) as floats, row-major.
+  std::vector<float> Band(int b) const {
+    const int w = GDALGetRasterXSize(ds_), h = GDALGetRasterYSize(ds_);
+    std::vector<float> v(static_cast<std::size_t>(w) * h);
+    EXPECT_EQ(GDALRasterIO(GDALGetRasterBand(ds_, b), GF_Read, 0, 0, w, h, v.data(), w, h,
+                           GDT_Float32, 0, 0),
+              CE_None);
+    return v;
+  }
+
+ private:
+  std::string bytes_;  // the file's memory (GDAL reads it in place)
+  std::string path_;
+  GDALDatasetH ds_ = nullptr;
+};
+
+int EpsgOf(const char* wkt) {
+  OGRSpatialReferenceH srs = OSRNewSpatialReference(wkt);
+  int code = 0;
+  if (srs && OSRAutoIdentifyEPSG(srs) == OGRERR_NONE) {
+    const char* c = OSRGetAuthorityCode(srs, nullptr);
+    code = c ? std::atoi(c) : 0;
+  }
+  if (srs) OSRDestroySpatialReference(srs);
+  return code;
+}
+
+TEST_F(E2eTest, Step10ExportsReopenInGdalAndHoldWhatTheApiSays) {
+  StartOnUploadedSite();
+  GDALAllRegister();
+  const SiteGrid& grid = Data().sim.site().grid;
+  const int last = kDays - 1;
+  auto raster = [&](v1::RasterLayer layer, std::function<void(v1::ExportRequest&)> more = {}) {
+    v1::ExportRequest req;
+    req.set_site_id(site_id_);
+    req.mutable_raster()->set_layer(layer);
+    if (more) more(req);
+    grpc::Status st;
+    auto files = RunExport(channel_, req, &st);
+    EXPECT_TRUE(st.ok()) << st.error_message();
+    EXPECT_EQ(files.size(), 1u);
+    return files.empty() ? ExportedFile{} : files.begin()->second;
+  };
+  // A raster on the whole site grid: size, geotransform, CRS, NaN nodata.
+  auto check_georef = [&](const MemDataset& ds, int bands) {
+    ASSERT_NE(ds.get(), nullptr);
+    EXPECT_EQ(GDALGetRasterXSize(ds.get()), grid.cols);
+    EXPECT_EQ(GDALGetRasterYSize(ds.get()), grid.rows);
+    EXPECT_EQ(GDALGetRasterCount(ds.get()), bands);
+    double gt[6];
+    ASSERT_EQ(GDALGetGeoTransform(ds.get(), gt), CE_None);
+    const auto want = grid.GeoTransform();
+    for (int i = 0; i < 6; ++i) EXPECT_NEAR(gt[i], want[i], 1e-6) << i;
+    EXPECT_EQ(EpsgOf(GDALGetProjectionRef(ds.get())), 6691);
+    int has_nodata = 0;
+    const double nodata = GDALGetRasterNoDataValue(GDALGetRasterBand(ds.get(), 1), &has_nodata);
+    EXPECT_TRUE(has_nodata && std::isnan(nodata));
+  };
+
+  // The DEM (COG): the uploaded day's max layer, cell for cell.
+  {
+    const ExportedFile f = raster(v1::RASTER_LAYER_DEM, [](auto& r) { r.mutable_raster()->set_cog(true); });
+    EXPECT_NE(f.media_type.find("cloud-optimized"), std::string::npos);
+    MemDataset ds(f.bytes, false);
+    check_georef(ds, 3);
+    const std::vector<float> max = ds.Band(1);
+    const Layer& truth = Data().days[last].dem.at(layers::kMax);
+    std::int64_t same = 0, valid = 0;
+    for (std::size_t i = 0; i < max.size(); ++i) {
+      if (std::isnan(truth.data()[i])) continue;
+      ++valid;
+      same += std::abs(max[i] - truth.data()[i]) < 1e-4f;
+    }
+    EXPECT_GT(valid, grid.num_cells() / 2);
+    EXPECT_EQ(same, valid);
+  }
+  // Ground and height above ground: height = the DEM's top surface minus the ground.
+  {
+    MemDataset dem(raster(v1::RASTER_LAYER_DEM).bytes, false);
+    MemDataset ground(raster(v1::RASTER_LAYER_GROUND).bytes, false);
+    MemDataset hag(raster(v1::RASTER_LAYER_HEIGHT_ABOVE_GROUND).bytes, false);
+    check_georef(ground, 1);
+    check_georef(hag, 1);
+    const auto top = dem.Band(1), g = ground.Band(1), h = hag.Band(1);
+    std::int64_t checked = 0, high = 0;
+    for (std::size_t i = 0; i < h.size(); ++i) {
+      if (std::isnan(top[i]) || std::isnan(g[i])) continue;
+      ++checked;
+      EXPECT_NEAR(h[i], top[i] - g[i], 1e-3f) << i;
+      high += h[i] >= 0.5f;
+      if (HasFailure()) break;
+    }
+    EXPECT_GT(checked, grid.num_cells() / 2);
+    EXPECT_GT(high, 1000);  // the objects
+  }
+  // A fused field: GetSemanticMap's raster at full resolution (x 255, rounded).
+  {
+    MemDataset ds(raster(v1::RASTER_LAYER_FIELD, [](auto& r) {
+                    r.mutable_raster()->set_object_class(v1::OBJECT_CLASS_DUMP_TRUCK);
+                  }).bytes,
+                  false);
+    check_georef(ds, 1);
+    v1::GetSemanticMapRequest mreq;
+    mreq.set_site_id(site_id_);
+    mreq.set_field_format(v1::GetSemanticMapRequest::FIELD_FORMAT_RASTER);
+    mreq.add_classes(v1::OBJECT_CLASS_DUMP_TRUCK);
+    mreq.set_max_field_pixels(grid.num_cells());
+    mreq.set_with_surface(true);
+    v1::GetSemanticMapResponse map;
+    ASSERT_TRUE(v1::SemanticMapService::NewStub(channel_)->GetSemanticMap(Ctx().get(), mreq, &map).ok());
+    ASSERT_EQ(map.fields_size(), 1);
+    ASSERT_EQ(map.fields(0).scale(), 1);
+    const std::string& u8 = map.fields(0).values_u8();
+    const auto v = ds.Band(1);
+    ASSERT_EQ(u8.size(), v.size());
+    float peak = 0;
+    for (std::size_t i = 0; i < v.size(); ++i) {
+      ASSERT_NEAR(v[i], static_cast<std::uint8_t>(u8[i]) / 255.0f, 0.5f / 255 + 1e-4f) << i;
+      peak = std::max(peak, v[i]);
+    }
+    EXPECT_GT(peak, 0.5f);
+    // Every class as a band, named.
+    MemDataset all(raster(v1::RASTER_LAYER_FIELD).bytes, false);
+    check_georef(all, kNumObjectClasses);
+    EXPECT_STREQ(GDALGetDescription(GDALGetRasterBand(all.get(), 3)), "dump_truck");
+    // Surface classes: GetSemanticMap's with_surface at scale 1 (255 = unknown = NaN).
+    MemDataset surface(raster(v1::RASTER_LAYER_SURFACE_CLASSES).bytes, false);
+    check_georef(surface, 1);
+    ASSERT_EQ(map.surface().scale(), 1);
+    const auto s = surface.Band(1);
+    ASSERT_EQ(map.surface().classes().size(), s.size());
+    for (std::size_t i = 0; i < s.size(); ++i) {
+      const auto c = static_cast<std::uint8_t>(map.surface().classes()[i]);
+      if (c == 255) {
+        ASSERT_TRUE(std::isnan(s[i])) << i;
+      } else {
+        ASSERT_EQ(s[i], static_cast<float>(c)) << i;
+      }
+    }
+  }
+  // The dump truck's costmap: lethal cells are inf, free ones cost >= 1; a window of it.
+  {
+    MemDataset ds(raster(v1::RASTER_LAYER_COSTMAP).bytes, false);
+    check_georef(ds, 1);
+    std::int64_t lethal = 0, bad = 0;
+    for (float c : ds.Band(1)) {
+      lethal += std::isinf(c);
+      bad += !(c >= 1.0f);
+    }
+    EXPECT_GT(lethal, 0);
+    EXPECT_EQ(bad, 0);
+    MemDataset win(raster(v1::RASTER_LAYER_COSTMAP, [](auto& r) {
+                     auto* w = r.mutable_window()->mutable_cells();
+                     w->set_row(10);
+                     w->set_col(20);
+                     w->set_rows(30);
+                     w->set_cols(40);
+                   }).bytes,
+                   false);
+    ASSERT_NE(win.get(), nullptr);
+    EXPECT_EQ(GDALGetRasterXSize(win.get()), 40);
+    double gt[6];
+    ASSERT_EQ(GDALGetGeoTransform(win.get(), gt), CE_None);
+    EXPECT_NEAR(gt[0], grid.origin_x + 20 * grid.cell_size, 1e-6);
+    EXPECT_NEAR(gt[3], grid.origin_y + (grid.rows - 10) * grid.cell_size, 1e-6);
+  }
+
+  // Vectors: the GeoPackage holds every layer in the site CRS with the API's counts.
+  v1::ListDetectionsRequest dreq;
+  dreq.set_flight_id(flight_ids_[last]);
+  v1::ListDetectionsResponse dets;
+  ASSERT_TRUE(v1::DetectionService::NewStub(channel_)->ListDetections(Ctx().get(), dreq, &dets).ok());
+  v1::GetSemanticMapRequest rreq;
+  rreq.set_site_id(site_id_);
+  v1::GetSemanticMapResponse regions;
+  ASSERT_TRUE(v1::SemanticMapService::NewStub(channel_)->GetSemanticMap(Ctx().get(), rreq, &regions).ok());
+  v1::SuggestParkingRequest preq;
+  preq.set_site_id(site_id_);
+  preq.set_k(5);
+  v1::SuggestParkingResponse parking;
+  ASSERT_TRUE(v1::QueryService::NewStub(channel_)->SuggestParking(Ctx().get(), preq, &parking).ok());
+  ASSERT_FALSE(parking.suggestions().empty());
+  v1::GetSparseMapRequest sreq;
+  sreq.set_site_id(site_id_);
+  v1::SparseMap sparse;
+  ASSERT_TRUE(v1::RelocalizationService::NewStub(channel_)->GetSparseMap(Ctx().get(), sreq, &sparse).ok());
+  {
+    v1::ExportRequest req;
+    req.set_site_id(site_id_);
+    auto* path = req.mutable_vector()->add_paths();
+    path->mutable_goal()->set_x(parking.suggestions(0).pose().x());
+    path->mutable_goal()->set_y(parking.suggestions(0).pose().y());
+    grpc::Status st;
+    auto files = RunExport(channel_, req, &st);
+    ASSERT_TRUE(st.ok()) << st.error_message();
+    ASSERT_EQ(files.size(), 1u);
+    EXPECT_EQ(files.begin()->first, "site" + std::to_string(site_id_) + "_features.gpkg");
+    MemDataset ds(files.begin()->second.bytes, true);
+    ASSERT_NE(ds.get(), nullptr);
+    EXPECT_EQ(GDALDatasetGetLayerCount(ds.get()), 8);
+    const std::map<std::string, std::int64_t> want = {
+        {"detections", dets.detections_size()}, {"detection_boxes", dets.detections_size()},
+        {"regions", regions.regions_size()},     {"parking_poses", parking.suggestions_size()},
+        {"paths", 1},                            {"map_nodes", sparse.nodes_size()}};
+    for (const auto& [name, count] : want) {
+      OGRLayerH layer = GDALDatasetGetLayerByName(ds.get(), name.c_str());
+      ASSERT_NE(layer, nullptr) << name;
+      EXPECT_EQ(OGR_L_GetFeatureCount(layer, TRUE), count) << name;
+      char* wkt = nullptr;
+      OSRExportToWkt(OGR_L_GetSpatialRef(layer), &wkt);
+      EXPECT_EQ(EpsgOf(wkt), 6691) << name;
+      CPLFree(wkt);
+      OGR_L_ResetReading(layer);
+      while (OGRFeatureH f = OGR_L_GetNextFeature(layer)) {
+        OGRGeometryH g = OGR_F_GetGeometryRef(f);
+        if (g) {
+          EXPECT_TRUE(OGR_G_IsValid(g)) << name;
+        }
+        OGR_F_Destroy(f);
+      }
+    }
+    // The best parking pose where SuggestParking puts it.
+    OGRLayerH poses = GDALDatasetGetLayerByName(ds.get(), "parking_poses");
+    OGR_L_SetAttributeFilter(poses, "rank = 1");
+    OGRFeatureH best = OGR_L_GetNextFeature(poses);
+    ASSERT_NE(best, nullptr);
+    OGRGeometryH p = OGR_F_GetGeometryRef(best);
+    EXPECT_NEAR(OGR_G_GetX(p, 0), parking.suggestions(0).pose().x(), 1e-6);
+    EXPECT_NEAR(OGR_G_GetY(p, 0), parking.suggestions(0).pose().y(), 1e-6);
+    OGR_F_Destroy(best);
+  }
+  // GeoJSON: one layer, WGS 84.
+  {
+    v1::ExportRequest req;
+    req.set_site_id(site_id_);
+    req.mutable_vector()->set_format(v1::VECTOR_FORMAT_GEOJSON);
+    req.mutable_vector()->add_layers("regions");
+    grpc::Status st;
+    auto files = RunExport(channel_, req, &st);
+    ASSERT_TRUE(st.ok()) << st.error_message();
+    ASSERT_EQ(files.size(), 1u);
+    EXPECT_EQ(files.begin()->second.media_type, "application/geo+json");
+    MemDataset ds(files.begin()->second.bytes, true);
+    ASSERT_NE(ds.get(), nullptr);
+    OGRLayerH layer = GDALDatasetGetLayer(ds.get(), 0);
+    EXPECT_EQ(OGR_L_GetFeatureCount(layer, TRUE), regions.regions_size());
+    char* wkt = nullptr;
+    OSRExportToWkt(OGR_L_GetSpatialRef(layer), &wkt);
+    EXPECT_EQ(EpsgOf(wkt), 4326);
+    CPLFree(wkt);
+  }
+  // nav2: the occupancy map (YAML + PGM on the site grid) and the keepout mask with its
+  // filter-info parameters.
+  {
+    v1::ExportRequest req;
+    req.set_site_id(site_id_);
+    req.mutable_nav2()->set_layer(v1::NAV2_LAYER_OCCUPANCY);
+    grpc::Status st;
+    auto files = RunExport(channel_, req, &st);
+    ASSERT_TRUE(st.ok()) << st.error_message();
+    const std::string stem = "site" + std::to_string(site_id_) + "_occupancy";
+    ASSERT_EQ(files.count(stem + ".yaml"), 1u);
+    ASSERT_EQ(files.count(stem + ".pgm"), 1u);
+    const std::string& yaml = files[stem + ".yaml"].bytes;
+    EXPECT_NE(yaml.find("image: \"" + stem + ".pgm\""), std::string::npos) << yaml;
+    EXPECT_NE(yaml.find("resolution: 0.250000"), std::string::npos) << yaml;
+    // P5, a comment, "cols rows", 255, then one byte per cell.
+    const std::string& pgm = files[stem + ".pgm"].bytes;
+    const std::string dims =
+        "\n" + std::to_string(grid.cols) + " " + std::to_string(grid.rows) + "\n255\n";
+    EXPECT_EQ(pgm.substr(0, 3), "P5\n");
+    const std::size_t at = pgm.find(dims);
+    ASSERT_NE(at, std::string::npos);
+    EXPECT_EQ(pgm.size(), at + dims.size() + static_cast<std::size_t>(grid.num_cells()));
+    req.mutable_nav2()->set_layer(v1::NAV2_LAYER_KEEPOUT);
+    files = RunExport(channel_, req, &st);
+    ASSERT_TRUE(st.ok()) << st.error_message();
+    EXPECT_EQ(files.size(), 3u);
+    const std::string mask = "site" + std::to_string(site_id_) + "_keepout_mask";
+    EXPECT_NE(files[mask + "_filter_info.yaml"].bytes.find("type: 0"), std::string::npos);
+  }
+  // Bad requests: clear statuses, and nothing is streamed.
+  auto code_of = [&](std::function<void(v1::ExportRequest&)> make) {
+    v1::ExportRequest req;
+    req.set_site_id(site_id_);
+    req.mutable_raster()->set_layer(v1::RASTER_LAYER_DEM);
+    make(req);
+    grpc::Status st;
+    const auto files = RunExport(channel_, req, &st);
+    EXPECT_TRUE(files.empty());
+    return st.error_code();
+  };
+  EXPECT_EQ(code_of([](auto& r) { r.set_site_id(999); }), grpc::StatusCode::NOT_FOUND);
+  EXPECT_EQ(code_of([](auto& r) { r.set_flight_id(999999); }), grpc::StatusCode::NOT_FOUND);
+  EXPECT_EQ(code_of([](auto& r) { r.set_name("../../etc/passwd"); }),
+            grpc::StatusCode::INVALID_ARGUMENT);
+  EXPECT_EQ(code_of([](auto& r) { r.mutable_raster()->set_layer(v1::RasterLayer(99)); }),
+            grpc::StatusCode::INVALID_ARGUMENT);
+  EXPECT_EQ(code_of([](auto& r) { r.mutable_raster()->set_compress("JPEG2000"); }),
+            grpc::StatusCode::INVALID_ARGUMENT);
+  EXPECT_EQ(code_of([&](auto& r) {
+              auto* w = r.mutable_window()->mutable_cells();
+              w->set_row(grid.rows);
+              w->set_rows(5);
+              w->set_cols(5);
+            }),
+            grpc::StatusCode::INVALID_ARGUMENT);
+  EXPECT_EQ(code_of([](auto& r) {
+              auto* b = r.mutable_window()->mutable_bounds();
+              b->set_min_x(0);
+              b->set_min_y(0);
+              b->set_max_x(1);
+              b->set_max_y(1);
+            }),
+            grpc::StatusCode::INVALID_ARGUMENT);
+  EXPECT_EQ(code_of([](auto& r) { r.mutable_vector()->add_layers("bogus"); }),
+            grpc::StatusCode::INVALID_ARGUMENT);
+  EXPECT_EQ(code_of([](auto& r) {
+              r.mutable_raster()->set_layer(v1::RASTER_LAYER_COSTMAP);
+              r.mutable_raster()->set_vehicle("bogus");
+            }),
+            grpc::StatusCode::NOT_FOUND);
+  EXPECT_EQ(code_of([&](auto& r) {
+              r.set_flight_id(flight_ids_[0]);
+              r.mutable_raster()->set_layer(v1::RASTER_LAYER_FIELD);
+            }),
+            grpc::StatusCode::INVALID_ARGUMENT);
+  EXPECT_EQ(code_of([](auto& r) { r.clear_raster(); }), grpc::StatusCode::INVALID_ARGUMENT);
+  // An older flight's DEM is its own.
+  {
+    MemDataset ds(raster(v1::RASTER_LAYER_DEM, [&](auto& r) { r.set_flight_id(flight_ids_[0]); }).bytes,
+                  false);
+    ASSERT_NE(ds.get(), nullptr);
+    const auto max = ds.Band(1);
+    const Layer& truth = Data().days[0].dem.at(layers::kMax);
+    std::int64_t differ = 0;
+    for (std::size_t i = 0; i < max.size(); ++i) {
+      if (!std::isnan(truth.data()[i])) differ += std::abs(max[i] - truth.data()[i]) >= 1e-4f;
+    }
+    EXPECT_EQ(differ, 0);
+  }
 }
 
 }  // namespace
