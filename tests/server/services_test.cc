@@ -47,7 +47,8 @@ class ServicesTest : public ::testing::Test {
   testing::TestSites sites_;
   std::int64_t site_ = 0;
   CallWatcher calls_{RealClock()};
-  QueryService queries_{*sites_.state, calls_};
+  SiteQueries site_queries_{*sites_.state};
+  QueryService queries_{site_queries_, calls_};
   SemanticMapService maps_{*sites_.state, calls_};
   std::unique_ptr<RelocalizationService> reloc_;
   DetectionService detections_{*sites_.state, calls_};

@@ -15,8 +15,8 @@ The message and stub modules are digmap_client.v1.<name>_pb2 / _pb2_grpc (also e
 digmap_client.<name>_pb2) and digmap_client.grpc_health_v1.health_pb2.
 """
 try:
-    from digmap_client.v1 import (common_pb2, detection_pb2, detection_pb2_grpc, flight_pb2,
-                                  flight_pb2_grpc, query_pb2, query_pb2_grpc, reloc_pb2,
+    from digmap_client.v1 import (common_pb2, detection_pb2, detection_pb2_grpc, export_pb2,
+                                  export_pb2_grpc, flight_pb2, flight_pb2_grpc, query_pb2, query_pb2_grpc, reloc_pb2,
                                   reloc_pb2_grpc, semantic_map_pb2, semantic_map_pb2_grpc,
                                   server_pb2, server_pb2_grpc, site_pb2, site_pb2_grpc,
                                   surface_pb2, surface_pb2_grpc)
@@ -32,7 +32,7 @@ except ModuleNotFoundError as e:
 import grpc  # noqa: E402
 
 __all__ = ["Client", "object_class", "class_name", "common_pb2", "detection_pb2",
-           "flight_pb2", "query_pb2", "reloc_pb2", "semantic_map_pb2", "server_pb2", "site_pb2",
+           "export_pb2", "flight_pb2", "query_pb2", "reloc_pb2", "semantic_map_pb2", "server_pb2", "site_pb2",
            "surface_pb2", "health_pb2"]
 __version__ = "0.1.0"
 
@@ -66,6 +66,7 @@ class Client:
         self.queries = query_pb2_grpc.QueryServiceStub(self.channel)
         self.reloc = reloc_pb2_grpc.RelocalizationServiceStub(self.channel)
         self.surface = surface_pb2_grpc.SurfaceServiceStub(self.channel)
+        self.exports = export_pb2_grpc.ExportServiceStub(self.channel)
 
     def __enter__(self):
         return self
@@ -134,6 +135,50 @@ class Client:
         with open(path, "wb") as f:
             f.write(resp.png)
         return resp.width, resp.height
+
+    def export(self, request, out_dir="."):
+        """Runs ExportService.Export (an export_pb2.ExportRequest) and writes the streamed
+        files into out_dir; returns {file name: path}. A name that is not a plain file name
+        raises ValueError, so nothing is written outside out_dir."""
+        import os
+        written, current = {}, None
+        try:
+            for chunk in self.exports.Export(request, timeout=self.timeout):
+                if chunk.file_name:
+                    name = chunk.file_name
+                    if name.startswith(".") or "/" in name or "\\" in name:
+                        raise ValueError("the server sent an unsafe file name: %r" % name)
+                    if current:
+                        current.close()
+                    written[name] = os.path.join(out_dir, name)
+                    current = open(written[name] + ".part", "wb")
+                if current is None:
+                    raise ValueError("the server sent data before a file name")
+                current.write(chunk.data)
+            if current:
+                current.close()
+                current = None
+            for path in written.values():
+                os.replace(path + ".part", path)
+            return written
+        finally:
+            if current:
+                current.close()
+            for path in written.values():
+                if os.path.exists(path + ".part"):
+                    os.remove(path + ".part")
+
+    def export_raster(self, site_id, layer, out_dir=".", cog=False, object_class=None,
+                      vehicle=""):
+        """layer: 'dem', 'ground', 'height_above_ground', 'field', 'costmap' or
+        'surface_classes'; returns the written path."""
+        req = export_pb2.ExportRequest(site_id=site_id)
+        req.raster.layer = export_pb2.RasterLayer.Value("RASTER_LAYER_" + layer.upper())
+        req.raster.cog = cog
+        req.raster.vehicle = vehicle
+        if object_class:
+            req.raster.object_class = globals()["object_class"](object_class)
+        return next(iter(self.export(req, out_dir).values()))
 
     def import_sparse_map(self, site_id, text):
         return self.reloc.ImportSparseMap(reloc_pb2.ImportSparseMapRequest(

@@ -97,6 +97,49 @@ assert r["png_bytes"] == os.path.getsize(sys.argv[2]) > 0, r
 assert "detections of the latest flight" in r["drawn"], r
 PY
 
+# Exports into a folder: the files the server streams, opened with GDAL's own tools when
+# gdal-bin is installed (CI installs it).
+mkdir -p "$tmp/exports"
+"${cli[@]}" export raster --site 1 --layer dem --cog --out "$tmp/exports" >"$tmp/export.out" ||
+  fail "export raster: $(cat "$tmp/export.out")"
+grep -q "^wrote $tmp/exports/site1_dem.tif (.*cloud-optimized)$" "$tmp/export.out" ||
+  fail "export raster: $(cat "$tmp/export.out")"
+"${cli[@]}" export raster --site 1 --layer field --class dump_truck --cells 0,0,100,200 \
+  --name truck_field --out "$tmp/exports" >/dev/null || fail "export field"
+"${cli[@]}" --json export vector --site 1 --out "$tmp/exports" >"$tmp/vector.json" || fail "export vector"
+/usr/bin/python3 - "$tmp/vector.json" <<'PY' || fail "export vector --json: $(cat "$tmp/vector.json")"
+import json, os, sys
+files = json.load(open(sys.argv[1]))["files"]
+assert len(files) == 1 and files[0]["path"].endswith("/site1_features.gpkg"), files
+assert files[0]["bytes"] == os.path.getsize(files[0]["path"]) > 0, files
+assert files[0]["media_type"] == "application/geopackage+sqlite3", files
+PY
+"${cli[@]}" export vector --site 1 --format geojson --layers regions --out "$tmp/exports" >/dev/null ||
+  fail "export geojson"
+"${cli[@]}" export nav2 --site 1 --layer keepout --out "$tmp/exports" >/dev/null || fail "export nav2"
+for f in site1_keepout_mask.yaml site1_keepout_mask.pgm site1_keepout_mask_filter_info.yaml; do
+  [[ -s "$tmp/exports/$f" ]] || fail "export nav2: no $f"
+done
+expect_exit 2 "--layer: unknown raster layer 'lava'" export raster --site 1 --layer lava
+out=$("${cli[@]}" export raster --site 1 --layer dem --name ../x --out "$tmp/exports" 2>&1) &&
+  fail "export with a bad name succeeded"
+[[ "$out" == *INVALID_ARGUMENT* ]] || fail "export --name ../x: $out"
+ls "$tmp/exports" | grep -q '\.part$' && fail "a .part file was left: $(ls "$tmp/exports")"
+if command -v gdalinfo >/dev/null && command -v ogrinfo >/dev/null; then
+  gdalinfo "$tmp/exports/site1_dem.tif" >"$tmp/gdalinfo.txt"
+  for want in "LAYOUT=COG" 'ID["EPSG",6691]' "Size is $cols, $rows" "NoData Value=nan"; do
+    grep -qF -- "$want" "$tmp/gdalinfo.txt" || fail "gdalinfo site1_dem.tif: no '$want'"
+  done
+  gdalinfo "$tmp/exports/truck_field.tif" | grep -qF "Size is 200, 100" || fail "gdalinfo truck_field.tif"
+  ogrinfo -ro -so -al "$tmp/exports/site1_features.gpkg" >"$tmp/ogrinfo.txt"
+  for want in "Layer name: detections" "Layer name: regions" "Layer name: parking_poses" \
+      'ID["EPSG",6691]'; do
+    grep -qF -- "$want" "$tmp/ogrinfo.txt" || fail "ogrinfo site1_features.gpkg: no '$want'"
+  done
+  ogrinfo -ro -so -al "$tmp/exports/site1_regions.geojson" | grep -qF 'ID["EPSG",4326]' ||
+    fail "ogrinfo site1_regions.geojson"
+fi
+
 # Relocalization on the simulator's landmark map: a step, an unknown category (rejected
 # with the map's categories), and the drive over one ObserveStream.
 /usr/bin/python3 -c "

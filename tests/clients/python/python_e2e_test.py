@@ -109,6 +109,30 @@ class PythonClientE2eTest(unittest.TestCase):
         self.assertGreater(path.path.road_share, 0.0)
         self.assertLessEqual(path.path.road_share, 1.0)
 
+    def test_exports_write_georeferenced_files(self):
+        import grpc
+        from digmap_client import export_pb2
+        out = os.path.join(self.tmp.name, "exports")
+        os.makedirs(out, exist_ok=True)
+        dem = self.client.export_raster(self.site.id, "dem", out, cog=True)
+        self.assertEqual(dem, os.path.join(out, f"site{self.site.id}_dem.tif"))
+        with open(dem, "rb") as f:
+            self.assertIn(f.read(4), (b"II*\x00", b"MM\x00*"))  # a TIFF
+        field = self.client.export_raster(self.site.id, "field", out, object_class="dump_truck")
+        self.assertTrue(field.endswith("_field_dump_truck.tif"))
+        req = export_pb2.ExportRequest(site_id=self.site.id)
+        req.nav2.layer = export_pb2.NAV2_LAYER_KEEPOUT
+        files = self.client.export(req, out)
+        self.assertEqual(len(files), 3)
+        with open(files[f"site{self.site.id}_keepout_mask.yaml"]) as f:
+            self.assertIn("mode: trinary", f.read())
+        self.assertFalse([n for n in os.listdir(out) if n.endswith(".part")])
+        req = export_pb2.ExportRequest(site_id=self.site.id, name="../escape")
+        req.raster.layer = export_pb2.RASTER_LAYER_DEM
+        with self.assertRaises(grpc.RpcError) as ctx:
+            self.client.export(req, out)
+        self.assertEqual(ctx.exception.code(), grpc.StatusCode.INVALID_ARGUMENT)
+
     def test_garbage_upload_is_invalid_argument(self):
         import grpc
         with self.assertRaises(grpc.RpcError) as ctx:
