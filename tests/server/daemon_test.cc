@@ -176,7 +176,7 @@ TEST(DaemonTest, HealthAnswersPerServiceName) {
   for (const char* name :
        {"", "digmap.v1.ServerInfo", "digmap.v1.SiteService", "digmap.v1.FlightService",
         "digmap.v1.DetectionService", "digmap.v1.SemanticMapService", "digmap.v1.QueryService",
-        "digmap.v1.RelocalizationService", "digmap.v1.SurfaceService"}) {
+        "digmap.v1.RelocalizationService", "digmap.v1.SurfaceService", "digmap.v1.ExportService"}) {
     EXPECT_EQ(HealthCheck(channel, name), "SERVING") << name;
   }
   EXPECT_NE(HealthCheck(channel, "digmap.v1.NoSuchService"), "SERVING");
