@@ -29,6 +29,11 @@ grep -qx "ExecStart=$prefix/bin/digmapd --config $conf" "$prefix/lib/systemd/sys
 
 if command -v systemd-analyze >/dev/null; then
   systemd-analyze verify "$prefix/lib/systemd/system/digmapd.service" || fail "systemd-analyze verify"
+  # The sandbox: exposure <= 3 ("OK"; --threshold is in tenths); measured 1.4.
+  systemd-analyze security --offline=true --threshold=30 "$prefix/lib/systemd/system/digmapd.service" \
+    >"$tmp/security.txt" 2>&1 || fail "systemd-analyze security: $(tail -3 "$tmp/security.txt")"
+  grep -q "Overall exposure level for digmapd.service: [0-2]\.[0-9] OK" "$tmp/security.txt" ||
+    fail "systemd-analyze security: $(tail -1 "$tmp/security.txt")"
 fi
 
 # The installed daemon with the installed config, outside the build tree.
