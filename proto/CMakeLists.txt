@@ -11,6 +11,7 @@ set(DIGMAP_PROTOS
   digmap/v1/reloc.proto
   digmap/v1/surface.proto
   digmap/v1/export.proto
+  digmap/v1/operations.proto
   grpc/health/v1/health.proto)
 
 set(gen_dir ${CMAKE_CURRENT_BINARY_DIR}/gen)

@@ -25,7 +25,7 @@ function(digmap_server_libs suffix)
     PRIVATE_DEPS SQLite::SQLite3 digmap_libdeflate absl::strings)
   digmap_library(server${suffix}
     SOURCES call_context.cc config.cc convert.cc daemon.cc detection_service.cc export_service.cc
-            flight_service.cc ingest_queue.cc model_files.cc model_provider.cc
+            flight_service.cc ingest_queue.cc model_files.cc model_provider.cc operations_service.cc
             pipeline_processor.cc query_service.cc reloc_service.cc semantic_map_service.cc
             server_info_service.cc services.cc site_model.cc site_queries.cc site_service.cc
             site_snapshot.cc site_state.cc

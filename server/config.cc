@@ -48,6 +48,9 @@ absl::Status ServerConfig::Validate() const {
   if (max_upload_bytes < 1024)
     return absl::InvalidArgumentError("max_upload_bytes must be >= 1024");
   if (max_site_cells < 1) return absl::InvalidArgumentError("max_site_cells must be >= 1");
+  if (backup_keep < 1 || backup_keep > 1000) {
+    return absl::InvalidArgumentError("backup_keep must be in [1, 1000]");
+  }
   if (max_message_bytes < (1 << 20) || max_message_bytes > (std::int64_t{1} << 31) - 1) {
     return absl::InvalidArgumentError("max_message_bytes must be in [1 MiB, 2 GiB)");
   }
@@ -78,6 +81,10 @@ absl::Status ApplySetting(ServerConfig& config, absl::string_view raw_key,
     if (!v.ok()) return v.status();
     (key == "rpc_min_pollers" ? config.rpc_min_pollers : config.rpc_max_pollers) =
         static_cast<int>(*v);
+  } else if (key == "backup_keep") {
+    auto v = ParseInt(key, value);
+    if (!v.ok()) return v.status();
+    config.backup_keep = static_cast<int>(*v);
   } else if (key == "shutdown_grace_ms") {
     auto v = ParseInt(key, value);
     if (!v.ok()) return v.status();

@@ -32,6 +32,7 @@ struct ServerConfig {
   std::string default_model_file;
   std::string default_surface_model_file;
   std::string port_file;  // if set, the bound port is written here once serving
+  int backup_keep = 7;    // OperationsService.Backup keeps the newest this many copies
 
   // INVALID_ARGUMENT naming the bad key.
   [[nodiscard]] absl::Status Validate() const;

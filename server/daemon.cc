@@ -34,7 +34,7 @@ constexpr const char* kServiceNames[] = {
     v1::FlightService::service_full_name(),      v1::DetectionService::service_full_name(),
     v1::SemanticMapService::service_full_name(), v1::QueryService::service_full_name(),
     v1::RelocalizationService::service_full_name(), v1::SurfaceService::service_full_name(),
-    v1::ExportService::service_full_name()};
+    v1::ExportService::service_full_name(),      v1::OperationsService::service_full_name()};
 
 Daemon::Daemon(ServerConfig config) : config_(std::move(config)) {}
 

@@ -15,7 +15,8 @@ Services::Services(const ServerConfig& config, std::unique_ptr<Store> store_in, 
       processor(*store, model_provider, surface_models, PipelineOptions{}),
       queue(config.workers),
       calls(clock),
-      server_info(config.data_dir, clock) {}
+      server_info(config.data_dir, clock),
+      operations(*store, config.data_dir, config.backup_keep, clock) {}
 
 absl::Status Services::LoadModels(const std::string& model_file,
                                   const std::string& surface_model_file) {
@@ -53,7 +54,8 @@ absl::Status Services::Open(const ServerConfig& config) {
 
 std::vector<grpc::Service*> Services::All() {
   return {&server_info,   sites.get(),   flights.get(), detections.get(),
-          semantic.get(), queries.get(), reloc.get(),   surface.get(), exports.get()};
+          semantic.get(), queries.get(), reloc.get(),   surface.get(), exports.get(),
+          &operations};
 }
 
 }  // namespace digmap::server

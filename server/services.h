@@ -18,6 +18,7 @@
 #include "server/flight_service.h"
 #include "server/ingest_queue.h"
 #include "server/model_provider.h"
+#include "server/operations_service.h"
 #include "server/pipeline_processor.h"
 #include "server/query_service.h"
 #include "server/reloc_service.h"
@@ -62,6 +63,7 @@ class Services {
   CallWatcher calls;
   std::unique_ptr<SiteState> state;
   ServerInfoService server_info;
+  OperationsService operations;
   std::unique_ptr<SiteService> sites;
   std::unique_ptr<FlightService> flights;
   std::unique_ptr<DetectionService> detections;

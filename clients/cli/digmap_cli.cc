@@ -37,6 +37,7 @@
 #include "digmap/v1/detection.grpc.pb.h"
 #include "digmap/v1/export.grpc.pb.h"
 #include "digmap/v1/flight.grpc.pb.h"
+#include "digmap/v1/operations.grpc.pb.h"
 #include "digmap/v1/query.grpc.pb.h"
 #include "digmap/v1/reloc.grpc.pb.h"
 #include "digmap/v1/semantic_map.grpc.pb.h"
@@ -876,6 +877,17 @@ int Info(const Client& c, const Args&) {
                });
 }
 
+int Backup(const Client& c, const Args&) {
+  return Unary(c, &v1::OperationsService::Stub::Backup, v1::BackupRequest(),
+               [&](const v1::BackupResponse& r) {
+                 std::printf("backup %s: %s, %lld sites, %lld flights, quick_check %s, %.2f s "
+                             "(%d kept)\n",
+                             r.file_name().c_str(), Bytes(static_cast<double>(r.bytes())).c_str(),
+                             static_cast<long long>(r.sites()), static_cast<long long>(r.flights()),
+                             r.quick_check().c_str(), r.seconds(), r.kept());
+               });
+}
+
 int SiteCreate(const Client& c, const Args& a) {
   v1::CreateSiteRequest req;
   req.set_name(a.Need("name"));
@@ -1462,6 +1474,14 @@ const std::vector<Command>& Commands() {
                  "detections. With --json prints what was written (path, size, what was "
                  "drawn).",
          .run = Render},
+        {.name = "backup",
+         .summary = "an online, checked copy of the server's store",
+         .help = "Copies the server's store while it serves (SQLite's backup API) into "
+                 "<data-dir>/backups/digmap-<UTC time>.db on the server, checks the copy "
+                 "(quick_check, row counts) and keeps the newest backup_keep copies. Restore: "
+                 "stop digmapd, put the copy as <data-dir>/digmap.db (no -wal/-shm files "
+                 "next to it), start digmapd.",
+         .run = Backup},
         {.name = "export raster",
          .flags = with(with({site, Required("layer", "LAYER",
                                             "dem, ground, height (above ground), field, "

@@ -10,6 +10,7 @@
 #include <algorithm>
 #include <atomic>
 #include <chrono>
+#include <filesystem>
 #include <cstring>
 #include <thread>
 
@@ -886,6 +887,57 @@ class SqliteStore final : public Store {
     const std::string result = s.Text(0);
     if (result != "ok") return absl::DataLossError(absl::StrCat("store integrity: ", result));
     return absl::OkStatus();
+  }
+
+  absl::StatusOr<BackupInfo> Backup(const std::string& dest_path) override {
+    const auto start = std::chrono::steady_clock::now();
+    BackupInfo info;
+    {
+      sqlite3* raw = nullptr;
+      const int rc = sqlite3_open_v2(dest_path.c_str(), &raw,
+                                     SQLITE_OPEN_READWRITE | SQLITE_OPEN_CREATE, nullptr);
+      DbPtr out(raw);
+      if (rc != SQLITE_OK) return SqlError(raw, rc, "backup: cannot create the copy");
+      DIGMAP_RETURN_IF_ERROR(WithReader([&](sqlite3* db) -> absl::Status {
+        sqlite3_backup* b = sqlite3_backup_init(out.get(), "main", db, "main");
+        if (b == nullptr) {
+          return SqlError(out.get(), sqlite3_errcode(out.get()), "backup: cannot start");
+        }
+        // All pages in one step: one read transaction, so one consistent snapshot; in WAL
+        // mode the writer is not blocked meanwhile.
+        const int step = sqlite3_backup_step(b, -1);
+        info.pages = sqlite3_backup_pagecount(b);
+        const int finish = sqlite3_backup_finish(b);
+        if (step != SQLITE_DONE) return SqlError(out.get(), step, "backup: copy failed");
+        if (finish != SQLITE_OK) return SqlError(out.get(), finish, "backup: copy failed");
+        return absl::OkStatus();
+      }));
+      // The copy keeps WAL mode (page 1 is copied); fold it into one file.
+      DIGMAP_RETURN_IF_ERROR(Exec(out.get(), "PRAGMA wal_checkpoint(TRUNCATE)"));
+      DIGMAP_RETURN_IF_ERROR(Exec(out.get(), "PRAGMA journal_mode = DELETE"));
+    }
+    DIGMAP_ASSIGN_OR_RETURN(DbPtr copy, OpenConnection(dest_path, /*writer=*/false, 1000));
+    absl::Status st;
+    {
+      Stmt s(copy.get(), "PRAGMA quick_check");
+      if (!s.Step(st)) return st.ok() ? absl::DataLossError("backup: quick_check returned nothing") : st;
+      info.quick_check = s.Text(0);
+    }
+    if (info.quick_check != "ok") {
+      return absl::DataLossError(absl::StrCat("backup: the copy fails quick_check: ",
+                                              info.quick_check.substr(0, 200)));
+    }
+    {
+      Stmt s(copy.get(), "SELECT (SELECT COUNT(*) FROM sites), (SELECT COUNT(*) FROM flights)");
+      if (!s.Step(st)) return st.ok() ? absl::DataLossError("backup: the copy has no tables") : st;
+      info.sites = s.Int(0);
+      info.flights = s.Int(1);
+    }
+    std::error_code ec;
+    info.bytes = static_cast<std::int64_t>(std::filesystem::file_size(dest_path, ec));
+    info.seconds =
+        std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+    return info;
   }
 
  private:

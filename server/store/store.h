@@ -79,6 +79,16 @@ struct ModelRecord {
   std::int64_t created_unix = 0;
 };
 
+// What Store::Backup wrote and found in the copy.
+struct BackupInfo {
+  std::int64_t bytes = 0;   // the copy's file size
+  std::int64_t pages = 0;   // database pages copied
+  std::int64_t sites = 0;   // rows in the copy
+  std::int64_t flights = 0;
+  std::string quick_check;  // "ok"
+  double seconds = 0.0;     // copy and check
+};
+
 class Store {
  public:
   virtual ~Store() = default;
@@ -157,6 +167,13 @@ class Store {
 
   // Runs the store's integrity check. DATA_LOSS when it fails.
   [[nodiscard]] virtual absl::Status Check() = 0;
+
+  // Copies the whole store, online, into a new database file at `dest_path` (SQLite's
+  // backup API from a reader connection: one consistent snapshot, writers go on), then
+  // opens the copy read-only and checks it (quick_check, counts). UNAVAILABLE when the copy
+  // cannot be written (disk full, I/O), DATA_LOSS when the copy fails its check; the file
+  // is then left for the caller to remove.
+  [[nodiscard]] virtual absl::StatusOr<BackupInfo> Backup(const std::string& dest_path) = 0;
 };
 
 }  // namespace digmap::server

@@ -3,10 +3,15 @@
 #include <grpcpp/grpcpp.h>
 #include <gtest/gtest.h>
 
+#include <atomic>
+#include <filesystem>
+#include <thread>
+
 #include "absl/strings/str_cat.h"
 #include "core/export/geotiff_writer.h"
 #include "core/sim/site_simulator.h"
 #include "digmap/v1/flight.grpc.pb.h"
+#include "digmap/v1/operations.grpc.pb.h"
 #include "digmap/v1/query.grpc.pb.h"
 #include "digmap/v1/server.grpc.pb.h"
 #include "digmap/v1/site.grpc.pb.h"
@@ -181,6 +186,83 @@ TEST(DaemonTest, HealthAnswersPerServiceName) {
   }
   EXPECT_NE(HealthCheck(channel, "digmap.v1.NoSuchService"), "SERVING");
   EXPECT_EQ(d.Stop(SIGTERM), 0) << d.log();
+}
+
+// An online backup while uploads go on: the copy is checked, older copies beyond
+// backup_keep are removed, and a daemon started on a copy (the documented restore: the file
+// as <data-dir>/digmap.db) serves what the backup held.
+TEST(DaemonTest, OnlineBackupIsCheckedKeptAndRestores) {
+  char tmpl[] = "/tmp/digmapd_backup_XXXXXX";
+  const std::string root = mkdtemp(tmpl);
+  const std::string data_dir = root + "/data";
+  std::vector<std::int64_t> sites;
+  std::string newest;
+  {
+    DaemonProcess d(DIGMAPD_PATH, {"--backup-keep", "2"}, data_dir);
+    ASSERT_TRUE(d.Start()) << d.log();
+    auto channel = grpc::CreateChannel(d.address(), grpc::InsecureChannelCredentials());
+    auto ops = digmap::v1::OperationsService::NewStub(channel);
+    for (int k = 0; k < 3; ++k) {
+      sites.push_back(CreateSite(channel, absl::StrCat("site-", k), TinySite()));
+      digmap::v1::UploadFlightResponse up;
+      ASSERT_TRUE(UploadGeoTiff(channel, sites.back(), TinySite().tiff, TinySite().capture_time, &up).ok());
+    }
+    // Uploads on a fourth site while the backups run: both go on.
+    const std::int64_t busy = CreateSite(channel, "busy", TinySite());
+    std::atomic<int> uploaded{0};
+    std::thread uploader([&] {
+      for (int k = 0; k < 3; ++k) {
+        std::string tiff = TinySite().tiff;
+        tiff.append(static_cast<std::size_t>(k + 1), '\0');  // trailing bytes: a new flight, not a repeat
+        digmap::v1::UploadFlightResponse up;
+        if (UploadGeoTiff(channel, busy, tiff, absl::StrCat("2026-05-0", k + 1), &up).ok()) ++uploaded;
+      }
+    });
+    std::vector<std::string> names;
+    for (int k = 0; k < 3; ++k) {
+      digmap::v1::BackupResponse b;
+      auto st = ops->Backup(Ctx().get(), digmap::v1::BackupRequest(), &b);
+      ASSERT_TRUE(st.ok()) << st.error_message() << d.log();
+      EXPECT_EQ(b.quick_check(), "ok");
+      EXPECT_GE(b.sites(), 4);
+      EXPECT_GE(b.flights(), 3);
+      EXPECT_GT(b.bytes(), 0);
+      EXPECT_EQ(b.file_name().find('/'), std::string::npos) << "no server path";
+      EXPECT_EQ(b.kept(), std::min(k + 1, 2));
+      names.push_back(b.file_name());
+    }
+    uploader.join();
+    EXPECT_EQ(uploaded.load(), 3);
+    int files = 0;
+    for (const auto& e : std::filesystem::directory_iterator(data_dir + "/backups")) {
+      ++files;
+      EXPECT_NE(e.path().filename().string(), names[0]) << "the oldest copy is removed";
+    }
+    EXPECT_EQ(files, 2);
+    newest = names.back();
+    EXPECT_EQ(d.Stop(SIGTERM), 0);
+  }
+  // Restore into a fresh data dir.
+  const std::string restored = root + "/restored";
+  std::filesystem::create_directories(restored);
+  std::filesystem::copy_file(data_dir + "/backups/" + newest, restored + "/digmap.db");
+  DaemonProcess d(DIGMAPD_PATH, {}, restored);
+  ASSERT_TRUE(d.Start()) << d.log();
+  auto channel = grpc::CreateChannel(d.address(), grpc::InsecureChannelCredentials());
+  digmap::v1::ListSitesResponse listed;
+  ASSERT_TRUE(digmap::v1::SiteService::NewStub(channel)
+                  ->ListSites(Ctx().get(), digmap::v1::ListSitesRequest(), &listed)
+                  .ok());
+  EXPECT_EQ(listed.sites_size(), 4);
+  for (std::int64_t id : sites) {
+    digmap::v1::ListFlightsRequest req;
+    req.set_site_id(id);
+    digmap::v1::ListFlightsResponse flights;
+    ASSERT_TRUE(digmap::v1::FlightService::NewStub(channel)->ListFlights(Ctx().get(), req, &flights).ok());
+    EXPECT_EQ(flights.flights_size(), 1) << "site " << id;
+  }
+  EXPECT_EQ(d.Stop(SIGTERM), 0);
+  std::filesystem::remove_all(root);
 }
 
 // A client holding the id of a deleted site never addresses a new one.

@@ -153,6 +153,9 @@ class ForwardingStore : public Store {
     return inner_->LoadSparseMap(site);
   }
   absl::Status Check() override { return inner_->Check(); }
+  absl::StatusOr<BackupInfo> Backup(const std::string& dest) override {
+    return inner_->Backup(dest);
+  }
 
  private:
   std::unique_ptr<Store> inner_;

@@ -140,6 +140,12 @@ if command -v gdalinfo >/dev/null && command -v ogrinfo >/dev/null; then
     fail "ogrinfo site1_regions.geojson"
 fi
 
+# An online backup on the server: a checked copy in the data dir's backups folder.
+"${cli[@]}" backup >"$tmp/backup.out" || fail "backup: $(cat "$tmp/backup.out")"
+grep -Eq "^backup digmap-[0-9]{8}T[0-9]{6}Z\.db: .*, 1 sites, 2 flights, quick_check ok" "$tmp/backup.out" ||
+  fail "backup: $(cat "$tmp/backup.out")"
+ls "$tmp"/data/backups/digmap-*.db >/dev/null || fail "no backup file in $tmp/data/backups"
+
 # Relocalization on the simulator's landmark map: a step, an unknown category (rejected
 # with the map's categories), and the drive over one ObserveStream.
 /usr/bin/python3 -c "
