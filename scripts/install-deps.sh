@@ -10,6 +10,7 @@ build_pkgs=(
   libgrpc++-dev protobuf-compiler-grpc libprotobuf-dev protobuf-compiler
   libabsl-dev libpcl-dev libeigen3-dev libopencv-dev libopencv-contrib-dev
   libsqlite3-dev sqlite3 zlib1g-dev libdeflate-dev libssl-dev libspdlog-dev libfmt-dev libgdal-dev gdal-bin
+  libcpp-httplib-dev
   libgtest-dev libgmock-dev libbenchmark-dev
   clang-14 libclang-rt-14-dev
   python3-grpcio python3-protobuf python3-numpy python3-skimage python3-pil
@@ -21,6 +22,7 @@ build_pkgs=(
 runtime_pkgs=(
   libabsl20220623 libdeflate0 libfmt9 libgdal32 libgrpc++1.51 libgrpc29 libopencv-core406
   libopencv-imgcodecs406 libopencv-imgproc406 libopencv-ml406 libprotobuf32 libspdlog1.10
+  libcpp-httplib0.11
   libsqlite3-0 libssl3
 )
 

@@ -10,6 +10,9 @@ add_library(digmap_libdeflate INTERFACE)
 target_include_directories(digmap_libdeflate SYSTEM INTERFACE ${LIBDEFLATE_INCLUDE_DIR})
 target_link_libraries(digmap_libdeflate INTERFACE ${LIBDEFLATE_LIBRARY})
 find_package(OpenSSL REQUIRED)
+# cpp-httplib (Debian: libcpp-httplib-dev): the Prometheus /metrics endpoint.
+find_package(PkgConfig REQUIRED)
+pkg_check_modules(HTTPLIB REQUIRED IMPORTED_TARGET cpp-httplib)
 
 # digmap_server_libs(<suffix> [FLAGS ...]): digmap_store<suffix> and digmap_server<suffix>
 # (aliases digmap::store<suffix>, digmap::server<suffix>) from the server's sources, compiled
@@ -25,7 +28,8 @@ function(digmap_server_libs suffix)
     PRIVATE_DEPS SQLite::SQLite3 digmap_libdeflate absl::strings)
   digmap_library(server${suffix}
     SOURCES call_context.cc config.cc convert.cc daemon.cc detection_service.cc export_service.cc
-            flight_service.cc ingest_queue.cc model_files.cc model_provider.cc operations_service.cc
+            flight_service.cc ingest_queue.cc metrics.cc model_files.cc model_provider.cc
+            operations_service.cc
             pipeline_processor.cc query_service.cc reloc_service.cc semantic_map_service.cc
             server_info_service.cc services.cc site_model.cc site_queries.cc site_service.cc
             site_snapshot.cc site_state.cc
@@ -35,7 +39,7 @@ function(digmap_server_libs suffix)
          gRPC::grpc++
          gRPC::grpc++_reflection spdlog::spdlog absl::status absl::statusor absl::strings
          absl::synchronization absl::time
-    PRIVATE_DEPS OpenSSL::Crypto)
+    PRIVATE_DEPS OpenSSL::Crypto PkgConfig::HTTPLIB)
   if(ARG_FLAGS)
     foreach(target digmap_store${suffix} digmap_server${suffix})
       target_compile_options(${target} PRIVATE ${ARG_FLAGS})

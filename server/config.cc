@@ -48,6 +48,9 @@ absl::Status ServerConfig::Validate() const {
   if (max_upload_bytes < 1024)
     return absl::InvalidArgumentError("max_upload_bytes must be >= 1024");
   if (max_site_cells < 1) return absl::InvalidArgumentError("max_site_cells must be >= 1");
+  if (max_queued_uploads < 1 || max_queued_uploads > 100000) {
+    return absl::InvalidArgumentError("max_queued_uploads must be in [1, 100000]");
+  }
   if (backup_keep < 1 || backup_keep > 1000) {
     return absl::InvalidArgumentError("backup_keep must be in [1, 1000]");
   }
@@ -81,10 +84,12 @@ absl::Status ApplySetting(ServerConfig& config, absl::string_view raw_key,
     if (!v.ok()) return v.status();
     (key == "rpc_min_pollers" ? config.rpc_min_pollers : config.rpc_max_pollers) =
         static_cast<int>(*v);
-  } else if (key == "backup_keep") {
+  } else if (key == "backup_keep" || key == "max_queued_uploads") {
     auto v = ParseInt(key, value);
     if (!v.ok()) return v.status();
-    config.backup_keep = static_cast<int>(*v);
+    (key == "backup_keep" ? config.backup_keep : config.max_queued_uploads) = static_cast<int>(*v);
+  } else if (key == "metrics_address") {
+    config.metrics_address = std::string(value);
   } else if (key == "shutdown_grace_ms") {
     auto v = ParseInt(key, value);
     if (!v.ok()) return v.status();

@@ -33,6 +33,10 @@ struct ServerConfig {
   std::string default_surface_model_file;
   std::string port_file;  // if set, the bound port is written here once serving
   int backup_keep = 7;    // OperationsService.Backup keeps the newest this many copies
+  // Uploads waiting for an ingest worker; one more answers RESOURCE_EXHAUSTED.
+  int max_queued_uploads = 32;
+  // Prometheus metrics over HTTP (GET /metrics) on host:port; empty = off.
+  std::string metrics_address;
 
   // INVALID_ARGUMENT naming the bad key.
   [[nodiscard]] absl::Status Validate() const;

@@ -21,6 +21,7 @@
 #include "absl/strings/str_cat.h"
 #include "core/common/status_macros.h"
 #include "core/io/dem_reader.h"
+#include "server/metrics.h"
 #include "server/model_files.h"
 #include "server/services.h"
 #include "server/store/sqlite_store.h"
@@ -131,6 +132,9 @@ absl::Status Daemon::Start() {
   builder.SetSyncServerOption(grpc::ServerBuilder::MIN_POLLERS, config_.rpc_min_pollers);
   builder.SetSyncServerOption(grpc::ServerBuilder::MAX_POLLERS, config_.rpc_max_pollers);
   for (grpc::Service* service : services_->All()) builder.RegisterService(service);
+  std::vector<std::unique_ptr<grpc::experimental::ServerInterceptorFactoryInterface>> interceptors;
+  interceptors.push_back(std::make_unique<MetricsInterceptorFactory>());
+  builder.experimental().SetInterceptorCreators(std::move(interceptors));
   server_ = builder.BuildAndStart();
   if (!server_ || bound_port_ == 0) {
     server_.reset();
@@ -143,6 +147,44 @@ absl::Status Daemon::Start() {
   auto* health = server_->GetHealthCheckService();
   health->SetServingStatus(true);
   for (const char* name : kServiceNames) health->SetServingStatus(name, true);
+  if (!config_.metrics_address.empty()) {
+    metrics_ = std::make_unique<MetricsHttpServer>();
+    Services* services = services_.get();
+    auto gauges = [services] {
+      std::vector<GaugeSample> out;
+      out.push_back({"digmap_ingest_queued", "Uploads waiting for an ingest worker.", "",
+                     static_cast<double>(services->queue.queued())});
+      out.push_back({"digmap_ingest_running", "Uploads being processed now.", "",
+                     static_cast<double>(services->queue.running())});
+      out.push_back({"digmap_resident_memory_bytes", "Resident set size of digmapd.", "",
+                     static_cast<double>(ResidentBytes())});
+      const std::vector<SiteListing> sites = services->state->List();
+      out.push_back({"digmap_sites", "Sites served (degraded ones included).", "",
+                     static_cast<double>(sites.size())});
+      for (const SiteListing& s : sites) {
+        out.push_back({"digmap_site_flights", "Flights of a site.",
+                       absl::StrCat("site=\"", s.site.id, "\""), static_cast<double>(s.num_flights)});
+      }
+      for (const SiteListing& s : sites) {
+        out.push_back({"digmap_site_snapshot_age_seconds",
+                       "Seconds since the site's current map snapshot was published.",
+                       absl::StrCat("site=\"", s.site.id, "\""), s.snapshot_age_seconds});
+      }
+      for (const SiteListing& s : sites) {
+        out.push_back({"digmap_site_degraded", "1 when the site is served degraded (DATA_LOSS).",
+                       absl::StrCat("site=\"", s.site.id, "\""), s.status.ok() ? 0.0 : 1.0});
+      }
+      return out;
+    };
+    if (auto st = metrics_->Start(config_.metrics_address, std::move(gauges)); !st.ok()) {
+      server_->Shutdown();
+      server_.reset();
+      return st;
+    }
+    spdlog::info("metrics on http://{}:{}/metrics",
+                 config_.metrics_address.substr(0, config_.metrics_address.rfind(':')),
+                 metrics_->port());
+  }
   if (!config_.port_file.empty()) {
     std::ofstream(config_.port_file) << bound_port_ << "\n";
   }
@@ -163,6 +205,7 @@ void Daemon::Shutdown(std::chrono::milliseconds grace) {
   spdlog::info("digmapd shutting down (grace {} ms)", grace.count());
   server_->GetHealthCheckService()->Shutdown();
   server_->Shutdown(std::chrono::system_clock::now() + grace);
+  if (metrics_) metrics_->Stop();
   services_->Stop();
 }
 

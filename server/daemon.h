@@ -16,6 +16,7 @@ class Server;
 namespace digmap::server {
 
 class Services;
+class MetricsHttpServer;
 
 // Owns the gRPC server and the services. States: kNew -> (Configure) kConfigured ->
 // (Start) kServing -> (Shutdown) kStopped. Thread-safe: Shutdown may be called from any
@@ -51,6 +52,7 @@ class Daemon {
   int lock_fd_ = -1;  // the data dir's digmapd.lock, held (flock) while the daemon lives
   std::unique_ptr<Services> services_;
   std::unique_ptr<grpc::Server> server_;
+  std::unique_ptr<MetricsHttpServer> metrics_;  // when metrics_address is set
   int bound_port_ = 0;
   absl::Mutex mu_;
   bool shut_down_ ABSL_GUARDED_BY(mu_) = false;

@@ -7,6 +7,7 @@
 #include <sys/syscall.h>
 #include <unistd.h>
 
+#include "absl/strings/str_cat.h"
 #include "server/sync.h"
 
 namespace digmap::server {
@@ -36,7 +37,7 @@ std::vector<ProgressEvent> ProgressHub::WaitForEvents(std::int64_t site_id, std:
   return out;
 }
 
-IngestQueue::IngestQueue(int workers) {
+IngestQueue::IngestQueue(int workers, std::size_t max_queued) : max_queued_(max_queued) {
   for (int i = 0; i < workers; ++i) workers_.emplace_back([this] { Run(); });
 }
 
@@ -48,6 +49,11 @@ std::future<absl::Status> IngestQueue::Submit(std::function<absl::Status()> job)
   MutexLock lock(&mu_);
   if (stopping_) {
     j.done.set_value(absl::UnavailableError("server is shutting down"));
+    return future;
+  }
+  if (jobs_.size() >= max_queued_) {
+    j.done.set_value(absl::ResourceExhaustedError(absl::StrCat(
+        "the ingest queue is full (", max_queued_, " uploads waiting); retry later")));
     return future;
   }
   jobs_.push_back(std::move(j));
@@ -81,6 +87,11 @@ void LowerIngestPriority() {
   (void)setpriority(PRIO_PROCESS, static_cast<id_t>(syscall(SYS_gettid)), 19);
 }
 
+std::size_t IngestQueue::queued() const {
+  MutexLock lock(&mu_);
+  return jobs_.size();
+}
+
 void IngestQueue::Run() {
   // Ingest yields the CPU to the RPC threads: queries keep their latency during an upload.
   // Threads the job starts (tile compression, region extraction) inherit the policy.
@@ -95,11 +106,13 @@ void IngestQueue::Run() {
       jobs_.pop_front();
     }
     absl::Status st;
+    running_.fetch_add(1, std::memory_order_relaxed);
     try {
       st = job.run();
     } catch (const std::exception& e) {
       st = absl::InternalError(std::string("ingest failed: ") + e.what());
     }
+    running_.fetch_sub(1, std::memory_order_relaxed);
     job.done.set_value(std::move(st));
   }
 }

@@ -4,6 +4,7 @@
 
 #include <chrono>
 #include <cstdint>
+#include <atomic>
 #include <deque>
 #include <functional>
 #include <future>
@@ -53,15 +54,21 @@ void LowerIngestPriority();
 
 class IngestQueue {
  public:
-  explicit IngestQueue(int workers);
+  // At most `max_queued` jobs wait (beyond the running ones); Submit answers
+  // RESOURCE_EXHAUSTED when that many are already waiting.
+  explicit IngestQueue(int workers, std::size_t max_queued = 64);
   ~IngestQueue();  // finishes running jobs, drops queued ones (their futures get CANCELLED)
   IngestQueue(const IngestQueue&) = delete;
   IngestQueue& operator=(const IngestQueue&) = delete;
 
-  // Queues `job`; the future holds its status. UNAVAILABLE after Stop().
+  // Queues `job`; the future holds its status. UNAVAILABLE after Stop(), RESOURCE_EXHAUSTED
+  // when the queue is full.
   [[nodiscard]] std::future<absl::Status> Submit(std::function<absl::Status()> job);
   // Stops accepting jobs and joins the workers after the running jobs end.
   void Stop();
+  // Jobs waiting, and jobs running now (for metrics).
+  [[nodiscard]] std::size_t queued() const ABSL_LOCKS_EXCLUDED(mu_);
+  [[nodiscard]] int running() const { return running_.load(std::memory_order_relaxed); }
 
  private:
   void Run();
@@ -69,7 +76,9 @@ class IngestQueue {
     return stopping_ || !jobs_.empty();
   }
 
-  absl::Mutex mu_;
+  mutable absl::Mutex mu_;
+  const std::size_t max_queued_;
+  std::atomic<int> running_{0};
   struct Job {
     std::function<absl::Status()> run;
     std::promise<absl::Status> done;

@@ -11,6 +11,7 @@
 
 #include "absl/strings/str_cat.h"
 #include "core/common/status_macros.h"
+#include "server/metrics.h"
 #include "core/io/flight_input.h"
 #include "digmap/v1/flight.pb.h"
 #include "server/store/tile_codec.h"
@@ -134,6 +135,10 @@ absl::StatusOr<FlightData> PipelineProcessor::Process(const SiteSnapshot& site,
   encoder.join();  // before `dem` is moved
   const auto t3 = std::chrono::steady_clock::now();
   auto secs = [](auto a, auto b) { return std::chrono::duration<double>(b - a).count(); };
+  Metrics& metrics = Metrics::Global();
+  metrics.ObserveStage("decode", secs(t0, t_previous));
+  metrics.ObserveStage("previous_grounds", secs(t_previous, t1));
+  metrics.ObserveStage("perception", secs(t1, t2));
   spdlog::info(
       "flight of site {}: decode {:.2f} s, previous grounds {:.2f} s ({} of {} from "
       "the store), perception {:.2f} s (segment {:.2f} s, classify {:.2f} s); raw "

@@ -13,7 +13,7 @@ Services::Services(const ServerConfig& config, std::unique_ptr<Store> store_in, 
       model_provider(*store),
       surface_models(*store),
       processor(*store, model_provider, surface_models, PipelineOptions{}),
-      queue(config.workers),
+      queue(config.workers, static_cast<std::size_t>(config.max_queued_uploads)),
       calls(clock),
       server_info(config.data_dir, clock),
       operations(*store, config.data_dir, config.backup_keep, clock) {}

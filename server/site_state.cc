@@ -116,10 +116,12 @@ std::vector<SiteListing> SiteState::List() const {
   ReaderMutexLock lock(&mu_);
   std::vector<SiteListing> out;
   out.reserve(sites_.size());
+  const auto now = std::chrono::steady_clock::now();
   for (const auto& [id, slot] : sites_) {
     out.push_back({slot.snapshot ? slot.snapshot->site : slot.record,
                    slot.snapshot ? static_cast<int>(slot.snapshot->flights.size()) : 0,
-                   slot.degraded});
+                   slot.degraded,
+                   std::chrono::duration<double>(now - slot.published).count()});
   }
   return out;
 }
@@ -148,6 +150,7 @@ void SiteState::Publish(const SiteEntry& entry, std::shared_ptr<const SiteSnapsh
   if (it == sites_.end() || it->second.entry.get() != &entry) return;
   it->second.record = snapshot->site;
   it->second.snapshot = std::move(snapshot);
+  it->second.published = std::chrono::steady_clock::now();
   it->second.degraded = absl::OkStatus();
 }
 

@@ -18,6 +18,7 @@
 // sites serve normally. Deleting the site, or the flight named, is allowed and reloads it.
 #pragma once
 
+#include <chrono>
 #include <cstdint>
 #include <map>
 #include <memory>
@@ -66,6 +67,7 @@ struct SiteListing {
   SiteRecord site;
   int num_flights = 0;
   absl::Status status;
+  double snapshot_age_seconds = 0.0;  // since its snapshot was published
 };
 
 struct TrainedClassifier {
@@ -195,6 +197,7 @@ class SiteState {
     SiteRecord record;
     std::shared_ptr<const SiteSnapshot> snapshot;  // null while degraded
     absl::Status degraded;                         // DATA_LOSS naming site and flight
+    std::chrono::steady_clock::time_point published = std::chrono::steady_clock::now();
   };
 
   SiteState(Store& store, FlightProcessor& processor, ModelProvider& models,

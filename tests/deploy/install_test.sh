@@ -38,7 +38,7 @@ fi
 
 # The installed daemon with the installed config, outside the build tree.
 cd "$tmp"
-start_digmapd "$prefix/bin/digmapd" "$tmp" --config "$conf" || fail "installed digmapd"
+start_digmapd "$prefix/bin/digmapd" "$tmp" --config "$conf" --metrics-address 127.0.0.1:0 || fail "installed digmapd"
 probe=("$prefix/bin/digmap" --server "127.0.0.1:$digmapd_port" --timeout 3)
 ok=
 for _ in $(seq 100); do "${probe[@]}" health >/dev/null 2>&1 && ok=1 && break; sleep 0.1; done

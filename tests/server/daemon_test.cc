@@ -3,6 +3,11 @@
 #include <grpcpp/grpcpp.h>
 #include <gtest/gtest.h>
 
+#include <arpa/inet.h>
+#include <netinet/in.h>
+#include <sys/socket.h>
+#include <unistd.h>
+
 #include <atomic>
 #include <filesystem>
 #include <thread>
@@ -263,6 +268,76 @@ TEST(DaemonTest, OnlineBackupIsCheckedKeptAndRestores) {
   }
   EXPECT_EQ(d.Stop(SIGTERM), 0);
   std::filesystem::remove_all(root);
+}
+
+// A free loopback TCP port (bound and released; the daemon binds it next).
+int FreePort() {
+  const int fd = socket(AF_INET, SOCK_STREAM, 0);
+  sockaddr_in addr{};
+  addr.sin_family = AF_INET;
+  addr.sin_addr.s_addr = htonl(INADDR_LOOPBACK);
+  socklen_t len = sizeof(addr);
+  bind(fd, reinterpret_cast<sockaddr*>(&addr), sizeof(addr));
+  getsockname(fd, reinterpret_cast<sockaddr*>(&addr), &len);
+  close(fd);
+  return ntohs(addr.sin_port);
+}
+
+// GET `path` from 127.0.0.1:port; the whole response (status line, headers, body).
+std::string HttpGet(int port, const std::string& path) {
+  const int fd = socket(AF_INET, SOCK_STREAM, 0);
+  sockaddr_in addr{};
+  addr.sin_family = AF_INET;
+  addr.sin_addr.s_addr = htonl(INADDR_LOOPBACK);
+  addr.sin_port = htons(static_cast<std::uint16_t>(port));
+  if (connect(fd, reinterpret_cast<sockaddr*>(&addr), sizeof(addr)) != 0) {
+    close(fd);
+    return "";
+  }
+  const std::string req = "GET " + path + " HTTP/1.0\r\nHost: localhost\r\n\r\n";
+  (void)!write(fd, req.data(), req.size());
+  std::string out;
+  char buf[4096];
+  for (ssize_t n; (n = read(fd, buf, sizeof(buf))) > 0;) out.append(buf, static_cast<std::size_t>(n));
+  close(fd);
+  return out;
+}
+
+// Prometheus metrics on metrics_address: calls by method and code, latencies, upload
+// stages, and the gauges; other paths are 404.
+TEST(DaemonTest, MetricsAreServedOverHttp) {
+  const int port = FreePort();
+  DaemonProcess d(DIGMAPD_PATH, {"--metrics-address", "127.0.0.1:" + std::to_string(port)});
+  ASSERT_TRUE(d.Start()) << d.log();
+  auto channel = grpc::CreateChannel(d.address(), grpc::InsecureChannelCredentials());
+  const std::int64_t site = CreateSite(channel, "metrics", TinySite());
+  digmap::v1::UploadFlightResponse up;
+  ASSERT_TRUE(UploadGeoTiff(channel, site, TinySite().tiff, TinySite().capture_time, &up).ok());
+  digmap::v1::GetSiteRequest get;
+  get.set_site_id(site + 100);
+  digmap::v1::Site got;
+  EXPECT_EQ(digmap::v1::SiteService::NewStub(channel)->GetSite(Ctx().get(), get, &got).error_code(),
+            grpc::StatusCode::NOT_FOUND);
+  const std::string text = HttpGet(port, "/metrics");
+  ASSERT_NE(text.find("200 OK"), std::string::npos) << text.substr(0, 200) << d.log();
+  EXPECT_NE(text.find("text/plain; version=0.0.4"), std::string::npos);
+  for (const std::string& want : {
+           std::string("digmap_rpc_calls_total{method=\"/digmap.v1.SiteService/GetSite\",code=\"NOT_FOUND\"} 1\n"),
+           std::string("digmap_rpc_calls_total{method=\"/digmap.v1.SiteService/CreateSite\",code=\"OK\"} 1\n"),
+           std::string("digmap_rpc_latency_seconds_count{method=\"/digmap.v1.FlightService/UploadFlight\"} 1\n"),
+           std::string("digmap_rpc_latency_seconds_bucket{method=\"/digmap.v1.FlightService/UploadFlight\",le=\"+Inf\"} 1\n"),
+           std::string("digmap_upload_stage_seconds_count{stage=\"perception\"} 1\n"),
+           std::string("# TYPE digmap_rpc_latency_seconds histogram\n"),
+           std::string("digmap_sites 1\n"), std::string("digmap_ingest_queued 0\n"),
+           absl::StrCat("digmap_site_flights{site=\"", site, "\"} 1\n"),
+           absl::StrCat("digmap_site_degraded{site=\"", site, "\"} 0\n")}) {
+    EXPECT_NE(text.find(want), std::string::npos) << "missing: " << want << "\n" << text;
+  }
+  const auto rss = text.find("\ndigmap_resident_memory_bytes ");
+  ASSERT_NE(rss, std::string::npos);
+  EXPECT_GT(std::stod(text.substr(rss + 30)), 10e6);
+  EXPECT_NE(HttpGet(port, "/secrets").find("404"), std::string::npos);
+  EXPECT_EQ(d.Stop(SIGTERM), 0) << d.log();
 }
 
 // A client holding the id of a deleted site never addresses a new one.

@@ -294,5 +294,31 @@ TEST(IngestQueueTest, QueuedJobsAreCancelledAtStop) {
   EXPECT_EQ(queued.get().code(), absl::StatusCode::kCancelled);
 }
 
+// A full queue refuses at once (RESOURCE_EXHAUSTED) instead of holding more uploads' bytes.
+TEST(IngestQueueTest, AFullQueueAnswersResourceExhausted) {
+  IngestQueue queue(1, /*max_queued=*/2);
+  std::atomic<bool> started{false}, release{false};
+  auto running = queue.Submit([&] {
+    started = true;
+    while (!release) std::this_thread::sleep_for(std::chrono::milliseconds(1));
+    return absl::OkStatus();
+  });
+  while (!started) std::this_thread::sleep_for(std::chrono::milliseconds(1));
+  EXPECT_EQ(queue.running(), 1);
+  auto q1 = queue.Submit([] { return absl::OkStatus(); });
+  auto q2 = queue.Submit([] { return absl::OkStatus(); });
+  EXPECT_EQ(queue.queued(), 2u);
+  auto refused = queue.Submit([] { return absl::OkStatus(); });
+  ASSERT_EQ(refused.wait_for(std::chrono::seconds(0)), std::future_status::ready);
+  const absl::Status st = refused.get();
+  EXPECT_EQ(st.code(), absl::StatusCode::kResourceExhausted);
+  EXPECT_NE(st.message().find("2 uploads waiting"), absl::string_view::npos) << st;
+  release = true;
+  EXPECT_TRUE(running.get().ok());
+  EXPECT_TRUE(q1.get().ok());
+  EXPECT_TRUE(q2.get().ok());
+  EXPECT_TRUE(queue.Submit([] { return absl::OkStatus(); }).get().ok());  // room again
+}
+
 }  // namespace
 }  // namespace digmap::server
