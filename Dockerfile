@@ -15,9 +15,11 @@ RUN cmake -S . -B build -G Ninja -DCMAKE_BUILD_TYPE=Release -DDIGMAP_BUILD_TESTS
 
 FROM debian:12-slim AS runtime
 COPY scripts/install-deps.sh /tmp/install-deps.sh
-# The digmap user as deploy/digmap.sysusers declares it; its home is the (empty) data volume.
+# The digmap user as deploy/digmap.sysusers declares it, with a fixed uid/gid 10001 (Kubernetes
+# runAsNonRoot needs a numeric one: deploy/k8s); its home is the (empty) data volume.
 RUN bash /tmp/install-deps.sh --runtime && rm -rf /var/lib/apt/lists/* /tmp/install-deps.sh \
- && useradd --system --no-create-home --home-dir /var/lib/digmap \
+ && groupadd --system --gid 10001 digmap \
+ && useradd --system --uid 10001 --gid digmap --no-create-home --home-dir /var/lib/digmap \
       --comment "digmap map server" --shell /usr/sbin/nologin digmap \
  && install -d -o digmap -g digmap -m 0750 /var/lib/digmap
 COPY --from=build /opt/digmap /opt/digmap

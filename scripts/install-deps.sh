@@ -13,7 +13,7 @@ build_pkgs=(
   libcpp-httplib-dev
   libgtest-dev libgmock-dev libbenchmark-dev
   clang-14 libclang-rt-14-dev
-  python3-grpcio python3-protobuf python3-numpy python3-skimage python3-pil
+  python3-grpcio python3-protobuf python3-numpy python3-skimage python3-pil python3-yaml
 )
 # clang-14 + libclang-rt-14-dev: the libFuzzer targets' clang sub-build (ctest fuzz_smoke).
 # Exactly the packages of the shared libraries digmapd and digmap link (their NEEDED entries;
