@@ -24,7 +24,7 @@ function(digmap_server_libs suffix)
          absl::synchronization absl::time
     PRIVATE_DEPS SQLite::SQLite3 digmap_libdeflate absl::strings)
   digmap_library(server${suffix}
-    SOURCES call_context.cc config.cc convert.cc daemon.cc detection_service.cc
+    SOURCES access.cc call_context.cc config.cc convert.cc daemon.cc detection_service.cc
             flight_service.cc ingest_queue.cc model_files.cc model_provider.cc
             pipeline_processor.cc query_service.cc reloc_service.cc semantic_map_service.cc
             server_info_service.cc services.cc site_model.cc site_service.cc site_snapshot.cc
@@ -49,5 +49,5 @@ if(DIGMAP_SANITIZER_TESTS)
   digmap_server_libs(_tsan FLAGS -fsanitize=thread)
 endif()
 
-digmap_executable(digmapd SOURCES main.cc DEPS digmap::server)
+digmap_executable(digmapd SOURCES main.cc token_cli.cc DEPS digmap::server)
 install(TARGETS digmapd RUNTIME DESTINATION bin)

@@ -23,6 +23,13 @@ absl::StatusOr<std::int64_t> ParseInt(absl::string_view key, absl::string_view v
   return v;
 }
 
+absl::StatusOr<bool> ParseBool(absl::string_view key, absl::string_view value) {
+  const std::string v = absl::AsciiStrToLower(value);
+  if (v == "true" || v == "on" || v == "yes" || v == "1") return true;
+  if (v == "false" || v == "off" || v == "no" || v == "0") return false;
+  return absl::InvalidArgumentError(absl::StrCat(key, ": not true/false: '", value, "'"));
+}
+
 }  // namespace
 
 absl::Status ServerConfig::Validate() const {
@@ -51,6 +58,16 @@ absl::Status ServerConfig::Validate() const {
   if (max_message_bytes < (1 << 20) || max_message_bytes > (std::int64_t{1} << 31) - 1) {
     return absl::InvalidArgumentError("max_message_bytes must be in [1 MiB, 2 GiB)");
   }
+  if (auth != "on" && auth != "off" && auth != "auto") {
+    return absl::InvalidArgumentError(
+        absl::StrCat("auth must be on, off or auto, got '", auth, "'"));
+  }
+  if (tls_cert.empty() != tls_key.empty()) {
+    return absl::InvalidArgumentError("tls_cert and tls_key go together: set both or neither");
+  }
+  if (!tls_client_ca.empty() && tls_cert.empty()) {
+    return absl::InvalidArgumentError("tls_client_ca (mTLS) needs tls_cert and tls_key");
+  }
   return absl::OkStatus();
 }
 
@@ -69,6 +86,18 @@ absl::Status ApplySetting(ServerConfig& config, absl::string_view raw_key,
     config.default_surface_model_file = std::string(value);
   } else if (key == "port_file") {
     config.port_file = std::string(value);
+  } else if (key == "auth") {
+    config.auth = absl::AsciiStrToLower(value);
+  } else if (key == "tls_cert") {
+    config.tls_cert = std::string(value);
+  } else if (key == "tls_key") {
+    config.tls_key = std::string(value);
+  } else if (key == "tls_client_ca") {
+    config.tls_client_ca = std::string(value);
+  } else if (key == "trusted_network") {
+    auto v = ParseBool(key, value);
+    if (!v.ok()) return v.status();
+    config.trusted_network = *v;
   } else if (key == "workers") {
     auto v = ParseInt(key, value);
     if (!v.ok()) return v.status();
@@ -131,7 +160,15 @@ std::string UsageText() {
          "               [--max-site-cells N] [--default-model-file FILE]\n"
          "               [--default-surface-model-file FILE]\n"
          "               [--port-file FILE] [--rpc-min-pollers N] [--rpc-max-pollers N]\n"
-         "Flags override the config file. SIGINT/SIGTERM shut down gracefully.\n";
+         "               [--auth on|off|auto] [--tls-cert FILE --tls-key FILE]\n"
+         "               [--tls-client-ca FILE] [--trusted-network true|false]\n"
+         "       digmapd token create --role admin|operator|vehicle [--site ID]...\n"
+         "                            [--name TEXT] [--data-dir DIR | --config FILE]\n"
+         "       digmapd token list [--data-dir DIR | --config FILE]\n"
+         "       digmapd token revoke ID [--data-dir DIR | --config FILE]\n"
+         "Flags override the config file. SIGINT/SIGTERM shut down gracefully.\n"
+         "The token commands work on the data dir's store directly, while no digmapd\n"
+         "runs on it; a running daemon sees token changes after a restart.\n";
 }
 
 absl::StatusOr<ServerConfig> ParseCommandLine(const std::vector<std::string>& args) {

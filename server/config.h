@@ -33,6 +33,18 @@ struct ServerConfig {
   std::string default_surface_model_file;
   std::string port_file;  // if set, the bound port is written here once serving
 
+  // Access (docs/security.md). auth: "on" (every call needs a token, except health),
+  // "off" (no checks), "auto" (on once the store holds a token, revoked ones included: the
+  // first `digmapd token create` turns it on for good, so a fresh demo needs none).
+  std::string auth = "auto";
+  // TLS: PEM files of the server's certificate chain and key (both or neither); with
+  // tls_client_ca, clients must present a certificate signed by it (mTLS).
+  std::string tls_cert;
+  std::string tls_key;
+  std::string tls_client_ca;
+  // Without TLS digmapd binds loopback addresses only, unless told the network is trusted.
+  bool trusted_network = false;
+
   // INVALID_ARGUMENT naming the bad key.
   [[nodiscard]] absl::Status Validate() const;
 };

@@ -17,6 +17,7 @@
 #include <filesystem>
 #include <fstream>
 #include <set>
+#include <sstream>
 
 #include "absl/strings/str_cat.h"
 #include "core/common/status_macros.h"
@@ -34,6 +35,84 @@ constexpr const char* kServiceNames[] = {
     v1::FlightService::service_full_name(),      v1::DetectionService::service_full_name(),
     v1::SemanticMapService::service_full_name(), v1::QueryService::service_full_name(),
     v1::RelocalizationService::service_full_name(), v1::SurfaceService::service_full_name()};
+
+namespace {
+
+// Whether `address` (host:port, as gRPC takes it) binds loopback only: 127.0.0.0/8, ::1,
+// localhost, or a unix socket. Anything else (0.0.0.0, [::], a name, an interface address)
+// may be reachable from the network.
+bool IsLoopback(const std::string& address) {
+  if (address.rfind("unix:", 0) == 0) return true;
+  std::string host = address.substr(0, address.rfind(':'));
+  if (host.size() >= 2 && host.front() == '[' && host.back() == ']') {
+    host = host.substr(1, host.size() - 2);
+  }
+  return host == "localhost" || host == "::1" || host.rfind("127.", 0) == 0;
+}
+
+absl::StatusOr<std::string> ReadPem(const std::string& path, const char* key) {
+  std::ifstream in(path, std::ios::binary);
+  std::stringstream text;
+  if (!in || !(text << in.rdbuf())) {
+    return absl::FailedPreconditionError(absl::StrCat(key, ": cannot read '", path, "'"));
+  }
+  if (text.str().find("-----BEGIN ") == std::string::npos) {
+    return absl::FailedPreconditionError(absl::StrCat(key, ": '", path, "' is not a PEM file"));
+  }
+  return text.str();
+}
+
+// The listening credentials: TLS (mTLS with a client CA) when configured, else plaintext,
+// which is allowed on loopback or a network the operator declared trusted only.
+absl::StatusOr<std::shared_ptr<grpc::ServerCredentials>> ListenCredentials(
+    const ServerConfig& config) {
+  if (config.tls_cert.empty()) {
+    if (!IsLoopback(config.listen_address) && !config.trusted_network) {
+      return absl::FailedPreconditionError(absl::StrCat(
+          "refusing to listen on '", config.listen_address,
+          "' in plaintext: that address is not loopback. Set tls_cert and tls_key (TLS), or "
+          "trusted_network = true if only trusted machines can reach it, or listen on "
+          "127.0.0.1 (docs/security.md)"));
+    }
+    return grpc::InsecureServerCredentials();
+  }
+  grpc::SslServerCredentialsOptions options(
+      config.tls_client_ca.empty() ? GRPC_SSL_DONT_REQUEST_CLIENT_CERTIFICATE
+                                   : GRPC_SSL_REQUEST_AND_REQUIRE_CLIENT_CERTIFICATE_AND_VERIFY);
+  DIGMAP_ASSIGN_OR_RETURN(std::string cert, ReadPem(config.tls_cert, "tls_cert"));
+  DIGMAP_ASSIGN_OR_RETURN(std::string key, ReadPem(config.tls_key, "tls_key"));
+  options.pem_key_cert_pairs.push_back({std::move(key), std::move(cert)});
+  if (!config.tls_client_ca.empty()) {
+    DIGMAP_ASSIGN_OR_RETURN(options.pem_root_certs, ReadPem(config.tls_client_ca, "tls_client_ca"));
+  }
+  return grpc::SslServerCredentials(options);
+}
+
+}  // namespace
+
+absl::StatusOr<int> LockDataDir(const std::string& data_dir) {
+  const std::string lock_path = (std::filesystem::path(data_dir) / "digmapd.lock").string();
+  const int fd = ::open(lock_path.c_str(), O_RDWR | O_CREAT | O_CLOEXEC, 0644);
+  if (fd < 0) {
+    return absl::FailedPreconditionError(
+        absl::StrCat("cannot open '", lock_path, "': ", std::strerror(errno)));
+  }
+  if (::flock(fd, LOCK_EX | LOCK_NB) != 0) {
+    char pid[32] = {0};
+    const ssize_t n = ::pread(fd, pid, sizeof(pid) - 1, 0);
+    ::close(fd);
+    return absl::FailedPreconditionError(absl::StrCat(
+        "data dir '", data_dir, "' is in use by another digmapd",
+        n > 0 ? absl::StrCat(" (pid ", std::string(pid, static_cast<std::size_t>(n)), ")") : "",
+        "; stop it first or give this one another --data-dir"));
+  }
+  const std::string me = std::to_string(::getpid());
+  if (::ftruncate(fd, 0) != 0 ||
+      ::pwrite(fd, me.data(), me.size(), 0) != static_cast<ssize_t>(me.size())) {
+    spdlog::warn("could not write the pid into '{}'", lock_path);
+  }
+  return fd;
+}
 
 Daemon::Daemon(ServerConfig config) : config_(std::move(config)) {}
 
@@ -59,30 +138,8 @@ absl::Status Daemon::Configure() {
     }
   }
   std::filesystem::remove(probe, ec);
-  // One daemon per data dir: two would serve diverging views of one store (and Debian's
-  // SQLite has a WAL bug with two writers). flock is released when the process ends, even on
-  // SIGKILL, so a crash leaves no stale lock.
-  const std::string lock_path = (std::filesystem::path(config_.data_dir) / "digmapd.lock").string();
-  lock_fd_ = ::open(lock_path.c_str(), O_RDWR | O_CREAT | O_CLOEXEC, 0644);
-  if (lock_fd_ < 0) {
-    return absl::FailedPreconditionError(
-        absl::StrCat("cannot open '", lock_path, "': ", std::strerror(errno)));
-  }
-  if (::flock(lock_fd_, LOCK_EX | LOCK_NB) != 0) {
-    char pid[32] = {0};
-    const ssize_t n = ::pread(lock_fd_, pid, sizeof(pid) - 1, 0);
-    ::close(lock_fd_);
-    lock_fd_ = -1;
-    return absl::FailedPreconditionError(absl::StrCat(
-        "data dir '", config_.data_dir, "' is in use by another digmapd",
-        n > 0 ? absl::StrCat(" (pid ", std::string(pid, static_cast<std::size_t>(n)), ")") : "",
-        "; stop it first or give this one another --data-dir"));
-  }
-  const std::string me = std::to_string(::getpid());
-  if (::ftruncate(lock_fd_, 0) != 0 ||
-      ::pwrite(lock_fd_, me.data(), me.size(), 0) != static_cast<ssize_t>(me.size())) {
-    spdlog::warn("could not write the pid into '{}'", lock_path);
-  }
+  // One daemon per data dir (see LockDataDir).
+  DIGMAP_ASSIGN_OR_RETURN(lock_fd_, LockDataDir(config_.data_dir));
   const std::string db_path = (std::filesystem::path(config_.data_dir) / "digmap.db").string();
   auto store = OpenSqliteStore(db_path);
   if (!store.ok()) {
@@ -123,8 +180,15 @@ absl::Status Daemon::Start() {
   if (!services_) return absl::FailedPreconditionError("Start() before Configure()");
   grpc::EnableDefaultHealthCheckService(true);
   grpc::reflection::InitProtoReflectionServerBuilderPlugin();
+  DIGMAP_ASSIGN_OR_RETURN(std::shared_ptr<grpc::ServerCredentials> credentials,
+                          ListenCredentials(config_));
   grpc::ServerBuilder builder;
-  builder.AddListeningPort(config_.listen_address, grpc::InsecureServerCredentials(), &bound_port_);
+  builder.AddListeningPort(config_.listen_address, credentials, &bound_port_);
+  if (services_->access) {
+    std::vector<std::unique_ptr<grpc::experimental::ServerInterceptorFactoryInterface>> access;
+    access.push_back(services_->access->InterceptorFactory());
+    builder.experimental().SetInterceptorCreators(std::move(access));
+  }
   builder.SetMaxReceiveMessageSize(static_cast<int>(config_.max_message_bytes));
   builder.SetMaxSendMessageSize(static_cast<int>(config_.max_message_bytes));
   builder.SetSyncServerOption(grpc::ServerBuilder::MIN_POLLERS, config_.rpc_min_pollers);
@@ -145,7 +209,18 @@ absl::Status Daemon::Start() {
   if (!config_.port_file.empty()) {
     std::ofstream(config_.port_file) << bound_port_ << "\n";
   }
-  spdlog::info("digmapd serving on port {} (data dir '{}')", bound_port_, config_.data_dir);
+  spdlog::info("digmapd serving on port {} (data dir '{}'; {}; auth {})", bound_port_,
+               config_.data_dir,
+               config_.tls_cert.empty()        ? "plaintext"
+               : config_.tls_client_ca.empty() ? "TLS"
+                                               : "mTLS",
+               services_->access ? "on" : "off");
+  if (!services_->access && !IsLoopback(config_.listen_address)) {
+    spdlog::warn(
+        "auth is off on '{}': any client that reaches it may change every site "
+        "(digmapd token create --role admin; docs/security.md)",
+        config_.listen_address);
+  }
   return absl::OkStatus();
 }
 

@@ -3,9 +3,11 @@
 
 #include <chrono>
 #include <memory>
+#include <string>
 
 #include "absl/base/thread_annotations.h"
 #include "absl/status/status.h"
+#include "absl/status/statusor.h"
 #include "absl/synchronization/mutex.h"
 #include "server/config.h"
 
@@ -16,6 +18,13 @@ class Server;
 namespace digmap::server {
 
 class Services;
+
+// One daemon per data dir: an exclusive flock on <data_dir>/digmapd.lock holding the pid
+// (two would serve diverging views of one store, and Debian's SQLite has a WAL bug with two
+// writers). flock goes with the process, even on SIGKILL, so a crash leaves no stale lock.
+// Returns the fd that holds it (close it to release); FAILED_PRECONDITION naming the holder's
+// pid when another process holds it. The token commands take it too.
+[[nodiscard]] absl::StatusOr<int> LockDataDir(const std::string& data_dir);
 
 // Owns the gRPC server and the services. States: kNew -> (Configure) kConfigured ->
 // (Start) kServing -> (Shutdown) kStopped. Thread-safe: Shutdown may be called from any

@@ -22,9 +22,10 @@ void FillModelInfo(const ActiveModel& active, v1::ModelInfo* out) {
 
 }  // namespace
 
-grpc::Status DetectionService::ListDetections(grpc::ServerContext* /*context*/,
+grpc::Status DetectionService::ListDetections(grpc::ServerContext* context,
                                               const v1::ListDetectionsRequest* request,
                                               v1::ListDetectionsResponse* response) {
+  if (auto denied = access_.Check(context); !denied.ok()) return denied;
   auto run = [&]() -> absl::Status {
     sitemap::DetectionFilter filter;
     for (int c : request->classes()) {
@@ -50,9 +51,10 @@ grpc::Status DetectionService::ListDetections(grpc::ServerContext* /*context*/,
   return ToGrpc(run());
 }
 
-grpc::Status DetectionService::LabelDetections(grpc::ServerContext* /*context*/,
+grpc::Status DetectionService::LabelDetections(grpc::ServerContext* context,
                                                const v1::LabelDetectionsRequest* request,
                                                v1::LabelDetectionsResponse* response) {
+  if (auto denied = access_.Check(context); !denied.ok()) return denied;
   auto run = [&]() -> absl::Status {
     if (request->labels().empty()) return absl::InvalidArgumentError("no labels given");
     std::vector<std::pair<std::int64_t, ObjectClass>> labels;
@@ -71,6 +73,7 @@ grpc::Status DetectionService::LabelDetections(grpc::ServerContext* /*context*/,
 grpc::Status DetectionService::TrainClassifier(grpc::ServerContext* context,
                                                const v1::TrainClassifierRequest* request,
                                                v1::ModelInfo* response) {
+  if (auto denied = access_.Check(context); !denied.ok()) return denied;
   const CallWatcher::Watch call = calls_.Begin(context);
   const std::vector<std::int64_t> flight_ids(request->flight_ids().begin(),
                                              request->flight_ids().end());
@@ -89,9 +92,10 @@ grpc::Status DetectionService::TrainClassifier(grpc::ServerContext* context,
   return grpc::Status::OK;
 }
 
-grpc::Status DetectionService::GetModelInfo(grpc::ServerContext* /*context*/,
+grpc::Status DetectionService::GetModelInfo(grpc::ServerContext* context,
                                             const v1::GetModelInfoRequest* request,
                                             v1::ModelInfo* response) {
+  if (auto denied = access_.Check(context); !denied.ok()) return denied;
   auto active = sites_.Classifier(request->site_id());
   if (!active.ok()) return ToGrpc(active.status());
   FillModelInfo(*active, response);

@@ -3,6 +3,7 @@
 #pragma once
 
 #include "digmap/v1/detection.grpc.pb.h"
+#include "server/access.h"
 #include "server/call_context.h"
 #include "server/site_state.h"
 
@@ -10,7 +11,9 @@ namespace digmap::server {
 
 class DetectionService final : public v1::DetectionService::Service {
  public:
-  DetectionService(SiteState& sites, CallWatcher& calls) : sites_(sites), calls_(calls) {}
+  DetectionService(SiteState& sites, CallWatcher& calls,
+                   const AccessControl& access = AccessControl::Off())
+      : sites_(sites), access_(access), calls_(calls) {}
 
   grpc::Status ListDetections(grpc::ServerContext* context,
                               const v1::ListDetectionsRequest* request,
@@ -27,6 +30,7 @@ class DetectionService final : public v1::DetectionService::Service {
 
  private:
   SiteState& sites_;
+  const AccessControl& access_;  // every handler asks it first (server/access.h)
   CallWatcher& calls_;
 };
 

@@ -50,7 +50,10 @@ grpc::Status FlightService::UploadFlight(grpc::ServerContext* context,
   const auto t0 = std::chrono::steady_clock::now();
   const CallWatcher::Watch call = calls_.Begin(context);
   v1::UploadFlightRequest msg;
-  if (!reader->Read(&msg) || !msg.has_header()) {
+  const bool first = reader->Read(&msg);
+  // The header (first message) names the site: access is decided on it.
+  if (auto denied = access_.Check(context); !denied.ok()) return denied;
+  if (!first || !msg.has_header()) {
     return Error(grpc::StatusCode::INVALID_ARGUMENT, "the first message must carry the header");
   }
   const v1::UploadHeader header = msg.header();
@@ -151,32 +154,36 @@ grpc::Status FlightService::UploadFlight(grpc::ServerContext* context,
   return grpc::Status::OK;
 }
 
-grpc::Status FlightService::GetFlight(grpc::ServerContext* /*context*/,
+grpc::Status FlightService::GetFlight(grpc::ServerContext* context,
                                       const v1::GetFlightRequest* request, v1::Flight* response) {
+  if (auto denied = access_.Check(context); !denied.ok()) return denied;
   auto rec = sites_.GetFlight(request->flight_id());
   if (!rec.ok()) return ToGrpc(rec.status());
   *response = ToProto(*rec);
   return grpc::Status::OK;
 }
 
-grpc::Status FlightService::ListFlights(grpc::ServerContext* /*context*/,
+grpc::Status FlightService::ListFlights(grpc::ServerContext* context,
                                         const v1::ListFlightsRequest* request,
                                         v1::ListFlightsResponse* response) {
+  if (auto denied = access_.Check(context); !denied.ok()) return denied;
   auto site = sites_.Get(request->site_id());
   if (!site.ok()) return ToGrpc(site.status());
   for (const auto& f : (*site)->flights) *response->add_flights() = ToProto(f);
   return grpc::Status::OK;
 }
 
-grpc::Status FlightService::DeleteFlight(grpc::ServerContext* /*context*/,
+grpc::Status FlightService::DeleteFlight(grpc::ServerContext* context,
                                          const v1::DeleteFlightRequest* request,
                                          v1::DeleteFlightResponse* /*response*/) {
+  if (auto denied = access_.Check(context); !denied.ok()) return denied;
   return ToGrpc(sites_.DeleteFlight(request->flight_id()));
 }
 
 grpc::Status FlightService::WatchUploads(grpc::ServerContext* context,
                                          const v1::WatchUploadsRequest* request,
                                          grpc::ServerWriter<v1::UploadProgress>* writer) {
+  if (auto denied = access_.Check(context); !denied.ok()) return denied;
   if (auto site = sites_.Get(request->site_id()); !site.ok()) return ToGrpc(site.status());
   std::uint64_t cursor = progress_.Latest();
   while (!context->IsCancelled()) {

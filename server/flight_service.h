@@ -7,6 +7,7 @@
 #include <cstdint>
 
 #include "digmap/v1/flight.grpc.pb.h"
+#include "server/access.h"
 #include "server/call_context.h"
 #include "server/ingest_queue.h"
 #include "server/site_state.h"
@@ -19,8 +20,9 @@ struct FlightLimits {
 
 class FlightService final : public v1::FlightService::Service {
  public:
-  FlightService(SiteState& sites, ProgressHub& progress, CallWatcher& calls, FlightLimits limits)
-      : sites_(sites), progress_(progress), calls_(calls), limits_(limits) {}
+  FlightService(SiteState& sites, ProgressHub& progress, CallWatcher& calls, FlightLimits limits,
+                const AccessControl& access = AccessControl::Off())
+      : sites_(sites), access_(access), progress_(progress), calls_(calls), limits_(limits) {}
 
   grpc::Status UploadFlight(grpc::ServerContext* context,
                             grpc::ServerReader<v1::UploadFlightRequest>* reader,
@@ -36,6 +38,7 @@ class FlightService final : public v1::FlightService::Service {
 
  private:
   SiteState& sites_;
+  const AccessControl& access_;  // every handler asks it first (server/access.h)
   ProgressHub& progress_;
   CallWatcher& calls_;
   FlightLimits limits_;

@@ -10,6 +10,7 @@
 
 #include "server/config.h"
 #include "server/daemon.h"
+#include "server/token_cli.h"
 
 namespace {
 
@@ -35,6 +36,10 @@ void EnsureHugePageMalloc(char** argv) {
 int main(int argc, char** argv) {
   EnsureHugePageMalloc(argv);
   std::vector<std::string> args(argv + 1, argv + argc);
+  if (!args.empty() && args[0] == "token") {
+    spdlog::set_level(spdlog::level::warn);
+    return digmap::server::RunTokenCommand({args.begin() + 1, args.end()});
+  }
   auto config = digmap::server::ParseCommandLine(args);
   if (!config.ok()) {
     const bool help = absl::IsCancelled(config.status());

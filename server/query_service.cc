@@ -108,6 +108,7 @@ void QueryService::WorkspacePool::Release(std::unique_ptr<plan::PlannerWorkspace
 grpc::Status QueryService::SuggestParking(grpc::ServerContext* context,
                                           const v1::SuggestParkingRequest* request,
                                           v1::SuggestParkingResponse* response) {
+  if (auto denied = access_.Check(context); !denied.ok()) return denied;
   const CallWatcher::Watch call = calls_.Begin(context);
   auto run = [&]() -> absl::Status {
     DIGMAP_ASSIGN_OR_RETURN(auto snap, ReadySite(sites_, request->site_id()));
@@ -150,6 +151,7 @@ grpc::Status QueryService::SuggestParking(grpc::ServerContext* context,
 grpc::Status QueryService::PlanPath(grpc::ServerContext* context,
                                     const v1::PlanPathRequest* request,
                                     v1::PlanPathResponse* response) {
+  if (auto denied = access_.Check(context); !denied.ok()) return denied;
   const CallWatcher::Watch call = calls_.Begin(context);
   auto run = [&]() -> absl::Status {
     DIGMAP_ASSIGN_OR_RETURN(auto snap, ReadySite(sites_, request->site_id()));

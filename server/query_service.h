@@ -8,6 +8,7 @@
 #include "absl/synchronization/mutex.h"
 #include "core/plan/astar.h"
 #include "digmap/v1/query.grpc.pb.h"
+#include "server/access.h"
 #include "server/call_context.h"
 #include "server/site_state.h"
 
@@ -15,7 +16,9 @@ namespace digmap::server {
 
 class QueryService final : public v1::QueryService::Service {
  public:
-  QueryService(SiteState& sites, CallWatcher& calls) : sites_(sites), calls_(calls) {}
+  QueryService(SiteState& sites, CallWatcher& calls,
+               const AccessControl& access = AccessControl::Off())
+      : sites_(sites), access_(access), calls_(calls) {}
 
   grpc::Status SuggestParking(grpc::ServerContext* context,
                               const v1::SuggestParkingRequest* request,
@@ -36,6 +39,7 @@ class QueryService final : public v1::QueryService::Service {
   };
 
   SiteState& sites_;
+  const AccessControl& access_;  // every handler asks it first (server/access.h)
   CallWatcher& calls_;
   WorkspacePool workspaces_;
 };

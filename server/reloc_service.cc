@@ -54,18 +54,20 @@ absl::StatusOr<std::optional<reloc::SideObservation>> SideFrom(const v1::Observe
 
 }  // namespace
 
-grpc::Status RelocalizationService::GetSparseMap(grpc::ServerContext* /*context*/,
+grpc::Status RelocalizationService::GetSparseMap(grpc::ServerContext* context,
                                                  const v1::GetSparseMapRequest* request,
                                                  v1::SparseMap* response) {
+  if (auto denied = access_.Check(context); !denied.ok()) return denied;
   auto snap = sites_.Get(request->site_id());
   if (!snap.ok()) return ToGrpc(snap.status());
   FillSparseMap(**snap, response);
   return grpc::Status::OK;
 }
 
-grpc::Status RelocalizationService::ExportSparseMap(grpc::ServerContext* /*context*/,
+grpc::Status RelocalizationService::ExportSparseMap(grpc::ServerContext* context,
                                                     const v1::GetSparseMapRequest* request,
                                                     v1::ExportSparseMapResponse* response) {
+  if (auto denied = access_.Check(context); !denied.ok()) return denied;
   auto run = [&]() -> absl::Status {
     DIGMAP_ASSIGN_OR_RETURN(auto snap, sites_.Get(request->site_id()));
     DIGMAP_ASSIGN_OR_RETURN(auto map, SparseMapOf(*snap));
@@ -75,9 +77,10 @@ grpc::Status RelocalizationService::ExportSparseMap(grpc::ServerContext* /*conte
   return ToGrpc(run());
 }
 
-grpc::Status RelocalizationService::ImportSparseMap(grpc::ServerContext* /*context*/,
+grpc::Status RelocalizationService::ImportSparseMap(grpc::ServerContext* context,
                                                     const v1::ImportSparseMapRequest* request,
                                                     v1::SparseMap* response) {
+  if (auto denied = access_.Check(context); !denied.ok()) return denied;
   auto run = [&]() -> absl::Status {
     if (request->map_file().size() > kMaxMapFileBytes) {
       return absl::ResourceExhaustedError("map file larger than 16 MiB");
@@ -91,8 +94,9 @@ grpc::Status RelocalizationService::ImportSparseMap(grpc::ServerContext* /*conte
 }
 
 grpc::Status RelocalizationService::StartRelocalization(
-    grpc::ServerContext* /*context*/, const v1::StartRelocalizationRequest* request,
+    grpc::ServerContext* context, const v1::StartRelocalizationRequest* request,
     v1::StartRelocalizationResponse* response) {
+  if (auto denied = access_.Check(context); !denied.ok()) return denied;
   auto run = [&]() -> absl::Status {
     DIGMAP_ASSIGN_OR_RETURN(auto snap, sites_.Get(request->site_id()));
     DIGMAP_ASSIGN_OR_RETURN(auto map, SparseMapOf(*snap));
@@ -147,27 +151,34 @@ absl::Status RelocalizationService::Step(const v1::ObserveRequest& request,
   return absl::OkStatus();
 }
 
-grpc::Status RelocalizationService::Observe(grpc::ServerContext* /*context*/,
+grpc::Status RelocalizationService::Observe(grpc::ServerContext* context,
                                             const v1::ObserveRequest* request,
                                             v1::ObserveResponse* response) {
+  if (auto denied = access_.Check(context); !denied.ok()) return denied;
   return ToGrpc(Step(*request, response));
 }
 
 grpc::Status RelocalizationService::ObserveStream(
-    grpc::ServerContext* /*context*/,
+    grpc::ServerContext* context,
     grpc::ServerReaderWriter<v1::ObserveResponse, v1::ObserveRequest>* stream) {
   v1::ObserveRequest req;
+  bool any = false;
   while (stream->Read(&req)) {
+    any = true;
+    // Every message names its session: each is checked against the token's sites.
+    if (auto denied = access_.Check(context); !denied.ok()) return denied;
     v1::ObserveResponse resp;
     if (auto st = Step(req, &resp); !st.ok()) return ToGrpc(st);
     if (!stream->Write(resp)) break;
   }
+  if (!any) return access_.Check(context);  // nothing observed; a scoped token named no site
   return grpc::Status::OK;
 }
 
-grpc::Status RelocalizationService::EndRelocalization(grpc::ServerContext* /*context*/,
+grpc::Status RelocalizationService::EndRelocalization(grpc::ServerContext* context,
                                                       const v1::EndRelocalizationRequest* request,
                                                       v1::EndRelocalizationResponse* /*response*/) {
+  if (auto denied = access_.Check(context); !denied.ok()) return denied;
   return ToGrpc(sessions_->Close(request->session_id()));
 }
 

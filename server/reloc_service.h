@@ -6,14 +6,16 @@
 
 #include "core/reloc/session_manager.h"
 #include "digmap/v1/reloc.grpc.pb.h"
+#include "server/access.h"
 #include "server/site_state.h"
 
 namespace digmap::server {
 
 class RelocalizationService final : public v1::RelocalizationService::Service {
  public:
-  RelocalizationService(SiteState& sites, std::unique_ptr<reloc::SessionManager> sessions)
-      : sites_(sites), sessions_(std::move(sessions)) {}
+  RelocalizationService(SiteState& sites, std::unique_ptr<reloc::SessionManager> sessions,
+                        const AccessControl& access = AccessControl::Off())
+      : sites_(sites), access_(access), sessions_(std::move(sessions)) {}
 
   grpc::Status GetSparseMap(grpc::ServerContext* context, const v1::GetSparseMapRequest* request,
                             v1::SparseMap* response) override;
@@ -38,6 +40,7 @@ class RelocalizationService final : public v1::RelocalizationService::Service {
   [[nodiscard]] absl::Status Step(const v1::ObserveRequest& request, v1::ObserveResponse* response);
 
   SiteState& sites_;
+  const AccessControl& access_;  // every handler asks it first (server/access.h)
   std::unique_ptr<reloc::SessionManager> sessions_;
   std::atomic<std::uint64_t> next_session_{1};
 };

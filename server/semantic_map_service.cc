@@ -49,6 +49,7 @@ MapFor(const SiteState& sites, std::int64_t site_id, const v1::FusionOptions& op
 grpc::Status SemanticMapService::GetSemanticMap(grpc::ServerContext* context,
                                                 const v1::GetSemanticMapRequest* request,
                                                 v1::GetSemanticMapResponse* response) {
+  if (auto denied = access_.Check(context); !denied.ok()) return denied;
   const CallWatcher::Watch call = calls_.Begin(context);
   auto run = [&]() -> absl::Status {
     std::vector<bool> wanted(kNumObjectClasses, request->classes().empty());
@@ -109,6 +110,7 @@ grpc::Status SemanticMapService::GetSemanticMap(grpc::ServerContext* context,
 grpc::Status SemanticMapService::RenderMap(grpc::ServerContext* context,
                                            const v1::RenderMapRequest* request,
                                            v1::RenderMapResponse* response) {
+  if (auto denied = access_.Check(context); !denied.ok()) return denied;
   const CallWatcher::Watch call = calls_.Begin(context);
   auto run = [&]() -> absl::Status {
     DIGMAP_ASSIGN_OR_RETURN(auto found,

@@ -2,6 +2,7 @@
 #pragma once
 
 #include "digmap/v1/semantic_map.grpc.pb.h"
+#include "server/access.h"
 #include "server/call_context.h"
 #include "server/site_state.h"
 
@@ -9,7 +10,9 @@ namespace digmap::server {
 
 class SemanticMapService final : public v1::SemanticMapService::Service {
  public:
-  SemanticMapService(SiteState& sites, CallWatcher& calls) : sites_(sites), calls_(calls) {}
+  SemanticMapService(SiteState& sites, CallWatcher& calls,
+                     const AccessControl& access = AccessControl::Off())
+      : sites_(sites), access_(access), calls_(calls) {}
 
   grpc::Status GetSemanticMap(grpc::ServerContext* context,
                               const v1::GetSemanticMapRequest* request,
@@ -19,6 +22,7 @@ class SemanticMapService final : public v1::SemanticMapService::Service {
 
  private:
   SiteState& sites_;
+  const AccessControl& access_;  // every handler asks it first (server/access.h)
   CallWatcher& calls_;
 };
 

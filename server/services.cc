@@ -1,6 +1,10 @@
 // Services: building digmapd's parts in order.
 #include "server/services.h"
 
+#include <spdlog/spdlog.h>
+
+#include <algorithm>
+
 #include "absl/strings/str_cat.h"
 #include "core/common/status_macros.h"
 #include "core/reloc/session_manager.h"
@@ -38,14 +42,35 @@ absl::Status Services::Open(const ServerConfig& config) {
   options.max_site_cells = config.max_site_cells;
   DIGMAP_ASSIGN_OR_RETURN(
       state, SiteState::Open(*store, processor, model_provider, surface_models, queue, options));
-  sites = std::make_unique<SiteService>(*state);
+  // auth = auto: on once any token was ever created (revoked ones count, so revoking the
+  // last token does not open the server).
+  DIGMAP_ASSIGN_OR_RETURN(std::vector<TokenRecord> tokens, store->ListTokens());
+  if (config.auth == "on" || (config.auth == "auto" && !tokens.empty())) {
+    access = std::make_unique<AccessControl>(
+        tokens, [s = store.get()](std::int64_t flight_id) -> absl::StatusOr<std::int64_t> {
+          DIGMAP_ASSIGN_OR_RETURN(FlightRecord flight, s->GetFlight(flight_id));
+          return flight.site_id;
+        });
+  }
+  if (access) {
+    const auto active = std::count_if(tokens.begin(), tokens.end(),
+                                      [](const TokenRecord& t) { return t.revoked_unix == 0; });
+    spdlog::info("auth on: {} active API tokens", active);
+    if (active == 0) {
+      spdlog::warn("auth is on but no token is active: every call but health is refused "
+                   "(digmapd token create --role admin)");
+    }
+  }
+  const AccessControl& checks = access ? *access : AccessControl::Off();
+  server_info.set_access(checks);
+  sites = std::make_unique<SiteService>(*state, checks);
   flights = std::make_unique<FlightService>(*state, progress, calls,
-                                            FlightLimits{config.max_upload_bytes});
-  detections = std::make_unique<DetectionService>(*state, calls);
-  semantic = std::make_unique<SemanticMapService>(*state, calls);
-  queries = std::make_unique<QueryService>(*state, calls);
-  reloc = std::make_unique<RelocalizationService>(*state, std::move(sessions));
-  surface = std::make_unique<SurfaceService>(*state, calls);
+                                            FlightLimits{config.max_upload_bytes}, checks);
+  detections = std::make_unique<DetectionService>(*state, calls, checks);
+  semantic = std::make_unique<SemanticMapService>(*state, calls, checks);
+  queries = std::make_unique<QueryService>(*state, calls, checks);
+  reloc = std::make_unique<RelocalizationService>(*state, std::move(sessions), checks);
+  surface = std::make_unique<SurfaceService>(*state, calls, checks);
   return absl::OkStatus();
 }
 

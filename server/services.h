@@ -10,6 +10,7 @@
 #include <vector>
 
 #include "absl/status/status.h"
+#include "server/access.h"
 #include "server/call_context.h"
 #include "server/clock.h"
 #include "server/config.h"
@@ -59,6 +60,8 @@ class Services {
   ProgressHub progress;
   CallWatcher calls;
   std::unique_ptr<SiteState> state;
+  // Auth on: the tokens and the method table (server/access.h); null: auth off.
+  std::unique_ptr<AccessControl> access;
   ServerInfoService server_info;
   std::unique_ptr<SiteService> sites;
   std::unique_ptr<FlightService> flights;

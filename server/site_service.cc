@@ -50,8 +50,9 @@ absl::StatusOr<SiteRecord> SiteFromRequest(const v1::CreateSiteRequest& req) {
 
 }  // namespace
 
-grpc::Status SiteService::CreateSite(grpc::ServerContext* /*context*/,
+grpc::Status SiteService::CreateSite(grpc::ServerContext* context,
                                      const v1::CreateSiteRequest* request, v1::Site* response) {
+  if (auto denied = access_.Check(context); !denied.ok()) return denied;
   auto run = [&]() -> absl::Status {
     DIGMAP_ASSIGN_OR_RETURN(SiteRecord site, SiteFromRequest(*request));
     DIGMAP_ASSIGN_OR_RETURN(auto snap, sites_.CreateSite(std::move(site)));
@@ -61,24 +62,31 @@ grpc::Status SiteService::CreateSite(grpc::ServerContext* /*context*/,
   return ToGrpc(run());
 }
 
-grpc::Status SiteService::GetSite(grpc::ServerContext* /*context*/,
-                                  const v1::GetSiteRequest* request, v1::Site* response) {
+grpc::Status SiteService::GetSite(grpc::ServerContext* context, const v1::GetSiteRequest* request,
+                                  v1::Site* response) {
+  if (auto denied = access_.Check(context); !denied.ok()) return denied;
   auto snap = sites_.Get(request->site_id());
   if (!snap.ok()) return ToGrpc(snap.status());
   *response = ToProto((*snap)->site, static_cast<int>((*snap)->flights.size()));
   return grpc::Status::OK;
 }
 
-grpc::Status SiteService::ListSites(grpc::ServerContext* /*context*/,
+grpc::Status SiteService::ListSites(grpc::ServerContext* context,
                                     const v1::ListSitesRequest* /*request*/,
                                     v1::ListSitesResponse* response) {
-  for (const SiteListing& s : sites_.List()) *response->add_sites() = ToProto(s.site, s.num_flights);
+  std::optional<Principal> who;
+  if (auto denied = access_.Check(context, &who); !denied.ok()) return denied;
+  for (const SiteListing& s : sites_.List()) {
+    if (who && !who->MayUseSite(s.site.id)) continue;  // a scoped token sees its sites only
+    *response->add_sites() = ToProto(s.site, s.num_flights);
+  }
   return grpc::Status::OK;
 }
 
-grpc::Status SiteService::DeleteSite(grpc::ServerContext* /*context*/,
+grpc::Status SiteService::DeleteSite(grpc::ServerContext* context,
                                      const v1::DeleteSiteRequest* request,
                                      v1::DeleteSiteResponse* /*response*/) {
+  if (auto denied = access_.Check(context); !denied.ok()) return denied;
   return ToGrpc(sites_.DeleteSite(request->site_id()));
 }
 

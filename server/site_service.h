@@ -2,13 +2,15 @@
 #pragma once
 
 #include "digmap/v1/site.grpc.pb.h"
+#include "server/access.h"
 #include "server/site_state.h"
 
 namespace digmap::server {
 
 class SiteService final : public v1::SiteService::Service {
  public:
-  explicit SiteService(SiteState& sites) : sites_(sites) {}
+  explicit SiteService(SiteState& sites, const AccessControl& access = AccessControl::Off())
+      : sites_(sites), access_(access) {}
 
   grpc::Status CreateSite(grpc::ServerContext* context, const v1::CreateSiteRequest* request,
                           v1::Site* response) override;
@@ -21,6 +23,7 @@ class SiteService final : public v1::SiteService::Service {
 
  private:
   SiteState& sites_;
+  const AccessControl& access_;  // every handler asks it first (server/access.h)
 };
 
 }  // namespace digmap::server

@@ -23,9 +23,10 @@ void FillInfo(std::int64_t site_id, const ActiveSurfaceModel& m, v1::SurfaceMode
 
 }  // namespace
 
-grpc::Status SurfaceService::LabelSurface(grpc::ServerContext* /*context*/,
+grpc::Status SurfaceService::LabelSurface(grpc::ServerContext* context,
                                           const v1::LabelSurfaceRequest* request,
                                           v1::LabelSurfaceResponse* response) {
+  if (auto denied = access_.Check(context); !denied.ok()) return denied;
   auto run = [&]() -> absl::Status {
     DIGMAP_ASSIGN_OR_RETURN(const FlightRecord flight, sites_.GetFlight(request->flight_id()));
     if (request->regions().empty() && request->raster().empty()) {
@@ -60,6 +61,7 @@ grpc::Status SurfaceService::LabelSurface(grpc::ServerContext* /*context*/,
 grpc::Status SurfaceService::TrainSurfaceClassifier(
     grpc::ServerContext* context, const v1::TrainSurfaceClassifierRequest* request,
     v1::SurfaceModelInfo* response) {
+  if (auto denied = access_.Check(context); !denied.ok()) return denied;
   const CallWatcher::Watch call = calls_.Begin(context);
   auto trained = sites_.TrainSurfaceModel(request->site_id(), call.token());
   if (!trained.ok()) return ToGrpc(trained.status());
@@ -78,9 +80,10 @@ grpc::Status SurfaceService::TrainSurfaceClassifier(
   return grpc::Status::OK;
 }
 
-grpc::Status SurfaceService::GetSurfaceModelInfo(grpc::ServerContext* /*context*/,
+grpc::Status SurfaceService::GetSurfaceModelInfo(grpc::ServerContext* context,
                                                  const v1::GetSurfaceModelInfoRequest* request,
                                                  v1::SurfaceModelInfo* response) {
+  if (auto denied = access_.Check(context); !denied.ok()) return denied;
   auto active = sites_.SurfaceModel(request->site_id());
   if (!active.ok()) return ToGrpc(active.status());
   FillInfo(request->site_id(), *active, response);

@@ -3,6 +3,7 @@
 #pragma once
 
 #include "digmap/v1/surface.grpc.pb.h"
+#include "server/access.h"
 #include "server/call_context.h"
 #include "server/site_state.h"
 
@@ -10,7 +11,9 @@ namespace digmap::server {
 
 class SurfaceService final : public v1::SurfaceService::Service {
  public:
-  SurfaceService(SiteState& sites, CallWatcher& calls) : sites_(sites), calls_(calls) {}
+  SurfaceService(SiteState& sites, CallWatcher& calls,
+                 const AccessControl& access = AccessControl::Off())
+      : sites_(sites), access_(access), calls_(calls) {}
 
   grpc::Status LabelSurface(grpc::ServerContext* context, const v1::LabelSurfaceRequest* request,
                             v1::LabelSurfaceResponse* response) override;
@@ -23,6 +26,7 @@ class SurfaceService final : public v1::SurfaceService::Service {
 
  private:
   SiteState& sites_;
+  const AccessControl& access_;  // every handler asks it first (server/access.h)
   CallWatcher& calls_;
 };
 

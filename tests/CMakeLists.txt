@@ -1,6 +1,7 @@
 # tests/: mirrors the source tree; tests/bench/<module>/ holds the benchmarks.
 add_subdirectory(core)
 add_subdirectory(server)
+add_subdirectory(reliability)
 add_subdirectory(deploy)
 add_subdirectory(fuzz)
 foreach(dir clients bench)

@@ -2,7 +2,6 @@
 #include "server/store/sqlite_store.h"
 
 #include <sqlite3.h>
-
 #include <sys/resource.h>
 #include <sys/syscall.h>
 #include <unistd.h>
@@ -14,11 +13,13 @@
 #include <thread>
 
 #include "absl/base/thread_annotations.h"
+#include "absl/strings/numbers.h"
 #include "absl/strings/str_cat.h"
+#include "absl/strings/str_split.h"
 #include "absl/synchronization/mutex.h"
 #include "core/common/status_macros.h"
-#include "server/sync.h"
 #include "server/store/tile_codec.h"
+#include "server/sync.h"
 
 namespace digmap::server {
 namespace {
@@ -132,6 +133,16 @@ INSERT INTO surface_models_v4 SELECT id, site_id, description, bytes, created_un
   FROM surface_models;
 DROP TABLE surface_models;
 ALTER TABLE surface_models_v4 RENAME TO surface_models;
+)sql",
+    // 5: API tokens (server/access.h), by the SHA-256 of the token only. site_ids is the
+    // comma-separated list of the sites a scoped token may touch (no foreign key: a deleted
+    // site's id is never reused, so a stale entry grants nothing).
+    R"sql(
+CREATE TABLE tokens(
+  id INTEGER PRIMARY KEY AUTOINCREMENT,
+  name TEXT NOT NULL, role TEXT NOT NULL, site_ids TEXT NOT NULL,
+  hash TEXT NOT NULL UNIQUE, created_unix INTEGER NOT NULL,
+  revoked_unix INTEGER NOT NULL DEFAULT 0);
 )sql",
 };
 static_assert(std::size(kMigrations) == kSchemaVersion);
@@ -876,6 +887,64 @@ class SqliteStore final : public Store {
       DIGMAP_RETURN_IF_ERROR(st);
       return std::optional<std::string>();
     });
+  }
+
+  absl::StatusOr<TokenRecord> CreateToken(TokenRecord token) override {
+    if (token.hash.empty()) return absl::InvalidArgumentError("token hash is empty");
+    std::string sites;
+    for (std::int64_t id : token.site_ids) absl::StrAppend(&sites, sites.empty() ? "" : ",", id);
+    MutexLock lock(&write_mu_);
+    token.created_unix = clock_.NowUnix();
+    token.revoked_unix = 0;
+    Stmt s(writer_.get(),
+           "INSERT INTO tokens(name, role, site_ids, hash, created_unix) VALUES(?,?,?,?,?)");
+    s.Bind(1, token.name).Bind(2, token.role).Bind(3, sites).Bind(4, token.hash);
+    s.Bind(5, token.created_unix);
+    auto st = s.Run();
+    if (absl::IsAlreadyExists(st)) return absl::AlreadyExistsError("a token with this hash exists");
+    DIGMAP_RETURN_IF_ERROR(st);
+    token.id = sqlite3_last_insert_rowid(writer_.get());
+    return token;
+  }
+
+  absl::StatusOr<std::vector<TokenRecord>> ListTokens() override {
+    return WithReader([&](sqlite3* db) -> absl::StatusOr<std::vector<TokenRecord>> {
+      Stmt s(db,
+             "SELECT id, name, role, site_ids, hash, created_unix, revoked_unix FROM tokens "
+             "ORDER BY id");
+      std::vector<TokenRecord> out;
+      absl::Status st;
+      while (s.Step(st)) {
+        TokenRecord t{s.Int(0), s.Text(1), s.Text(2), {}, s.Text(4), s.Int(5), s.Int(6)};
+        for (absl::string_view part : absl::StrSplit(s.Text(3), ',', absl::SkipEmpty())) {
+          std::int64_t id = 0;
+          if (!absl::SimpleAtoi(part, &id)) {
+            return absl::DataLossError(absl::StrCat("token ", t.id, ": bad site list"));
+          }
+          t.site_ids.push_back(id);
+        }
+        out.push_back(std::move(t));
+      }
+      DIGMAP_RETURN_IF_ERROR(st);
+      return out;
+    });
+  }
+
+  absl::Status RevokeToken(std::int64_t token_id) override {
+    MutexLock lock(&write_mu_);
+    Stmt s(writer_.get(), "UPDATE tokens SET revoked_unix = ? WHERE id = ? AND revoked_unix = 0");
+    // max(1, now): a clock at the epoch must still mark the token revoked.
+    s.Bind(1, std::max<std::int64_t>(1, clock_.NowUnix())).Bind(2, token_id);
+    DIGMAP_RETURN_IF_ERROR(s.Run());
+    if (sqlite3_changes(writer_.get()) == 1) return absl::OkStatus();
+    Stmt q(writer_.get(), "SELECT revoked_unix FROM tokens WHERE id = ?");
+    q.Bind(1, token_id);
+    absl::Status st;
+    if (q.Step(st)) {
+      return absl::FailedPreconditionError(absl::StrCat("token ", token_id, " is already revoked"));
+    }
+    DIGMAP_RETURN_IF_ERROR(st);
+    return absl::NotFoundError(absl::StrCat("no token with id ", token_id));
   }
 
   absl::Status Check() override {

@@ -70,6 +70,19 @@ struct FlightData {
   std::vector<std::uint8_t> orthophoto;
 };
 
+// An API token's record. The token itself is never stored: only the hex SHA-256 of it
+// (server/access.h makes tokens and hashes them). Revoked tokens are kept (revoked_unix > 0)
+// so that `digmapd token list` shows them and auth stays on once a token ever existed.
+struct TokenRecord {
+  std::int64_t id = 0;  // assigned by the store, never reused
+  std::string name;     // what the token is for ("truck 12"); may be empty
+  std::string role;     // "admin" | "operator" | "vehicle" (validated by server/access.h)
+  std::vector<std::int64_t> site_ids;  // the sites it may touch; empty for admin (global)
+  std::string hash;                    // hex SHA-256 of the token, unique
+  std::int64_t created_unix = 0;
+  std::int64_t revoked_unix = 0;  // 0: active
+};
+
 // A trained classifier.
 struct ModelRecord {
   std::int64_t id = 0;
@@ -154,6 +167,13 @@ class Store {
   [[nodiscard]] virtual absl::Status SaveSparseMap(std::int64_t site_id, const std::string& text) = 0;
   [[nodiscard]] virtual absl::StatusOr<std::optional<std::string>> LoadSparseMap(
       std::int64_t site_id) = 0;
+
+  // API tokens. CreateToken assigns id and created_unix (ALREADY_EXISTS for a repeated
+  // hash); ListTokens returns every token, revoked ones too, by id; RevokeToken marks one
+  // revoked (NOT_FOUND for an unknown id, FAILED_PRECONDITION when already revoked).
+  [[nodiscard]] virtual absl::StatusOr<TokenRecord> CreateToken(TokenRecord token) = 0;
+  [[nodiscard]] virtual absl::StatusOr<std::vector<TokenRecord>> ListTokens() = 0;
+  [[nodiscard]] virtual absl::Status RevokeToken(std::int64_t token_id) = 0;
 
   // Runs the store's integrity check. DATA_LOSS when it fails.
   [[nodiscard]] virtual absl::Status Check() = 0;

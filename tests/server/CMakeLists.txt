@@ -1,4 +1,10 @@
 digmap_test(server_config_test SOURCES config_test.cc DEPS digmap::server)
+digmap_test(access_table_test SOURCES access_table_test.cc DEPS digmap::server)
+# Every generated proto file in the binary, referenced or not: the test walks the
+# DescriptorPool for all digmap.v1 services, so a new .proto must not be left out by the
+# linker (access_matrix_test does the same).
+target_link_options(access_table_test PRIVATE "LINKER:--whole-archive"
+                    "$<TARGET_FILE:digmap_proto>" "LINKER:--no-whole-archive")
 digmap_test(site_service_test SOURCES site_service_test.cc DEPS digmap::server)
 digmap_test(flight_service_test SOURCES flight_service_test.cc DEPS digmap::server)
 digmap_test(site_state_test SOURCES site_state_test.cc DEPS digmap::server)

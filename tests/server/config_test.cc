@@ -51,6 +51,23 @@ TEST(ServerConfigTest, RejectsUnknownAndInvalid) {
   EXPECT_EQ(LoadConfigFile("/nonexistent/digmap.conf").status().code(), absl::StatusCode::kNotFound);
 }
 
+TEST(ServerConfigTest, AccessSettings) {
+  auto c = ParseCommandLine({"--auth", "ON", "--tls-cert", "/c.pem", "--tls-key", "/k.pem",
+                             "--tls-client-ca=/ca.pem", "--trusted-network", "yes"});
+  ASSERT_TRUE(c.ok()) << c.status();
+  EXPECT_EQ(c->auth, "on");
+  EXPECT_EQ(c->tls_cert, "/c.pem");
+  EXPECT_EQ(c->tls_key, "/k.pem");
+  EXPECT_EQ(c->tls_client_ca, "/ca.pem");
+  EXPECT_TRUE(c->trusted_network);
+  EXPECT_EQ(ServerConfig{}.auth, "auto");
+  EXPECT_FALSE(ServerConfig{}.trusted_network);
+  EXPECT_FALSE(ParseCommandLine({"--auth=maybe"}).ok());
+  EXPECT_FALSE(ParseCommandLine({"--trusted-network=perhaps"}).ok());
+  EXPECT_FALSE(ParseCommandLine({"--tls-cert=/c.pem"}).ok());        // without the key
+  EXPECT_FALSE(ParseCommandLine({"--tls-client-ca=/ca.pem"}).ok());  // mTLS without TLS
+}
+
 TEST(ServerConfigTest, HelpIsCancelledWithUsage) {
   auto c = ParseCommandLine({"--help"});
   EXPECT_EQ(c.status().code(), absl::StatusCode::kCancelled);

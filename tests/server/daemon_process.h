@@ -10,6 +10,7 @@
 #include <unistd.h>
 
 #include <chrono>
+#include <cstdio>
 #include <filesystem>
 #include <fstream>
 #include <memory>
@@ -131,6 +132,34 @@ class DaemonProcess {
 };
 
 // A client context whose call expires `seconds` from now.
+// Runs a shell command line; its exit status and stdout (stderr goes to the test's).
+struct CommandResult {
+  int status = -1;
+  std::string out;
+};
+inline CommandResult RunCommand(const std::string& command) {
+  CommandResult r;
+  FILE* pipe = popen(command.c_str(), "r");
+  if (pipe == nullptr) return r;
+  char buf[4096];
+  std::size_t n = 0;
+  while ((n = fread(buf, 1, sizeof(buf), pipe)) > 0) r.out.append(buf, n);
+  const int status = pclose(pipe);
+  r.status = WIFEXITED(status) ? WEXITSTATUS(status) : -1;
+  return r;
+}
+
+// `digmapd token create` on a data dir no daemon runs on; the token ("" on failure).
+inline std::string CreateTokenOffline(const std::string& digmapd, const std::string& data_dir,
+                                      const std::string& role_and_sites) {
+  const CommandResult r =
+      RunCommand(digmapd + " token create --data-dir " + data_dir + " " + role_and_sites);
+  if (r.status != 0) return "";
+  std::string token = r.out;
+  while (!token.empty() && (token.back() == '\n' || token.back() == '\r')) token.pop_back();
+  return token;
+}
+
 inline std::unique_ptr<grpc::ClientContext> DeadlineContext(int seconds = 60) {
   auto c = std::make_unique<grpc::ClientContext>();
   c->set_deadline(std::chrono::system_clock::now() + std::chrono::seconds(seconds));

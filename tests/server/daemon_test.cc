@@ -11,6 +11,7 @@
 #include "digmap/v1/server.grpc.pb.h"
 #include "digmap/v1/site.grpc.pb.h"
 #include "tests/server/daemon_process.h"
+#include "tests/server/sim_site.h"
 
 namespace digmap::server {
 namespace {
@@ -127,29 +128,6 @@ TEST(DaemonTest, FailsWhenDataDirIsAFile) {
   EXPECT_EQ(d.RunToExit(), 1);
   EXPECT_NE(d.log().find("cannot create data dir"), std::string::npos) << d.log();
   std::filesystem::remove(file);
-}
-
-// A simulated site of `size_m` x `size_m` and its first day as GeoTIFF bytes.
-struct SimSite {
-  SiteGrid grid;
-  sim::Pose2D entrance;
-  std::string capture_time;
-  std::string tiff;
-};
-
-SimSite MakeSimSite(double size_m) {
-  auto cfg = sim::SimConfig::Tiny();
-  cfg.width_m = size_m;
-  cfg.height_m = size_m;
-  cfg.num_days = 1;
-  auto s = sim::SiteSimulator::Create(cfg);
-  EXPECT_TRUE(s.ok());
-  auto day = s->Day(0);
-  EXPECT_TRUE(day.ok());
-  auto tiff = exporting::EncodeDemGeoTiff(day->dem);
-  EXPECT_TRUE(tiff.ok());
-  return {s->site().grid, {s->site().entrance.position, s->site().entrance.yaw},
-          s->site().dates[0], std::string(tiff->begin(), tiff->end())};
 }
 
 const SimSite& TinySite() {
@@ -351,6 +329,61 @@ TEST(DaemonTest, DisconnectedUploadStopsItsPipelineWithinTwoSeconds) {
   ASSERT_TRUE(stub->ListFlights(Ctx().get(), list, &listed).ok());
   EXPECT_EQ(listed.flights_size(), 0);
   EXPECT_EQ(d.Stop(SIGTERM), 0) << d.log();
+}
+
+}  // namespace
+}  // namespace digmap::server
+
+namespace digmap::server {
+namespace {
+
+grpc::Status InfoWithToken(const std::string& address, const std::string& token) {
+  auto ctx = DeadlineContext(10);
+  if (!token.empty()) ctx->AddMetadata("authorization", "Bearer " + token);
+  digmap::v1::GetServerInfoResponse info;
+  return digmap::v1::ServerInfo::NewStub(
+             grpc::CreateChannel(address, grpc::InsecureChannelCredentials()))
+      ->GetServerInfo(ctx.get(), {}, &info);
+}
+
+// digmapd token create / list / revoke on a data dir; auth = auto turns on with the first
+// token and stays on after the last one is revoked.
+TEST(DaemonTest, TokenCommandsCreateListAndRevokeOffline) {
+  char tmpl[] = "/tmp/digmapd_tokens_XXXXXX";
+  const std::string data_dir = std::string(mkdtemp(tmpl)) + "/data";
+  const std::string bin = DIGMAPD_PATH;
+  const std::string admin = CreateTokenOffline(bin, data_dir, "--role admin --name ops");
+  ASSERT_EQ(admin.rfind("dgm_", 0), 0u) << admin;
+  // A scoped token needs an existing site; an admin token takes none; roles are checked.
+  EXPECT_EQ(RunCommand(bin + " token create --data-dir " + data_dir + " --role vehicle --site 5")
+                .status, 1);
+  EXPECT_EQ(RunCommand(bin + " token create --data-dir " + data_dir + " --role admin --site 1")
+                .status, 1);
+  EXPECT_EQ(RunCommand(bin + " token create --data-dir " + data_dir + " --role root").status, 2);
+  const CommandResult listed = RunCommand(bin + " token list --data-dir " + data_dir);
+  EXPECT_EQ(listed.status, 0);
+  EXPECT_NE(listed.out.find("admin"), std::string::npos) << listed.out;
+  EXPECT_NE(listed.out.find("ops"), std::string::npos) << listed.out;
+  EXPECT_EQ(listed.out.find(admin), std::string::npos) << "the list shows a token";
+  {
+    DaemonProcess d(DIGMAPD_PATH, {}, data_dir);
+    ASSERT_TRUE(d.Start()) << d.log();
+    EXPECT_TRUE(InfoWithToken(d.address(), admin).ok());
+    EXPECT_EQ(InfoWithToken(d.address(), "").error_code(), grpc::StatusCode::UNAUTHENTICATED);
+    // The store has one writer: the token commands refuse while the daemon runs.
+    const CommandResult busy = RunCommand(bin + " token revoke 1 --data-dir " + data_dir + " 2>&1");
+    EXPECT_EQ(busy.status, 1);
+    EXPECT_NE(busy.out.find("in use by another digmapd"), std::string::npos) << busy.out;
+    EXPECT_EQ(d.Stop(SIGTERM), 0);
+    EXPECT_EQ(d.log().find(admin), std::string::npos) << "a token in the log";
+  }
+  EXPECT_EQ(RunCommand(bin + " token revoke 1 --data-dir " + data_dir).status, 0);
+  EXPECT_EQ(RunCommand(bin + " token revoke 1 --data-dir " + data_dir).status, 1);
+  EXPECT_EQ(RunCommand(bin + " token revoke 7 --data-dir " + data_dir).status, 1);
+  DaemonProcess d(DIGMAPD_PATH, {}, data_dir);
+  ASSERT_TRUE(d.Start()) << d.log();
+  EXPECT_EQ(InfoWithToken(d.address(), admin).error_code(), grpc::StatusCode::UNAUTHENTICATED);
+  EXPECT_NE(d.log().find("auth is on but no token is active"), std::string::npos) << d.log();
 }
 
 }  // namespace

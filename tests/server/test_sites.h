@@ -152,6 +152,11 @@ class ForwardingStore : public Store {
   absl::StatusOr<std::optional<std::string>> LoadSparseMap(std::int64_t site) override {
     return inner_->LoadSparseMap(site);
   }
+  absl::StatusOr<TokenRecord> CreateToken(TokenRecord t) override {
+    return inner_->CreateToken(std::move(t));
+  }
+  absl::StatusOr<std::vector<TokenRecord>> ListTokens() override { return inner_->ListTokens(); }
+  absl::Status RevokeToken(std::int64_t id) override { return inner_->RevokeToken(id); }
   absl::Status Check() override { return inner_->Check(); }
 
  private:

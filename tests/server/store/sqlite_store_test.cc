@@ -551,10 +551,10 @@ TEST(SqliteStoreTest, MigratesVersion3StoreToIdsNeverReused) {
     flight = store->CommitFlight(TestFlight(site, "v3"))->id;
     ASSERT_TRUE(store->SetLabels(flight, {{1, ObjectClass::kNoise}}).ok());
   }
-  // Back to version 3: the same tables without AUTOINCREMENT.
+  // Back to version 3: the same tables without AUTOINCREMENT, and no tokens (version 5).
   const std::string cmd =
       "sqlite3 " + db +
-      " 'PRAGMA foreign_keys = OFF; "
+      " 'PRAGMA foreign_keys = OFF; DROP TABLE tokens; "
       "CREATE TABLE s3 AS SELECT * FROM sites; DROP TABLE sites; "
       "CREATE TABLE sites(id INTEGER PRIMARY KEY, name TEXT NOT NULL UNIQUE, crs TEXT NOT NULL, "
       "origin_x REAL NOT NULL, origin_y REAL NOT NULL, cell_size REAL NOT NULL, rows INTEGER NOT "
@@ -613,6 +613,37 @@ TEST(SqliteStoreTest, CorruptRowsNameTheirFlight) {
       << dets.status();
 }
 
+// A version-4 store (before API tokens) gets the tokens table; nothing else changes.
+TEST(SqliteStoreTest, MigratesVersion4StoreToTokens) {
+  if (std::system("command -v sqlite3 >/dev/null") != 0) GTEST_SKIP() << "sqlite3 CLI missing";
+  TempDir dir;
+  const std::string db = dir.file("digmap.db");
+  std::int64_t site_id = 0;
+  {
+    auto store = *OpenSqliteStore(db);
+    site_id = store->CreateSite(TestSite())->id;
+  }
+  const std::string cmd =
+      "sqlite3 " + db + " 'DROP TABLE tokens; UPDATE schema_version SET version = 4'";
+  ASSERT_EQ(std::system(cmd.c_str()), 0) << cmd;
+  auto store = OpenSqliteStore(db);
+  ASSERT_TRUE(store.ok()) << store.status();
+  EXPECT_EQ((*store)->GetSite(site_id)->name, "sanbongi");
+  EXPECT_TRUE((*store)->ListTokens()->empty());
+  TokenRecord token;
+  token.role = "vehicle";
+  token.site_ids = {site_id, site_id + 7};
+  token.hash = std::string(64, 'a');
+  auto created = (*store)->CreateToken(token);
+  ASSERT_TRUE(created.ok()) << created.status();
+  EXPECT_EQ((*store)->CreateToken(token).status().code(), absl::StatusCode::kAlreadyExists);
+  auto listed = (*store)->ListTokens();
+  ASSERT_TRUE(listed.ok());
+  ASSERT_EQ(listed->size(), 1u);
+  EXPECT_EQ((*listed)[0].site_ids, (std::vector<std::int64_t>{site_id, site_id + 7}));
+  EXPECT_EQ((*listed)[0].id, created->id);
+}
+
 // A store written by schema version 1 (before sparse maps) is migrated on open.
 TEST(SqliteStoreTest, MigratesVersion1Store) {
   if (std::system("command -v sqlite3 >/dev/null") != 0) GTEST_SKIP() << "sqlite3 CLI missing";
@@ -624,10 +655,11 @@ TEST(SqliteStoreTest, MigratesVersion1Store) {
     auto store = *OpenSqliteStore(db);
     site_id = store->CreateSite(TestSite())->id;
   }
-  // Turn it back into a version-1 store: drop what migrations 2 and 3 added.
+  // Turn it back into a version-1 store: drop what migrations 2, 3 and 5 added.
   const std::string cmd = "sqlite3 " + db +
                           " 'DROP TABLE sparse_maps; DROP TABLE orthophotos; "
                           "DROP TABLE surface_label_tiles; DROP TABLE surface_models; "
+                          "DROP TABLE tokens; "
                           "UPDATE schema_version SET version = 1'";
   ASSERT_EQ(std::system(cmd.c_str()), 0);
   auto store = OpenSqliteStore(db);
