@@ -15,6 +15,7 @@
 #include <chrono>
 #include <cmath>
 #include <cstdio>
+#include <cstdlib>
 #include <fstream>
 #include <functional>
 #include <iostream>
@@ -81,6 +82,11 @@ const std::vector<Flag>& GlobalFlags() {
   static const std::vector<Flag> flags = {
       Optional("server", "HOST:PORT", "digmapd's address (default 127.0.0.1:50051)"),
       Optional("timeout", "S", "deadline of each call [s] (default 600; health: 5)"),
+      Optional("token", "TOKEN",
+               "API token (default: $DIGMAP_TOKEN), sent as 'authorization: Bearer'"),
+      Optional("ca", "FILE", "connect with TLS, trusting the CA certificate(s) in this PEM file"),
+      Optional("client-cert", "FILE", "mTLS: this client's certificate (PEM; with --ca)"),
+      Optional("client-key", "FILE", "mTLS: this client's private key (PEM; with --ca)"),
       Switch("json", "print the response as JSON instead of a summary"),
       Switch("help", "print this help and exit")};
   return flags;
@@ -207,15 +213,24 @@ class Client {
     if (timeout_s_ <= 0) throw UsageError("--timeout must be positive");
     grpc::ChannelArguments ch;
     ch.SetMaxReceiveMessageSize(256 << 20);
-    channel_ = grpc::CreateCustomChannel(args.Get("server", "127.0.0.1:50051"),
-                                         grpc::InsecureChannelCredentials(), ch);
+    channel_ =
+        grpc::CreateCustomChannel(args.Get("server", "127.0.0.1:50051"), Credentials(args), ch);
+    const char* env = std::getenv("DIGMAP_TOKEN");
+    token_ = args.Get("token", env != nullptr ? env : "");
   }
 
   std::unique_ptr<grpc::ClientContext> Ctx() const {
     auto ctx = std::make_unique<grpc::ClientContext>();
     ctx->set_deadline(std::chrono::system_clock::now() +
                       std::chrono::milliseconds(static_cast<long>(timeout_s_ * 1000)));
+    Authorize(*ctx);
     return ctx;
+  }
+  // Adds the token to a context made elsewhere (long-lived streams).
+  void Authorize(grpc::ClientContext& ctx) const {
+    // Metadata rather than call credentials: gRPC sends those over TLS only, and digmapd
+    // may check tokens on loopback plaintext too.
+    if (!token_.empty()) ctx.AddMetadata("authorization", "Bearer " + token_);
   }
   std::shared_ptr<grpc::Channel> channel() const { return channel_; }
   bool json() const { return json_; }
@@ -240,6 +255,33 @@ class Client {
     return false;
   }
 
+  // TLS when --ca is given (with --client-cert/--client-key: mTLS), else plaintext.
+  static std::shared_ptr<grpc::ChannelCredentials> Credentials(const Args& args) {
+    if (!args.Has("ca")) {
+      if (args.Has("client-cert") || args.Has("client-key")) {
+        throw UsageError("--client-cert and --client-key need --ca");
+      }
+      return grpc::InsecureChannelCredentials();
+    }
+    if (args.Has("client-cert") != args.Has("client-key")) {
+      throw UsageError("--client-cert and --client-key go together");
+    }
+    grpc::SslCredentialsOptions tls;
+    tls.pem_root_certs = ReadPem(args.Get("ca", ""), "--ca");
+    if (args.Has("client-cert")) {
+      tls.pem_cert_chain = ReadPem(args.Get("client-cert", ""), "--client-cert");
+      tls.pem_private_key = ReadPem(args.Get("client-key", ""), "--client-key");
+    }
+    return grpc::SslCredentials(tls);
+  }
+  static std::string ReadPem(const std::string& path, const char* flag) {
+    std::ifstream in(path, std::ios::binary);
+    std::stringstream text;
+    if (!in || !(text << in.rdbuf()))
+      throw UsageError(absl::StrCat(flag, ": cannot read '", path, "'"));
+    return text.str();
+  }
+
   static std::string ToJson(const pb::Message& msg, bool pretty) {
     std::string out;
     pb::util::JsonPrintOptions opts;
@@ -257,6 +299,7 @@ class Client {
  private:
   bool json_;
   double timeout_s_;
+  std::string token_;
   std::shared_ptr<grpc::Channel> channel_;
 };
 
@@ -553,6 +596,7 @@ int Upload(const Client& c, const Args& a) {
   auto stub = v1::FlightService::NewStub(c.channel());
   // The server-side stages, from WatchUploads, on a second thread.
   grpc::ClientContext watch_ctx;
+  c.Authorize(watch_ctx);
   std::thread watcher;
   if (mode != ProgressDisplay::Mode::kOff) {
     watcher = std::thread([&] {
@@ -1360,7 +1404,8 @@ std::string Usage() {
   std::vector<const Command*> all;
   for (const auto& c : Commands()) all.push_back(&c);
   return absl::StrCat(
-      "usage: digmap [--server HOST:PORT] [--json] [--timeout S] COMMAND [ARGS]\n"
+      "usage: digmap [--server HOST:PORT] [--token TOKEN] [--ca FILE] [--json] [--timeout S]\n"
+      "              COMMAND [ARGS]\n"
       "       digmap help COMMAND    (or: digmap COMMAND --help)\n\ncommands:\n",
       CommandList(all), "\nglobal flags (before or after the command):\n", FlagLines(GlobalFlags()),
       "\nexit status: 0 ok, 1 the server answered an error, 2 a usage error\n");

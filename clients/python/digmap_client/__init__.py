@@ -29,6 +29,9 @@ except ModuleNotFoundError as e:
         "(pip install --no-build-isolation --no-index ./clients/python into a venv made with "
         "--system-site-packages) and import it from there") from e
 
+import collections  # noqa: E402
+import os  # noqa: E402
+
 import grpc  # noqa: E402
 
 __all__ = ["Client", "object_class", "class_name", "common_pb2", "detection_pb2",
@@ -49,13 +52,70 @@ def class_name(value):
     return common_pb2.ObjectClass.Name(value)[len("OBJECT_CLASS_"):].lower()
 
 
+class _CallDetails(collections.namedtuple(
+        "_CallDetails", ("method", "timeout", "metadata", "credentials", "wait_for_ready",
+                         "compression")), grpc.ClientCallDetails):
+    pass
+
+
+class _Bearer(grpc.UnaryUnaryClientInterceptor, grpc.UnaryStreamClientInterceptor,
+              grpc.StreamUnaryClientInterceptor, grpc.StreamStreamClientInterceptor):
+    """Adds 'authorization: Bearer <token>' to every call. Metadata rather than call
+    credentials: gRPC sends those over TLS only, and digmapd checks tokens on loopback
+    plaintext too."""
+
+    def __init__(self, token):
+        self._header = ("authorization", "Bearer " + token)
+
+    def _with_token(self, d):
+        return _CallDetails(d.method, d.timeout, list(d.metadata or []) + [self._header],
+                            d.credentials, d.wait_for_ready, d.compression)
+
+    def intercept_unary_unary(self, continuation, details, request):
+        return continuation(self._with_token(details), request)
+
+    def intercept_unary_stream(self, continuation, details, request):
+        return continuation(self._with_token(details), request)
+
+    def intercept_stream_unary(self, continuation, details, requests):
+        return continuation(self._with_token(details), requests)
+
+    def intercept_stream_stream(self, continuation, details, requests):
+        return continuation(self._with_token(details), requests)
+
+
+def _read(path):
+    with open(path, "rb") as f:
+        return f.read()
+
+
 class Client:
     """Thin wrapper over the digmap.v1 stubs. Every method raises grpc.RpcError on failure;
-    its .code() is the precise status (INVALID_ARGUMENT, NOT_FOUND, ...)."""
+    its .code() is the precise status (INVALID_ARGUMENT, NOT_FOUND, ...; UNAUTHENTICATED
+    without a valid token, PERMISSION_DENIED outside the token's role or sites).
 
-    def __init__(self, address="127.0.0.1:50051", timeout=600.0):
-        self.channel = grpc.insecure_channel(address, options=[
-            ("grpc.max_receive_message_length", 256 << 20)])
+    token: digmapd's API token (default: $DIGMAP_TOKEN; none: no authorization sent).
+    ca: a PEM file of the CA that signed the server's certificate: connect with TLS.
+    client_cert, client_key: PEM files for mTLS (with ca)."""
+
+    def __init__(self, address="127.0.0.1:50051", timeout=600.0, token=None, ca=None,
+                 client_cert=None, client_key=None):
+        options = [("grpc.max_receive_message_length", 256 << 20)]
+        if (client_cert is None) != (client_key is None):
+            raise ValueError("client_cert and client_key go together")
+        if ca is not None:
+            creds = grpc.ssl_channel_credentials(
+                root_certificates=_read(ca),
+                private_key=_read(client_key) if client_key else None,
+                certificate_chain=_read(client_cert) if client_cert else None)
+            self._raw_channel = grpc.secure_channel(address, creds, options=options)
+        elif client_cert is not None:
+            raise ValueError("client_cert and client_key need ca (TLS)")
+        else:
+            self._raw_channel = grpc.insecure_channel(address, options=options)
+        token = token if token is not None else os.environ.get("DIGMAP_TOKEN", "")
+        self.channel = (grpc.intercept_channel(self._raw_channel, _Bearer(token)) if token
+                        else self._raw_channel)
         self.timeout = timeout
         self.health = health_pb2_grpc.HealthStub(self.channel)
         self.info = server_pb2_grpc.ServerInfoStub(self.channel)
@@ -71,7 +131,7 @@ class Client:
         return self
 
     def __exit__(self, *exc):
-        self.channel.close()
+        self._raw_channel.close()
 
     def serving(self):
         resp = self.health.Check(health_pb2.HealthCheckRequest(service=""), timeout=self.timeout)

@@ -163,4 +163,29 @@ expect_error INVALID_ARGUMENT upload --site 1 --file "$tmp/garbage.tif" --time 2
 # Nothing was lost: both flights and the site model are still there.
 [[ $("${cli[@]}" flights --site 1 | wc -l) -ge 2 ]] || fail "flights lost"
 "${cli[@]}" surface model --site 1 | grep -q "(site)" || fail "surface model lost"
+
+# Access: --token / DIGMAP_TOKEN and --ca against a second daemon with TLS and a token (the
+# first one's data dir stays as it is).
+stop_digmapd
+auth="$tmp/auth"
+mkdir -p "$auth"
+admin=$("$digmapd" token create --role admin --data-dir "$auth/data" 2>/dev/null) || fail "token create"
+(cd "$auth" && openssl req -x509 -newkey rsa:2048 -nodes -keyout key.pem -out cert.pem -days 2 \
+  -subj /CN=localhost -addext subjectAltName=DNS:localhost,IP:127.0.0.1 >/dev/null 2>&1) ||
+  fail "openssl"
+start_digmapd "$digmapd" "$auth" --default-model-file "$model" --tls-cert "$auth/cert.pem" \
+  --tls-key "$auth/key.pem" || fail "digmapd with TLS did not start"
+tls=("$cli_bin" --server "127.0.0.1:$digmapd_port" --ca "$auth/cert.pem" --timeout 10)
+"${tls[@]}" health | grep -qx SERVING || fail "health over TLS without a token"
+out=$("${tls[@]}" info 2>&1) && fail "info without a token succeeded: $out"
+[[ "$out" == *UNAUTHENTICATED* && "$out" == *"Bearer"* ]] || fail "info without a token: $out"
+"${tls[@]}" --token "$admin" info | grep -q "data dir" || fail "info with --token"
+DIGMAP_TOKEN=$admin "${tls[@]}" site create --name tls --origin 0,0 --size-m 10,10 >/dev/null ||
+  fail "site create with DIGMAP_TOKEN"
+out=$("$cli_bin" --server "127.0.0.1:$digmapd_port" --token "$admin" --timeout 5 info 2>&1) &&
+  fail "plaintext to the TLS port succeeded: $out"
+[[ "$out" != *"$admin"* ]] || fail "an error message shows the token"
+expect_exit 2 "--client-cert and --client-key need --ca" --client-cert x.pem --client-key k.pem health
+stop_digmapd
+
 echo "cli_test: OK ($cells road cells labelled per flight, $steps relocalization steps streamed)"

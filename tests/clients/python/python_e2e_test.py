@@ -192,6 +192,86 @@ class PythonClientE2eTest(unittest.TestCase):
         self.assertTrue(self.client.surface_model_info(self.site.id).site_model)
 
 
+def start_digmapd(tmp, *extra):
+    """digmapd on a fresh port in tmp; returns (process, port)."""
+    port_file = os.path.join(tmp, "port")
+    proc = subprocess.Popen([ARGS.digmapd, "--listen", "127.0.0.1:0", "--data-dir",
+                             os.path.join(tmp, "data"), "--port-file", port_file,
+                             "--default-model-file", ARGS.default_model, *extra],
+                            stdout=subprocess.DEVNULL, stderr=subprocess.STDOUT)
+    deadline = time.time() + 30
+    while time.time() < deadline:
+        if os.path.exists(port_file):
+            with open(port_file) as f:
+                text = f.read().strip()
+            if text:
+                return proc, int(text)
+        if proc.poll() is not None:
+            raise RuntimeError(f"digmapd exited with {proc.returncode}")
+        time.sleep(0.05)
+    raise RuntimeError("digmapd did not start")
+
+
+class PythonClientAuthTest(unittest.TestCase):
+    """Token (argument and DIGMAP_TOKEN) and TLS with a CA, against a daemon with auth on."""
+
+    @classmethod
+    def setUpClass(cls):
+        global digmap_client
+        import digmap_client
+        import grpc
+        cls.grpc = grpc
+        cls.tmp = tempfile.TemporaryDirectory()
+        d = cls.tmp.name
+        made = subprocess.run([ARGS.digmapd, "token", "create", "--role", "admin", "--data-dir",
+                               os.path.join(d, "data")], check=True, capture_output=True,
+                              text=True)
+        cls.token = made.stdout.strip()
+        subprocess.run(
+            "openssl req -x509 -newkey rsa:2048 -nodes -keyout key.pem -out cert.pem -days 2 "
+            "-subj /CN=localhost -addext subjectAltName=DNS:localhost,IP:127.0.0.1",
+            shell=True, check=True, cwd=d, capture_output=True)
+        cls.ca = os.path.join(d, "cert.pem")
+        cls.proc, cls.port = start_digmapd(d, "--tls-cert", cls.ca, "--tls-key",
+                                           os.path.join(d, "key.pem"))
+
+    @classmethod
+    def tearDownClass(cls):
+        cls.proc.send_signal(signal.SIGTERM)
+        cls.proc.wait(timeout=30)
+        cls.tmp.cleanup()
+
+    def test_token_and_ca(self):
+        with digmap_client.Client(f"127.0.0.1:{self.port}", timeout=10, token=self.token,
+                                  ca=self.ca) as c:
+            self.assertTrue(c.serving())
+            site = c.create_site("tls", origin=(381000, 3951000), size_m=(20, 20))
+            self.assertGreater(site.id, 0)
+
+    def test_token_from_the_environment(self):
+        os.environ["DIGMAP_TOKEN"] = self.token
+        try:
+            with digmap_client.Client(f"127.0.0.1:{self.port}", timeout=10, ca=self.ca) as c:
+                c.sites.ListSites(digmap_client.site_pb2.ListSitesRequest(), timeout=10)
+        finally:
+            del os.environ["DIGMAP_TOKEN"]
+
+    def test_no_or_bad_token_is_unauthenticated(self):
+        for token in ("", "dgm_" + "0" * 64):
+            with digmap_client.Client(f"127.0.0.1:{self.port}", timeout=10, token=token,
+                                      ca=self.ca) as c:
+                with self.assertRaises(self.grpc.RpcError) as e:
+                    c.sites.ListSites(digmap_client.site_pb2.ListSitesRequest(), timeout=10)
+                self.assertEqual(e.exception.code(), self.grpc.StatusCode.UNAUTHENTICATED)
+                self.assertNotIn(self.token, e.exception.details())
+
+    def test_plaintext_is_refused_by_the_tls_port(self):
+        with digmap_client.Client(f"127.0.0.1:{self.port}", timeout=5, token=self.token) as c:
+            with self.assertRaises(self.grpc.RpcError) as e:
+                c.sites.ListSites(digmap_client.site_pb2.ListSitesRequest(), timeout=5)
+            self.assertEqual(e.exception.code(), self.grpc.StatusCode.UNAVAILABLE)
+
+
 if __name__ == "__main__":
     parser = argparse.ArgumentParser()
     parser.add_argument("--digmapd", required=True)
