@@ -28,4 +28,7 @@ VOLUME /var/lib/digmap
 # its store is open and checked, hence the start period.
 HEALTHCHECK --interval=30s --timeout=5s --start-period=60s --retries=3 \
   CMD ["/opt/digmap/bin/digmap", "--server", "127.0.0.1:50051", "--timeout", "3", "health"]
-ENTRYPOINT ["/opt/digmap/bin/digmapd", "--config", "/opt/digmap/etc/digmap/digmapd.conf"]
+# Inside the container digmapd must listen beyond loopback to be published; the container's
+# network is the trusted one (publish on the host's 127.0.0.1, or configure TLS: docs/security.md).
+ENTRYPOINT ["/opt/digmap/bin/digmapd", "--config", "/opt/digmap/etc/digmap/digmapd.conf", \
+            "--listen", "0.0.0.0:50051", "--trusted-network", "true"]

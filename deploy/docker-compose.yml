@@ -8,7 +8,7 @@ services:
       dockerfile: Dockerfile
     image: digmap:latest
     ports:
-      - "50051:50051"
+      - "127.0.0.1:50051:50051"  # the image trusts its container network: docs/security.md
     volumes:
       - digmap-data:/var/lib/digmap
     # The image's HEALTHCHECK, spelled out: the gRPC health RPC, exit 0 when SERVING.
