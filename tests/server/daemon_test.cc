@@ -350,7 +350,15 @@ grpc::Status InfoWithToken(const std::string& address, const std::string& token)
 // token and stays on after the last one is revoked.
 TEST(DaemonTest, TokenCommandsCreateListAndRevokeOffline) {
   char tmpl[] = "/tmp/digmapd_tokens_XXXXXX";
-  const std::string data_dir = std::string(mkdtemp(tmpl)) + "/data";
+  const std::string work = mkdtemp(tmpl);
+  struct Cleanup {
+    std::string dir;
+    ~Cleanup() {
+      std::error_code ec;
+      std::filesystem::remove_all(dir, ec);
+    }
+  } cleanup{work};
+  const std::string data_dir = work + "/data";
   const std::string bin = DIGMAPD_PATH;
   const std::string admin = CreateTokenOffline(bin, data_dir, "--role admin --name ops");
   ASSERT_EQ(admin.rfind("dgm_", 0), 0u) << admin;
