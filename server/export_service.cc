@@ -456,6 +456,7 @@ absl::Status Send(const ExportFile& file, grpc::ServerContext* context,
 
 grpc::Status ExportService::Export(grpc::ServerContext* context, const v1::ExportRequest* request,
                                    grpc::ServerWriter<v1::ExportChunk>* writer) {
+  if (auto denied = access_.Check(context); !denied.ok()) return denied;
   const CallWatcher::Watch call = calls_.Begin(context);
   auto run = [&]() -> absl::Status {
     DIGMAP_RETURN_IF_ERROR(CheckName(request->name()));

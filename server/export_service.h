@@ -3,6 +3,7 @@
 #pragma once
 
 #include "digmap/v1/export.grpc.pb.h"
+#include "server/access.h"
 #include "server/call_context.h"
 #include "server/site_queries.h"
 #include "server/site_state.h"
@@ -17,8 +18,9 @@ inline constexpr std::size_t kExportChunkBytes = std::size_t{1} << 20;
 
 class ExportService final : public v1::ExportService::Service {
  public:
-  ExportService(const SiteState& sites, SiteQueries& queries, CallWatcher& calls)
-      : sites_(sites), queries_(queries), calls_(calls) {}
+  ExportService(const SiteState& sites, SiteQueries& queries, CallWatcher& calls,
+                const AccessControl& access = AccessControl::Off())
+      : sites_(sites), queries_(queries), calls_(calls), access_(access) {}
 
   grpc::Status Export(grpc::ServerContext* context, const v1::ExportRequest* request,
                       grpc::ServerWriter<v1::ExportChunk>* writer) override;
@@ -27,6 +29,7 @@ class ExportService final : public v1::ExportService::Service {
   const SiteState& sites_;
   SiteQueries& queries_;
   CallWatcher& calls_;
+  const AccessControl& access_;  // every handler asks it first (server/access.h)
 };
 
 }  // namespace digmap::server

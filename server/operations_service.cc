@@ -78,9 +78,10 @@ absl::StatusOr<v1::BackupResponse> OperationsService::RunBackup() {
   return out;
 }
 
-grpc::Status OperationsService::Backup(grpc::ServerContext* /*context*/,
+grpc::Status OperationsService::Backup(grpc::ServerContext* context,
                                        const v1::BackupRequest* /*request*/,
                                        v1::BackupResponse* response) {
+  if (auto denied = access_->Check(context); !denied.ok()) return denied;
   auto done = RunBackup();
   if (!done.ok()) return ToGrpc(done.status());
   *response = *std::move(done);

@@ -33,6 +33,7 @@ void FillPath(const plan::PlannedPath& p, v1::PathResult* out) {
 grpc::Status QueryService::SuggestParking(grpc::ServerContext* context,
                                           const v1::SuggestParkingRequest* request,
                                           v1::SuggestParkingResponse* response) {
+  if (auto denied = access_.Check(context); !denied.ok()) return denied;
   const CallWatcher::Watch call = calls_.Begin(context);
   auto run = [&]() -> absl::Status {
     DIGMAP_ASSIGN_OR_RETURN(const ParkingReply reply,
@@ -60,6 +61,7 @@ grpc::Status QueryService::SuggestParking(grpc::ServerContext* context,
 grpc::Status QueryService::PlanPath(grpc::ServerContext* context,
                                     const v1::PlanPathRequest* request,
                                     v1::PlanPathResponse* response) {
+  if (auto denied = access_.Check(context); !denied.ok()) return denied;
   const CallWatcher::Watch call = calls_.Begin(context);
   auto run = [&]() -> absl::Status {
     DIGMAP_ASSIGN_OR_RETURN(const PathReply reply, queries_.PlanPath(*request, call.token()));

@@ -2,6 +2,7 @@
 #pragma once
 
 #include "digmap/v1/query.grpc.pb.h"
+#include "server/access.h"
 #include "server/call_context.h"
 #include "server/site_queries.h"
 
@@ -9,7 +10,9 @@ namespace digmap::server {
 
 class QueryService final : public v1::QueryService::Service {
  public:
-  QueryService(SiteQueries& queries, CallWatcher& calls) : queries_(queries), calls_(calls) {}
+  QueryService(SiteQueries& queries, CallWatcher& calls,
+               const AccessControl& access = AccessControl::Off())
+      : queries_(queries), access_(access), calls_(calls) {}
 
   grpc::Status SuggestParking(grpc::ServerContext* context,
                               const v1::SuggestParkingRequest* request,
@@ -19,6 +22,7 @@ class QueryService final : public v1::QueryService::Service {
 
  private:
   SiteQueries& queries_;
+  const AccessControl& access_;  // every handler asks it first (server/access.h)
   CallWatcher& calls_;
 };
 
