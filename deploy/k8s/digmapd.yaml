@@ -12,8 +12,15 @@ metadata:
   labels: {app.kubernetes.io/name: digmapd}
 data:
   digmapd.conf: |
-    # All interfaces inside the pod; the Service decides who reaches it.
+    # All interfaces inside the pod; the Service decides who reaches it. Plaintext only on
+    # the cluster network (trusted_network); for clients outside it set tls_cert / tls_key
+    # from a Secret mounted under /etc/digmap/tls and drop trusted_network.
     listen_address = 0.0.0.0:50051
+    trusted_network = true
+    # API tokens (docs/security.md): on once the store holds one; make the first admin token
+    # with `kubectl exec digmapd-0 -- digmapd token create --role admin` while scaled to 0
+    # or on a copy of the volume (the token CLI needs the daemon stopped).
+    auth = auto
     data_dir = /var/lib/digmap
     log_level = info
     workers = 2

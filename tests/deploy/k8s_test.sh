@@ -47,6 +47,10 @@ assert c["securityContext"]["capabilities"]["drop"] == ["ALL"]
 uid = re.search(r"useradd [^\n]*--uid (\d+)", open(sys.argv[2]).read()).group(1)
 assert pod["securityContext"]["runAsNonRoot"] and pod["securityContext"]["runAsUser"] == int(uid)
 assert pod["terminationGracePeriodSeconds"] * 1000 > int(conf["shutdown_grace_ms"])
+# digmapd refuses plaintext on a non-loopback address unless told the network is trusted.
+host = conf["listen_address"].rsplit(":", 1)[0]
+if host not in ("127.0.0.1", "localhost", "[::1]") and not conf.get("tls_cert"):
+    assert conf.get("trusted_network") == "true", "plaintext on the pod network needs trusted_network"
 print("k8s manifest: objects and wiring consistent")
 PY
   fail "manifest"
