@@ -12,12 +12,39 @@
 namespace digmap::server {
 namespace {
 
-void FillModelInfo(const ActiveModel& active, v1::ModelInfo* out) {
-  out->set_model_id(active.record.id);
-  out->set_site_id(active.record.site_id);
-  out->set_description(active.record.description);
-  out->set_created_unix(active.record.created_unix);
+// The per-class held-out scores of a training.
+void FillEvaluation(const pipeline::ClassCounts& counts, v1::ModelInfo* out) {
+  const auto iou = counts.Iou();
+  for (ObjectClass c : kAllObjectClasses) {
+    const int i = ToIndex(c);
+    auto* s = out->add_evaluation();
+    s->set_object_class(ToProto(c));
+    s->set_iou(std::isnan(iou[i]) ? 0.0 : iou[i]);
+    s->set_support(static_cast<int>(counts.tp[i] + counts.fn[i]));
+  }
+  out->set_mean_iou(counts.MeanIou());
+}
+
+// A stored model's metadata, with the evaluation stored with it (none for the default and
+// imported models).
+void FillModelInfo(const ModelRecord& record, v1::ModelInfo* out) {
+  out->set_model_id(record.id);
+  out->set_site_id(record.site_id);
+  out->set_description(record.description);
+  out->set_created_unix(record.created_unix);
   out->set_feature_version(classify::kFeatureVersion);
+  if (auto counts = DecodeModelEvaluation(record.evaluation)) FillEvaluation(*counts, out);
+}
+
+v1::ReclassificationState StateToProto(ReclassificationState state) {
+  switch (state) {
+    case ReclassificationState::kNone: return v1::RECLASSIFICATION_STATE_UNSPECIFIED;
+    case ReclassificationState::kQueued: return v1::RECLASSIFICATION_STATE_QUEUED;
+    case ReclassificationState::kRunning: return v1::RECLASSIFICATION_STATE_RUNNING;
+    case ReclassificationState::kDone: return v1::RECLASSIFICATION_STATE_DONE;
+    case ReclassificationState::kFailed: return v1::RECLASSIFICATION_STATE_FAILED;
+  }
+  return v1::RECLASSIFICATION_STATE_UNSPECIFIED;
 }
 
 }  // namespace
@@ -76,16 +103,8 @@ grpc::Status DetectionService::TrainClassifier(grpc::ServerContext* context,
                                              request->flight_ids().end());
   auto trained = sites_.TrainClassifier(request->site_id(), flight_ids, call.token());
   if (!trained.ok()) return ToGrpc(trained.status());
-  FillModelInfo(trained->model, response);
-  const auto iou = trained->counts.Iou();
-  for (ObjectClass c : kAllObjectClasses) {
-    const int i = ToIndex(c);
-    auto* s = response->add_evaluation();
-    s->set_object_class(ToProto(c));
-    s->set_iou(std::isnan(iou[i]) ? 0.0 : iou[i]);
-    s->set_support(static_cast<int>(trained->counts.tp[i] + trained->counts.fn[i]));
-  }
-  response->set_mean_iou(trained->counts.MeanIou());
+  FillModelInfo(trained->model.record, response);  // the evaluation is stored with it
+  response->set_active(true);
   return grpc::Status::OK;
 }
 
@@ -94,7 +113,73 @@ grpc::Status DetectionService::GetModelInfo(grpc::ServerContext* /*context*/,
                                             v1::ModelInfo* response) {
   auto active = sites_.Classifier(request->site_id());
   if (!active.ok()) return ToGrpc(active.status());
-  FillModelInfo(*active, response);
+  FillModelInfo(active->record, response);
+  response->set_active(true);
+  return grpc::Status::OK;
+}
+
+grpc::Status DetectionService::ListModels(grpc::ServerContext* /*context*/,
+                                          const v1::ListModelsRequest* request,
+                                          v1::ListModelsResponse* response) {
+  auto run = [&]() -> absl::Status {
+    DIGMAP_ASSIGN_OR_RETURN(const ActiveModel active, sites_.Classifier(request->site_id()));
+    DIGMAP_ASSIGN_OR_RETURN(const auto models, sites_.ListModels(request->site_id()));
+    for (const ModelRecord& m : models) {
+      auto* info = response->add_models();
+      FillModelInfo(m, info);
+      info->set_active(m.id == active.record.id);
+    }
+    response->set_active_model_id(active.record.id);
+    return absl::OkStatus();
+  };
+  return ToGrpc(run());
+}
+
+grpc::Status DetectionService::ActivateModel(grpc::ServerContext* /*context*/,
+                                             const v1::ActivateModelRequest* request,
+                                             v1::ModelInfo* response) {
+  auto active = sites_.ActivateModel(request->site_id(), request->model_id());
+  if (!active.ok()) return ToGrpc(active.status());
+  FillModelInfo(active->record, response);
+  response->set_active(true);
+  return grpc::Status::OK;
+}
+
+grpc::Status DetectionService::ExportModel(grpc::ServerContext* /*context*/,
+                                           const v1::ExportModelRequest* request,
+                                           v1::ExportedModel* response) {
+  auto model = sites_.ExportModel(request->model_id());
+  if (!model.ok()) return ToGrpc(model.status());
+  response->set_model(std::string(model->bytes.begin(), model->bytes.end()));
+  model->bytes.clear();
+  FillModelInfo(*model, response->mutable_info());
+  return grpc::Status::OK;
+}
+
+grpc::Status DetectionService::ImportModel(grpc::ServerContext* /*context*/,
+                                           const v1::ImportModelRequest* request,
+                                           v1::ModelInfo* response) {
+  const std::string description =
+      request->description().empty() ? "imported" : request->description();
+  auto active = sites_.ImportModel(request->site_id(), request->model(), description);
+  if (!active.ok()) return ToGrpc(active.status());
+  FillModelInfo(active->record, response);
+  response->set_active(true);
+  return grpc::Status::OK;
+}
+
+grpc::Status DetectionService::GetReclassification(grpc::ServerContext* /*context*/,
+                                                   const v1::GetReclassificationRequest* request,
+                                                   v1::Reclassification* response) {
+  auto job = sites_.Reclassification(request->site_id());
+  if (!job.ok()) return ToGrpc(job.status());
+  response->set_site_id(job->site_id);
+  response->set_model_id(job->model_id);
+  response->set_state(StateToProto(job->state));
+  response->set_flights_done(job->flights_done);
+  response->set_flights_total(job->flights_total);
+  response->set_seconds(job->seconds);
+  if (!job->error.ok()) response->set_error(job->error.ToString());
   return grpc::Status::OK;
 }
 

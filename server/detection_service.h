@@ -1,5 +1,5 @@
-// digmap.v1.DetectionService: detections of a flight, operator labels, and training the
-// site's classifier from them.
+// digmap.v1.DetectionService: detections of a flight, operator labels, training the site's
+// classifier from them, and the lifecycle of the site's models.
 #pragma once
 
 #include "digmap/v1/detection.grpc.pb.h"
@@ -24,6 +24,20 @@ class DetectionService final : public v1::DetectionService::Service {
                                v1::ModelInfo* response) override;
   grpc::Status GetModelInfo(grpc::ServerContext* context, const v1::GetModelInfoRequest* request,
                             v1::ModelInfo* response) override;
+  // The model lifecycle (docs/models.md): SiteState's ListModels, ActivateModel,
+  // ExportModel, ImportModel and the re-classification job they start.
+  grpc::Status ListModels(grpc::ServerContext* context, const v1::ListModelsRequest* request,
+                          v1::ListModelsResponse* response) override;
+  grpc::Status ActivateModel(grpc::ServerContext* context,
+                             const v1::ActivateModelRequest* request,
+                             v1::ModelInfo* response) override;
+  grpc::Status ExportModel(grpc::ServerContext* context, const v1::ExportModelRequest* request,
+                           v1::ExportedModel* response) override;
+  grpc::Status ImportModel(grpc::ServerContext* context, const v1::ImportModelRequest* request,
+                           v1::ModelInfo* response) override;
+  grpc::Status GetReclassification(grpc::ServerContext* context,
+                                   const v1::GetReclassificationRequest* request,
+                                   v1::Reclassification* response) override;
 
  private:
   SiteState& sites_;

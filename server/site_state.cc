@@ -10,6 +10,7 @@
 #include "absl/strings/str_cat.h"
 #include "core/common/status_macros.h"
 #include "core/io/crs.h"
+#include "core/pipeline/perception.h"
 #include "core/reloc/map_file.h"
 #include "core/sitemap/fusion.h"
 #include "core/sitemap/latest_flight.h"
@@ -40,6 +41,13 @@ absl::Status NoOrthophotoError(std::int64_t flight_id) {
       " has no stored orthophoto (uploaded without one, or before digmapd kept them)"));
 }
 
+// The job of a site that none was asked for since the start.
+ReclassificationJob NoJob(std::int64_t site_id) {
+  ReclassificationJob job;
+  job.site_id = site_id;
+  return job;
+}
+
 std::vector<sitemap::FusionDay> DaysOf(const std::vector<FlightRecord>& flights) {
   std::vector<sitemap::FusionDay> days;
   for (const auto& f : flights) days.push_back({fuse::DayId{f.id}, f.capture_time});
@@ -67,7 +75,202 @@ absl::StatusOr<std::unique_ptr<SiteState>> SiteState::Open(
     MutexLock lock(&entry->mu);
     DIGMAP_RETURN_IF_ERROR(state->Reload(*entry, site, cancel));
   }
+  state->reclassifier_ = std::thread([s = state.get()] { s->ReclassifyLoop(); });
+  // A re-classification that a restart interrupted (or that failed) is finished now: each
+  // flight's detections are either all old or all new (one transaction per flight), and the
+  // marker stays until the last one is written and the site re-fused.
+  for (const SiteRecord& site : sites) {
+    DIGMAP_ASSIGN_OR_RETURN(const std::int64_t pending, store.PendingReclassification(site.id));
+    if (pending == 0) continue;
+    spdlog::info("site {}: resuming the re-classification with model {}", site.id, pending);
+    state->RequestReclassification(site.id);
+  }
   return state;
+}
+
+SiteState::~SiteState() {
+  {
+    MutexLock lock(&jobs_mu_);
+    stopping_ = true;
+  }
+  stop_.Cancel();
+  if (reclassifier_.joinable()) reclassifier_.join();
+}
+
+void SiteState::UpdateJob(std::int64_t site_id,
+                          const std::function<void(ReclassificationJob&)>& update) {
+  MutexLock lock(&jobs_mu_);
+  if (auto it = jobs_.find(site_id); it != jobs_.end()) update(it->second);
+}
+
+void SiteState::RequestReclassification(std::int64_t site_id) {
+  MutexLock lock(&jobs_mu_);
+  ReclassificationJob& job = jobs_[site_id];
+  job.site_id = site_id;
+  ++job.generation;
+  // A running job sees the newer generation between flights and starts over.
+  if (job.state != ReclassificationState::kQueued &&
+      job.state != ReclassificationState::kRunning) {
+    job.state = ReclassificationState::kQueued;
+    job.error = absl::OkStatus();
+    job_queue_.push_back(site_id);
+  }
+}
+
+void SiteState::ReclassifyLoop() {
+  for (;;) {
+    std::int64_t site_id = 0, generation = 0;
+    {
+      MutexLock lock(&jobs_mu_);
+      Await(jobs_mu_, [this]() ABSL_EXCLUSIVE_LOCKS_REQUIRED(jobs_mu_) {
+        return stopping_ || !job_queue_.empty();
+      });
+      if (stopping_) return;
+      site_id = job_queue_.front();
+      job_queue_.pop_front();
+      auto it = jobs_.find(site_id);
+      if (it == jobs_.end()) continue;  // the site was deleted while queued
+      it->second.state = ReclassificationState::kRunning;
+      it->second.flights_done = 0;
+      generation = it->second.generation;
+    }
+    const auto t0 = std::chrono::steady_clock::now();
+    absl::Status st = Reclassify(site_id, generation);
+    while (absl::IsAborted(st)) {  // superseded by a newer activation: start over
+      {
+        MutexLock lock(&jobs_mu_);
+        auto it = jobs_.find(site_id);
+        if (it == jobs_.end() || stopping_) break;
+        generation = it->second.generation;
+        it->second.flights_done = 0;
+      }
+      st = Reclassify(site_id, generation);
+    }
+    const double seconds = Seconds(t0, std::chrono::steady_clock::now());
+    if (st.ok()) {
+      spdlog::info("site {}: stored flights re-classified in {:.2f} s", site_id, seconds);
+    } else {
+      spdlog::error("site {}: re-classification failed: {}", site_id, st.ToString());
+    }
+    UpdateJob(site_id, [&](ReclassificationJob& job) {
+      job.state = st.ok() ? ReclassificationState::kDone : ReclassificationState::kFailed;
+      job.error = st;
+      job.seconds = seconds;
+    });
+  }
+}
+
+absl::Status SiteState::Reclassify(std::int64_t site_id, std::int64_t generation) {
+  auto superseded = [&]() -> absl::Status {
+    DIGMAP_RETURN_IF_ERROR(stop_.Check());
+    MutexLock lock(&jobs_mu_);
+    auto it = jobs_.find(site_id);
+    if (it == jobs_.end()) return absl::NotFoundError(absl::StrCat("site ", site_id, " was deleted"));
+    if (it->second.generation != generation) return absl::AbortedError("superseded");
+    return absl::OkStatus();
+  };
+  DIGMAP_ASSIGN_OR_RETURN(auto entry, Entry(site_id));
+  // The target: the model uploads of the site use from now on (activated before the request).
+  DIGMAP_ASSIGN_OR_RETURN(const ActiveModel active, models_.Get(site_id));
+  DIGMAP_ASSIGN_OR_RETURN(const std::vector<FlightRecord> flights, store_.ListFlights(site_id));
+  UpdateJob(site_id, [&](ReclassificationJob& job) {
+    job.model_id = active.record.id;
+    job.flights_total = static_cast<int>(flights.size());
+  });
+  for (const FlightRecord& flight : flights) {
+    DIGMAP_RETURN_IF_ERROR(superseded());
+    // Read and computed without the site's lock (uploads and queries go on); a flight
+    // deleted meanwhile is skipped, its rows are gone and an UPDATE never brings them back.
+    auto detections = store_.LoadDetections(flight.id);
+    absl::StatusOr<LayeredRaster> layers =
+        detections.ok() ? store_.LoadLayers(flight.id) : detections.status();
+    if (absl::IsNotFound(layers.status())) {
+      UpdateJob(site_id, [](ReclassificationJob& job) { ++job.flights_done; });
+      continue;
+    }
+    DIGMAP_RETURN_IF_ERROR(layers.status());
+    auto ground = layers->Get(layers::kGround);
+    if (!ground.ok()) {
+      return absl::DataLossError(absl::StrCat("flight ", flight.id, " has no stored ground"));
+    }
+    DIGMAP_RETURN_IF_ERROR(pipeline::ReclassifyDetections(*layers, **ground, *active.model,
+                                                          options_.classifier.perception,
+                                                          *detections, stop_));
+    {
+      MutexLock lock(&entry->mu);
+      if (entry->deleted) return absl::NotFoundError(absl::StrCat("site ", site_id, " was deleted"));
+      const absl::Status written = store_.UpdateDetectionClasses(flight.id, *detections);
+      if (!written.ok() && !absl::IsNotFound(written)) return written;
+    }
+    UpdateJob(site_id, [](ReclassificationJob& job) { ++job.flights_done; });
+  }
+  DIGMAP_RETURN_IF_ERROR(superseded());
+  // One new snapshot of the whole site: the model re-fused from the store (every day, the
+  // latest flight's views, the regions and the sparse map) under the site's lock; queries
+  // read the previous snapshot until Reload publishes.
+  MutexLock lock(&entry->mu);
+  if (entry->deleted) return absl::NotFoundError(absl::StrCat("site ", site_id, " was deleted"));
+  DIGMAP_ASSIGN_OR_RETURN(const SiteRecord site, store_.GetSite(site_id));
+  DIGMAP_RETURN_IF_ERROR(Reload(*entry, site, stop_));
+  return store_.FinishReclassification(site_id, active.record.id);
+}
+
+absl::StatusOr<ActiveModel> SiteState::ActivateModel(std::int64_t site_id,
+                                                     std::int64_t model_id) {
+  DIGMAP_ASSIGN_OR_RETURN(auto entry, Entry(site_id));
+  MutexLock lock(&entry->mu);
+  DIGMAP_RETURN_IF_ERROR(Current(*entry).status());
+  DIGMAP_ASSIGN_OR_RETURN(ActiveModel active, models_.Activate(site_id, model_id));
+  RequestReclassification(site_id);
+  spdlog::info("site {}: model {} activated", site_id, model_id);
+  return active;
+}
+
+absl::StatusOr<ActiveModel> SiteState::ImportModel(std::int64_t site_id, const std::string& bytes,
+                                                   const std::string& description) {
+  DIGMAP_ASSIGN_OR_RETURN(auto entry, Entry(site_id));
+  MutexLock lock(&entry->mu);
+  DIGMAP_RETURN_IF_ERROR(Current(*entry).status());
+  DIGMAP_ASSIGN_OR_RETURN(ActiveModel active, models_.Import(site_id, bytes, description));
+  RequestReclassification(site_id);
+  spdlog::info("site {}: imported model {} ({} bytes)", site_id, active.record.id, bytes.size());
+  return active;
+}
+
+absl::StatusOr<std::vector<ModelRecord>> SiteState::ListModels(std::int64_t site_id) const {
+  DIGMAP_RETURN_IF_ERROR(Get(site_id).status());
+  return store_.ListModels(site_id);
+}
+
+absl::StatusOr<ModelRecord> SiteState::ExportModel(std::int64_t model_id) const {
+  return store_.GetModel(model_id);
+}
+
+absl::StatusOr<ReclassificationJob> SiteState::Reclassification(std::int64_t site_id) const {
+  DIGMAP_RETURN_IF_ERROR(Get(site_id).status());
+  MutexLock lock(&jobs_mu_);
+  auto it = jobs_.find(site_id);
+  if (it == jobs_.end()) return NoJob(site_id);
+  return it->second;
+}
+
+absl::StatusOr<ReclassificationJob> SiteState::WaitForReclassification(
+    std::int64_t site_id, std::chrono::nanoseconds timeout) const {
+  DIGMAP_RETURN_IF_ERROR(Get(site_id).status());
+  MutexLock lock(&jobs_mu_);
+  auto busy = [&]() ABSL_EXCLUSIVE_LOCKS_REQUIRED(jobs_mu_) {
+    auto it = jobs_.find(site_id);
+    return it != jobs_.end() && (it->second.state == ReclassificationState::kQueued ||
+                                 it->second.state == ReclassificationState::kRunning);
+  };
+  if (!AwaitWithTimeout(jobs_mu_, [&]() ABSL_EXCLUSIVE_LOCKS_REQUIRED(jobs_mu_) { return !busy(); },
+                        timeout)) {
+    return absl::DeadlineExceededError(
+        absl::StrCat("site ", site_id, " is still being re-classified"));
+  }
+  auto it = jobs_.find(site_id);
+  if (it == jobs_.end()) return NoJob(site_id);
+  return it->second;
 }
 
 absl::Status SiteState::Reload(SiteEntry& entry, const SiteRecord& site,
@@ -246,8 +449,13 @@ absl::Status SiteState::DeleteSite(std::int64_t site_id) {
       sites_.erase(it);
     }
   }
-  // Every cache keyed by the site goes with it (ids are never reused, but memory is).
+  // Every cache keyed by the site goes with it (ids are never reused, but memory is); a
+  // running re-classification stops at its next flight.
   models_.Forget(site_id);
+  {
+    MutexLock jobs_lock(&jobs_mu_);
+    jobs_.erase(site_id);
+  }
   spdlog::info("deleted site {}", site_id);
   return absl::OkStatus();
 }
@@ -411,7 +619,10 @@ absl::StatusOr<TrainedClassifier> SiteState::TrainClassifier(
   MutexLock lock(&entry->mu);
   DIGMAP_RETURN_IF_ERROR(Current(*entry).status());
   DIGMAP_ASSIGN_OR_RETURN(ActiveModel active,
-                          models_.SetSiteModel(site_id, trained.model, trained.description));
+                          models_.SetSiteModel(site_id, trained.model, trained.description,
+                                               &trained.counts));
+  // The stored flights follow the new model in the background (docs/models.md).
+  RequestReclassification(site_id);
   spdlog::info("site {}: trained model {} ({})", site_id, active.record.id, trained.description);
   return TrainedClassifier{std::move(active), trained.counts};
 }

@@ -11,6 +11,8 @@
 //                     site's model (SiteModel) it guards
 //   mu_               the map of sites and their published snapshots; held only to look up
 //                     or swap, never across I/O or computation
+//   jobs_mu_          the re-classification jobs and their queue (a leaf: taken under a
+//                     site's lock or alone, never around another lock)
 //   (below: ModelProvider, the store's locks, the ingest queue's)
 //
 // A site whose stored data cannot be loaded at Open (a corrupt tile, detection blob or site
@@ -18,11 +20,15 @@
 // sites serve normally. Deleting the site, or the flight named, is allowed and reloads it.
 #pragma once
 
+#include <chrono>
 #include <cstdint>
+#include <deque>
+#include <functional>
 #include <map>
 #include <memory>
 #include <optional>
 #include <string>
+#include <thread>
 #include <utility>
 #include <vector>
 
@@ -85,6 +91,27 @@ struct FlightDetections {
   FlightRecord flight;
   std::vector<Detection> detections;
   std::vector<std::pair<std::int64_t, ObjectClass>> labels;
+};
+
+// The background re-classification of a site's stored flights after its active model
+// changed (docs/models.md).
+enum class ReclassificationState {
+  kNone = 0,     // never asked for since the start (or the marker was cleared)
+  kQueued = 1,   // waiting for the re-classifier thread
+  kRunning = 2,
+  kDone = 3,     // every stored flight carries the model's classes; the snapshot published
+  kFailed = 4,   // `error` says why; the store's marker stays, a restart resumes
+};
+struct ReclassificationJob {
+  std::int64_t site_id = 0;
+  std::int64_t model_id = 0;  // the model the flights are (being) re-classified with
+  ReclassificationState state = ReclassificationState::kNone;
+  int flights_done = 0;
+  int flights_total = 0;
+  double seconds = 0.0;  // of the last run, when done
+  absl::Status error;
+  std::int64_t generation = 0;  // bumped by every request; a running job that sees a newer
+                                // one starts over with the then active model
 };
 
 // Fusion settings of a semantic map fused anew (0 = the site's own).
@@ -170,6 +197,27 @@ class SiteState {
   [[nodiscard]] absl::StatusOr<TrainedClassifier> TrainClassifier(
       std::int64_t site_id, const std::vector<std::int64_t>& flight_ids,
       const CancelToken& cancel);
+  // Makes a stored model the site's active one (activate, roll back; ModelProvider::Activate)
+  // under the site's lock, then re-classifies the stored flights in the background.
+  [[nodiscard]] absl::StatusOr<ActiveModel> ActivateModel(std::int64_t site_id,
+                                                          std::int64_t model_id);
+  // A model file from another site (ModelProvider::Import: INVALID_ARGUMENT for bytes that
+  // are no usable model) becomes the site's active model; re-classifies in the background.
+  [[nodiscard]] absl::StatusOr<ActiveModel> ImportModel(std::int64_t site_id,
+                                                        const std::string& bytes,
+                                                        const std::string& description);
+  // The site's model versions (its own and the global ones), by id; and one with its bytes.
+  [[nodiscard]] absl::StatusOr<std::vector<ModelRecord>> ListModels(std::int64_t site_id) const;
+  [[nodiscard]] absl::StatusOr<ModelRecord> ExportModel(std::int64_t model_id) const;
+  // The site's re-classification job (state kNone when none ran since the start).
+  [[nodiscard]] absl::StatusOr<ReclassificationJob> Reclassification(std::int64_t site_id) const
+      ABSL_LOCKS_EXCLUDED(jobs_mu_);
+  // Waits until the site's job is neither queued nor running, at most `timeout`; the job.
+  // DEADLINE_EXCEEDED when it still runs.
+  [[nodiscard]] absl::StatusOr<ReclassificationJob> WaitForReclassification(
+      std::int64_t site_id, std::chrono::nanoseconds timeout) const ABSL_LOCKS_EXCLUDED(jobs_mu_);
+  ~SiteState();
+
   // Trains the site's surface model from its flights' surface labels
   // (pipeline::TrainSiteSurfaceModel), then under the site's lock stores it, re-classifies
   // the latest flight's orthophoto with it and publishes. FAILED_PRECONDITION for fewer
@@ -201,6 +249,20 @@ class SiteState {
         surface_models_(surface_models),
         queue_(queue),
         options_(std::move(options)) {}
+
+  // Asks the re-classifier thread to re-classify the site's stored flights with its active
+  // model (queued once; a running job of the site starts over).
+  void RequestReclassification(std::int64_t site_id) ABSL_LOCKS_EXCLUDED(jobs_mu_);
+  // The re-classifier thread: runs the queued sites' jobs until the state is destroyed.
+  void ReclassifyLoop() ABSL_LOCKS_EXCLUDED(jobs_mu_);
+  // One job: every stored flight of the site re-classified (one store transaction per
+  // flight), then the site's model re-fused from the store and one snapshot published,
+  // then the store's marker cleared. ABORTED when a newer request superseded it.
+  [[nodiscard]] absl::Status Reclassify(std::int64_t site_id, std::int64_t generation)
+      ABSL_LOCKS_EXCLUDED(jobs_mu_);
+  // Updates the site's job under jobs_mu_ (nothing when the job is gone: site deleted).
+  void UpdateJob(std::int64_t site_id, const std::function<void(ReclassificationJob&)>& update)
+      ABSL_LOCKS_EXCLUDED(jobs_mu_);
 
   // The site's entry (degraded ones too). NOT_FOUND when unknown.
   [[nodiscard]] absl::StatusOr<std::shared_ptr<SiteEntry>> Entry(std::int64_t site_id) const
@@ -236,6 +298,14 @@ class SiteState {
   absl::Mutex training_mu_;
   mutable absl::Mutex mu_;
   std::map<std::int64_t, Slot> sites_ ABSL_GUARDED_BY(mu_);
+  // The re-classification jobs by site and the queue of the thread that runs them. A leaf
+  // lock: taken under a site's lock (a request), never held while taking another.
+  mutable absl::Mutex jobs_mu_;
+  std::map<std::int64_t, ReclassificationJob> jobs_ ABSL_GUARDED_BY(jobs_mu_);
+  std::deque<std::int64_t> job_queue_ ABSL_GUARDED_BY(jobs_mu_);
+  bool stopping_ ABSL_GUARDED_BY(jobs_mu_) = false;
+  CancelToken stop_;  // cancels a running job when the state is destroyed
+  std::thread reclassifier_;
 };
 
 }  // namespace digmap::server

@@ -258,6 +258,23 @@ std::vector<std::vector<int>> SelectNodes(const SegmentedFlight& flight,
   return out;
 }
 
+namespace {
+
+// A detection's class, confidence and class distribution from the forest's prediction (the
+// "part" share, the votes that this is not one whole object, lowers the confidence but is
+// no class).
+void SetClass(const classify::Prediction& p, Detection& d) {
+  d.object_class = p.object_class;
+  d.confidence = p.confidence;
+  const float whole = 1.0f - p.part;
+  for (int k = 0; k < kNumObjectClasses; ++k) {
+    d.probabilities[k] = whole > 0.0f ? p.probabilities[k] / whole : 0.0f;
+  }
+  if (!(whole > 0.0f)) d.probabilities[ToIndex(ObjectClass::kNoise)] = 1.0f;
+}
+
+}  // namespace
+
 std::vector<Detection> MakeDetections(const LayeredRaster& dem, const SegmentedFlight& flight,
                                       const NodePredictions& predictions,
                                       const std::vector<std::vector<int>>& selected,
@@ -273,16 +290,7 @@ std::vector<Detection> MakeDetections(const LayeredRaster& dem, const SegmentedF
       if (static_cast<int>(node.cells.size()) < params.min_detection_cells) continue;
       Detection d;
       d.id = static_cast<std::int64_t>(out.size()) + 1;
-      const classify::Prediction& p = predictions[i][n];
-      d.object_class = p.object_class;
-      d.confidence = p.confidence;
-      // A distribution over the classes (the forest's "part" share, the votes that this is
-      // not one whole object, lowers the confidence but is no class).
-      const float whole = 1.0f - p.part;
-      for (int k = 0; k < kNumObjectClasses; ++k) {
-        d.probabilities[k] = whole > 0.0f ? p.probabilities[k] / whole : 0.0f;
-      }
-      if (!(whole > 0.0f)) d.probabilities[ToIndex(ObjectClass::kNoise)] = 1.0f;
+      SetClass(predictions[i][n], d);
       d.footprint.cells = node.cells;
       absl::StatusOr<classify::ObjectPoints> pts =
           classify::CollectObjectPoints(*view, node.cells, params.features);
@@ -353,6 +361,26 @@ std::vector<Detection> DetectObjects(const LayeredRaster& dem, const SegmentedFl
   std::vector<Detection> out = MakeDetections(dem, flight, pred, selected, params);
   for (Detection& d : out) d.confidence = model.calibration.Apply(d.confidence);
   return out;
+}
+
+absl::Status ReclassifyDetections(const LayeredRaster& dem, const Layer& ground,
+                                  const PerceptionModel& model, const PerceptionParams& params,
+                                  std::span<Detection> detections, const CancelToken& cancel) {
+  DIGMAP_ASSIGN_OR_RETURN(const classify::DemView view, classify::DemView::Create(dem, ground));
+  std::vector<classify::FeatureVector> features(detections.size());
+  for (std::size_t i = 0; i < detections.size(); ++i) {
+    if (i % 256 == 0) DIGMAP_RETURN_IF_ERROR(cancel.Check());
+    DIGMAP_ASSIGN_OR_RETURN(features[i],
+                            classify::ComputeObjectFeatures(view, detections[i].footprint.cells,
+                                                            params.features));
+  }
+  DIGMAP_RETURN_IF_ERROR(cancel.Check());
+  const std::vector<classify::Prediction> predicted = model.forest.PredictBatch(features);
+  for (std::size_t i = 0; i < detections.size(); ++i) {
+    SetClass(predicted[i], detections[i]);
+    detections[i].confidence = model.calibration.Apply(detections[i].confidence);
+  }
+  return absl::OkStatus();
 }
 
 segment::ClusterScorer MakeClusterScorer(const classify::DemView& view,

@@ -151,6 +151,21 @@ using NodePredictions = std::vector<std::vector<classify::Prediction>>;
                                                   const PerceptionModel& model,
                                                   const PerceptionParams& params);
 
+// A stored flight's detections classified again by another model without segmenting the
+// flight again: each detection's footprint keeps its cells, id, box and height; its
+// features are computed from `dem` (the flight's layers as uploaded) with heights above
+// `ground` (the flight's stored ground, as at upload), then class, confidence and
+// probabilities come from `model` as DetectObjects gives them (vote shares without the
+// "part" share, the model's calibration on the confidence). The subcluster cut is not
+// revisited: a label refers to a detection id, which must keep meaning the same cells.
+// INVALID_ARGUMENT when `dem` has no top surface or `ground` is of another size;
+// CANCELLED / DEADLINE_EXCEEDED from `cancel`.
+[[nodiscard]] absl::Status ReclassifyDetections(const LayeredRaster& dem, const Layer& ground,
+                                                const PerceptionModel& model,
+                                                const PerceptionParams& params,
+                                                std::span<Detection> detections,
+                                                const CancelToken& cancel = {});
+
 // The whole chain: SegmentFlight, then DetectObjects.
 struct FlightPerception {
   SegmentedFlight segmented;

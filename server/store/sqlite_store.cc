@@ -133,6 +133,16 @@ INSERT INTO surface_models_v4 SELECT id, site_id, description, bytes, created_un
 DROP TABLE surface_models;
 ALTER TABLE surface_models_v4 RENAME TO surface_models;
 )sql",
+    // 5: model versions per site: the evaluation each was trained with, the model an
+    // operator activated (roll back, import), and the re-classification still owed to the
+    // stored detections after an activation (0: none), which a restart resumes.
+    R"sql(
+ALTER TABLE models ADD COLUMN evaluation TEXT NOT NULL DEFAULT '';
+CREATE TABLE site_models(
+  site_id INTEGER PRIMARY KEY REFERENCES sites(id) ON DELETE CASCADE,
+  active_model_id INTEGER NOT NULL,
+  reclassify_to_model INTEGER NOT NULL DEFAULT 0);
+)sql",
 };
 static_assert(std::size(kMigrations) == kSchemaVersion);
 
@@ -728,9 +738,11 @@ class SqliteStore final : public Store {
     MutexLock lock(&write_mu_);
     model.created_unix = clock_.NowUnix();
     Stmt s(writer_.get(),
-           "INSERT INTO models(site_id, description, bytes, created_unix) VALUES(?,?,?,?)");
+           "INSERT INTO models(site_id, description, bytes, created_unix, evaluation) "
+           "VALUES(?,?,?,?,?)");
     s.Bind(1, model.site_id).Bind(2, model.description);
     s.BindBlob(3, model.bytes.data(), model.bytes.size()).Bind(4, model.created_unix);
+    s.Bind(5, model.evaluation);
     DIGMAP_RETURN_IF_ERROR(s.Run());
     model.id = sqlite3_last_insert_rowid(writer_.get());
     return model;
@@ -738,19 +750,116 @@ class SqliteStore final : public Store {
 
   absl::StatusOr<ModelRecord> LoadActiveModel(std::int64_t site_id) override {
     return WithReader([&](sqlite3* db) -> absl::StatusOr<ModelRecord> {
-      // Site model first (site_id = ? sorts before 0 via the CASE), newest first.
+      // The activated model first, then the site's newest (site_id = ? sorts before 0 via
+      // the CASE), then the newest global one.
       Stmt s(db,
-             "SELECT id, site_id, description, bytes, created_unix FROM models "
-             "WHERE site_id = ? OR site_id = 0 "
-             "ORDER BY CASE WHEN site_id = 0 THEN 1 ELSE 0 END, id DESC LIMIT 1");
-      s.Bind(1, site_id);
+             "SELECT id, site_id, description, bytes, created_unix, evaluation FROM models "
+             "WHERE site_id = ? OR site_id = 0 OR id = (SELECT active_model_id FROM "
+             "site_models WHERE site_id = ?) "
+             "ORDER BY CASE WHEN id = (SELECT active_model_id FROM site_models WHERE "
+             "site_id = ?) THEN 0 WHEN site_id = 0 THEN 2 ELSE 1 END, id DESC LIMIT 1");
+      s.Bind(1, site_id).Bind(2, site_id).Bind(3, site_id);
       absl::Status st;
       if (!s.Step(st)) {
         DIGMAP_RETURN_IF_ERROR(st);
         return absl::NotFoundError(absl::StrCat("no model for site ", site_id));
       }
-      return ModelRecord{s.Int(0), s.Int(1), s.Text(2), s.Blob(3), s.Int(4)};
+      return ModelRecord{s.Int(0), s.Int(1), s.Text(2), s.Blob(3), s.Int(4), s.Text(5)};
     });
+  }
+
+  absl::StatusOr<std::vector<ModelRecord>> ListModels(std::int64_t site_id) override {
+    return WithReader([&](sqlite3* db) -> absl::StatusOr<std::vector<ModelRecord>> {
+      Stmt s(db,
+             "SELECT id, site_id, description, created_unix, evaluation FROM models "
+             "WHERE site_id = ? OR site_id = 0 ORDER BY id");
+      s.Bind(1, site_id);
+      std::vector<ModelRecord> out;
+      absl::Status st;
+      while (s.Step(st)) out.push_back({s.Int(0), s.Int(1), s.Text(2), {}, s.Int(3), s.Text(4)});
+      DIGMAP_RETURN_IF_ERROR(st);
+      return out;
+    });
+  }
+
+  absl::StatusOr<ModelRecord> GetModel(std::int64_t model_id) override {
+    return WithReader([&](sqlite3* db) -> absl::StatusOr<ModelRecord> {
+      Stmt s(db,
+             "SELECT id, site_id, description, bytes, created_unix, evaluation FROM models "
+             "WHERE id = ?");
+      s.Bind(1, model_id);
+      absl::Status st;
+      if (!s.Step(st)) {
+        DIGMAP_RETURN_IF_ERROR(st);
+        return absl::NotFoundError(absl::StrCat("no model with id ", model_id));
+      }
+      return ModelRecord{s.Int(0), s.Int(1), s.Text(2), s.Blob(3), s.Int(4), s.Text(5)};
+    });
+  }
+
+  absl::Status SetActiveModel(std::int64_t site_id, std::int64_t model_id) override {
+    MutexLock lock(&write_mu_);
+    Transaction tx(writer_.get());
+    DIGMAP_RETURN_IF_ERROR(tx.begin_status());
+    {
+      Stmt m(writer_.get(), "SELECT 1 FROM models WHERE id = ?");
+      m.Bind(1, model_id);
+      absl::Status st;
+      if (!m.Step(st)) {
+        DIGMAP_RETURN_IF_ERROR(st);
+        return absl::NotFoundError(absl::StrCat("no model with id ", model_id));
+      }
+    }
+    Stmt s(writer_.get(),
+           "INSERT OR REPLACE INTO site_models(site_id, active_model_id, reclassify_to_model) "
+           "VALUES(?,?,?)");
+    s.Bind(1, site_id).Bind(2, model_id).Bind(3, model_id);
+    auto st = s.Run();
+    if (absl::IsNotFound(st)) return absl::NotFoundError(absl::StrCat("no site with id ", site_id));
+    DIGMAP_RETURN_IF_ERROR(st);
+    return tx.Commit();
+  }
+
+  absl::StatusOr<std::int64_t> PendingReclassification(std::int64_t site_id) override {
+    return WithReader([&](sqlite3* db) -> absl::StatusOr<std::int64_t> {
+      Stmt s(db, "SELECT reclassify_to_model FROM site_models WHERE site_id = ?");
+      s.Bind(1, site_id);
+      absl::Status st;
+      if (s.Step(st)) return s.Int(0);
+      DIGMAP_RETURN_IF_ERROR(st);
+      return std::int64_t{0};
+    });
+  }
+
+  absl::Status FinishReclassification(std::int64_t site_id, std::int64_t model_id) override {
+    MutexLock lock(&write_mu_);
+    Stmt s(writer_.get(),
+           "UPDATE site_models SET reclassify_to_model = 0 WHERE site_id = ? AND "
+           "reclassify_to_model = ?");
+    s.Bind(1, site_id).Bind(2, model_id);
+    return s.Run();
+  }
+
+  absl::Status UpdateDetectionClasses(std::int64_t flight_id,
+                                      const std::vector<Detection>& detections) override {
+    MutexLock lock(&write_mu_);
+    Transaction tx(writer_.get());
+    DIGMAP_RETURN_IF_ERROR(tx.begin_status());
+    Stmt s(writer_.get(),
+           "UPDATE detections SET object_class = ?, confidence = ?, probabilities = ? "
+           "WHERE flight_id = ? AND id = ?");
+    for (const Detection& det : detections) {
+      s.Reset();
+      s.Bind(1, ToIndex(det.object_class)).Bind(2, static_cast<double>(det.confidence));
+      s.BindBlob(3, det.probabilities.data(), sizeof(det.probabilities));
+      s.Bind(4, flight_id).Bind(5, det.id);
+      DIGMAP_RETURN_IF_ERROR(s.Run());
+      if (sqlite3_changes(writer_.get()) == 0) {
+        return absl::NotFoundError(
+            absl::StrCat("flight ", flight_id, " has no detection ", det.id));
+      }
+    }
+    return tx.Commit();
   }
 
   absl::StatusOr<std::optional<std::vector<std::uint8_t>>> LoadOrthophoto(
@@ -853,7 +962,7 @@ class SqliteStore final : public Store {
         return std::optional<ModelRecord>();
       }
       return std::optional<ModelRecord>(
-          ModelRecord{s.Int(0), s.Int(1), s.Text(2), s.Blob(3), s.Int(4)});
+          ModelRecord{s.Int(0), s.Int(1), s.Text(2), s.Blob(3), s.Int(4), {}});
     });
   }
 

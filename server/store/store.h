@@ -77,6 +77,9 @@ struct ModelRecord {
   std::string description;
   std::vector<std::uint8_t> bytes;
   std::int64_t created_unix = 0;
+  // The score its training measured (EncodeModelEvaluation, server/model_provider.h); empty
+  // when none was measured (the default model, an import).
+  std::string evaluation;
 };
 
 class Store {
@@ -122,8 +125,31 @@ class Store {
       std::int64_t flight_id) = 0;
 
   [[nodiscard]] virtual absl::StatusOr<ModelRecord> SaveModel(ModelRecord model) = 0;
-  // The newest model of the site, else the newest global one; NOT_FOUND when none.
+  // The model SetActiveModel made the site's; without one, the newest model of the site,
+  // else the newest global one; NOT_FOUND when none.
   [[nodiscard]] virtual absl::StatusOr<ModelRecord> LoadActiveModel(std::int64_t site_id) = 0;
+  // The site's own models and the global ones (site 0), by id, bytes cleared.
+  [[nodiscard]] virtual absl::StatusOr<std::vector<ModelRecord>> ListModels(
+      std::int64_t site_id) = 0;
+  // One model with its bytes. NOT_FOUND for an unknown id.
+  [[nodiscard]] virtual absl::StatusOr<ModelRecord> GetModel(std::int64_t model_id) = 0;
+  // Makes `model_id` the site's active model and, in the same statement, records that the
+  // site's stored detections are to be re-classified with it (PendingReclassification):
+  // after a crash the marker says that the work is not done. NOT_FOUND for an unknown site
+  // or model.
+  [[nodiscard]] virtual absl::Status SetActiveModel(std::int64_t site_id,
+                                                    std::int64_t model_id) = 0;
+  // The model the site's stored detections are still to be re-classified with; 0: none.
+  [[nodiscard]] virtual absl::StatusOr<std::int64_t> PendingReclassification(
+      std::int64_t site_id) = 0;
+  // Clears the marker when it still names `model_id` (a newer activation keeps its own).
+  [[nodiscard]] virtual absl::Status FinishReclassification(std::int64_t site_id,
+                                                            std::int64_t model_id) = 0;
+  // Rewrites the class, confidence and probabilities of stored detections of a flight (by
+  // id; cells, boxes and labels untouched) in one transaction: all or none. NOT_FOUND for an
+  // unknown flight or detection id.
+  [[nodiscard]] virtual absl::Status UpdateDetectionClasses(
+      std::int64_t flight_id, const std::vector<Detection>& detections) = 0;
 
   // The orthophoto uploaded with a flight; nullopt when it had none. NOT_FOUND for an
   // unknown flight.

@@ -8,6 +8,14 @@ digmap_test(services_test SOURCES services_test.cc DEPS digmap::server)
 target_compile_definitions(services_test PRIVATE DIGMAP_DEFAULT_MODEL="${DIGMAP_DEFAULT_MODEL}"
                            DIGMAP_DEFAULT_SURFACE_MODEL="${DIGMAP_DEFAULT_SURFACE_MODEL}")
 add_dependencies(services_test default_model)
+# The labelling loop of a new site through the in-process server: training re-classifies the
+# stored flights, model versions, export / import (a few minutes on 2 busy cores).
+digmap_test(model_lifecycle_test SOURCES model_lifecycle_test.cc TIMEOUT 900
+            DEPS digmap::server digmap::sim digmap::export digmap::simdata gRPC::grpc++)
+target_compile_definitions(model_lifecycle_test PRIVATE
+                           DIGMAP_DEFAULT_MODEL="${DIGMAP_DEFAULT_MODEL}"
+                           DIGMAP_DEFAULT_SURFACE_MODEL="${DIGMAP_DEFAULT_SURFACE_MODEL}")
+add_dependencies(model_lifecycle_test default_model)
 digmap_test(pipeline_processor_test SOURCES pipeline_processor_test.cc
             DEPS digmap::server digmap::sim digmap::export)
 target_compile_definitions(pipeline_processor_test PRIVATE

@@ -294,5 +294,218 @@ TEST(IngestQueueTest, QueuedJobsAreCancelledAtStop) {
   EXPECT_EQ(queued.get().code(), absl::StatusCode::kCancelled);
 }
 
+// --- Re-classification of the stored flights after the active model changed ---
+
+// What the stored detections of `flight_id` are when classified by `model` (the job's
+// computation done here, from the store).
+std::vector<ObjectClass> ExpectedClasses(Store& store, std::int64_t flight_id,
+                                         const pipeline::PerceptionModel& model) {
+  auto detections = store.LoadDetections(flight_id);
+  auto layers = store.LoadLayers(flight_id);
+  EXPECT_TRUE(detections.ok() && layers.ok());
+  if (!detections.ok() || !layers.ok()) return {};
+  EXPECT_TRUE(pipeline::ReclassifyDetections(*layers, layers->at(layers::kGround), model, {},
+                                             *detections)
+                  .ok());
+  std::vector<ObjectClass> out;
+  for (const Detection& d : *detections) out.push_back(d.object_class);
+  return out;
+}
+
+std::vector<ObjectClass> StoredClasses(Store& store, std::int64_t flight_id) {
+  std::vector<ObjectClass> out;
+  const auto detections = store.LoadDetections(flight_id);
+  EXPECT_TRUE(detections.ok()) << detections.status();
+  if (!detections.ok()) return out;
+  for (const Detection& d : *detections) out.push_back(d.object_class);
+  return out;
+}
+
+// A store whose detection-class writes fail from the `fail_from`-th on (0-based; -1 never):
+// a disk gone, or a crash, mid-way through a re-classification.
+class FailingClassWrites final : public ForwardingStore {
+ public:
+  using ForwardingStore::ForwardingStore;
+  absl::Status UpdateDetectionClasses(std::int64_t flight,
+                                      const std::vector<Detection>& detections) override {
+    if (fail_from >= 0 && calls++ >= fail_from) return absl::UnavailableError("disk gone");
+    return ForwardingStore::UpdateDetectionClasses(flight, detections);
+  }
+  std::atomic<int> fail_from{-1};
+  std::atomic<int> calls{0};
+};
+
+// Activating a model re-classifies every stored flight in the background; interrupted after
+// the first flight (its write failed), each flight is all old or all new, the store's
+// marker stays, and the next start (a restart) finishes the job.
+TEST(SiteStateTest, AnInterruptedReclassificationIsResumedByTheNextStart) {
+  auto failing = std::make_unique<FailingClassWrites>(OpenSqliteStore(":memory:").value());
+  FailingClassWrites* store = failing.get();
+  TestSites t(std::move(failing));
+  ASSERT_TRUE(t.models.Init(DIGMAP_DEFAULT_MODEL).ok());
+  const std::int64_t site = t.AddSite("s");
+  std::vector<std::int64_t> flights;
+  for (int k = 0; k < 3; ++k) {
+    auto added = t.AddFlight(site, std::string(3000 + 1000 * k, static_cast<char>('a' + 3 * k)),
+                             "2026-04-0" + std::to_string(k + 1));
+    ASSERT_TRUE(added.ok()) << added.status();
+    flights.push_back(added->flight.id);
+  }
+  const auto model = t.models.Get(site).value();
+  std::vector<std::vector<ObjectClass>> before, expected;
+  for (std::int64_t f : flights) {
+    before.push_back(StoredClasses(*t.store, f));
+    expected.push_back(ExpectedClasses(*t.store, f, *model.model));
+  }
+  ASSERT_NE(before, expected) << "the model must change some class, or nothing is tested";
+
+  store->fail_from = 1;
+  ASSERT_TRUE(t.state->ActivateModel(site, model.record.id).ok());
+  auto job = t.state->WaitForReclassification(site, std::chrono::seconds(60));
+  ASSERT_TRUE(job.ok()) << job.status();
+  EXPECT_EQ(job->state, ReclassificationState::kFailed);
+  EXPECT_TRUE(absl::IsUnavailable(job->error)) << job->error;
+  EXPECT_EQ(job->flights_done, 1);
+  EXPECT_EQ(job->flights_total, 3);
+  EXPECT_EQ(t.store->PendingReclassification(site).value(), model.record.id);
+  int renewed = 0;
+  for (std::size_t k = 0; k < flights.size(); ++k) {
+    const auto now = StoredClasses(*t.store, flights[k]);
+    EXPECT_TRUE(now == before[k] || now == expected[k]) << "flight " << flights[k] << " is mixed";
+    renewed += now == expected[k] && now != before[k];
+  }
+  EXPECT_EQ(renewed, before[0] != expected[0] ? 1 : 0);
+
+  store->fail_from = -1;
+  t.Open();  // the restart
+  job = t.state->WaitForReclassification(site, std::chrono::seconds(60));
+  ASSERT_TRUE(job.ok()) << job.status();
+  EXPECT_EQ(job->state, ReclassificationState::kDone) << job->error;
+  EXPECT_EQ(job->model_id, model.record.id);
+  EXPECT_EQ(job->flights_done, 3);
+  for (std::size_t k = 0; k < flights.size(); ++k) {
+    EXPECT_EQ(StoredClasses(*t.store, flights[k]), expected[k]) << "flight " << flights[k];
+  }
+  EXPECT_EQ(t.store->PendingReclassification(site).value(), 0);
+  // The published snapshot shows them: the latest flight's detections are the new ones.
+  auto snap = t.state->Get(site).value();
+  ASSERT_NE(snap->latest, nullptr);
+  std::vector<ObjectClass> latest;
+  for (const Detection& d : snap->latest->detections) latest.push_back(d.object_class);
+  EXPECT_EQ(latest, expected.back());
+}
+
+// Holds the re-classifier's first read of detections until released (deletes run meanwhile).
+class HeldDetectionReads final : public ForwardingStore {
+ public:
+  using ForwardingStore::ForwardingStore;
+  absl::StatusOr<std::vector<Detection>> LoadDetections(std::int64_t flight) override {
+    {
+      std::unique_lock lock(mu_);
+      if (hold_ && !entered_) {  // only the first reader: the re-classifier
+        entered_ = true;
+        cv_.notify_all();
+        cv_.wait(lock, [&] { return !hold_; });
+      }
+    }
+    return ForwardingStore::LoadDetections(flight);
+  }
+  void Hold() {
+    std::lock_guard lock(mu_);
+    hold_ = true;
+    entered_ = false;
+  }
+  bool WaitEntered() {
+    std::unique_lock lock(mu_);
+    return cv_.wait_for(lock, std::chrono::seconds(10), [&] { return entered_; });
+  }
+  void Release() {
+    std::lock_guard lock(mu_);
+    hold_ = false;
+    cv_.notify_all();
+  }
+
+ private:
+  std::mutex mu_;
+  std::condition_variable cv_;
+  bool hold_ = false;
+  bool entered_ = false;
+};
+
+// A flight deleted during the job is skipped and stays deleted; a site deleted during the
+// job stops it, and nothing of the site comes back.
+TEST(SiteStateTest, DeletesDuringAReclassificationResurrectNothing) {
+  auto held = std::make_unique<HeldDetectionReads>(OpenSqliteStore(":memory:").value());
+  HeldDetectionReads* store = held.get();
+  TestSites t(std::move(held));
+  ASSERT_TRUE(t.models.Init(DIGMAP_DEFAULT_MODEL).ok());
+  const std::int64_t site = t.AddSite("s");
+  const std::int64_t first = t.AddFlight(site, std::string(3000, 'a'), "2026-04-01")->flight.id;
+  const std::int64_t second = t.AddFlight(site, std::string(4000, 'g'), "2026-04-02")->flight.id;
+  const auto model = t.models.Get(site).value();
+
+  store->Hold();
+  ASSERT_TRUE(t.state->ActivateModel(site, model.record.id).ok());
+  ASSERT_TRUE(store->WaitEntered());
+  ASSERT_TRUE(t.state->DeleteFlight(first).ok());
+  store->Release();
+  auto job = t.state->WaitForReclassification(site, std::chrono::seconds(60));
+  ASSERT_TRUE(job.ok()) << job.status();
+  EXPECT_EQ(job->state, ReclassificationState::kDone) << job->error;
+  EXPECT_EQ(t.store->GetFlight(first).status().code(), absl::StatusCode::kNotFound);
+  EXPECT_EQ(t.store->LoadDetections(first).status().code(), absl::StatusCode::kNotFound);
+  auto snap = t.state->Get(site).value();
+  ASSERT_EQ(snap->flights.size(), 1u);
+  EXPECT_EQ(snap->flights[0].id, second);
+  EXPECT_EQ(StoredClasses(*t.store, second), ExpectedClasses(*t.store, second, *model.model));
+
+  store->Hold();
+  ASSERT_TRUE(t.state->ActivateModel(site, model.record.id).ok());
+  ASSERT_TRUE(store->WaitEntered());
+  ASSERT_TRUE(t.state->DeleteSite(site).ok());
+  store->Release();
+  EXPECT_EQ(t.state->WaitForReclassification(site, std::chrono::seconds(5)).status().code(),
+            absl::StatusCode::kNotFound);
+  // The job stops at its next step; whatever it still does finds no rows to write.
+  std::this_thread::sleep_for(std::chrono::milliseconds(300));
+  EXPECT_EQ(t.state->Get(site).status().code(), absl::StatusCode::kNotFound);
+  EXPECT_TRUE(t.store->ListFlights(site)->empty());
+  EXPECT_EQ(t.store->LoadDetections(second).status().code(), absl::StatusCode::kNotFound);
+  EXPECT_EQ(t.store->PendingReclassification(site).value(), 0);
+}
+
+// Model versions: another site's model is refused (export and import it instead), an
+// unknown id is NOT_FOUND, corrupt model files are INVALID_ARGUMENT and store nothing.
+TEST(SiteStateTest, ModelVersionsActivateOnlyTheirSiteAndImportsAreValidated) {
+  TestSites t;
+  ASSERT_TRUE(t.models.Init(DIGMAP_DEFAULT_MODEL).ok());
+  const std::int64_t a = t.AddSite("a");
+  const std::int64_t b = t.AddSite("b");
+  const ModelRecord def = t.state->ExportModel(t.models.Get(a)->record.id).value();
+  const std::string bytes(def.bytes.begin(), def.bytes.end());
+  auto imported = t.state->ImportModel(a, bytes, "copy of the default");
+  ASSERT_TRUE(imported.ok()) << imported.status();
+  EXPECT_EQ(imported->record.site_id, a);
+  EXPECT_EQ(t.models.Get(a)->record.id, imported->record.id);
+  EXPECT_EQ(t.state->ActivateModel(b, imported->record.id).status().code(),
+            absl::StatusCode::kInvalidArgument);
+  EXPECT_EQ(t.state->ActivateModel(b, 999999).status().code(), absl::StatusCode::kNotFound);
+  const std::size_t versions = t.state->ListModels(b)->size();
+  std::string garbled = bytes;  // the forest's payload overwritten in the middle
+  garbled.replace(garbled.size() / 2, 256, std::string(256, '\xff'));
+  std::string other_version = bytes;
+  other_version.replace(other_version.find("DIGMAP-RF"), 9, "DIGMAP-XX");
+  for (const std::string& bad :
+       {std::string(), std::string("not a model"), bytes.substr(0, bytes.size() / 2), garbled,
+        other_version, std::string(kMaxModelBytes + 1, 'x')}) {
+    const auto st = t.state->ImportModel(b, bad, "bad").status();
+    EXPECT_EQ(st.code(), absl::StatusCode::kInvalidArgument) << st;
+  }
+  EXPECT_EQ(t.state->ListModels(b)->size(), versions) << "a refused import stores nothing";
+  // Roll back: the default again.
+  ASSERT_TRUE(t.state->ActivateModel(a, def.id).ok());
+  EXPECT_EQ(t.models.Get(a)->record.id, def.id);
+}
+
 }  // namespace
 }  // namespace digmap::server

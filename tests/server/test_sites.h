@@ -126,6 +126,23 @@ class ForwardingStore : public Store {
   absl::StatusOr<ModelRecord> LoadActiveModel(std::int64_t site) override {
     return inner_->LoadActiveModel(site);
   }
+  absl::StatusOr<std::vector<ModelRecord>> ListModels(std::int64_t site) override {
+    return inner_->ListModels(site);
+  }
+  absl::StatusOr<ModelRecord> GetModel(std::int64_t id) override { return inner_->GetModel(id); }
+  absl::Status SetActiveModel(std::int64_t site, std::int64_t model) override {
+    return inner_->SetActiveModel(site, model);
+  }
+  absl::StatusOr<std::int64_t> PendingReclassification(std::int64_t site) override {
+    return inner_->PendingReclassification(site);
+  }
+  absl::Status FinishReclassification(std::int64_t site, std::int64_t model) override {
+    return inner_->FinishReclassification(site, model);
+  }
+  absl::Status UpdateDetectionClasses(std::int64_t flight,
+                                      const std::vector<Detection>& detections) override {
+    return inner_->UpdateDetectionClasses(flight, detections);
+  }
   absl::StatusOr<std::optional<std::vector<std::uint8_t>>> LoadOrthophoto(std::int64_t id) override {
     return inner_->LoadOrthophoto(id);
   }

@@ -266,8 +266,8 @@ TEST(SqliteStoreTest, IdsAreNeverReused) {
     auto site = *store->CreateSite(TestSite("a"));
     site_a = site.id;
     flight_a = store->CommitFlight(TestFlight(site, "fa"))->id;
-    model_a = store->SaveModel({0, site.id, "m", {1}, 0})->id;
-    surface_a = store->SaveSurfaceModel({0, site.id, "s", {1}, 0})->id;
+    model_a = store->SaveModel({0, site.id, "m", {1}, 0, {}})->id;
+    surface_a = store->SaveSurfaceModel({0, site.id, "s", {1}, 0, {}})->id;
     ASSERT_TRUE(store->DeleteFlight(flight_a).ok());
     ASSERT_TRUE(store->DeleteSite(site_a).ok());
   }
@@ -284,8 +284,8 @@ TEST(SqliteStoreTest, IdsAreNeverReused) {
   EXPECT_EQ(store->GetFlight(reserved)->content_hash, "fb");
   // A flight committed without a reserved id gets a fresh one too.
   EXPECT_GT(store->CommitFlight(TestFlight(site, "fc"))->id, reserved);
-  EXPECT_GT(store->SaveModel({0, site.id, "m", {1}, 0})->id, model_a);
-  EXPECT_GT(store->SaveSurfaceModel({0, site.id, "s", {1}, 0})->id, surface_a);
+  EXPECT_GT(store->SaveModel({0, site.id, "m", {1}, 0, {}})->id, model_a);
+  EXPECT_GT(store->SaveSurfaceModel({0, site.id, "s", {1}, 0, {}})->id, surface_a);
   EXPECT_EQ(store->GetFlight(flight_a).status().code(), absl::StatusCode::kNotFound);
 }
 
@@ -359,10 +359,10 @@ TEST(SqliteStoreTest, ModelsPreferSiteThenGlobal) {
   TempDir dir;
   auto store = *OpenSqliteStore(dir.file("digmap.db"));
   EXPECT_EQ(store->LoadActiveModel(1).status().code(), absl::StatusCode::kNotFound);
-  ASSERT_TRUE(store->SaveModel({0, 0, "default", {1, 2, 3}, 0}).ok());
+  ASSERT_TRUE(store->SaveModel({0, 0, "default", {1, 2, 3}, 0, {}}).ok());
   EXPECT_EQ(store->LoadActiveModel(1)->description, "default");
-  ASSERT_TRUE(store->SaveModel({0, 1, "site-1", {4}, 0}).ok());
-  ASSERT_TRUE(store->SaveModel({0, 0, "default-v2", {5}, 0}).ok());
+  ASSERT_TRUE(store->SaveModel({0, 1, "site-1", {4}, 0, {}}).ok());
+  ASSERT_TRUE(store->SaveModel({0, 0, "default-v2", {5}, 0, {}}).ok());
   EXPECT_EQ(store->LoadActiveModel(1)->description, "site-1");
   EXPECT_EQ(store->LoadActiveModel(2)->description, "default-v2");
   EXPECT_EQ(store->LoadActiveModel(2)->bytes, std::vector<std::uint8_t>{5});
@@ -521,11 +521,11 @@ TEST(SqliteStoreTest, OrthophotosSurfaceLabelsAndSurfaceModels) {
   EXPECT_TRUE(layers->at("elevation") == with.layers.at("elevation"));
 
   EXPECT_FALSE(store->LoadSurfaceModel(site.id)->has_value());
-  ASSERT_TRUE(store->SaveSurfaceModel({0, site.id, "first", {1, 2}, 0}).ok());
-  ASSERT_TRUE(store->SaveSurfaceModel({0, site.id, "second", {3}, 0}).ok());
+  ASSERT_TRUE(store->SaveSurfaceModel({0, site.id, "first", {1, 2}, 0, {}}).ok());
+  ASSERT_TRUE(store->SaveSurfaceModel({0, site.id, "second", {3}, 0, {}}).ok());
   EXPECT_EQ((*store->LoadSurfaceModel(site.id))->description, "second");
   EXPECT_EQ((*store->LoadSurfaceModel(site.id))->bytes, std::vector<std::uint8_t>{3});
-  EXPECT_EQ(store->SaveSurfaceModel({0, 999, "x", {1}, 0}).status().code(),
+  EXPECT_EQ(store->SaveSurfaceModel({0, 999, "x", {1}, 0, {}}).status().code(),
             absl::StatusCode::kNotFound);
 
   ASSERT_TRUE(store->SetSurfaceLabels(a.id, nullptr).ok());
@@ -554,7 +554,7 @@ TEST(SqliteStoreTest, MigratesVersion3StoreToIdsNeverReused) {
   // Back to version 3: the same tables without AUTOINCREMENT.
   const std::string cmd =
       "sqlite3 " + db +
-      " 'PRAGMA foreign_keys = OFF; "
+      " 'PRAGMA foreign_keys = OFF; DROP TABLE site_models; "
       "CREATE TABLE s3 AS SELECT * FROM sites; DROP TABLE sites; "
       "CREATE TABLE sites(id INTEGER PRIMARY KEY, name TEXT NOT NULL UNIQUE, crs TEXT NOT NULL, "
       "origin_x REAL NOT NULL, origin_y REAL NOT NULL, cell_size REAL NOT NULL, rows INTEGER NOT "
@@ -624,9 +624,11 @@ TEST(SqliteStoreTest, MigratesVersion1Store) {
     auto store = *OpenSqliteStore(db);
     site_id = store->CreateSite(TestSite())->id;
   }
-  // Turn it back into a version-1 store: drop what migrations 2 and 3 added.
+  // Turn it back into a version-1 store: drop what migrations 2, 3 and 5 added (4 rebuilds
+  // the tables it changes, the models' evaluation column with them).
   const std::string cmd = "sqlite3 " + db +
-                          " 'DROP TABLE sparse_maps; DROP TABLE orthophotos; "
+                          " 'DROP TABLE site_models; DROP TABLE sparse_maps; "
+                          "DROP TABLE orthophotos; "
                           "DROP TABLE surface_label_tiles; DROP TABLE surface_models; "
                           "UPDATE schema_version SET version = 1'";
   ASSERT_EQ(std::system(cmd.c_str()), 0);
@@ -635,6 +637,62 @@ TEST(SqliteStoreTest, MigratesVersion1Store) {
   EXPECT_EQ((*store)->GetSite(site_id)->name, "sanbongi");
   EXPECT_TRUE((*store)->SaveSparseMap(site_id, "pole, 0, 0: 0\n").ok());
   std::filesystem::remove_all(dir);
+}
+
+// Model versions (migration 5): the activated model wins over the newest, the activation
+// marks the site for re-classification until FinishReclassification names that model, and
+// the class columns of a flight's detections are rewritten all or none.
+TEST(SqliteStoreTest, ActiveModelsMarkersAndDetectionClasses) {
+  TempDir dir;
+  auto store = *OpenSqliteStore(dir.file("digmap.db"));
+  const SiteRecord site = *store->CreateSite(TestSite("a"));
+  const std::int64_t def = store->SaveModel({0, 0, "default", {1}, 0, {}})->id;
+  const std::int64_t v1 = store->SaveModel({0, site.id, "v1", {2}, 0, "1 2 3"})->id;
+  const std::int64_t v2 = store->SaveModel({0, site.id, "v2", {3}, 0, {}})->id;
+  EXPECT_EQ(store->LoadActiveModel(site.id)->id, v2);  // the newest without an activation
+  EXPECT_EQ(store->PendingReclassification(site.id).value(), 0);
+  ASSERT_TRUE(store->SetActiveModel(site.id, v1).ok());
+  EXPECT_EQ(store->LoadActiveModel(site.id)->id, v1);
+  EXPECT_EQ(store->LoadActiveModel(site.id)->evaluation, "1 2 3");
+  EXPECT_EQ(store->PendingReclassification(site.id).value(), v1);
+  ASSERT_TRUE(store->SetActiveModel(site.id, def).ok());  // a roll back to the default
+  EXPECT_EQ(store->LoadActiveModel(site.id)->id, def);
+  ASSERT_TRUE(store->FinishReclassification(site.id, v1).ok());  // an older job: kept
+  EXPECT_EQ(store->PendingReclassification(site.id).value(), def);
+  ASSERT_TRUE(store->FinishReclassification(site.id, def).ok());
+  EXPECT_EQ(store->PendingReclassification(site.id).value(), 0);
+  EXPECT_EQ(store->SetActiveModel(site.id, 999).code(), absl::StatusCode::kNotFound);
+  EXPECT_EQ(store->SetActiveModel(site.id + 1, v1).code(), absl::StatusCode::kNotFound);
+  const auto listed = store->ListModels(site.id).value();
+  ASSERT_EQ(listed.size(), 3u);
+  EXPECT_EQ(listed[1].description, "v1");
+  EXPECT_TRUE(listed[1].bytes.empty());
+  EXPECT_EQ(store->GetModel(v2)->bytes, std::vector<std::uint8_t>{3});
+
+  const FlightRecord flight = *store->CommitFlight(TestFlight(site, "f"));
+  ASSERT_TRUE(store->SetLabels(flight.id, {{2, ObjectClass::kBackhoe}}).ok());
+  std::vector<Detection> dets = *store->LoadDetections(flight.id);
+  for (Detection& d : dets) {
+    d.object_class = ObjectClass::kNoise;
+    d.confidence = 0.125f;
+    d.footprint.cells.clear();  // not written: only the class columns are
+  }
+  std::vector<Detection> unknown = dets;
+  unknown.back().id = 99;
+  EXPECT_EQ(store->UpdateDetectionClasses(flight.id, unknown).code(),
+            absl::StatusCode::kNotFound);
+  EXPECT_EQ(store->LoadDetections(flight.id)->front().object_class, ObjectClass::kBackhoe)
+      << "a refused update writes nothing";
+  ASSERT_TRUE(store->UpdateDetectionClasses(flight.id, dets).ok());
+  const std::vector<Detection> rewritten = *store->LoadDetections(flight.id);
+  for (const Detection& d : rewritten) {
+    EXPECT_EQ(d.object_class, ObjectClass::kNoise);
+    EXPECT_EQ(d.confidence, 0.125f);
+    EXPECT_EQ(d.footprint.cells.size(), 3u);
+  }
+  EXPECT_EQ(store->GetLabels(flight.id)->size(), 1u);
+  ASSERT_TRUE(store->DeleteSite(site.id).ok());
+  EXPECT_EQ(store->PendingReclassification(site.id).value(), 0);
 }
 
 }  // namespace
