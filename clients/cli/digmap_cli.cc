@@ -1103,6 +1103,90 @@ int RelocEnd(const Client& c, const Args& a) {
                [&](const v1::EndRelocalizationResponse&) { std::printf("ended\n"); });
 }
 
+// --- Model versions (docs/models.md) ---
+
+void PrintModelVersion(const v1::ModelInfo& m) {
+  std::printf("%s model %lld (site %lld): %s", m.active() ? "*" : " ",
+              static_cast<long long>(m.model_id()), static_cast<long long>(m.site_id()),
+              m.description().c_str());
+  if (m.evaluation_size() > 0) std::printf("; held-out mean IoU %.3f", m.mean_iou());
+  std::printf("\n");
+}
+
+void PrintReclassification(const v1::Reclassification& r) {
+  std::string state = v1::ReclassificationState_Name(r.state());
+  if (state.rfind("RECLASSIFICATION_STATE_", 0) == 0) state = state.substr(23);
+  for (auto& ch : state) ch = static_cast<char>(std::tolower(static_cast<unsigned char>(ch)));
+  std::printf("site %lld: re-classification with model %lld %s, %d of %d flights", 
+              static_cast<long long>(r.site_id()), static_cast<long long>(r.model_id()),
+              state.c_str(), r.flights_done(), r.flights_total());
+  if (r.state() == v1::RECLASSIFICATION_STATE_DONE) std::printf(" in %.2f s", r.seconds());
+  if (!r.error().empty()) std::printf(": %s", r.error().c_str());
+  std::printf("\n");
+}
+
+int ModelList(const Client& c, const Args& a) {
+  v1::ListModelsRequest req;
+  req.set_site_id(a.Int("site"));
+  return Unary(c, &v1::DetectionService::Stub::ListModels, req,
+               [&](const v1::ListModelsResponse& resp) {
+                 for (const auto& m : resp.models()) PrintModelVersion(m);
+               });
+}
+
+int ModelActivate(const Client& c, const Args& a) {
+  v1::ActivateModelRequest req;
+  req.set_site_id(a.Int("site"));
+  req.set_model_id(a.Int("model"));
+  return Unary(c, &v1::DetectionService::Stub::ActivateModel, req, PrintModelVersion);
+}
+
+int ModelExport(const Client& c, const Args& a) {
+  const std::string out = a.Need("out");
+  v1::ExportModelRequest req;
+  req.set_model_id(a.Int("model"));
+  auto stub = v1::DetectionService::NewStub(c.channel());
+  v1::ExportedModel resp;
+  if (!Client::PrintError(stub->ExportModel(c.Ctx().get(), req, &resp))) return 1;
+  std::ofstream file(out, std::ios::binary);
+  file << resp.model();
+  file.close();
+  if (!file) throw UsageError("cannot write '" + out + "'");
+  std::printf("model %lld (%zu bytes) written to %s\n",
+              static_cast<long long>(resp.info().model_id()), resp.model().size(), out.c_str());
+  return 0;
+}
+
+int ModelImport(const Client& c, const Args& a) {
+  v1::ImportModelRequest req;
+  req.set_site_id(a.Int("site"));
+  req.set_model(ReadFile(a.Need("file")));
+  req.set_description(a.Has("description") ? a.Get("description")
+                                           : "imported from " + a.Get("file"));
+  return Unary(c, &v1::DetectionService::Stub::ImportModel, req, PrintModelVersion);
+}
+
+int Reclassification(const Client& c, const Args& a) {
+  v1::GetReclassificationRequest req;
+  req.set_site_id(a.Int("site"));
+  if (!a.Has("wait")) {
+    return Unary(c, &v1::DetectionService::Stub::GetReclassification, req,
+                 PrintReclassification);
+  }
+  // Polls until the job is neither queued nor running (the call's deadline bounds each poll).
+  auto stub = v1::DetectionService::NewStub(c.channel());
+  for (;;) {
+    v1::Reclassification resp;
+    const grpc::Status st = stub->GetReclassification(c.Ctx().get(), req, &resp);
+    if (!st.ok() || (resp.state() != v1::RECLASSIFICATION_STATE_QUEUED &&
+                     resp.state() != v1::RECLASSIFICATION_STATE_RUNNING)) {
+      const int rc = c.Print(st, resp, [&] { PrintReclassification(resp); });
+      return rc != 0 ? rc : resp.state() == v1::RECLASSIFICATION_STATE_FAILED ? 1 : 0;
+    }
+    std::this_thread::sleep_for(std::chrono::milliseconds(200));
+  }
+}
+
 // GCC 12 warns about the fields a designated initializer leaves to their defaults, which is
 // the point of designated initializers here.
 #pragma GCC diagnostic push
@@ -1219,6 +1303,37 @@ const std::vector<Command>& Commands() {
          .summary = "the site's classifier",
          .help = "Prints the classifier the site uses.",
          .run = BySite(&v1::DetectionService::Stub::GetModelInfo, PrintModel)},
+        {.name = "model list",
+         .flags = {site},
+         .summary = "the site's model versions (* = active)",
+         .help = "Lists the site's trained and imported models and the default ones, with "
+                 "the held-out score each training measured.",
+         .run = ModelList},
+        {.name = "model activate",
+         .flags = {site, Required("model", "ID", "a model of the site, or a default one")},
+         .summary = "makes a model version the site's (activate, roll back)",
+         .help = "Makes the model active; the site's stored flights are re-classified with "
+                 "it in the background ('digmap reclassification --site ID --wait').",
+         .run = ModelActivate},
+        {.name = "model export",
+         .flags = {Required("model", "ID", "the model"),
+                   Required("out", "FILE", "where to write the model file")},
+         .summary = "writes a model file",
+         .help = "Writes the model's file (to import on another site or server).",
+         .run = ModelExport},
+        {.name = "model import",
+         .flags = {site, Required("file", "FILE", "a model file ('digmap model export')"),
+                   Optional("description", "TEXT", "what it is (default: the file name)")},
+         .summary = "makes a model file the site's model",
+         .help = "Validates the file, stores it as the site's newest model and makes it active; "
+                 "the stored flights are re-classified in the background.",
+         .run = ModelImport},
+        {.name = "reclassification",
+         .flags = {site, Switch("wait", "until the job is done (exit 1 when it failed)")},
+         .summary = "the background re-classification after a model change",
+         .help = "Prints the site's re-classification job: model, state, flights done.",
+         .run = Reclassification,
+         .default_timeout_s = 30},
         {.name = "surface label",
          .args = "[CLASS=X,Y;X,Y;X,Y ...]",
          .max_pos = kAny,

@@ -160,6 +160,22 @@ expect_error NOT_FOUND surface label --flight 99 "road=$x0,$y0;$x1,$y0;$x1,$y1"
 expect_error NOT_FOUND surface train --site 42
 head -c 1000 /dev/urandom >"$tmp/garbage.tif"
 expect_error INVALID_ARGUMENT upload --site 1 --file "$tmp/garbage.tif" --time 2026-06-01
+# Model versions: the default exported, imported as the site's model (the stored flights
+# re-classified in the background), listed, rolled back; a garbage model file refused.
+default_id=$("${cli[@]}" model --site 1 | sed -n 's/^model \([0-9]*\) .*/\1/p')
+[[ -n "$default_id" ]] || fail "model"
+"${cli[@]}" model export --model "$default_id" --out "$tmp/model.dm" | grep -q "written to" ||
+  fail "model export"
+"${cli[@]}" model import --site 1 --file "$tmp/model.dm" | grep -q "^\* model" || fail "model import"
+out=$("${cli[@]}" reclassification --site 1 --wait) || fail "reclassification: $out"
+[[ "$out" == *" done, "*" flights in "* ]] || fail "reclassification: $out"
+"${cli[@]}" model list --site 1 | grep -q "^  model $default_id " || fail "model list"
+"${cli[@]}" model activate --site 1 --model "$default_id" | grep -q "^\* model $default_id " ||
+  fail "model activate"
+"${cli[@]}" reclassification --site 1 --wait >/dev/null || fail "reclassification after roll back"
+head -c 1000 /dev/urandom >"$tmp/garbage.dm"
+expect_error INVALID_ARGUMENT model import --site 1 --file "$tmp/garbage.dm"
+expect_error NOT_FOUND model activate --site 1 --model 999
 # Nothing was lost: both flights and the site model are still there.
 [[ $("${cli[@]}" flights --site 1 | wc -l) -ge 2 ]] || fail "flights lost"
 "${cli[@]}" surface model --site 1 | grep -q "(site)" || fail "surface model lost"
