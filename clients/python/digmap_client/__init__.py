@@ -184,3 +184,50 @@ class Client:
     def surface_model_info(self, site_id):
         return self.surface.GetSurfaceModelInfo(
             surface_pb2.GetSurfaceModelInfoRequest(site_id=site_id), timeout=self.timeout)
+
+    # --- Model versions and the re-classification they start (docs/models.md) ---
+
+    def list_models(self, site_id):
+        """ListModelsResponse: the site's models and the default ones (.active marks the one
+        in use), each with the evaluation its training measured."""
+        return self.detections.ListModels(
+            detection_pb2.ListModelsRequest(site_id=site_id), timeout=self.timeout)
+
+    def activate_model(self, site_id, model_id):
+        """Makes a model version the site's (activate, roll back); the stored flights are
+        re-classified with it in the background (wait_reclassified)."""
+        return self.detections.ActivateModel(
+            detection_pb2.ActivateModelRequest(site_id=site_id, model_id=model_id),
+            timeout=self.timeout)
+
+    def export_model(self, model_id):
+        """ExportedModel: .info (ModelInfo) and .model (the model file's bytes)."""
+        return self.detections.ExportModel(
+            detection_pb2.ExportModelRequest(model_id=model_id), timeout=self.timeout)
+
+    def import_model(self, site_id, data, description=""):
+        """Makes model file bytes (export_model(...).model) the site's active model;
+        INVALID_ARGUMENT for bytes that are no usable model."""
+        return self.detections.ImportModel(
+            detection_pb2.ImportModelRequest(site_id=site_id, model=data,
+                                             description=description),
+            timeout=self.timeout)
+
+    def reclassification(self, site_id):
+        return self.detections.GetReclassification(
+            detection_pb2.GetReclassificationRequest(site_id=site_id), timeout=self.timeout)
+
+    def wait_reclassified(self, site_id, poll_s=0.2, timeout_s=None):
+        """Polls until the site's re-classification is neither queued nor running; returns
+        it (state DONE or FAILED). TimeoutError after timeout_s (default: self.timeout)."""
+        import time
+        busy = (detection_pb2.RECLASSIFICATION_STATE_QUEUED,
+                detection_pb2.RECLASSIFICATION_STATE_RUNNING)
+        deadline = time.monotonic() + (self.timeout if timeout_s is None else timeout_s)
+        while True:
+            job = self.reclassification(site_id)
+            if job.state not in busy:
+                return job
+            if time.monotonic() > deadline:
+                raise TimeoutError(f"site {site_id} is still being re-classified")
+            time.sleep(poll_s)

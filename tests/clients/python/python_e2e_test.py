@@ -109,6 +109,32 @@ class PythonClientE2eTest(unittest.TestCase):
         self.assertGreater(path.path.road_share, 0.0)
         self.assertLessEqual(path.path.road_share, 1.0)
 
+    def test_model_exported_and_imported_on_another_site(self):
+        import grpc
+        from digmap_client import detection_pb2
+        g = self.site_json["grid"]
+        other = self.client.create_site(
+            "py-models", origin=(g["origin_x"], g["origin_y"]),
+            size_m=(g["cols"] * g["cell_size"], g["rows"] * g["cell_size"]),
+            cell_size=g["cell_size"], crs=g["crs"])
+        self.client.upload(other.id, os.path.join(self.sim_dir, "day_01.tif"),
+                           self.site_json["dates"][1])
+        active = self.client.detections.GetModelInfo(
+            detection_pb2.GetModelInfoRequest(site_id=self.site.id))
+        exported = self.client.export_model(active.model_id)
+        self.assertEqual(exported.info.model_id, active.model_id)
+        imported = self.client.import_model(other.id, exported.model, "from py")
+        self.assertEqual(imported.site_id, other.id)
+        job = self.client.wait_reclassified(other.id, timeout_s=120)
+        self.assertEqual(job.state, detection_pb2.RECLASSIFICATION_STATE_DONE, job.error)
+        self.assertEqual((job.flights_done, job.flights_total), (1, 1))
+        versions = self.client.list_models(other.id)
+        self.assertEqual(versions.active_model_id, imported.model_id)
+        self.assertIn(active.model_id, [m.model_id for m in versions.models])
+        with self.assertRaises(grpc.RpcError) as ctx:
+            self.client.import_model(other.id, b"\x00garbage" * 100)
+        self.assertEqual(ctx.exception.code(), grpc.StatusCode.INVALID_ARGUMENT)
+
     def test_garbage_upload_is_invalid_argument(self):
         import grpc
         with self.assertRaises(grpc.RpcError) as ctx:
