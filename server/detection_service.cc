@@ -36,6 +36,14 @@ void FillModelInfo(const ModelRecord& record, v1::ModelInfo* out) {
   if (auto counts = DecodeModelEvaluation(record.evaluation)) FillEvaluation(*counts, out);
 }
 
+// The answer of a call that made (or reads) the site's active model.
+grpc::Status ActiveModelInfo(const absl::StatusOr<ActiveModel>& active, v1::ModelInfo* out) {
+  if (!active.ok()) return ToGrpc(active.status());
+  FillModelInfo(active->record, out);
+  out->set_active(true);
+  return grpc::Status::OK;
+}
+
 v1::ReclassificationState StateToProto(ReclassificationState state) {
   switch (state) {
     case ReclassificationState::kNone: return v1::RECLASSIFICATION_STATE_UNSPECIFIED;
@@ -103,19 +111,13 @@ grpc::Status DetectionService::TrainClassifier(grpc::ServerContext* context,
                                              request->flight_ids().end());
   auto trained = sites_.TrainClassifier(request->site_id(), flight_ids, call.token());
   if (!trained.ok()) return ToGrpc(trained.status());
-  FillModelInfo(trained->model.record, response);  // the evaluation is stored with it
-  response->set_active(true);
-  return grpc::Status::OK;
+  return ActiveModelInfo(trained->model, response);  // the evaluation is stored with it
 }
 
 grpc::Status DetectionService::GetModelInfo(grpc::ServerContext* /*context*/,
                                             const v1::GetModelInfoRequest* request,
                                             v1::ModelInfo* response) {
-  auto active = sites_.Classifier(request->site_id());
-  if (!active.ok()) return ToGrpc(active.status());
-  FillModelInfo(active->record, response);
-  response->set_active(true);
-  return grpc::Status::OK;
+  return ActiveModelInfo(sites_.Classifier(request->site_id()), response);
 }
 
 grpc::Status DetectionService::ListModels(grpc::ServerContext* /*context*/,
@@ -138,11 +140,7 @@ grpc::Status DetectionService::ListModels(grpc::ServerContext* /*context*/,
 grpc::Status DetectionService::ActivateModel(grpc::ServerContext* /*context*/,
                                              const v1::ActivateModelRequest* request,
                                              v1::ModelInfo* response) {
-  auto active = sites_.ActivateModel(request->site_id(), request->model_id());
-  if (!active.ok()) return ToGrpc(active.status());
-  FillModelInfo(active->record, response);
-  response->set_active(true);
-  return grpc::Status::OK;
+  return ActiveModelInfo(sites_.ActivateModel(request->site_id(), request->model_id()), response);
 }
 
 grpc::Status DetectionService::ExportModel(grpc::ServerContext* /*context*/,
@@ -161,11 +159,8 @@ grpc::Status DetectionService::ImportModel(grpc::ServerContext* /*context*/,
                                            v1::ModelInfo* response) {
   const std::string description =
       request->description().empty() ? "imported" : request->description();
-  auto active = sites_.ImportModel(request->site_id(), request->model(), description);
-  if (!active.ok()) return ToGrpc(active.status());
-  FillModelInfo(active->record, response);
-  response->set_active(true);
-  return grpc::Status::OK;
+  return ActiveModelInfo(sites_.ImportModel(request->site_id(), request->model(), description),
+                         response);
 }
 
 grpc::Status DetectionService::GetReclassification(grpc::ServerContext* /*context*/,

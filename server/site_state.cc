@@ -41,6 +41,10 @@ absl::Status NoOrthophotoError(std::int64_t flight_id) {
       " has no stored orthophoto (uploaded without one, or before digmapd kept them)"));
 }
 
+absl::Status SiteDeleted(std::int64_t site_id) {
+  return absl::NotFoundError(absl::StrCat("site ", site_id, " was deleted"));
+}
+
 // The job of a site that none was asked for since the start.
 ReclassificationJob NoJob(std::int64_t site_id) {
   ReclassificationJob job;
@@ -165,7 +169,7 @@ absl::Status SiteState::Reclassify(std::int64_t site_id, std::int64_t generation
     DIGMAP_RETURN_IF_ERROR(stop_.Check());
     MutexLock lock(&jobs_mu_);
     auto it = jobs_.find(site_id);
-    if (it == jobs_.end()) return absl::NotFoundError(absl::StrCat("site ", site_id, " was deleted"));
+    if (it == jobs_.end()) return SiteDeleted(site_id);
     if (it->second.generation != generation) return absl::AbortedError("superseded");
     return absl::OkStatus();
   };
@@ -198,7 +202,7 @@ absl::Status SiteState::Reclassify(std::int64_t site_id, std::int64_t generation
                                                           *detections, stop_));
     {
       MutexLock lock(&entry->mu);
-      if (entry->deleted) return absl::NotFoundError(absl::StrCat("site ", site_id, " was deleted"));
+      if (entry->deleted) return SiteDeleted(site_id);
       const absl::Status written = store_.UpdateDetectionClasses(flight.id, *detections);
       if (!written.ok() && !absl::IsNotFound(written)) return written;
     }
@@ -209,7 +213,7 @@ absl::Status SiteState::Reclassify(std::int64_t site_id, std::int64_t generation
   // latest flight's views, the regions and the sparse map) under the site's lock; queries
   // read the previous snapshot until Reload publishes.
   MutexLock lock(&entry->mu);
-  if (entry->deleted) return absl::NotFoundError(absl::StrCat("site ", site_id, " was deleted"));
+  if (entry->deleted) return SiteDeleted(site_id);
   DIGMAP_ASSIGN_OR_RETURN(const SiteRecord site, store_.GetSite(site_id));
   DIGMAP_RETURN_IF_ERROR(Reload(*entry, site, stop_));
   return store_.FinishReclassification(site_id, active.record.id);

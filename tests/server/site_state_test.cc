@@ -321,6 +321,17 @@ std::vector<ObjectClass> StoredClasses(Store& store, std::int64_t flight_id) {
   return out;
 }
 
+// TestSites on a fault-injecting store `S` over an in-memory one (`store` points to it), with
+// the default model loaded: the re-classification needs a real model.
+template <typename S>
+std::unique_ptr<TestSites> SitesOn(S*& store) {
+  auto owned = std::make_unique<S>(OpenSqliteStore(":memory:").value());
+  store = owned.get();
+  auto sites = std::make_unique<TestSites>(std::move(owned));
+  EXPECT_TRUE(sites->models.Init(DIGMAP_DEFAULT_MODEL).ok());
+  return sites;
+}
+
 // A store whose detection-class writes fail from the `fail_from`-th on (0-based; -1 never):
 // a disk gone, or a crash, mid-way through a re-classification.
 class FailingClassWrites final : public ForwardingStore {
@@ -339,10 +350,9 @@ class FailingClassWrites final : public ForwardingStore {
 // the first flight (its write failed), each flight is all old or all new, the store's
 // marker stays, and the next start (a restart) finishes the job.
 TEST(SiteStateTest, AnInterruptedReclassificationIsResumedByTheNextStart) {
-  auto failing = std::make_unique<FailingClassWrites>(OpenSqliteStore(":memory:").value());
-  FailingClassWrites* store = failing.get();
-  TestSites t(std::move(failing));
-  ASSERT_TRUE(t.models.Init(DIGMAP_DEFAULT_MODEL).ok());
+  FailingClassWrites* store = nullptr;
+  const auto sites = SitesOn(store);
+  TestSites& t = *sites;
   const std::int64_t site = t.AddSite("s");
   std::vector<std::int64_t> flights;
   for (int k = 0; k < 3; ++k) {
@@ -435,10 +445,9 @@ class HeldDetectionReads final : public ForwardingStore {
 // A flight deleted during the job is skipped and stays deleted; a site deleted during the
 // job stops it, and nothing of the site comes back.
 TEST(SiteStateTest, DeletesDuringAReclassificationResurrectNothing) {
-  auto held = std::make_unique<HeldDetectionReads>(OpenSqliteStore(":memory:").value());
-  HeldDetectionReads* store = held.get();
-  TestSites t(std::move(held));
-  ASSERT_TRUE(t.models.Init(DIGMAP_DEFAULT_MODEL).ok());
+  HeldDetectionReads* store = nullptr;
+  const auto sites = SitesOn(store);
+  TestSites& t = *sites;
   const std::int64_t site = t.AddSite("s");
   const std::int64_t first = t.AddFlight(site, std::string(3000, 'a'), "2026-04-01")->flight.id;
   const std::int64_t second = t.AddFlight(site, std::string(4000, 'g'), "2026-04-02")->flight.id;
