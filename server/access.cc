@@ -187,6 +187,15 @@ const std::map<std::string, MethodRule>& AccessTable() {
        BySite<v1::TrainClassifierRequest>(Role::kOperator)},
       {"/digmap.v1.DetectionService/GetModelInfo",
        BySite<v1::GetModelInfoRequest>(Role::kOperator)},
+      // Model versions of a site and its re-classification: its operators. A model file
+      // names no site, and it carries what a site's labels taught: exports are for admins.
+      {"/digmap.v1.DetectionService/ListModels", BySite<v1::ListModelsRequest>(Role::kOperator)},
+      {"/digmap.v1.DetectionService/ActivateModel",
+       BySite<v1::ActivateModelRequest>(Role::kOperator)},
+      {"/digmap.v1.DetectionService/ExportModel", Global(Role::kAdmin)},
+      {"/digmap.v1.DetectionService/ImportModel", BySite<v1::ImportModelRequest>(Role::kOperator)},
+      {"/digmap.v1.DetectionService/GetReclassification",
+       BySite<v1::GetReclassificationRequest>(Role::kOperator)},
       {"/digmap.v1.SurfaceService/LabelSurface",
        ByFlight<v1::LabelSurfaceRequest>(Role::kOperator)},
       {"/digmap.v1.SurfaceService/TrainSurfaceClassifier",

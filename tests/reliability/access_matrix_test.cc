@@ -306,6 +306,36 @@ std::vector<Rpc> AllRpcs() {
        Unary(&SurfaceService::NewStub, &SurfaceService::Stub::GetSurfaceModelInfo,
              std::function<v1::GetSurfaceModelInfoRequest(Fixture&)>(
                  [](Fixture& f) { return WithSite<v1::GetSurfaceModelInfoRequest>(f.site_a); }))},
+      {"/digmap.v1.DetectionService/ListModels", Needs::kOperator, false,
+       Unary(&DetectionService::NewStub, &DetectionService::Stub::ListModels,
+             std::function<v1::ListModelsRequest(Fixture&)>(
+                 [](Fixture& f) { return WithSite<v1::ListModelsRequest>(f.site_a); }))},
+      {"/digmap.v1.DetectionService/ActivateModel", Needs::kOperator, true,
+       Unary(&DetectionService::NewStub, &DetectionService::Stub::ActivateModel,
+             std::function<v1::ActivateModelRequest(Fixture&)>([](Fixture& f) {
+               auto r = WithSite<v1::ActivateModelRequest>(f.site_a);
+               r.set_model_id(999999);  // unknown: served as NOT_FOUND, nothing activated
+               return r;
+             }))},
+      {"/digmap.v1.DetectionService/ExportModel", Needs::kAdmin, false,
+       Unary(&DetectionService::NewStub, &DetectionService::Stub::ExportModel,
+             std::function<v1::ExportModelRequest(Fixture&)>([](Fixture&) {
+               v1::ExportModelRequest r;
+               r.set_model_id(999999);
+               return r;
+             }))},
+      {"/digmap.v1.DetectionService/ImportModel", Needs::kOperator, true,
+       Unary(&DetectionService::NewStub, &DetectionService::Stub::ImportModel,
+             std::function<v1::ImportModelRequest(Fixture&)>([](Fixture& f) {
+               auto r = WithSite<v1::ImportModelRequest>(f.site_a);
+               r.set_model("not a model");  // served as INVALID_ARGUMENT, nothing stored
+               return r;
+             }))},
+      {"/digmap.v1.DetectionService/GetReclassification", Needs::kOperator, false,
+       Unary(&DetectionService::NewStub, &DetectionService::Stub::GetReclassification,
+             std::function<v1::GetReclassificationRequest(Fixture&)>([](Fixture& f) {
+               return WithSite<v1::GetReclassificationRequest>(f.site_a);
+             }))},
       {"/digmap.v1.ExportService/Export", Needs::kVehicle, false,
        [](Fixture& f, grpc::ClientContext* ctx) {
          v1::ExportRequest req;
