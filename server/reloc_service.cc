@@ -67,10 +67,20 @@ grpc::Status RelocalizationService::GetSparseMap(grpc::ServerContext* context,
 grpc::Status RelocalizationService::ExportSparseMap(grpc::ServerContext* context,
                                                     const v1::GetSparseMapRequest* request,
                                                     v1::ExportSparseMapResponse* response) {
-  if (auto denied = access_.Check(context); !denied.ok()) return denied;
+  std::optional<Principal> who;
+  if (auto denied = access_.Check(context, &who); !denied.ok()) return denied;
   auto run = [&]() -> absl::Status {
     DIGMAP_ASSIGN_OR_RETURN(auto snap, sites_.Get(request->site_id()));
     DIGMAP_ASSIGN_OR_RETURN(auto map, SparseMapOf(*snap));
+    // Who holds the session, for the per-client cap: the token, else the peer's address
+    // (without its port: one machine is one client).
+    std::string owner;
+    if (who) {
+      owner = absl::StrCat("token:", who->token_id);
+    } else {
+      owner = context->peer();
+      if (const auto colon = owner.rfind(':'); colon != std::string::npos) owner.resize(colon);
+    }
     response->set_map_file(reloc::ExportMapText(map->map()));
     return absl::OkStatus();
   };
@@ -96,14 +106,24 @@ grpc::Status RelocalizationService::ImportSparseMap(grpc::ServerContext* context
 grpc::Status RelocalizationService::StartRelocalization(
     grpc::ServerContext* context, const v1::StartRelocalizationRequest* request,
     v1::StartRelocalizationResponse* response) {
-  if (auto denied = access_.Check(context); !denied.ok()) return denied;
+  std::optional<Principal> who;
+  if (auto denied = access_.Check(context, &who); !denied.ok()) return denied;
   auto run = [&]() -> absl::Status {
     DIGMAP_ASSIGN_OR_RETURN(auto snap, sites_.Get(request->site_id()));
     DIGMAP_ASSIGN_OR_RETURN(auto map, SparseMapOf(*snap));
+    // Who holds the session, for the per-client cap: the token, else the peer's address
+    // (without its port: one machine is one client).
+    std::string owner;
+    if (who) {
+      owner = absl::StrCat("token:", who->token_id);
+    } else {
+      owner = context->peer();
+      if (const auto colon = owner.rfind(':'); colon != std::string::npos) owner.resize(colon);
+    }
     static thread_local std::mt19937_64 rng(std::random_device{}());
     const std::string id = absl::StrCat("s", request->site_id(), "-", next_session_.fetch_add(1),
                                         "-", absl::Hex(rng() & 0xffffffff));
-    DIGMAP_RETURN_IF_ERROR(sessions_->Open(id, map));
+    DIGMAP_RETURN_IF_ERROR(sessions_->Open(id, map, owner));
     response->set_session_id(id);
     response->set_num_nodes(static_cast<int>(map->nodes().size()));
     return absl::OkStatus();

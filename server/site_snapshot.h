@@ -24,19 +24,40 @@ class Costmap;
 
 namespace digmap::server {
 
+// Default byte budget of one snapshot's costmap cache: two costmaps of the largest common
+// site (16.8M cells, ~13 bytes a cell), many of small ones.
+inline constexpr std::size_t kDefaultCostmapCacheBytes = std::size_t{512} << 20;
+
 // Costmaps per vehicle profile, built on first use and shared by later queries of the same
-// snapshot. Thread-safe.
+// snapshot, within a byte budget: the least recently used ones are dropped first (a query
+// still holding one keeps it alive). So many distinct weights or profiles cost time, not
+// unbounded memory. Thread-safe.
 class CostmapCache {
  public:
   using Builder = std::function<absl::StatusOr<std::shared_ptr<const plan::Costmap>>()>;
-  // The cached costmap for `key`, building it with `build` when missing (one build per key;
-  // concurrent callers of one key wait for it).
+  explicit CostmapCache(std::size_t max_bytes = kDefaultCostmapCacheBytes)
+      : max_bytes_(max_bytes) {}
+  // The cached costmap for `key`, building it with `build` when missing (one build at a
+  // time; concurrent callers of one key wait for it).
   [[nodiscard]] absl::StatusOr<std::shared_ptr<const plan::Costmap>> GetOrBuild(
-      const std::string& key, const Builder& build);
+      const std::string& key, const Builder& build) ABSL_LOCKS_EXCLUDED(mu_);
+  [[nodiscard]] std::size_t bytes() const ABSL_LOCKS_EXCLUDED(mu_);
+  [[nodiscard]] std::size_t size() const ABSL_LOCKS_EXCLUDED(mu_);
+
+  // The memory a costmap holds [bytes] (its padded and per-cell arrays).
+  [[nodiscard]] static std::size_t BytesOf(const plan::Costmap& costmap);
 
  private:
-  absl::Mutex mu_;
-  std::map<std::string, std::shared_ptr<const plan::Costmap>> built_ ABSL_GUARDED_BY(mu_);
+  struct Entry {
+    std::shared_ptr<const plan::Costmap> costmap;
+    std::size_t bytes = 0;
+    std::uint64_t last_used = 0;
+  };
+  const std::size_t max_bytes_;
+  mutable absl::Mutex mu_;
+  std::map<std::string, Entry> built_ ABSL_GUARDED_BY(mu_);
+  std::size_t bytes_ ABSL_GUARDED_BY(mu_) = 0;
+  std::uint64_t tick_ ABSL_GUARDED_BY(mu_) = 0;
 };
 
 // Day grounds of recent flights by flight id, kept in memory for the next upload's

@@ -1,6 +1,8 @@
 // Relocalization sessions.
 #include "core/reloc/session_manager.h"
 
+#include <algorithm>
+
 #include "absl/strings/str_cat.h"
 
 namespace digmap::reloc {
@@ -10,6 +12,9 @@ absl::Status SessionParams::Validate() const {
     return absl::InvalidArgumentError("idle_timeout must be > 0");
   }
   if (max_sessions < 1) return absl::InvalidArgumentError("max_sessions must be >= 1");
+  if (max_sessions_per_owner < 1) {
+    return absl::InvalidArgumentError("max_sessions_per_owner must be >= 1");
+  }
   return tracker.Validate();
 }
 
@@ -33,7 +38,8 @@ int SessionManager::ExpireLocked(std::chrono::steady_clock::time_point now) {
   return removed;
 }
 
-absl::Status SessionManager::Open(const std::string& id, std::shared_ptr<const RelocMap> map) {
+absl::Status SessionManager::Open(const std::string& id, std::shared_ptr<const RelocMap> map,
+                                  const std::string& owner) {
   if (id.empty()) return absl::InvalidArgumentError("empty session id");
   auto tracker = RelocTracker::Create(std::move(map), params_.tracker);
   if (!tracker.ok()) return tracker.status();
@@ -47,8 +53,16 @@ absl::Status SessionManager::Open(const std::string& id, std::shared_ptr<const R
     return absl::ResourceExhaustedError(
         absl::StrCat("too many relocalization sessions (", params_.max_sessions, ")"));
   }
+  const auto owned = std::count_if(sessions_.begin(), sessions_.end(),
+                                   [&](const auto& s) { return s.second->owner == owner; });
+  if (owned >= params_.max_sessions_per_owner) {
+    return absl::ResourceExhaustedError(absl::StrCat(
+        "this client holds ", owned, " relocalization sessions, the most one may (",
+        params_.max_sessions_per_owner, "): end one (EndRelocalization) or let one expire"));
+  }
   auto session = std::make_shared<Session>(*std::move(tracker));
   session->last_used = now;
+  session->owner = owner;
   sessions_.emplace(id, std::move(session));
   return absl::OkStatus();
 }

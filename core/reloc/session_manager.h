@@ -19,6 +19,9 @@ namespace digmap::reloc {
 struct SessionParams {
   std::chrono::steady_clock::duration idle_timeout = std::chrono::minutes(10);
   int max_sessions = 1000;
+  // Live sessions one owner (a client: its token, else its address) may hold, so one client
+  // cannot take every session of the server.
+  int max_sessions_per_owner = 64;
   TrackerParams tracker;
 
   [[nodiscard]] absl::Status Validate() const;
@@ -36,10 +39,11 @@ class SessionManager {
   [[nodiscard]] static absl::StatusOr<std::unique_ptr<SessionManager>> Create(
       const SessionParams& params, Clock clock = nullptr);
 
-  // Starts a session on `map`. ALREADY_EXISTS for a live id, INVALID_ARGUMENT for an empty
-  // id or a null map, RESOURCE_EXHAUSTED when max_sessions live sessions remain after
-  // expiring idle ones.
-  [[nodiscard]] absl::Status Open(const std::string& id, std::shared_ptr<const RelocMap> map);
+  // Starts a session on `map` for `owner`. ALREADY_EXISTS for a live id, INVALID_ARGUMENT
+  // for an empty id or a null map, RESOURCE_EXHAUSTED when max_sessions live sessions (or
+  // max_sessions_per_owner of `owner`'s) remain after expiring idle ones.
+  [[nodiscard]] absl::Status Open(const std::string& id, std::shared_ptr<const RelocMap> map,
+                                  const std::string& owner = "");
 
   // One tracker step (see RelocTracker::Step). NOT_FOUND for an unknown or expired id.
   [[nodiscard]] absl::StatusOr<StepResult> Step(const std::string& id,
@@ -63,6 +67,7 @@ class SessionManager {
     absl::Mutex mu;
     RelocTracker tracker ABSL_GUARDED_BY(mu);
     std::chrono::steady_clock::time_point last_used;  // guarded by SessionManager::mu_
+    std::string owner;                                // set before it is shared
   };
   SessionManager(const SessionParams& params, Clock clock)
       : params_(params), clock_(std::move(clock)) {}

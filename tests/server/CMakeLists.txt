@@ -1,5 +1,6 @@
 digmap_test(server_config_test SOURCES config_test.cc DEPS digmap::server)
 digmap_test(access_table_test SOURCES access_table_test.cc DEPS digmap::server)
+digmap_test(costmap_cache_test SOURCES costmap_cache_test.cc DEPS digmap::server)
 # Every generated proto file in the binary, referenced or not: the test walks the
 # DescriptorPool for all digmap.v1 services, so a new .proto must not be left out by the
 # linker (access_matrix_test does the same).

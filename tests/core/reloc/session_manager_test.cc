@@ -93,6 +93,29 @@ TEST(SessionManagerTest, CapFreesIdleSessions) {
   EXPECT_FALSE(SessionManager::Create(params).ok());
 }
 
+// One client cannot take every session: its own cap answers RESOURCE_EXHAUSTED while other
+// clients still open theirs; closing one (or its expiry) makes room.
+TEST(SessionManagerTest, EachOwnerHasItsOwnCap) {
+  FakeClock clock;
+  SessionParams params;
+  params.max_sessions = 100;
+  params.max_sessions_per_owner = 2;
+  params.idle_timeout = seconds(10);
+  auto m = *SessionManager::Create(params, clock.fn());
+  ASSERT_TRUE(m->Open("a1", TwoNodeMap(), "10.0.0.1").ok());
+  ASSERT_TRUE(m->Open("a2", TwoNodeMap(), "10.0.0.1").ok());
+  const absl::Status third = m->Open("a3", TwoNodeMap(), "10.0.0.1");
+  EXPECT_EQ(third.code(), absl::StatusCode::kResourceExhausted);
+  EXPECT_NE(third.message().find("holds 2 relocalization sessions"), absl::string_view::npos);
+  EXPECT_TRUE(m->Open("b1", TwoNodeMap(), "10.0.0.2").ok());  // another client
+  ASSERT_TRUE(m->Close("a1").ok());
+  EXPECT_TRUE(m->Open("a3", TwoNodeMap(), "10.0.0.1").ok());
+  clock.s->store(11);
+  EXPECT_TRUE(m->Open("a4", TwoNodeMap(), "10.0.0.1").ok());  // a2, a3 expired
+  params.max_sessions_per_owner = 0;
+  EXPECT_FALSE(SessionManager::Create(params).ok());
+}
+
 TEST(SessionManagerTest, ConcurrentSessions) {
   auto m = *SessionManager::Create(OneCandidateParams());
   auto map = TwoNodeMap();
