@@ -67,20 +67,10 @@ grpc::Status RelocalizationService::GetSparseMap(grpc::ServerContext* context,
 grpc::Status RelocalizationService::ExportSparseMap(grpc::ServerContext* context,
                                                     const v1::GetSparseMapRequest* request,
                                                     v1::ExportSparseMapResponse* response) {
-  std::optional<Principal> who;
-  if (auto denied = access_.Check(context, &who); !denied.ok()) return denied;
+  if (auto denied = access_.Check(context); !denied.ok()) return denied;
   auto run = [&]() -> absl::Status {
     DIGMAP_ASSIGN_OR_RETURN(auto snap, sites_.Get(request->site_id()));
     DIGMAP_ASSIGN_OR_RETURN(auto map, SparseMapOf(*snap));
-    // Who holds the session, for the per-client cap: the token, else the peer's address
-    // (without its port: one machine is one client).
-    std::string owner;
-    if (who) {
-      owner = absl::StrCat("token:", who->token_id);
-    } else {
-      owner = context->peer();
-      if (const auto colon = owner.rfind(':'); colon != std::string::npos) owner.resize(colon);
-    }
     response->set_map_file(reloc::ExportMapText(map->map()));
     return absl::OkStatus();
   };
