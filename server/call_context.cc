@@ -23,21 +23,46 @@ CallWatcher::~CallWatcher() {
   thread_.join();
 }
 
+namespace {
+
+std::int64_t Nanos(std::chrono::steady_clock::time_point t) {
+  return std::chrono::duration_cast<std::chrono::nanoseconds>(t.time_since_epoch()).count();
+}
+
+}  // namespace
+
 CallWatcher::Watch::Watch(Watch&& other) noexcept
-    : watcher_(other.watcher_), id_(other.id_), token_(other.token_) {
+    : watcher_(other.watcher_), id_(other.id_), token_(other.token_), idle_(other.idle_) {
   other.watcher_ = nullptr;
+}
+
+void CallWatcher::Watch::Active() const {
+  if (idle_ && watcher_ != nullptr) {
+    idle_->last_ns.store(Nanos(watcher_->clock_.SteadyNow()), std::memory_order_relaxed);
+  }
+}
+
+void CallWatcher::Watch::EndIdle() const {
+  if (idle_) idle_->ended.store(true, std::memory_order_relaxed);
+}
+
+bool CallWatcher::Watch::idle_expired() const {
+  return idle_ && idle_->expired.load(std::memory_order_relaxed);
 }
 
 CallWatcher::Watch::~Watch() {
   if (watcher_ != nullptr) watcher_->End(id_);
 }
 
-CallWatcher::Watch CallWatcher::Begin(grpc::ServerContext* context) {
+CallWatcher::Watch CallWatcher::Begin(grpc::ServerContext* context,
+                                      std::chrono::milliseconds idle_timeout) {
   CancelToken token = DeadlineToken(*context, clock_);
+  auto idle = std::make_shared<Watch::Idle>();
+  idle->last_ns.store(Nanos(clock_.SteadyNow()));
   MutexLock lock(&mu_);
   const std::uint64_t id = next_id_++;
-  watched_.emplace(id, Watched{context, token});
-  return Watch(this, id, token);
+  watched_.emplace(id, Watched{context, token, idle_timeout, idle});
+  return Watch(this, id, token, idle_timeout.count() > 0 ? idle : nullptr);
 }
 
 void CallWatcher::End(std::uint64_t id) {
@@ -51,8 +76,17 @@ void CallWatcher::Run() {
       mu_, [this]() ABSL_EXCLUSIVE_LOCKS_REQUIRED(mu_) { return Stopping(); }, poll_)) {
     // Under the lock: a watched call's handler cannot return (End waits), so its context
     // lives while it is polled.
+    const std::int64_t now = Nanos(clock_.SteadyNow());
     for (auto& [id, w] : watched_) {
       if (!w.token.cancelled() && w.context->IsCancelled()) w.token.Cancel();
+      if (w.idle_timeout.count() > 0 && !w.idle->expired.load(std::memory_order_relaxed) &&
+          !w.idle->ended.load(std::memory_order_relaxed) &&
+          now - w.idle->last_ns.load(std::memory_order_relaxed) >
+              std::chrono::duration_cast<std::chrono::nanoseconds>(w.idle_timeout).count()) {
+        w.idle->expired.store(true, std::memory_order_relaxed);
+        w.token.Cancel();
+        w.context->TryCancel();
+      }
     }
   }
 }

@@ -5,9 +5,11 @@
 
 #include <grpcpp/server_context.h>
 
+#include <atomic>
 #include <chrono>
 #include <cstdint>
 #include <map>
+#include <memory>
 #include <thread>
 
 #include "absl/base/thread_annotations.h"
@@ -39,19 +41,36 @@ class CallWatcher {
     Watch& operator=(Watch&&) = delete;
     ~Watch();
     [[nodiscard]] const CancelToken& token() const { return token_; }
+    // The client sent something: the idle clock starts again (streams with an idle timeout).
+    void Active() const;
+    // The client has sent all it will (the server works now): no idle timeout from here.
+    void EndIdle() const;
+    // Whether the watcher cancelled the call because the client sent nothing for its idle
+    // timeout.
+    [[nodiscard]] bool idle_expired() const;
 
    private:
     friend class CallWatcher;
-    Watch(CallWatcher* watcher, std::uint64_t id, CancelToken token)
-        : watcher_(watcher), id_(id), token_(std::move(token)) {}
+    struct Idle {
+      std::atomic<std::int64_t> last_ns{0};  // Clock::SteadyNow of the last activity
+      std::atomic<bool> expired{false};
+      std::atomic<bool> ended{false};  // EndIdle
+    };
+    Watch(CallWatcher* watcher, std::uint64_t id, CancelToken token, std::shared_ptr<Idle> idle)
+        : watcher_(watcher), id_(id), token_(std::move(token)), idle_(std::move(idle)) {}
     CallWatcher* watcher_;
     std::uint64_t id_;
     CancelToken token_;
+    std::shared_ptr<Idle> idle_;
   };
 
   // Starts watching `context` (which must outlive the Watch): its token expires at the
-  // call's deadline and is cancelled within about `poll` of the call's cancellation.
-  [[nodiscard]] Watch Begin(grpc::ServerContext* context);
+  // call's deadline and is cancelled within about `poll` of the call's cancellation. With
+  // an `idle_timeout` (> 0), a call whose client sends nothing (Watch::Active) for that long
+  // is cancelled (grpc TryCancel: a blocked Read returns, the handler ends and frees what
+  // the call held) and its token too: a stalled upload does not hold its memory forever.
+  [[nodiscard]] Watch Begin(grpc::ServerContext* context,
+                            std::chrono::milliseconds idle_timeout = std::chrono::milliseconds(0));
 
   [[nodiscard]] const Clock& clock() const { return clock_; }
 
@@ -59,6 +78,8 @@ class CallWatcher {
   struct Watched {
     grpc::ServerContext* context;
     CancelToken token;
+    std::chrono::milliseconds idle_timeout;
+    std::shared_ptr<Watch::Idle> idle;
   };
   void Run();
   void End(std::uint64_t id);

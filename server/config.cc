@@ -55,6 +55,9 @@ absl::Status ServerConfig::Validate() const {
   if (max_upload_bytes < 1024)
     return absl::InvalidArgumentError("max_upload_bytes must be >= 1024");
   if (max_site_cells < 1) return absl::InvalidArgumentError("max_site_cells must be >= 1");
+  if (upload_idle_timeout_s < 1 || upload_idle_timeout_s > 86400) {
+    return absl::InvalidArgumentError("upload_idle_timeout_s must be in [1, 86400]");
+  }
   if (max_queued_uploads < 1 || max_queued_uploads > 100000) {
     return absl::InvalidArgumentError("max_queued_uploads must be in [1, 100000]");
   }
@@ -113,10 +116,13 @@ absl::Status ApplySetting(ServerConfig& config, absl::string_view raw_key,
     if (!v.ok()) return v.status();
     (key == "rpc_min_pollers" ? config.rpc_min_pollers : config.rpc_max_pollers) =
         static_cast<int>(*v);
-  } else if (key == "backup_keep" || key == "max_queued_uploads") {
+  } else if (key == "backup_keep" || key == "max_queued_uploads" ||
+             key == "upload_idle_timeout_s") {
     auto v = ParseInt(key, value);
     if (!v.ok()) return v.status();
-    (key == "backup_keep" ? config.backup_keep : config.max_queued_uploads) = static_cast<int>(*v);
+    (key == "backup_keep"          ? config.backup_keep
+     : key == "max_queued_uploads" ? config.max_queued_uploads
+                                   : config.upload_idle_timeout_s) = static_cast<int>(*v);
   } else if (key == "metrics_address") {
     config.metrics_address = std::string(value);
   } else if (key == "shutdown_grace_ms") {

@@ -35,6 +35,8 @@ struct ServerConfig {
   int backup_keep = 7;    // OperationsService.Backup keeps the newest this many copies
   // Uploads waiting for an ingest worker; one more answers RESOURCE_EXHAUSTED.
   int max_queued_uploads = 32;
+  // An upload stream that sends nothing for this long is cancelled [s].
+  int upload_idle_timeout_s = 60;
   // Prometheus metrics over HTTP (GET /metrics) on host:port; empty = off.
   std::string metrics_address;
 

@@ -48,9 +48,10 @@ grpc::Status FlightService::UploadFlight(grpc::ServerContext* context,
                                          grpc::ServerReader<v1::UploadFlightRequest>* reader,
                                          v1::UploadFlightResponse* response) {
   const auto t0 = std::chrono::steady_clock::now();
-  const CallWatcher::Watch call = calls_.Begin(context);
+  const CallWatcher::Watch call = calls_.Begin(context, limits_.idle_timeout);
   v1::UploadFlightRequest msg;
   const bool first = reader->Read(&msg);
+  call.Active();
   // The header (first message) names the site: access is decided on it.
   if (auto denied = access_.Check(context); !denied.ok()) return denied;
   if (!first || !msg.has_header()) {
@@ -94,6 +95,7 @@ grpc::Status FlightService::UploadFlight(grpc::ServerContext* context,
   Sha256 sha;
   std::int64_t last_report = 0;
   while (reader->Read(&msg)) {
+    call.Active();
     std::vector<std::uint8_t>* target = nullptr;
     std::int64_t limit = 0;
     const std::string* data = nullptr;
@@ -125,6 +127,12 @@ grpc::Status FlightService::UploadFlight(grpc::ServerContext* context,
                  static_cast<double>(header.total_bytes() + header.ortho_bytes()),
              "receiving", 0);
     }
+  }
+  call.EndIdle();
+  if (call.idle_expired()) {
+    return Error(grpc::StatusCode::DEADLINE_EXCEEDED,
+                 absl::StrCat("upload stalled: nothing received for ",
+                              limits_.idle_timeout.count() / 1000.0, " s"));
   }
   if (context->IsCancelled()) return Error(grpc::StatusCode::CANCELLED, "upload cancelled");
   if (static_cast<std::int64_t>(flight.bytes.size()) != header.total_bytes() ||

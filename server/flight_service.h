@@ -3,6 +3,8 @@
 // add-flight transaction is SiteState::AddFlight.
 #pragma once
 
+#include <chrono>
+
 #include <atomic>
 #include <cstdint>
 
@@ -16,6 +18,8 @@ namespace digmap::server {
 
 struct FlightLimits {
   std::int64_t max_upload_bytes = std::int64_t{2} << 30;
+  // An upload whose client sends nothing for this long is cancelled (its buffers freed).
+  std::chrono::milliseconds idle_timeout = std::chrono::seconds(60);
 };
 
 class FlightService final : public v1::FlightService::Service {

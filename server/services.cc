@@ -66,7 +66,9 @@ absl::Status Services::Open(const ServerConfig& config) {
   server_info.set_access(checks);
   sites = std::make_unique<SiteService>(*state, checks);
   flights = std::make_unique<FlightService>(*state, progress, calls,
-                                            FlightLimits{config.max_upload_bytes}, checks);
+                                            FlightLimits{config.max_upload_bytes,
+                                                         std::chrono::seconds(config.upload_idle_timeout_s)},
+                                            checks);
   detections = std::make_unique<DetectionService>(*state, calls, checks);
   semantic = std::make_unique<SemanticMapService>(*state, calls, checks);
   site_queries = std::make_unique<SiteQueries>(*state);

@@ -72,6 +72,40 @@ class FlightServiceTest : public ::testing::Test {
   std::unique_ptr<v1::FlightService::Stub> stub_;
 };
 
+// A client that stops sending mid-upload: after the idle timeout (60 s by the watcher's
+// clock) the server cancels the call and frees its bytes; nothing is stored.
+TEST_F(FlightServiceTest, AStalledUploadIsCancelledAfterTheIdleTimeout) {
+  grpc::ClientContext ctx;
+  v1::UploadFlightResponse resp;
+  auto writer = stub_->UploadFlight(&ctx, &resp);
+  v1::UploadFlightRequest msg;
+  auto* h = msg.mutable_header();
+  h->set_site_id(site_.id);
+  h->set_capture_time("2026-04-01T10:00:00Z");
+  h->set_format(v1::FLIGHT_FORMAT_GEOTIFF);
+  h->set_total_bytes(10000);
+  ASSERT_TRUE(writer->Write(msg));
+  msg.set_chunk(std::string(1000, 'x'));
+  ASSERT_TRUE(writer->Write(msg));
+  std::this_thread::sleep_for(std::chrono::milliseconds(200));
+  clock_.Advance(std::chrono::seconds(30));  // not yet idle for 60 s
+  std::this_thread::sleep_for(std::chrono::milliseconds(200));
+  msg.set_chunk(std::string(1000, 'y'));
+  ASSERT_TRUE(writer->Write(msg)) << "30 s of silence is within the timeout";
+  std::this_thread::sleep_for(std::chrono::milliseconds(200));
+  clock_.Advance(std::chrono::seconds(61));  // then silent past it
+  const auto t0 = std::chrono::steady_clock::now();
+  const grpc::Status st = writer->Finish();  // no WritesDone: the client stalls
+  const double waited =
+      std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  EXPECT_FALSE(st.ok());
+  EXPECT_TRUE(st.error_code() == grpc::StatusCode::CANCELLED ||
+              st.error_code() == grpc::StatusCode::DEADLINE_EXCEEDED)
+      << st.error_code() << " " << st.error_message();
+  EXPECT_LT(waited, 5.0);
+  EXPECT_EQ(NumFlights(), 0u);
+}
+
 TEST_F(FlightServiceTest, UploadStoresAndPublishes) {
   const std::string bytes(5500, 'x');
   v1::UploadFlightResponse resp;
