@@ -276,15 +276,22 @@ TEST(IngestQueueTest, RunsJobsAndAnswersAfterStop) {
             absl::StatusCode::kUnavailable);
 }
 
-TEST(IngestQueueTest, QueuedJobsAreCancelledAtStop) {
-  IngestQueue queue(1);
-  std::atomic<bool> started{false}, release{false};
-  auto running = queue.Submit([&] {
-    started = true;
+// A job that holds the queue's worker until `release`; returns once it is running.
+std::future<absl::Status> SubmitHeldJob(IngestQueue& queue, std::atomic<bool>& release) {
+  auto started = std::make_shared<std::atomic<bool>>(false);
+  auto running = queue.Submit([started, &release] {
+    *started = true;
     while (!release) std::this_thread::sleep_for(std::chrono::milliseconds(1));
     return absl::OkStatus();
   });
-  while (!started) std::this_thread::sleep_for(std::chrono::milliseconds(1));
+  while (!*started) std::this_thread::sleep_for(std::chrono::milliseconds(1));
+  return running;
+}
+
+TEST(IngestQueueTest, QueuedJobsAreCancelledAtStop) {
+  IngestQueue queue(1);
+  std::atomic<bool> release{false};
+  auto running = SubmitHeldJob(queue, release);
   auto queued = queue.Submit([] { return absl::OkStatus(); });
   std::thread stop([&] { queue.Stop(); });
   std::this_thread::sleep_for(std::chrono::milliseconds(50));
@@ -297,13 +304,8 @@ TEST(IngestQueueTest, QueuedJobsAreCancelledAtStop) {
 // A full queue refuses at once (RESOURCE_EXHAUSTED) instead of holding more uploads' bytes.
 TEST(IngestQueueTest, AFullQueueAnswersResourceExhausted) {
   IngestQueue queue(1, /*max_queued=*/2);
-  std::atomic<bool> started{false}, release{false};
-  auto running = queue.Submit([&] {
-    started = true;
-    while (!release) std::this_thread::sleep_for(std::chrono::milliseconds(1));
-    return absl::OkStatus();
-  });
-  while (!started) std::this_thread::sleep_for(std::chrono::milliseconds(1));
+  std::atomic<bool> release{false};
+  auto running = SubmitHeldJob(queue, release);
   EXPECT_EQ(queue.running(), 1);
   auto q1 = queue.Submit([] { return absl::OkStatus(); });
   auto q2 = queue.Submit([] { return absl::OkStatus(); });
