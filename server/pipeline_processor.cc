@@ -3,6 +3,7 @@
 
 #include <spdlog/spdlog.h>
 
+#include <algorithm>
 #include <chrono>
 #include <future>
 #include <map>
@@ -48,25 +49,83 @@ void PipelineProcessor::ReleaseWorkspace(std::unique_ptr<pipeline::PerceptionWor
   workspaces_.push_back(std::move(ws));
 }
 
-absl::StatusOr<std::vector<std::shared_ptr<const Layer>>> PipelineProcessor::PreviousGrounds(
-    const SiteSnapshot& site, const UploadedFlight& flight, int* from_store) {
-  std::vector<std::shared_ptr<const Layer>> newest_first;
+std::vector<std::int64_t> PipelineProcessor::WindowIds(const SiteSnapshot& site,
+                                                     const UploadedFlight& flight) const {
+  std::vector<std::int64_t> newest_first;
   for (auto it = site.flights.rbegin();
        it != site.flights.rend() &&
        static_cast<int>(newest_first.size()) < options_.max_previous_days;
        ++it) {
     if (it->capture_time > flight.capture_time) continue;
-    if (auto cached = site.day_grounds->find(it->id); cached != site.day_grounds->end()) {
-      newest_first.push_back(cached->second);
-      continue;
-    }
-    DIGMAP_ASSIGN_OR_RETURN(auto stored,
-                            store_.LoadLayers(it->id, {std::string(layers::kDayGround)}));
-    newest_first.push_back(
-        std::make_shared<const Layer>(std::move(stored.at(layers::kDayGround))));
-    ++*from_store;
+    newest_first.push_back(it->id);
   }
-  return std::vector<std::shared_ptr<const Layer>>(newest_first.rbegin(), newest_first.rend());
+  return std::vector<std::int64_t>(newest_first.rbegin(), newest_first.rend());
+}
+
+absl::StatusOr<std::shared_ptr<const Layer>> PipelineProcessor::DayGround(const SiteSnapshot& site,
+                                                                        std::int64_t id,
+                                                                        int* from_store) {
+  if (auto cached = site.day_grounds->find(id); cached != site.day_grounds->end()) {
+    return cached->second;
+  }
+  DIGMAP_ASSIGN_OR_RETURN(auto stored, store_.LoadLayers(id, {std::string(layers::kDayGround)}));
+  ++*from_store;
+  return std::make_shared<const Layer>(std::move(stored.at(layers::kDayGround)));
+}
+
+absl::StatusOr<std::unique_ptr<PipelineProcessor::FoldedHistory>> PipelineProcessor::HistoryFor(
+    const SiteSnapshot& site, const std::vector<std::int64_t>& window,
+    pipeline::PerceptionWorkspace& ws, const CancelToken& cancel, int* folded, int* from_store) {
+  std::unique_ptr<FoldedHistory> h;
+  {
+    MutexLock lock(&histories_mu_);
+    if (auto it = histories_.find(site.site.id); it != histories_.end()) {
+      h = std::move(it->second);
+      histories_.erase(it);
+    }
+  }
+  // How much of the window (from its oldest flight) the kept history already ends with.
+  std::size_t have = 0;
+  if (h != nullptr) {
+    for (std::size_t j = std::min(window.size(), h->ids.size()); j > 0; --j) {
+      if (std::equal(window.begin(), window.begin() + static_cast<std::ptrdiff_t>(j),
+                     h->ids.end() - static_cast<std::ptrdiff_t>(j))) {
+        have = j;
+        break;
+      }
+    }
+  }
+  if (h == nullptr || (have == 0 && !window.empty())) {
+    h = std::make_unique<FoldedHistory>();
+    have = 0;
+  }
+  for (std::size_t j = have; j < window.size(); ++j) {
+    DIGMAP_ASSIGN_OR_RETURN(auto ground, DayGround(site, window[j], from_store));
+    DIGMAP_RETURN_IF_ERROR(ground::FoldGroundHistory(*ground, site.site.grid.cell_size,
+                                                     options_.perception.ground, ws.ground,
+                                                     h->history, cancel));
+    h->ids.push_back(window[j]);
+    ++*folded;
+  }
+  // Only the window's ids matter for the next match.
+  if (h->ids.size() > window.size()) {
+    h->ids.erase(h->ids.begin(),
+                 h->ids.end() - static_cast<std::ptrdiff_t>(window.size()));
+  }
+  return h;
+}
+
+void PipelineProcessor::KeepHistory(std::int64_t site_id, std::unique_ptr<FoldedHistory> h) {
+  MutexLock lock(&histories_mu_);
+  h->last_use = ++history_uses_;
+  histories_[site_id] = std::move(h);
+  while (static_cast<int>(histories_.size()) > std::max(0, options_.max_cached_histories)) {
+    auto oldest = histories_.begin();
+    for (auto it = histories_.begin(); it != histories_.end(); ++it) {
+      if (it->second->last_use < oldest->second->last_use) oldest = it;
+    }
+    histories_.erase(oldest);
+  }
 }
 
 absl::StatusOr<FlightData> PipelineProcessor::Process(const SiteSnapshot& site,
@@ -116,20 +175,26 @@ absl::StatusOr<FlightData> PipelineProcessor::Process(const SiteSnapshot& site,
   }
 
   const auto t_previous = std::chrono::steady_clock::now();
-  int from_store = 0;
-  DIGMAP_ASSIGN_OR_RETURN(const auto previous, PreviousGrounds(site, flight, &from_store));
-  std::vector<const Layer*> previous_ptrs;
-  for (const auto& p : previous) previous_ptrs.push_back(p.get());
+  int from_store = 0, folded = 0;
+  const std::vector<std::int64_t> window = WindowIds(site, flight);
+  auto workspace = AcquireWorkspace();
+  struct Releaser {
+    PipelineProcessor* p;
+    std::unique_ptr<pipeline::PerceptionWorkspace>& ws;
+    ~Releaser() { p->ReleaseWorkspace(std::move(ws)); }
+  } release_workspace{this, workspace};
+  DIGMAP_ASSIGN_OR_RETURN(auto history,
+                          HistoryFor(site, window, *workspace, cancel, &folded, &from_store));
 
   const auto t1 = std::chrono::steady_clock::now();
   progress(v1::STAGE_GROUND, 0.1, "ground and objects");
   DIGMAP_ASSIGN_OR_RETURN(auto model, models_.Get(site.site.id));
   pipeline::FlightPerception perception;
-  auto workspace = AcquireWorkspace();
   const absl::Status perceived = pipeline::PerceiveFlight(
-      *dem, previous_ptrs, *model.model, options_.perception, *workspace, perception, cancel);
-  ReleaseWorkspace(std::move(workspace));
+      *dem, ground::EarlierGrounds(history->history, static_cast<int>(window.size())),
+      *model.model, options_.perception, *workspace, perception, cancel);
   DIGMAP_RETURN_IF_ERROR(perceived);
+  KeepHistory(site.site.id, std::move(history));
   progress(v1::STAGE_CLASSIFYING, 0.9, "classified");
   const auto t2 = std::chrono::steady_clock::now();
   encoder.join();  // before `dem` is moved
@@ -140,10 +205,10 @@ absl::StatusOr<FlightData> PipelineProcessor::Process(const SiteSnapshot& site,
   metrics.ObserveStage("previous_grounds", secs(t_previous, t1));
   metrics.ObserveStage("perception", secs(t1, t2));
   spdlog::info(
-      "flight of site {}: decode {:.2f} s, previous grounds {:.2f} s ({} of {} from "
-      "the store), perception {:.2f} s (segment {:.2f} s, classify {:.2f} s); raw "
-      "layer tiles {:.2f} s alongside (then waited {:.2f} s)",
-      site.site.id, secs(t0, t_previous), secs(t_previous, t1), from_store, previous.size(),
+      "flight of site {}: decode {:.2f} s, ground history of {} earlier flights {:.2f} s "
+      "({} folded now, {} read from the store), perception {:.2f} s (segment {:.2f} s, "
+      "classify {:.2f} s); raw layer tiles {:.2f} s alongside (then waited {:.2f} s)",
+      site.site.id, secs(t0, t_previous), window.size(), secs(t_previous, t1), folded, from_store,
       secs(t1, t2), perception.seconds_segment, perception.seconds_classify, encode_seconds,
       secs(t2, t3));
 

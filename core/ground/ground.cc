@@ -338,14 +338,21 @@ absl::Status ComputeHeightAboveGround(const Layer& top, const Layer& day_ground,
 }
 
 absl::Status EstimateFlightGround(const Layer& lowest, const Layer& top,
-                                  std::span<const Layer* const> earlier, double cell_size,
+                                  const EarlierGrounds& earlier, double cell_size,
                                   const GroundParams& params, GroundWorkspace& ws,
                                   FlightGround& out, const CancelToken& cancel) {
   DIGMAP_RETURN_IF_ERROR(params.Validate());
   if (lowest.rows() != top.rows() || lowest.cols() != top.cols()) {
     return absl::InvalidArgumentError("ground: lowest and top surfaces differ in size");
   }
-  for (const Layer* e : earlier) {
+  if (earlier.history != nullptr) {
+    const GroundHistory& h = *earlier.history;
+    if (h.flights > 0 && (h.estimate.rows() != top.rows() || h.estimate.cols() != top.cols() ||
+                          h.age.size() != static_cast<std::size_t>(top.size()))) {
+      return absl::InvalidArgumentError("the earlier flights' ground history is of another size");
+    }
+  }
+  for (const Layer* e : earlier.days) {
     if (e == nullptr || e->rows() != top.rows() || e->cols() != top.cols()) {
       return absl::InvalidArgumentError("an earlier flight's ground is missing or of another size");
     }
@@ -359,7 +366,13 @@ absl::Status EstimateFlightGround(const Layer& lowest, const Layer& top,
   DIGMAP_ASSIGN_OR_RETURN(out.bump_cells,
                           RemoveGroundBumps(lowest, cell_size, params, ws, out.day_ground, cancel));
   GroundHistory& history = ws.history;
-  DIGMAP_RETURN_IF_ERROR(BuildGroundHistory(earlier, cell_size, params, ws, history, cancel));
+  // ApplyGroundHistory moves the estimate for today: it works on the workspace's copy.
+  if (earlier.history != nullptr) {
+    LimitGroundHistory(*earlier.history, earlier.window, history);
+  } else {
+    DIGMAP_RETURN_IF_ERROR(
+        BuildGroundHistory(earlier.days, cell_size, params, ws, history, cancel));
+  }
   if (history.flights > 0) {
     DIGMAP_ASSIGN_OR_RETURN(out.history, ApplyGroundHistory(lowest, out.day_ground, cell_size,
                                                             params, ws, history, cancel));

@@ -147,10 +147,43 @@ struct GroundWorkspace {
 // one size): each flight's ground replaces the estimate where it has one; elsewhere the
 // estimate moves by the change measured in its block (trend_block_m) between consecutive
 // flights. Empty input gives an empty history. INVALID_ARGUMENT for differing sizes.
+// Equal to FoldGroundHistory over the days in order, starting from an empty history.
 [[nodiscard]] absl::Status BuildGroundHistory(std::span<const Layer* const> day_grounds,
                                               double cell_size, const GroundParams& params,
                                               GroundWorkspace& workspace, GroundHistory& out,
                                               const CancelToken& cancel = CancelToken());
+
+// Folds one more flight's accepted ground (the newest) into `history`: what a server that
+// keeps a site's history does after each upload instead of rebuilding it from every earlier
+// flight. INVALID_ARGUMENT when the sizes differ.
+[[nodiscard]] absl::Status FoldGroundHistory(const Layer& day_ground, double cell_size,
+                                             const GroundParams& params,
+                                             GroundWorkspace& workspace, GroundHistory& history,
+                                             const CancelToken& cancel = CancelToken());
+
+// `from` limited to its newest `window` flights, into `to` (its allocation reused): cells
+// last seen `window` or more flights ago are dropped (NaN, never seen). Folding a window's
+// flights from an empty history and limiting any longer fold that ends with them give the
+// same history, bit for bit: a flight's trend depends only on it and the flight before.
+// window <= 0 copies everything.
+void LimitGroundHistory(const GroundHistory& from, int window, GroundHistory& to);
+
+// The earlier flights a flight's ground is estimated with: their accepted grounds (oldest
+// first), or a history already folded from them with the window that applies to it
+// (LimitGroundHistory). Converts from the forms callers hold.
+struct EarlierGrounds {
+  EarlierGrounds() = default;
+  EarlierGrounds(std::span<const Layer* const> grounds) : days(grounds) {}  // NOLINT
+  EarlierGrounds(const std::vector<const Layer*>& grounds) : days(grounds) {}  // NOLINT
+  template <std::size_t N>
+  EarlierGrounds(const Layer* const (&grounds)[N]) : days(grounds) {}  // NOLINT
+  EarlierGrounds(const GroundHistory& folded, int window_flights)
+      : history(&folded), window(window_flights) {}
+
+  std::span<const Layer* const> days;
+  const GroundHistory* history = nullptr;  // when set, `days` is not read
+  int window = 0;
+};
 
 struct HistoryStats {
   std::int64_t refused_cells = 0;   // today's ground cells refused as placed on the ground
@@ -215,7 +248,7 @@ struct FlightGround {
 // INVALID_ARGUMENT for bad params or sizes; FAILED_PRECONDITION when the DEM has no flat
 // ground; CANCELLED / DEADLINE_EXCEEDED from `cancel`. Reuses `out`'s layers and `workspace`.
 [[nodiscard]] absl::Status EstimateFlightGround(const Layer& lowest, const Layer& top,
-                                                std::span<const Layer* const> earlier,
+                                                const EarlierGrounds& earlier,
                                                 double cell_size, const GroundParams& params,
                                                 GroundWorkspace& workspace, FlightGround& out,
                                                 const CancelToken& cancel = CancelToken());

@@ -274,32 +274,66 @@ absl::Status BuildGroundHistory(std::span<const Layer* const> days, double cell_
                                 GroundHistory& out, const CancelToken& cancel) {
   DIGMAP_RETURN_IF_ERROR(params.Validate());
   out.flights = 0;
-  if (days.empty()) {
-    out.estimate.Reset(0, 0);
-    out.age.clear();
-    return absl::OkStatus();
-  }
+  out.estimate.Reset(0, 0);
+  out.age.clear();
   for (const Layer* d : days) {
     if (d == nullptr || d->rows() != days[0]->rows() || d->cols() != days[0]->cols()) {
       return absl::InvalidArgumentError("ground history: day grounds differ in size or are null");
     }
   }
-  const Layer& first = *days[0];
-  const int rows = first.rows(), cols = first.cols();
-  out.estimate = first;
-  out.age.resize(static_cast<std::size_t>(first.size()));
-  for (std::int64_t i = 0; i < first.size(); ++i) {
-    out.age[static_cast<std::size_t>(i)] = IsMissing(first.data()[i]) ? kAgeNever : 0;
-  }
-  out.flights = 1;
-  const BlockGrid bg = MakeBlocks(rows, cols, cell_size, params);
-  for (std::size_t k = 1; k < days.size(); ++k) {
-    DIGMAP_RETURN_IF_ERROR(BlockTrend(*days[k], out, bg, params, ws, cancel));
-    // Cells first seen now: their age becomes 0 through `replace`.
-    (void)Advance(*days[k], bg, ws.trend, /*replace=*/true, out);
-    ++out.flights;
+  for (const Layer* d : days) {
+    DIGMAP_RETURN_IF_ERROR(FoldGroundHistory(*d, cell_size, params, ws, out, cancel));
   }
   return absl::OkStatus();
+}
+
+absl::Status FoldGroundHistory(const Layer& day, double cell_size, const GroundParams& params,
+                               GroundWorkspace& ws, GroundHistory& h, const CancelToken& cancel) {
+  DIGMAP_RETURN_IF_ERROR(params.Validate());
+  if (h.flights == 0) {
+    h.estimate = day;
+    h.age.resize(static_cast<std::size_t>(day.size()));
+    const float* d = day.data();
+    for (std::int64_t i = 0; i < day.size(); ++i) {
+      h.age[static_cast<std::size_t>(i)] = IsMissing(d[i]) ? kAgeNever : 0;
+    }
+    h.flights = 1;
+    return absl::OkStatus();
+  }
+  if (h.estimate.rows() != day.rows() || h.estimate.cols() != day.cols() ||
+      h.age.size() != static_cast<std::size_t>(day.size())) {
+    return absl::InvalidArgumentError("ground history: the day ground is of another size");
+  }
+  const BlockGrid bg = MakeBlocks(day.rows(), day.cols(), cell_size, params);
+  DIGMAP_RETURN_IF_ERROR(BlockTrend(day, h, bg, params, ws, cancel));
+  // Cells first seen now: their age becomes 0 through `replace`.
+  (void)Advance(day, bg, ws.trend, /*replace=*/true, h);
+  ++h.flights;
+  return absl::OkStatus();
+}
+
+void LimitGroundHistory(const GroundHistory& from, int window, GroundHistory& to) {
+  to.flights = window > 0 ? std::min(from.flights, window) : from.flights;
+  if (to.estimate.rows() != from.estimate.rows() || to.estimate.cols() != from.estimate.cols()) {
+    to.estimate.Reset(from.estimate.rows(), from.estimate.cols());
+  }
+  to.age.resize(from.age.size());
+  const std::size_t n = from.age.size();
+  const float* fe = from.estimate.data();
+  const std::uint8_t* fa = from.age.data();
+  float* te = to.estimate.data();
+  std::uint8_t* ta = to.age.data();
+  if (window <= 0 || window > kAgeMax) {
+    std::copy(fe, fe + n, te);
+    std::copy(fa, fa + n, ta);
+    return;
+  }
+  const auto limit = static_cast<std::uint8_t>(window);
+  for (std::size_t i = 0; i < n; ++i) {
+    const bool keep = fa[i] < limit;
+    te[i] = keep ? fe[i] : kMissing;
+    ta[i] = keep ? fa[i] : kAgeNever;
+  }
 }
 
 absl::StatusOr<HistoryStats> ApplyGroundHistory(const Layer& surface, Layer& day_ground,

@@ -113,7 +113,7 @@ absl::StatusOr<PerceptionModel> PerceptionModel::LoadFile(const std::string& pat
 }
 
 absl::StatusOr<SegmentedFlight> SegmentFlight(const LayeredRaster& dem,
-                                              std::span<const Layer* const> previous,
+                                              const ground::EarlierGrounds& previous,
                                               const PerceptionParams& params,
                                               const SegmentOptions& options,
                                               const CancelToken& cancel) {
@@ -123,14 +123,14 @@ absl::StatusOr<SegmentedFlight> SegmentFlight(const LayeredRaster& dem,
   return out;
 }
 
-absl::Status SegmentFlight(const LayeredRaster& dem, std::span<const Layer* const> previous,
+absl::Status SegmentFlight(const LayeredRaster& dem, const ground::EarlierGrounds& previous,
                            const PerceptionParams& params, const SegmentOptions& options,
                            PerceptionWorkspace& ws, SegmentedFlight& out,
                            const CancelToken& cancel) {
   DIGMAP_RETURN_IF_ERROR(params.Validate());
   DIGMAP_ASSIGN_OR_RETURN(ground::DemLayers layers, ground::ResolveDemLayers(dem));
   const SiteGrid& grid = dem.grid();
-  for (const Layer* p : previous) {
+  for (const Layer* p : previous.days) {
     if (p == nullptr || p->rows() != grid.rows || p->cols() != grid.cols) {
       return absl::InvalidArgumentError("a previous day's ground is missing or of another size");
     }
@@ -328,7 +328,7 @@ std::vector<Detection> MakeDetections(const LayeredRaster& dem, const SegmentedF
 }
 
 absl::StatusOr<FlightPerception> PerceiveFlight(const LayeredRaster& dem,
-                                                std::span<const Layer* const> previous,
+                                                const ground::EarlierGrounds& previous,
                                                 const PerceptionModel& model,
                                                 const PerceptionParams& params,
                                                 const CancelToken& cancel) {
@@ -338,7 +338,7 @@ absl::StatusOr<FlightPerception> PerceiveFlight(const LayeredRaster& dem,
   return out;
 }
 
-absl::Status PerceiveFlight(const LayeredRaster& dem, std::span<const Layer* const> previous,
+absl::Status PerceiveFlight(const LayeredRaster& dem, const ground::EarlierGrounds& previous,
                             const PerceptionModel& model, const PerceptionParams& params,
                             PerceptionWorkspace& ws, FlightPerception& out,
                             const CancelToken& cancel) {

@@ -101,18 +101,19 @@ struct PerceptionWorkspace {
 };
 
 // Ground for this flight given the previous days' grounds (each the `day_ground` of an
-// earlier SegmentedFlight on the same grid, oldest first; may be empty):
+// earlier SegmentedFlight on the same grid, oldest first; may be empty; or a history
+// already folded from them, see ground::EarlierGrounds):
 // ground::EstimateFlightGround on the DEM's lowest and top surfaces. Then clusters,
 // subcluster trees, and features of every tree node.
 // INVALID_ARGUMENT for bad params or a previous ground of another size; FAILED_PRECONDITION
 // when the DEM has no flat ground; errors of the stages; CANCELLED / DEADLINE_EXCEEDED from
 // `cancel`. The second form writes into `out`, reusing its layers and `workspace`.
 [[nodiscard]] absl::StatusOr<SegmentedFlight> SegmentFlight(
-    const LayeredRaster& dem, std::span<const Layer* const> previous_day_grounds,
+    const LayeredRaster& dem, const ground::EarlierGrounds& previous_day_grounds,
     const PerceptionParams& params, const SegmentOptions& options = {},
     const CancelToken& cancel = {});
 [[nodiscard]] absl::Status SegmentFlight(const LayeredRaster& dem,
-                                         std::span<const Layer* const> previous_day_grounds,
+                                         const ground::EarlierGrounds& previous_day_grounds,
                                          const PerceptionParams& params,
                                          const SegmentOptions& options,
                                          PerceptionWorkspace& workspace, SegmentedFlight& out,
@@ -174,12 +175,12 @@ struct FlightPerception {
   double seconds_classify = 0.0;  // forest + selection + detections
 };
 [[nodiscard]] absl::StatusOr<FlightPerception> PerceiveFlight(
-    const LayeredRaster& dem, std::span<const Layer* const> previous_day_grounds,
+    const LayeredRaster& dem, const ground::EarlierGrounds& previous_day_grounds,
     const PerceptionModel& model, const PerceptionParams& params = {},
     const CancelToken& cancel = {});
 // Same, reusing `workspace` and the layers of `out` (for a server that keeps them).
 [[nodiscard]] absl::Status PerceiveFlight(const LayeredRaster& dem,
-                                          std::span<const Layer* const> previous_day_grounds,
+                                          const ground::EarlierGrounds& previous_day_grounds,
                                           const PerceptionModel& model,
                                           const PerceptionParams& params,
                                           PerceptionWorkspace& workspace, FlightPerception& out,

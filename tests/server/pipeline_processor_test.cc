@@ -4,6 +4,10 @@
 
 #include <gtest/gtest.h>
 
+#include <algorithm>
+#include <cmath>
+#include <tuple>
+
 #include "core/export/geotiff_writer.h"
 #include "core/sim/site_simulator.h"
 #include "server/store/sqlite_store.h"
@@ -66,6 +70,69 @@ TEST_F(PipelineProcessorTest, MakesEverythingTheStoreKeeps) {
   EXPECT_FALSE(data->encoded_tiles.empty()) << "raw layers encoded while perception ran";
   EXPECT_EQ(data->orthophoto, day.flight.ortho);
   EXPECT_GE(stages_.size(), 3u);
+}
+
+// The processor keeps each site's ground history folded between uploads and folds only the
+// flights it lacks. Its grounds must equal those of a processor that rebuilds the window
+// from the day grounds on every upload: in order, with the window sliding, after a flight
+// captured earlier than the newest, and after a deletion.
+TEST_F(PipelineProcessorTest, KeptGroundHistoryGivesTheGroundsOfARebuiltOne) {
+  auto cfg = sim::SimConfig::Tiny();
+  cfg.num_days = 7;
+  cfg.terrain_family = 1;  // earthworks change the ground every day
+  auto sim = sim::SiteSimulator::Create(cfg);
+  ASSERT_TRUE(sim.ok()) << sim.status();
+  PipelineOptions options;
+  options.max_previous_days = 3;
+  PipelineProcessor kept{*store_, models_, surface_models_, options};
+  SiteSnapshot site;
+  site.site.id = 7;
+  site.site.grid = sim->site().grid;
+  auto grounds = std::make_shared<DayGroundCache>();
+  // Upload order: days 0, 1, 2, 3, then day 5, day 4 (captured before 5), then day 6 after
+  // day 3 was deleted.
+  const std::vector<int> order = {0, 1, 2, 3, 5, 4, 6};
+  std::int64_t next_id = 1;
+  for (int day : order) {
+    if (day == 6) {
+      std::erase_if(site.flights, [](const FlightRecord& f) { return f.id == 4; });
+      grounds->erase(4);
+    }
+    auto d = sim->Day(day);
+    ASSERT_TRUE(d.ok());
+    auto tiff = exporting::EncodeDemGeoTiff(d->dem);
+    ASSERT_TRUE(tiff.ok());
+    UploadedFlight flight;
+    flight.capture_time = sim->site().dates[day];
+    flight.content_hash = std::to_string(day);
+    flight.bytes = *tiff;
+    site.day_grounds = grounds;
+    PipelineProcessor rebuilt{*store_, models_, surface_models_, options};
+    auto a = kept.Process(site, flight, {}, progress_);
+    auto b = rebuilt.Process(site, flight, {}, progress_);
+    ASSERT_TRUE(a.ok() && b.ok()) << a.status() << b.status();
+    const Layer& ga = a->layers.at(layers::kGround);
+    const Layer& gb = b->layers.at(layers::kGround);
+    ASSERT_EQ(ga.size(), gb.size());
+    std::int64_t differ = 0, valid = 0;
+    for (std::int64_t i = 0; i < ga.size(); ++i) {
+      const float x = ga.data()[i], y = gb.data()[i];
+      differ += !(x == y || (std::isnan(x) && std::isnan(y)));
+      valid += !std::isnan(x);
+    }
+    EXPECT_EQ(differ, 0) << "day " << day;
+    EXPECT_GT(valid, ga.size() / 2);
+    EXPECT_EQ(a->detections.size(), b->detections.size()) << "day " << day;
+    // The flight joins the site, captured in time order.
+    FlightRecord rec = a->record;
+    rec.id = next_id++;
+    site.flights.push_back(rec);
+    std::sort(site.flights.begin(), site.flights.end(),
+              [](const FlightRecord& x, const FlightRecord& y) {
+                return std::tie(x.capture_time, x.id) < std::tie(y.capture_time, y.id);
+              });
+    (*grounds)[rec.id] = std::make_shared<const Layer>(a->layers.at(layers::kDayGround));
+  }
 }
 
 TEST_F(PipelineProcessorTest, UndecodableUploadsAreInvalidArgumentNamingTheFormat) {

@@ -347,6 +347,57 @@ BENCHMARK(BM_ChainWithHistory)
     ->Args({4096, 10})
     ->Unit(benchmark::kMillisecond);
 
+// The server's per-upload chain (PipelineProcessor): the site's ground history is kept
+// folded between uploads, so an upload folds the one flight before it
+// (ground::FoldGroundHistory) and estimates its ground from the history limited to the
+// newest range(1) flights, instead of rebuilding the window (BM_ChainWithHistory). Each
+// iteration = one fold + the chain; the result is the same, bit for bit (ground_test).
+void BM_ChainWithKeptHistory(benchmark::State& state) {
+  const SynthSite& s = Site(static_cast<int>(state.range(0)));
+  const auto dem = Dem(s);
+  const int window = static_cast<int>(state.range(1));
+  Chain ch;
+  ground::FlightGround first, out;
+  if (!ground::EstimateFlightGround(*dem.lowest, *dem.top, {}, kCell, ch.gp, ch.gws, first).ok())
+    std::abort();
+  std::vector<Layer> grounds(static_cast<std::size_t>(window), first.day_ground);
+  for (std::size_t k = 0; k < grounds.size(); ++k) {
+    const float dz = 0.03f * static_cast<float>(grounds.size() - k);
+    for (float& v : grounds[k].values()) v += dz;
+  }
+  ground::GroundHistory kept;
+  for (const Layer& g : grounds) {
+    if (!ground::FoldGroundHistory(g, kCell, ch.gp, ch.gws, kept).ok()) std::abort();
+  }
+  std::size_t next = 0;
+  auto run = [&] {
+    if (!ground::FoldGroundHistory(grounds[next++ % grounds.size()], kCell, ch.gp, ch.gws, kept)
+             .ok() ||
+        !ground::EstimateFlightGround(*dem.lowest, *dem.top,
+                                      ground::EarlierGrounds(kept, window), kCell, ch.gp,
+                                      ch.gws, out)
+             .ok()) {
+      std::abort();
+    }
+    auto c = segment::ExtractClusters(dem, out.height_above_ground, ch.cp, ch.cws);
+    if (!c.ok()) std::abort();
+    ch.clusters = *std::move(c);
+    ch.Trees();
+  };
+  run();  // warm: buffers sized
+  for (auto _ : state) {
+    run();
+    benchmark::DoNotOptimize(ch.trees.data());
+  }
+  SetNsPerCell(state, s.grid.num_cells());
+  state.counters["earlier_flight_cells"] = static_cast<double>(
+      out.source_cells[static_cast<int>(ground::GroundSource::kEarlierFlight)]);
+}
+BENCHMARK(BM_ChainWithKeptHistory)
+    ->Args({4096, 2})
+    ->Args({4096, 10})
+    ->Unit(benchmark::kMillisecond);
+
 // PCL's APMF vs ours on the same (smaller) DEM: time, and ground error at the cells each
 // method calls ground, object cells taken as ground, ground cells missed.
 void GroundQuality(benchmark::State& state, const SynthSite& s, const std::vector<std::uint8_t>& g,

@@ -352,6 +352,87 @@ TEST(GroundTest, HiddenGroundFollowsADeepeningPit) {
   EXPECT_EQ(out[3].history.refused_cells, 0);
 }
 
+// Bit-for-bit equality of two histories (NaN equals NaN).
+void ExpectSameHistory(const GroundHistory& a, const GroundHistory& b) {
+  ASSERT_EQ(a.flights, b.flights);
+  ASSERT_EQ(a.age, b.age);
+  ASSERT_EQ(a.estimate.size(), b.estimate.size());
+  std::int64_t differ = 0;
+  for (std::int64_t i = 0; i < a.estimate.size(); ++i) {
+    const float x = a.estimate.data()[i], y = b.estimate.data()[i];
+    differ += !(x == y || (std::isnan(x) && std::isnan(y)));
+  }
+  EXPECT_EQ(differ, 0);
+}
+
+TEST(GroundTest, AFoldedHistoryLimitedToTheWindowIsTheRebuiltOne) {
+  // 14 flights of a site deepening by a different amount in every 8 m block, with machines
+  // hiding cells for 1 to 12 flights at a time: the server folds each flight once
+  // (FoldGroundHistory) and limits the fold to the newest `window` flights instead of
+  // rebuilding the window's history on every upload.
+  const int rows = 96, cols = 128, flights = 14;
+  std::vector<Layer> grounds;
+  for (int d = 0; d < flights; ++d) {
+    Layer g(rows, cols);
+    for (int r = 0; r < rows; ++r) {
+      for (int c = 0; c < cols; ++c) {
+        const int block = (r / 32) * 4 + c / 32;
+        g.at(r, c) = Noise(r, c, d) - 0.02f * static_cast<float>(d * (block % 5));
+        // A machine parked for (k % 12) + 1 flights, moving between blocks.
+        const int k = (r / 16) * 8 + c / 16;
+        const int stay = k % 12 + 1;
+        if ((d + k) % (stay + 3) < stay && (r % 16) > 3 && (c % 16) > 5) g.at(r, c) = kMissing;
+      }
+    }
+    grounds.push_back(std::move(g));
+  }
+  GroundParams params;
+  GroundWorkspace ws;
+  GroundHistory folded;
+  for (int d = 0; d < flights; ++d) {
+    ASSERT_TRUE(FoldGroundHistory(grounds[d], kCell, params, ws, folded).ok());
+    for (int window : {1, 3, 10}) {
+      std::vector<const Layer*> last;
+      for (int k = std::max(0, d + 1 - window); k <= d; ++k) last.push_back(&grounds[k]);
+      GroundHistory rebuilt, limited;
+      ASSERT_TRUE(BuildGroundHistory(last, kCell, params, ws, rebuilt).ok());
+      LimitGroundHistory(folded, window, limited);
+      SCOPED_TRACE(testing::Message() << "flight " << d << ", window " << window);
+      ExpectSameHistory(limited, rebuilt);
+    }
+  }
+  // Hidden cells kept their last observation, moved: the history holds cells that the
+  // newest flight does not see.
+  EXPECT_GT(std::count_if(folded.age.begin(), folded.age.end(),
+                          [](std::uint8_t a) { return a > 0 && a < 255; }),
+            100);
+
+  // EstimateFlightGround from the folded history equals the one from the grounds.
+  const Layer today = Day(rows, cols, flights, [](Layer&) {});
+  std::vector<const Layer*> last10;
+  for (int k = flights - 10; k < flights; ++k) last10.push_back(&grounds[k]);
+  FlightGround from_days, from_history;
+  ASSERT_TRUE(EstimateFlightGround(today, today, last10, kCell, params, ws, from_days).ok());
+  ASSERT_TRUE(EstimateFlightGround(today, today, EarlierGrounds(folded, 10), kCell, params, ws,
+                                   from_history)
+                  .ok());
+  EXPECT_EQ(from_days.source, from_history.source);
+  EXPECT_EQ(from_days.ground.values(), from_history.ground.values());
+  EXPECT_EQ(from_days.history.moved_cells, from_history.history.moved_cells);
+  // The history itself is not changed by being used.
+  GroundHistory again;
+  LimitGroundHistory(folded, 0, again);
+  ExpectSameHistory(again, folded);
+
+  Layer small(4, 4);
+  EXPECT_EQ(FoldGroundHistory(small, kCell, params, ws, folded).code(),
+            absl::StatusCode::kInvalidArgument);
+  EXPECT_EQ(EstimateFlightGround(small, small, EarlierGrounds(folded, 10), kCell, params, ws,
+                                 from_history)
+                .code(),
+            absl::StatusCode::kInvalidArgument);
+}
+
 TEST(GroundTest, LargeFillLiftIsAcceptedAsTerrain) {
   // A 40 x 40 m area rises 0.6 m in one day (a fill lift with gentle edges): larger than
   // rise_accept_m2, so it is terrain, not an object.
