@@ -110,20 +110,7 @@ absl::Status BlockTrend(const Layer& today, const GroundHistory& h, const BlockG
   return absl::OkStatus();
 }
 
-// The block trend at cell (r, c), bilinear between block centres.
-float TrendAt(const std::vector<float>& trend, const BlockGrid& bg, int r, int c) {
-  const double y = (r + 0.5) / bg.block - 0.5, x = (c + 0.5) / bg.block - 0.5;
-  const int r0 = std::clamp(static_cast<int>(std::floor(y)), 0, bg.brows - 1);
-  const int c0 = std::clamp(static_cast<int>(std::floor(x)), 0, bg.bcols - 1);
-  const int r1 = std::min(r0 + 1, bg.brows - 1), c1 = std::min(c0 + 1, bg.bcols - 1);
-  const double fy = std::clamp(y - r0, 0.0, 1.0), fx = std::clamp(x - c0, 0.0, 1.0);
-  auto at = [&](int rr, int cc) { return trend[static_cast<std::size_t>(rr) * bg.bcols + cc]; };
-  const double top = at(r0, c0) + (at(r0, c1) - at(r0, c0)) * fx;
-  const double bot = at(r1, c0) + (at(r1, c1) - at(r1, c0)) * fx;
-  return static_cast<float>(top + (bot - top) * fy);
-}
-
-// The block trend along one row: bilinear between block centres as TrendAt, with the row
+// The block trend along one row: bilinear between block centres, with the row
 // interpolation done once per row and the column weights once per grid.
 class RowTrend {
  public:
@@ -361,13 +348,15 @@ absl::StatusOr<HistoryStats> ApplyGroundHistory(const Layer& surface, Layer& day
   ws.mask.assign(static_cast<std::size_t>(n), 0);
   std::uint8_t* rise = ws.mask.data();
   std::int64_t rising = 0;
+  RowTrend rt(ws.trend, bg, cols);
   for (int r = 0; r < rows; ++r) {
     const std::int64_t base = static_cast<std::int64_t>(r) * cols;
+    if (!rt.all_zero()) rt.SetRow(r);
     for (int c = 0; c < cols; ++c) {
       const std::int64_t i = base + c;
       if (IsMissing(d[i]) || IsMissing(e[i])) continue;
       const float predicted =
-          e[i] + (history.age[static_cast<std::size_t>(i)] > 0 ? TrendAt(ws.trend, bg, r, c) : 0.0f);
+          e[i] + (history.age[static_cast<std::size_t>(i)] > 0 && !rt.all_zero() ? rt.At(c) : 0.0f);
       if (d[i] - predicted > params.max_rise_m) {
         rise[i] = 1;
         ++rising;
