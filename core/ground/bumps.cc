@@ -86,24 +86,28 @@ absl::StatusOr<std::int64_t> RemoveGroundBumps(const Layer& surface, double cell
   };
   std::vector<Comp> comps;
   std::int32_t largest_flat = -1;
-  for (std::int64_t i = 0; i < n; ++i) {
-    const std::int32_t rt = root(i);
-    if (rt == i) {
-      id[i] = static_cast<std::int32_t>(comps.size());
-      comps.push_back({});
-      comps.back().flat = gentle[i] != 0;
-    } else {
-      id[i] = id[rt];
+  for (int r = 0; r < rows; ++r) {
+    const std::int64_t base = static_cast<std::int64_t>(r) * cols;
+    const bool edge_row = r == 0 || r == rows - 1;
+    for (int c = 0; c < cols; ++c) {
+      const std::int64_t i = base + c;
+      const std::int32_t rt = root(i);
+      if (rt == i) {
+        id[i] = static_cast<std::int32_t>(comps.size());
+        comps.push_back({});
+        comps.back().flat = gentle[i] != 0;
+      } else {
+        id[i] = id[rt];
+      }
+      Comp& k = comps[id[i]];
+      ++k.size;
+      if (!gentle[i] && !IsMissing(d[i])) ++k.ground;
+      if (edge_row || c == 0 || c == cols - 1) k.border = true;
+      k.r0 = std::min(k.r0, r);
+      k.r1 = std::max(k.r1, r);
+      k.c0 = std::min(k.c0, c);
+      k.c1 = std::max(k.c1, c);
     }
-    Comp& k = comps[id[i]];
-    ++k.size;
-    if (!gentle[i] && !IsMissing(d[i])) ++k.ground;
-    const int r = static_cast<int>(i / cols), c = static_cast<int>(i % cols);
-    if (r == 0 || c == 0 || r == rows - 1 || c == cols - 1) k.border = true;
-    k.r0 = std::min(k.r0, r);
-    k.r1 = std::max(k.r1, r);
-    k.c0 = std::min(k.c0, c);
-    k.c1 = std::max(k.c1, c);
   }
   for (std::size_t k = 0; k < comps.size(); ++k) {
     if (comps[k].flat && (largest_flat < 0 || comps[k].size > comps[largest_flat].size)) {

@@ -398,6 +398,45 @@ BENCHMARK(BM_ChainWithKeptHistory)
     ->Args({4096, 10})
     ->Unit(benchmark::kMillisecond);
 
+// The pieces of the kept history: folding one flight's ground into it, and the window's
+// copy an upload works on (LimitGroundHistory).
+void BM_FoldGroundHistory(benchmark::State& state) {
+  const SynthSite& s = Site(static_cast<int>(state.range(0)));
+  const auto dem = Dem(s);
+  Chain ch;
+  ground::FlightGround first;
+  if (!ground::EstimateFlightGround(*dem.lowest, *dem.top, {}, kCell, ch.gp, ch.gws, first).ok())
+    std::abort();
+  Layer a = first.day_ground, b = first.day_ground;
+  for (float& v : b.values()) v -= 0.03f;
+  ground::GroundHistory kept, window;
+  if (!ground::FoldGroundHistory(a, kCell, ch.gp, ch.gws, kept).ok()) std::abort();
+  int k = 0;
+  for (auto _ : state) {
+    if (!ground::FoldGroundHistory(++k % 2 ? b : a, kCell, ch.gp, ch.gws, kept).ok()) std::abort();
+    benchmark::DoNotOptimize(kept.estimate.data());
+  }
+  SetNsPerCell(state, s.grid.num_cells());
+}
+void BM_LimitGroundHistory(benchmark::State& state) {
+  const SynthSite& s = Site(static_cast<int>(state.range(0)));
+  const auto dem = Dem(s);
+  Chain ch;
+  ground::FlightGround first;
+  if (!ground::EstimateFlightGround(*dem.lowest, *dem.top, {}, kCell, ch.gp, ch.gws, first).ok())
+    std::abort();
+  ground::GroundHistory kept, window;
+  if (!ground::FoldGroundHistory(first.day_ground, kCell, ch.gp, ch.gws, kept).ok()) std::abort();
+  ground::LimitGroundHistory(kept, 10, window);
+  for (auto _ : state) {
+    ground::LimitGroundHistory(kept, 10, window);
+    benchmark::DoNotOptimize(window.estimate.data());
+  }
+  SetNsPerCell(state, s.grid.num_cells());
+}
+BENCHMARK(BM_FoldGroundHistory)->Arg(4096)->Unit(benchmark::kMillisecond);
+BENCHMARK(BM_LimitGroundHistory)->Arg(4096)->Unit(benchmark::kMillisecond);
+
 // PCL's APMF vs ours on the same (smaller) DEM: time, and ground error at the cells each
 // method calls ground, object cells taken as ground, ground cells missed.
 void GroundQuality(benchmark::State& state, const SynthSite& s, const std::vector<std::uint8_t>& g,
