@@ -433,6 +433,33 @@ TEST(GroundTest, AFoldedHistoryLimitedToTheWindowIsTheRebuiltOne) {
             absl::StatusCode::kInvalidArgument);
 }
 
+TEST(GroundTest, ASmallHoleInTodaysGroundTakesTodaysPlaneNotAnOlderFlight) {
+  // A tilted plane; an earlier flight read one cell 0.9 m low (a return below the ground)
+  // and a 6 x 6 block 0.2 m low. Today a one-cell post (1.5 m) stands on the first and a
+  // 6 x 6 machine (2 m) on the second. The small hole takes today's plane through the
+  // ground around it (height 1.5 m, not 2.4 m); the machine's cells keep the earlier flight's
+  // ground (the history is what stands in under large objects).
+  const int rows = 80, cols = 80;
+  const Layer plane = TiltedPlane(rows, cols, 0.1, 0.05);
+  Layer earlier = plane;
+  earlier.at(30, 31) -= 0.9f;
+  for (int r = 50; r < 56; ++r)
+    for (int c = 50; c < 56; ++c) earlier.at(r, c) -= 0.2f;
+  Layer today = plane;
+  today.at(30, 31) += 1.5f;
+  for (int r = 50; r < 56; ++r)
+    for (int c = 50; c < 56; ++c) today.at(r, c) += 2.0f;
+  GroundWorkspace ws;
+  FlightGround out;
+  const Layer* history[] = {&earlier};
+  ASSERT_TRUE(EstimateFlightGround(today, today, history, kCell, GroundParams(), ws, out).ok());
+  EXPECT_EQ(out.source[30 * cols + 31], static_cast<std::uint8_t>(GroundSource::kPlane));
+  EXPECT_NEAR(out.ground.at(30, 31), plane.at(30, 31), 1e-3);
+  EXPECT_NEAR(out.height_above_ground.at(30, 31), 1.5, 1e-3);
+  EXPECT_EQ(out.source[52 * cols + 52], static_cast<std::uint8_t>(GroundSource::kEarlierFlight));
+  EXPECT_NEAR(out.ground.at(52, 52), plane.at(52, 52) - 0.2f, 1e-3);
+}
+
 TEST(GroundTest, LargeFillLiftIsAcceptedAsTerrain) {
   // A 40 x 40 m area rises 0.6 m in one day (a fill lift with gentle edges): larger than
   // rise_accept_m2, so it is terrain, not an object.
