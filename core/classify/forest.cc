@@ -3,7 +3,9 @@
 
 #include <cmath>
 #include <fstream>
+#include <optional>
 #include <sstream>
+#include <string_view>
 
 #include "absl/strings/numbers.h"
 #include "absl/strings/str_cat.h"
@@ -22,6 +24,17 @@ struct ForestClassifier::Impl {
 namespace {
 
 constexpr char kMagic[] = "DIGMAP-RF";
+
+// FNV-1a (64 bit) of the payload: a model file damaged in storage or in transit (bytes
+// overwritten inside OpenCV's text, which may still parse) is refused instead of voting.
+std::uint64_t PayloadChecksum(std::string_view payload) {
+  std::uint64_t h = 0xcbf29ce484222325ull;
+  for (unsigned char ch : payload) {
+    h ^= ch;
+    h *= 0x100000001b3ull;
+  }
+  return h;
+}
 constexpr char kObjectName[] = "opencv_ml_rtrees";
 
 std::vector<std::string> BuildClassNames() {
@@ -198,7 +211,10 @@ absl::StatusOr<std::string> ForestClassifier::ToBytes() const {
                                  "\nclasses: ", absl::StrJoin(info.classes, ","),
                                  "\nnum_trees: ", info.num_trees,
                                  "\nnum_training_samples: ", info.num_training_samples,
-                                 "\npayload_bytes: ", payload.size(), "\n\n");
+                                 "\npayload_bytes: ", payload.size(),
+                                 "\npayload_fnv1a64: ", absl::Hex(PayloadChecksum(payload),
+                                                                  absl::kZeroPad16),
+                                 "\n\n");
   out += payload;
   return out;
 }
@@ -214,6 +230,7 @@ absl::StatusOr<ModelInfo> ParseHeader(const std::string& bytes, std::size_t* pay
   }
   ModelInfo info;
   std::int64_t size = -1;
+  std::optional<std::uint64_t> checksum;
   bool have_version = false, have_features = false, have_classes = false;
   for (absl::string_view line : absl::StrSplit(absl::string_view(bytes.data(), end), '\n')) {
     if (line == kMagic) continue;
@@ -239,6 +256,10 @@ absl::StatusOr<ModelInfo> ParseHeader(const std::string& bytes, std::size_t* pay
       ok = absl::SimpleAtoi(value, &info.num_training_samples);
     } else if (key == "payload_bytes") {
       ok = absl::SimpleAtoi(value, &size);
+    } else if (key == "payload_fnv1a64") {
+      std::uint64_t v = 0;
+      ok = absl::SimpleHexAtoi(value, &v);
+      if (ok) checksum = v;
     }  // unknown keys are ignored (forward compatible)
     if (!ok) return absl::DataLossError(absl::StrCat("bad model header value '", line, "'"));
   }
@@ -253,6 +274,10 @@ absl::StatusOr<ModelInfo> ParseHeader(const std::string& bytes, std::size_t* pay
                                             " (truncated or corrupt)"));
   }
   *payload_size = static_cast<std::size_t>(size);
+  // Models written before the checksum have none; every model written since carries it.
+  if (checksum && *checksum != PayloadChecksum(std::string_view(bytes).substr(*payload_offset))) {
+    return absl::DataLossError("model payload does not match its checksum (corrupt)");
+  }
   return info;
 }
 

@@ -152,6 +152,22 @@ TEST(ForestTest, RefusesMismatchedOrCorruptModels) {
   const std::size_t payload = garbled.find("\n\n") + 2;
   for (std::size_t i = payload; i < payload + 40 && i < garbled.size(); ++i) garbled[i] = '#';
   EXPECT_FALSE(ForestClassifier::FromBytes(garbled).ok());
+  // One digit of a split threshold changed in the middle of the payload: OpenCV still parses
+  // it, the checksum does not match.
+  std::string one_digit = bytes;
+  const std::size_t mid = payload + (bytes.size() - payload) / 2;
+  const std::size_t digit = one_digit.find_first_of("123456789", mid);
+  ASSERT_NE(digit, std::string::npos);
+  one_digit[digit] = one_digit[digit] == '9' ? '8' : static_cast<char>(one_digit[digit] + 1);
+  st = ForestClassifier::FromBytes(one_digit).status();
+  EXPECT_EQ(st.code(), absl::StatusCode::kDataLoss) << st;
+  EXPECT_THAT(std::string(st.message()), ::testing::HasSubstr("checksum"));
+  // A model written before the checksum (no such header line) still loads.
+  std::string unchecked = bytes;
+  const std::size_t line = unchecked.find("\npayload_fnv1a64: ");
+  ASSERT_NE(line, std::string::npos);
+  unchecked.erase(line, unchecked.find('\n', line + 1) - line);
+  EXPECT_TRUE(ForestClassifier::FromBytes(unchecked).ok());
 }
 
 TEST(ForestTest, RejectsBadTrainingInput) {
