@@ -75,10 +75,14 @@ grpc::Status FlightService::UploadFlight(grpc::ServerContext* context,
     return Error(grpc::StatusCode::INVALID_ARGUMENT,
                  "total_bytes must be > 0 and ortho_bytes >= 0");
   }
-  if (header.total_bytes() + header.ortho_bytes() > limits_.max_upload_bytes) {
+  // Each size alone first: their sum must not overflow (INT64_MAX ortho_bytes did, passed
+  // this check negative and made reserve() throw: UNKNOWN).
+  if (header.total_bytes() > limits_.max_upload_bytes ||
+      header.ortho_bytes() > limits_.max_upload_bytes - header.total_bytes()) {
     return Error(grpc::StatusCode::RESOURCE_EXHAUSTED,
-                 absl::StrCat("upload of ", header.total_bytes() + header.ortho_bytes(),
-                              " bytes exceeds the limit of ", limits_.max_upload_bytes));
+                 absl::StrCat("upload of ", header.total_bytes(), " + ", header.ortho_bytes(),
+                              " (orthophoto) bytes exceeds the limit of ",
+                              limits_.max_upload_bytes));
   }
   const std::string upload_id = absl::StrCat("u", next_upload_.fetch_add(1));
   const UploadProgressFn report = [&](int stage, double fraction, const std::string& m,
@@ -90,8 +94,11 @@ grpc::Status FlightService::UploadFlight(grpc::ServerContext* context,
   flight.format = *format;
   flight.capture_time = header.capture_time();
   flight.crs = header.crs();
-  flight.bytes.reserve(static_cast<std::size_t>(header.total_bytes()));
-  flight.ortho.reserve(static_cast<std::size_t>(header.ortho_bytes()));
+  // What the header declares is reserved up to 64 MiB only: a header alone (no bytes yet)
+  // must not hold max_upload_bytes of memory; beyond that the buffers grow as bytes arrive.
+  constexpr std::int64_t kMaxReserve = std::int64_t{64} << 20;
+  flight.bytes.reserve(static_cast<std::size_t>(std::min(header.total_bytes(), kMaxReserve)));
+  flight.ortho.reserve(static_cast<std::size_t>(std::min(header.ortho_bytes(), kMaxReserve)));
   Sha256 sha;
   std::int64_t last_report = 0;
   while (reader->Read(&msg)) {

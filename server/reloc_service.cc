@@ -44,6 +44,12 @@ absl::StatusOr<std::optional<reloc::SideObservation>> SideFrom(const v1::Observe
   if (!has) return std::optional<reloc::SideObservation>();
   const v1::SideObservation& s = left ? r.left() : r.right();
   if (s.category().empty()) return std::optional<reloc::SideObservation>();
+  // Category names are short words ("dump_truck"); a long one is a client bug, refused before
+  // it is copied into the session.
+  if (s.category().size() > 64) {
+    return absl::InvalidArgumentError(
+        absl::StrCat(left ? "left" : "right", ".category is longer than 64 bytes"));
+  }
   if (!std::isfinite(s.distance_m()) || s.distance_m() < 0 || s.distance_m() > 1e4) {
     return absl::InvalidArgumentError(
         absl::StrCat(left ? "left" : "right", ".distance_m must be in [0, 10000] m"));

@@ -49,6 +49,9 @@ grpc::Status SemanticMapService::GetSemanticMap(grpc::ServerContext* context,
   if (auto denied = access_.Check(context); !denied.ok()) return denied;
   const CallWatcher::Watch call = calls_.Begin(context);
   auto run = [&]() -> absl::Status {
+    if (request->max_field_pixels() < 0) {
+      return absl::InvalidArgumentError("max_field_pixels must be >= 0 (0 = 4M)");
+    }
     std::vector<bool> wanted(kNumObjectClasses, request->classes().empty());
     for (int c : request->classes()) {
       DIGMAP_ASSIGN_OR_RETURN(const ObjectClass cls,

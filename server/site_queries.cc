@@ -1,6 +1,8 @@
 // SiteQueries: request conversion, the snapshot's costmap cache, the core site queries.
 #include "server/site_queries.h"
 
+#include <cmath>
+
 #include "absl/strings/str_cat.h"
 #include "core/common/status_macros.h"
 #include "server/convert.h"
@@ -21,6 +23,11 @@ absl::StatusOr<VehicleProfile> VehicleOf(const SiteSnapshot& snap, const Request
 absl::StatusOr<std::optional<WorldPoint>> PointOf(bool has, const v1::Pose2D& pose,
                                                   const char* field) {
   if (!has) return std::optional<WorldPoint>();
+  // The heading is not used for the point but a NaN one is a client bug all the same (it was
+  // served as "start cell is an obstacle").
+  if (!std::isfinite(pose.yaw())) {
+    return absl::InvalidArgumentError(absl::StrCat(field, ": yaw must be finite"));
+  }
   v1::WorldPoint w;
   w.set_x(pose.x());
   w.set_y(pose.y());

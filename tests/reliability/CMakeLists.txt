@@ -14,3 +14,22 @@ digmap_test(tls_test SOURCES tls_test.cc DEPS digmap::proto gRPC::grpc++ absl::s
 add_dependencies(tls_test digmapd default_model)
 target_compile_definitions(tls_test PRIVATE DIGMAPD_PATH="$<TARGET_FILE:digmapd>"
                            DIGMAP_DEFAULT_MODEL="${DIGMAP_DEFAULT_MODEL}")
+# Reliability tests against the real digmapd: one function for their common wiring (the
+# generated protos linked whole, so that a coverage test sees every digmap.v1 service).
+function(digmap_reliability_test name)
+  cmake_parse_arguments(ARG "" "TIMEOUT" "" ${ARGN})
+  if(NOT ARG_TIMEOUT)
+    set(ARG_TIMEOUT 120)
+  endif()
+  digmap_test(${name} SOURCES ${name}.cc TIMEOUT ${ARG_TIMEOUT}
+              DEPS digmap::proto digmap::sim digmap::export gRPC::grpc++ absl::strings)
+  add_dependencies(${name} digmapd default_model)
+  target_link_options(${name} PRIVATE "LINKER:--whole-archive" "$<TARGET_FILE:digmap_proto>"
+                      "LINKER:--no-whole-archive")
+  target_compile_definitions(${name} PRIVATE DIGMAPD_PATH="$<TARGET_FILE:digmapd>"
+                             DIGMAP_DEFAULT_MODEL="${DIGMAP_DEFAULT_MODEL}")
+endfunction()
+# Bad input over every RPC: code, short message, nothing changed (about 10-20 s).
+digmap_reliability_test(bad_input_test)
+# SIGKILL at seeded random moments of two overlapping uploads, 12 rounds (about 30-60 s).
+digmap_reliability_test(kill_during_upload_test TIMEOUT 240)

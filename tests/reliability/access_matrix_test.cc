@@ -25,6 +25,7 @@
 #include "digmap/v1/surface.grpc.pb.h"
 #include "tests/server/daemon_process.h"
 #include "tests/server/digmap_methods.h"
+#include "tests/reliability/reliability_util.h"
 #include "tests/server/sim_site.h"
 
 namespace digmap::server {
@@ -64,38 +65,13 @@ struct Fixture {
   int created = 0;        // CreateSite names
 };
 
-using Call = std::function<grpc::Status(Fixture&, grpc::ClientContext*)>;
+using Call = FixtureCall<Fixture>;
 struct Rpc {
   std::string method;  // full name
   Needs needs;
   bool mutating;
   Call call;
 };
-
-template <class Stub, class Req, class Resp>
-Call Unary(std::unique_ptr<Stub> (*new_stub)(const std::shared_ptr<grpc::ChannelInterface>&,
-                                             const grpc::StubOptions&),
-           grpc::Status (Stub::*rpc)(grpc::ClientContext*, const Req&, Resp*),
-           std::function<Req(Fixture&)> make) {
-  return [=](Fixture& f, grpc::ClientContext* ctx) {
-    auto stub = new_stub(f.channel, grpc::StubOptions());
-    Resp resp;
-    return ((*stub).*rpc)(ctx, make(f), &resp);
-  };
-}
-
-template <class Req>
-Req WithSite(std::int64_t id) {
-  Req r;
-  r.set_site_id(id);
-  return r;
-}
-template <class Req>
-Req WithFlight(std::int64_t id) {
-  Req r;
-  r.set_flight_id(id);
-  return r;
-}
 
 grpc::Status Upload(Fixture& f, grpc::ClientContext* ctx) {
   v1::UploadFlightResponse resp;
@@ -468,42 +444,7 @@ class AccessMatrixTest : public ::testing::Test {
 
   // What admin sees of everything a mutating call could change.
   std::string Fingerprint() {
-    std::string out;
-    auto admin = [&] { return Ctx(Caller::kAdmin); };
-    v1::ListSitesResponse sites;
-    absl::StrAppend(
-        &out,
-        v1::SiteService::NewStub(f_.channel)->ListSites(admin().get(), {}, &sites).error_code(),
-        "|");
-    for (const auto& s : sites.sites())
-      absl::StrAppend(&out, s.id(), ":", s.name(), ":", s.num_flights(), ",");
-    v1::ListFlightsResponse flights;
-    absl::StrAppend(
-        &out, "|",
-        v1::FlightService::NewStub(f_.channel)
-            ->ListFlights(admin().get(), WithSite<v1::ListFlightsRequest>(f_.site_a), &flights)
-            .error_code(),
-        "|", flights.SerializeAsString().size());
-    for (const auto& fl : flights.flights()) absl::StrAppend(&out, fl.id(), ",");
-    v1::ListDetectionsResponse dets;
-    (void)v1::DetectionService::NewStub(f_.channel)
-        ->ListDetections(admin().get(), WithFlight<v1::ListDetectionsRequest>(f_.flight_a), &dets);
-    for (const auto& d : dets.detections()) absl::StrAppend(&out, d.id(), "=", d.label(), ",");
-    v1::ModelInfo model;
-    (void)v1::DetectionService::NewStub(f_.channel)
-        ->GetModelInfo(admin().get(), WithSite<v1::GetModelInfoRequest>(f_.site_a), &model);
-    absl::StrAppend(&out, "|model ", model.model_id());
-    v1::SurfaceModelInfo surface;
-    (void)v1::SurfaceService::NewStub(f_.channel)
-        ->GetSurfaceModelInfo(admin().get(), WithSite<v1::GetSurfaceModelInfoRequest>(f_.site_a),
-                              &surface);
-    absl::StrAppend(&out, "|surface ", surface.SerializeAsString());
-    v1::ExportSparseMapResponse map;
-    const auto map_st =
-        v1::RelocalizationService::NewStub(f_.channel)
-            ->ExportSparseMap(admin().get(), WithSite<v1::GetSparseMapRequest>(f_.site_a), &map);
-    absl::StrAppend(&out, "|map ", map_st.error_code(), " ", map.map_file());
-    return out;
+    return StateFingerprint(f_.channel, [&] { return Ctx(Caller::kAdmin); });
   }
 
   std::string work_, data_dir_;
