@@ -1,5 +1,5 @@
 // SIGKILL during uploads, against the real daemon: rounds of (start digmapd on the same data
-// dir, check what is stored, start two overlapping uploads, SIGKILL at a seeded random
+// dir, check what is stored, start two overlapping uploads (one over a slow uplink), SIGKILL at a seeded random
 // moment while the bytes stream or the pipeline runs). After every restart: each flight whose
 // upload was acknowledged is there, READY, with its content hash and a DEM export identical
 // to the reference; a flight that was not acknowledged is either absent or complete (READY,
@@ -11,6 +11,7 @@
 #include <atomic>
 #include <chrono>
 #include <cstdlib>
+#include <functional>
 #include <map>
 #include <mutex>
 #include <random>
@@ -37,28 +38,61 @@ struct Started {
   v1::Flight flight;  // as acknowledged
 };
 
-// The last stage WatchUploads reported before the kill, over all rounds (what the kills hit).
+// What WatchUploads last reported of each upload: at the kill, the stages of the uploads
+// not done (what the kill hit).
 class StageLog {
  public:
-  void Set(int stage) {
+  void Set(const std::string& upload, v1::Stage stage) {
     std::lock_guard lock(mu_);
-    last_ = std::max(last_, stage);
+    stages_[upload] = stage;
   }
-  int TakeLast() {
+  // "RECEIVING+GROUND" for two uploads at those stages; "none running" when none is reported running.
+  std::string Running() {
     std::lock_guard lock(mu_);
-    const int s = last_;
-    last_ = 0;
-    return s;
+    std::string out;
+    for (const auto& [upload, stage] : stages_) {
+      if (stage == v1::STAGE_DONE) continue;
+      absl::StrAppend(&out, out.empty() ? "" : "+", v1::Stage_Name(stage).substr(6));
+    }
+    return out.empty() ? "none reported running" : out;
+  }
+  // Whether an upload is in a stage of [from, STAGE_DONE).
+  bool AnyAtOrPast(v1::Stage from) {
+    std::lock_guard lock(mu_);
+    for (const auto& [upload, stage] : stages_) {
+      if (stage >= from && stage < v1::STAGE_DONE) return true;
+    }
+    return false;
   }
 
  private:
   std::mutex mu_;
-  int last_ = 0;
+  std::map<std::string, v1::Stage> stages_;
 };
 
-std::string StageName(int stage) {
-  return stage == 0 ? "before any progress"
-                    : v1::Stage_Name(static_cast<v1::Stage>(stage));
+// An upload over a slow uplink: 64 KiB every 25 ms (so that kills land while bytes stream;
+// the server reports RECEIVING only every 8 MiB). `streaming` is true while bytes remain.
+grpc::Status SlowUpload(const std::shared_ptr<grpc::Channel>& channel, std::int64_t site,
+                        const std::string& bytes, const std::string& capture_time,
+                        v1::UploadFlightResponse* response, std::atomic<bool>* streaming) {
+  streaming->store(true);
+  grpc::ClientContext ctx;
+  ctx.set_deadline(std::chrono::system_clock::now() + std::chrono::seconds(60));
+  auto writer = v1::FlightService::NewStub(channel)->UploadFlight(&ctx, response);
+  v1::UploadFlightRequest msg;
+  msg.mutable_header()->set_site_id(site);
+  msg.mutable_header()->set_capture_time(capture_time);
+  msg.mutable_header()->set_format(v1::FLIGHT_FORMAT_GEOTIFF);
+  msg.mutable_header()->set_total_bytes(static_cast<std::int64_t>(bytes.size()));
+  writer->Write(msg);
+  for (std::size_t off = 0; off < bytes.size(); off += 64 << 10) {
+    std::this_thread::sleep_for(std::chrono::milliseconds(25));
+    msg.set_chunk(bytes.substr(off, 64 << 10));
+    if (!writer->Write(msg)) break;
+  }
+  writer->WritesDone();
+  streaming->store(false);
+  return writer->Finish();
 }
 
 TEST(KillDuringUploadTest, AcknowledgedFlightsSurviveAndNoneIsPartial) {
@@ -84,10 +118,17 @@ TEST(KillDuringUploadTest, AcknowledgedFlightsSurviveAndNoneIsPartial) {
     site = CreateSimSite(channel, "killed", sim);
     Started first{"2024-05-01T08:00:00Z", true, {}};
     v1::UploadFlightResponse up;
-    const auto t0 = std::chrono::steady_clock::now();
     auto st = UploadGeoTiff(channel, site, sim.tiff, first.capture_time, &up);
+    ASSERT_TRUE(st.ok()) << st.error_message();
+    // One more (the first one also loaded the models): how long an upload takes here.
+    Started second{"2024-05-02T08:00:00Z", true, {}};
+    v1::UploadFlightResponse up2;
+    const auto t0 = std::chrono::steady_clock::now();
+    st = UploadGeoTiff(channel, site, DistinctTiff(sim, 1), second.capture_time, &up2);
     upload_seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
     ASSERT_TRUE(st.ok()) << st.error_message();
+    second.flight = up2.flight();
+    started[second.capture_time] = second;
     first.flight = up.flight();
     started[first.capture_time] = first;
     const ExportedFile dem = ExportFlightDem(channel, site, up.flight().id());
@@ -97,14 +138,24 @@ TEST(KillDuringUploadTest, AcknowledgedFlightsSurviveAndNoneIsPartial) {
     EXPECT_EQ(d.Stop(SIGKILL), 128 + SIGKILL);
   }
   std::printf("kill_during_upload: seed %u, one upload takes %.2f s\n", seed, upload_seconds);
-  // Kill points: uniform over [0, 2 x one upload] after the first upload starts (the second
-  // starts 0-0.5 upload later), so kills land before, during and after the bytes and the
-  // pipeline of either.
+  // Kill points, by round: (0) while the slow upload's bytes stream, 0-150 ms after it
+  // started; (1) 0-0.3 upload after an upload entered the pipeline; (2) uniform over
+  // [0, 2 x one upload] after the first upload started (the second, over a slow uplink,
+  // starts 0-0.5 upload later): anywhere, after both included; (3) 0-20 ms after an upload
+  // reported STORING (its transaction).
   std::uniform_real_distribution<double> kill_after(0.0, 2.0 * upload_seconds);
+  std::uniform_real_distribution<double> in_pipeline_after(0.0, 0.3 * upload_seconds);
+  std::uniform_real_distribution<double> streaming_after(0.0, 0.15);
+  std::uniform_real_distribution<double> storing_after(0.0, 0.02);
   std::uniform_real_distribution<double> second_after(0.0, 0.5 * upload_seconds);
+  auto wait_for = [](const std::function<bool()>& ready) {
+    const auto until = std::chrono::steady_clock::now() + std::chrono::seconds(10);
+    while (!ready() && std::chrono::steady_clock::now() < until)
+      std::this_thread::sleep_for(std::chrono::milliseconds(1));
+  };
 
   std::map<std::string, int> kills_by_stage;
-  int in_doubt_stored = 0, in_doubt_absent = 0;
+  int in_doubt_stored = 0, in_doubt_absent = 0, kills_streaming = 0, kills_in_pipeline = 0;
   auto verify = [&](const std::shared_ptr<grpc::Channel>& channel, const std::string& when) {
     v1::ListFlightsResponse listed;
     auto st = v1::FlightService::NewStub(channel)->ListFlights(
@@ -163,13 +214,16 @@ TEST(KillDuringUploadTest, AcknowledgedFlightsSurviveAndNoneIsPartial) {
         &watch_ctx, WithSite<v1::WatchUploadsRequest>(site));
     std::thread watcher([&] {
       v1::UploadProgress p;
-      while (watch->Read(&p)) stages.Set(static_cast<int>(p.stage()));
+      while (watch->Read(&p)) stages.Set(p.upload_id(), p.stage());
     });
     std::this_thread::sleep_for(std::chrono::milliseconds(100));  // the watch is registered
 
     std::mutex mu;
+    std::atomic<bool> streaming{false};
     std::vector<std::thread> uploads;
-    const double second_delay = second_after(rng), kill_delay = kill_after(rng);
+    const double second_delay = second_after(rng), kill_delay = kill_after(rng),
+                 pipeline_delay = in_pipeline_after(rng), streaming_delay = streaming_after(rng),
+                 storing_delay = storing_after(rng);
     const auto t0 = std::chrono::steady_clock::now();
     std::vector<std::string> times;
     for (int j = 0; j < 2; ++j) {
@@ -182,8 +236,9 @@ TEST(KillDuringUploadTest, AcknowledgedFlightsSurviveAndNoneIsPartial) {
           std::this_thread::sleep_until(t0 + std::chrono::duration<double>(second_delay));
         }
         v1::UploadFlightResponse up;
-        const grpc::Status st =
-            UploadGeoTiff(channel, site, DistinctTiff(sim, round * 2 + j), time, &up);
+        const std::string tiff = DistinctTiff(sim, round * 2 + j);
+        const grpc::Status st = j == 0 ? UploadGeoTiff(channel, site, tiff, time, &up)
+                                       : SlowUpload(channel, site, tiff, time, &up, &streaming);
         if (st.ok()) {
           std::lock_guard lock(mu);
           started[time].acknowledged = true;
@@ -192,8 +247,26 @@ TEST(KillDuringUploadTest, AcknowledgedFlightsSurviveAndNoneIsPartial) {
         }
       });
     }
-    std::this_thread::sleep_until(t0 + std::chrono::duration<double>(kill_delay));
-    ++kills_by_stage[StageName(stages.TakeLast())];
+    using Seconds = std::chrono::duration<double>;
+    switch (round % 4) {
+      case 0:
+        wait_for([&] { return streaming.load(); });
+        std::this_thread::sleep_for(Seconds(streaming_delay));
+        break;
+      case 1:
+        wait_for([&] { return stages.AnyAtOrPast(v1::STAGE_DECODING); });
+        std::this_thread::sleep_for(Seconds(pipeline_delay));
+        break;
+      case 3:
+        wait_for([&] { return stages.AnyAtOrPast(v1::STAGE_STORING); });
+        std::this_thread::sleep_for(Seconds(storing_delay));
+        break;
+      case 2:
+        std::this_thread::sleep_until(t0 + Seconds(kill_delay));
+    }
+    if (streaming.load()) ++kills_streaming;
+    if (stages.AnyAtOrPast(v1::STAGE_DECODING)) ++kills_in_pipeline;
+    ++kills_by_stage[absl::StrCat(streaming.load() ? "bytes streaming; " : "", stages.Running())];
     EXPECT_EQ(d.Stop(SIGKILL), 128 + SIGKILL);
     for (auto& t : uploads) t.join();
     watch_ctx.TryCancel();
@@ -216,13 +289,15 @@ TEST(KillDuringUploadTest, AcknowledgedFlightsSurviveAndNoneIsPartial) {
   EXPECT_TRUE(up.duplicate()) << "the first flight's bytes are still known";
   EXPECT_EQ(d.Stop(SIGTERM), 0) << d.log();
 
-  std::printf("kill_during_upload: %d rounds in %.1f s; kills after the stage:", rounds,
+  std::printf("kill_during_upload: %d rounds in %.1f s; kills hit (uploads running, by stage):", rounds,
               std::chrono::duration<double>(std::chrono::steady_clock::now() - t_rounds).count());
   for (const auto& [stage, n] : kills_by_stage) std::printf(" %s x %d,", stage.c_str(), n);
   std::printf(" stored flights %zu; not acknowledged: stored %d, absent %d\n", started.size(),
               in_doubt_stored, in_doubt_absent);
   EXPECT_GE(started.size(), 2u);
-  // Some kills hit an upload in flight: not every upload finished.
+  // The kills hit uploads in flight: bytes streaming, pipelines running, uploads lost.
+  EXPECT_GE(kills_streaming, 2);
+  EXPECT_GE(kills_in_pipeline, 2);
   EXPECT_GT(in_doubt_absent, 0);
   std::error_code ec;
   std::filesystem::remove_all(root, ec);
