@@ -57,6 +57,9 @@ int main(int argc, char** argv) {
   sigaddset(&signals, SIGINT);
   sigaddset(&signals, SIGTERM);
   pthread_sigmask(SIG_BLOCK, &signals, nullptr);
+  // A write past RLIMIT_FSIZE (a ulimit -f, a quota-like limit) must fail with EFBIG, which
+  // the store reports as a full disk, instead of SIGXFSZ killing the server.
+  std::signal(SIGXFSZ, SIG_IGN);
 
   digmap::server::Daemon daemon(*config);
   if (auto st = daemon.Configure(); !st.ok()) {

@@ -3,10 +3,12 @@
 
 #include <sqlite3.h>
 #include <sys/resource.h>
+#include <sys/statvfs.h>
 #include <sys/syscall.h>
 #include <unistd.h>
 
 #include <algorithm>
+#include <cerrno>
 #include <atomic>
 #include <chrono>
 #include <filesystem>
@@ -163,8 +165,52 @@ struct DbCloser {
 };
 using DbPtr = std::unique_ptr<sqlite3, DbCloser>;
 
+// Why a failed write of `db` had no room, or "" when it had: the file system's free space
+// (under 1 MiB), or the process's file size limit (RLIMIT_FSIZE) reached by the database or
+// its write-ahead log. SQLite reports EFBIG and often ENOSPC as a plain I/O error and does
+// not keep the errno, so the state is looked at after the fact.
+std::string NoSpaceReason(sqlite3* db) {
+  const char* file = db ? sqlite3_db_filename(db, "main") : nullptr;
+  if (file == nullptr || *file == '\0') return "";  // in memory
+  const std::filesystem::path path(file);
+  struct statvfs fs {};
+  if (statvfs(path.parent_path().c_str(), &fs) == 0 &&
+      static_cast<std::uint64_t>(fs.f_bavail) * fs.f_frsize < (1u << 20)) {
+    return absl::StrCat("the file system of the data dir has ",
+                        static_cast<std::uint64_t>(fs.f_bavail) * fs.f_frsize, " bytes free");
+  }
+  rlimit limit{};
+  if (getrlimit(RLIMIT_FSIZE, &limit) == 0 && limit.rlim_cur != RLIM_INFINITY) {
+    for (const std::string& name : {path.string() + "-wal", path.string()}) {
+      std::error_code ec;
+      const std::uintmax_t size = std::filesystem::file_size(name, ec);
+      if (!ec && size + (1u << 20) >= limit.rlim_cur) {
+        return absl::StrCat(std::filesystem::path(name).filename().string(), " (", size,
+                            " bytes) is at the file size limit (RLIMIT_FSIZE ", limit.rlim_cur,
+                            " bytes)");
+      }
+    }
+  }
+  return "";
+}
+
 absl::Status SqlError(sqlite3* db, int rc, const std::string& what) {
   const std::string msg = absl::StrCat(what, ": ", db ? sqlite3_errmsg(db) : sqlite3_errstr(rc));
+  // No room for the write: the disk (ENOSPC), a quota (EDQUOT) or the file size limit (EFBIG).
+  // Nothing of the transaction is kept.
+  const int sys = db ? sqlite3_system_errno(db) : 0;
+  const bool io = (rc & 0xff) == SQLITE_IOERR;
+  const std::string no_space =
+      (rc & 0xff) == SQLITE_FULL || (io && (sys == ENOSPC || sys == EFBIG || sys == EDQUOT))
+          ? (sys == 0 ? "database or disk is full" : std::strerror(sys))
+      : io ? NoSpaceReason(db)
+           : "";
+  if (!no_space.empty()) {
+    return absl::ResourceExhaustedError(absl::StrCat(
+        "no disk space for the store: ", no_space,
+        "; free space in the data dir or raise the limit; nothing of this write was stored (",
+        msg, ")"));
+  }
   // A row that refers to a deleted or never created one (site, flight, detection).
   if (rc == SQLITE_CONSTRAINT_FOREIGNKEY) return absl::NotFoundError(msg);
   switch (rc & 0xff) {
@@ -176,9 +222,10 @@ absl::Status SqlError(sqlite3* db, int rc, const std::string& what) {
     case SQLITE_BUSY:
     case SQLITE_LOCKED:
     case SQLITE_CANTOPEN:
-    case SQLITE_IOERR:
-    case SQLITE_FULL:
       return absl::UnavailableError(msg);
+    case SQLITE_IOERR:
+      return absl::UnavailableError(absl::StrCat(msg, " (", sys == 0 ? "no errno" : std::strerror(sys),
+                                                 "; SQLite code ", rc, ")"));
     default:
       return absl::InternalError(msg);
   }
@@ -256,7 +303,7 @@ absl::Status Exec(sqlite3* db, const char* sql) {
   if (rc == SQLITE_OK) return absl::OkStatus();
   const std::string msg = err ? err : sqlite3_errstr(rc);
   sqlite3_free(err);
-  return SqlError(nullptr, rc, msg);
+  return SqlError(db, rc, msg);  // db: for the errno of a failed write (disk full)
 }
 
 // Rolls back unless committed.
@@ -764,14 +811,26 @@ class SqliteStore final : public Store {
     return WithReader([&](sqlite3* db) -> absl::StatusOr<ModelRecord> {
       // The activated model first, then the site's newest (site_id = ? sorts before 0 via
       // the CASE), then the newest global one.
+      // The id first, the row by id next: sorting rows with their blob (tens of MB) made
+      // SQLite spill the sorter to a temporary file, so that with the disk full even
+      // reading the model failed (disk_full_test).
+      Stmt pick(db,
+                "SELECT id FROM models "
+                "WHERE site_id = ? OR site_id = 0 OR id = (SELECT active_model_id FROM "
+                "site_models WHERE site_id = ?) "
+                "ORDER BY CASE WHEN id = (SELECT active_model_id FROM site_models WHERE "
+                "site_id = ?) THEN 0 WHEN site_id = 0 THEN 2 ELSE 1 END, id DESC LIMIT 1");
+      pick.Bind(1, site_id).Bind(2, site_id).Bind(3, site_id);
+      absl::Status st;
+      if (!pick.Step(st)) {
+        DIGMAP_RETURN_IF_ERROR(st);
+        return absl::NotFoundError(absl::StrCat("no model for site ", site_id));
+      }
+      const std::int64_t id = pick.Int(0);
       Stmt s(db,
              "SELECT id, site_id, description, bytes, created_unix, evaluation FROM models "
-             "WHERE site_id = ? OR site_id = 0 OR id = (SELECT active_model_id FROM "
-             "site_models WHERE site_id = ?) "
-             "ORDER BY CASE WHEN id = (SELECT active_model_id FROM site_models WHERE "
-             "site_id = ?) THEN 0 WHEN site_id = 0 THEN 2 ELSE 1 END, id DESC LIMIT 1");
-      s.Bind(1, site_id).Bind(2, site_id).Bind(3, site_id);
-      absl::Status st;
+             "WHERE id = ?");
+      s.Bind(1, id);
       if (!s.Step(st)) {
         DIGMAP_RETURN_IF_ERROR(st);
         return absl::NotFoundError(absl::StrCat("no model for site ", site_id));

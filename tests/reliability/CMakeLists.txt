@@ -33,3 +33,5 @@ endfunction()
 digmap_reliability_test(bad_input_test)
 # SIGKILL at seeded random moments of two overlapping uploads, 12 rounds (about 30-60 s).
 digmap_reliability_test(kill_during_upload_test TIMEOUT 240)
+# The store's disk full (RLIMIT_FSIZE on the daemon): a clear refusal, nothing lost (about 10-20 s).
+digmap_reliability_test(disk_full_test)

@@ -6,6 +6,7 @@
 #include <grpcpp/health_check_service_interface.h>
 #include <signal.h>
 #include <spawn.h>
+#include <sys/resource.h>
 #include <sys/wait.h>
 #include <unistd.h>
 
@@ -81,6 +82,22 @@ class DaemonProcess {
     return Reap();
   }
 
+  // From the next Start on, the child runs under RLIMIT_FSIZE = `bytes` (0: no limit): no
+  // file it writes, its store and log included, grows past that. What the daemon does on
+  // SIGXFSZ is its own (the signal's disposition is not changed here).
+  void set_file_size_limit(std::int64_t bytes) { file_size_limit_ = bytes; }
+  [[nodiscard]] pid_t pid() const { return pid_; }
+  // Whether the child still runs (false once it exited; it is then reaped).
+  [[nodiscard]] bool Running() {
+    if (pid_ <= 0) return false;
+    int status = 0;
+    if (waitpid(pid_, &status, WNOHANG) == pid_) {
+      pid_ = -1;
+      return false;
+    }
+    return true;
+  }
+
   [[nodiscard]] std::string address() const { return "127.0.0.1:" + std::to_string(port_); }
   [[nodiscard]] const std::string& data_dir() const { return data_dir_; }
   [[nodiscard]] std::string log() const {
@@ -103,9 +120,24 @@ class DaemonProcess {
     std::vector<char*> argv;
     for (auto& a : args) argv.push_back(a.data());
     argv.push_back(nullptr);
+    const std::string log_path = work_dir_ + "/log";
+    if (file_size_limit_ > 0) {
+      // fork + exec: posix_spawn sets no rlimit. Only async-signal-safe calls in the child.
+      const rlimit limit{static_cast<rlim_t>(file_size_limit_),
+                         static_cast<rlim_t>(file_size_limit_)};
+      pid_ = fork();
+      if (pid_ == 0) {
+        const int fd = open(log_path.c_str(), O_WRONLY | O_CREAT | O_APPEND, 0644);
+        if (fd < 0 || dup2(fd, 1) < 0 || dup2(fd, 2) < 0 || setrlimit(RLIMIT_FSIZE, &limit) != 0) {
+          _exit(127);
+        }
+        execve(binary_.c_str(), argv.data(), environ);
+        _exit(127);
+      }
+      return;
+    }
     posix_spawn_file_actions_t fa;
     posix_spawn_file_actions_init(&fa);
-    const std::string log_path = work_dir_ + "/log";
     posix_spawn_file_actions_addopen(&fa, 1, log_path.c_str(), O_WRONLY | O_CREAT | O_APPEND, 0644);
     posix_spawn_file_actions_adddup2(&fa, 1, 2);
     posix_spawn(&pid_, binary_.c_str(), &fa, nullptr, argv.data(), environ);
@@ -129,6 +161,7 @@ class DaemonProcess {
   std::string data_dir_;
   pid_t pid_ = -1;
   int port_ = 0;
+  std::int64_t file_size_limit_ = 0;
 };
 
 // A client context whose call expires `seconds` from now.
