@@ -35,3 +35,15 @@ digmap_reliability_test(bad_input_test)
 digmap_reliability_test(kill_during_upload_test TIMEOUT 240)
 # The store's disk full (RLIMIT_FSIZE on the daemon): a clear refusal, nothing lost (about 10-20 s).
 digmap_reliability_test(disk_full_test)
+# The daemon under concurrent load (a bench tool: prints calls, errors, p50 / p99 / max per
+# RPC). ctest runs 5 s of it and fails on any error, never on latency; README gives the
+# numbers of a 30 s run with 8 clients.
+digmap_executable(reliability_load_bench SOURCES reliability_load_bench.cc
+                  DEPS digmap::proto digmap::sim digmap::export gRPC::grpc++ absl::strings
+                       absl::str_format GTest::gtest Threads::Threads)
+add_dependencies(reliability_load_bench digmapd default_model)
+target_compile_definitions(reliability_load_bench PRIVATE DIGMAPD_PATH="$<TARGET_FILE:digmapd>"
+                           DIGMAP_DEFAULT_MODEL="${DIGMAP_DEFAULT_MODEL}")
+add_test(NAME reliability_load_bench_short
+         COMMAND reliability_load_bench --clients 4 --seconds 5 --flights 2 --size-m 60)
+set_tests_properties(reliability_load_bench_short PROPERTIES TIMEOUT 120)
