@@ -28,7 +28,8 @@ namespace v1 = digmap::v1;
 std::string Files(const std::string& dir) {
   std::string out;
   for (const auto& e : std::filesystem::directory_iterator(dir)) {
-    if (e.is_regular_file()) absl::StrAppend(&out, e.path().filename().string(), " ", e.file_size(), ", ");
+    if (e.is_regular_file())
+      absl::StrAppend(&out, e.path().filename().string(), " ", e.file_size(), ", ");
   }
   return out;
 }
@@ -45,14 +46,13 @@ std::string Ids(const std::shared_ptr<grpc::Channel>& channel, std::int64_t site
 }
 
 TEST(DiskFullTest, AFullStoreRefusesTheUploadClearlyAndLosesNothing) {
-  char tmpl[] = "/tmp/digmap_diskfull_XXXXXX";
-  const std::string root = mkdtemp(tmpl);
-  const std::string data_dir = root + "/data";
+  const ScratchDir root("digmap_diskfull");
+  const std::string data_dir = root.path() + "/data";
   const SimSite& sim = SmallSimSite();
   const std::vector<std::string> args = {"--log-level", "info"};
   std::int64_t site = 0;
   std::map<std::int64_t, std::string> stored;  // flight id -> its DEM export
-  // 1. Unlimited: the site and a first flight; how much a flight adds to the store.
+  // 1. Unlimited: the site and a first flight.
   {
     DaemonProcess d(DIGMAPD_PATH, args, data_dir);
     ASSERT_TRUE(d.Start()) << d.log();
@@ -117,7 +117,7 @@ TEST(DiskFullTest, AFullStoreRefusesTheUploadClearlyAndLosesNothing) {
     parking.set_vehicle("dump_truck");
     v1::SuggestParkingResponse suggestions;
     auto st = v1::QueryService::NewStub(channel)->SuggestParking(DeadlineContext().get(), parking,
-                                                                  &suggestions);
+                                                                 &suggestions);
     EXPECT_TRUE(st.ok()) << st.error_message();
     // A second try is refused the same way (the daemon did not wedge its writer).
     v1::UploadFlightResponse up;
@@ -131,10 +131,10 @@ TEST(DiskFullTest, AFullStoreRefusesTheUploadClearlyAndLosesNothing) {
   ASSERT_TRUE(d.Start()) << "the store did not reopen after the full disk\n" << d.log();
   auto channel = grpc::CreateChannel(d.address(), grpc::InsecureChannelCredentials());
   v1::ListFlightsResponse listed;
-  ASSERT_TRUE(v1::FlightService::NewStub(channel)
-                  ->ListFlights(DeadlineContext().get(), WithSite<v1::ListFlightsRequest>(site),
-                                &listed)
-                  .ok());
+  ASSERT_TRUE(
+      v1::FlightService::NewStub(channel)
+          ->ListFlights(DeadlineContext().get(), WithSite<v1::ListFlightsRequest>(site), &listed)
+          .ok());
   EXPECT_EQ(listed.flights_size(), static_cast<int>(stored.size()));
   for (const auto& [id, dem] : stored) {
     const ExportedFile now = ExportFlightDem(channel, site, id);
@@ -146,8 +146,6 @@ TEST(DiskFullTest, AFullStoreRefusesTheUploadClearlyAndLosesNothing) {
   EXPECT_TRUE(st.ok()) << st.error_message();
   EXPECT_FALSE(up.duplicate());
   EXPECT_EQ(d.Stop(SIGTERM), 0) << d.log();
-  std::error_code ec;
-  std::filesystem::remove_all(root, ec);
 }
 
 }  // namespace

@@ -1,13 +1,14 @@
 // SIGKILL during uploads, against the real daemon: rounds of (start digmapd on the same data
-// dir, check what is stored, start two overlapping uploads (one over a slow uplink), SIGKILL at a seeded random
-// moment while the bytes stream or the pipeline runs). After every restart: each flight whose
-// upload was acknowledged is there, READY, with its content hash and a DEM export identical
-// to the reference; a flight that was not acknowledged is either absent or complete (READY,
-// its DEM identical), never partial; the store's online copy passes quick_check; and at the
+// dir, check what is stored, start two overlapping uploads (one over a slow uplink), SIGKILL at a
+// seeded random moment while the bytes stream or the pipeline runs). After every restart: each
+// flight whose upload was acknowledged is there, READY, with its content hash and a DEM export
+// identical to the reference; a flight that was not acknowledged is either absent or complete
+// (READY, its DEM identical), never partial; the store's online copy passes quick_check; and at the
 // end a re-upload works.
 #include <grpcpp/grpcpp.h>
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <atomic>
 #include <chrono>
 #include <cstdlib>
@@ -46,7 +47,8 @@ class StageLog {
     std::lock_guard lock(mu_);
     stages_[upload] = stage;
   }
-  // "RECEIVING+GROUND" for two uploads at those stages; "none running" when none is reported running.
+  // "RECEIVING+GROUND" for two uploads at those stages; "none running" when none is reported
+  // running.
   std::string Running() {
     std::lock_guard lock(mu_);
     std::string out;
@@ -97,11 +99,11 @@ grpc::Status SlowUpload(const std::shared_ptr<grpc::Channel>& channel, std::int6
 
 TEST(KillDuringUploadTest, AcknowledgedFlightsSurviveAndNoneIsPartial) {
   const int rounds = 12;
-  const unsigned seed = std::getenv("DIGMAP_KILL_SEED") ? std::atoi(std::getenv("DIGMAP_KILL_SEED")) : 15;
+  const unsigned seed =
+      std::getenv("DIGMAP_KILL_SEED") ? std::atoi(std::getenv("DIGMAP_KILL_SEED")) : 15;
   std::mt19937 rng(seed);
-  char tmpl[] = "/tmp/digmap_kill_XXXXXX";
-  const std::string root = mkdtemp(tmpl);
-  const std::string data_dir = root + "/data";
+  const ScratchDir root("digmap_kill");
+  const std::string data_dir = root.path() + "/data";
   const SimSite& sim = SmallSimSite();
   const std::vector<std::string> args = {"--backup-keep", "1"};
 
@@ -125,7 +127,10 @@ TEST(KillDuringUploadTest, AcknowledgedFlightsSurviveAndNoneIsPartial) {
     v1::UploadFlightResponse up2;
     const auto t0 = std::chrono::steady_clock::now();
     st = UploadGeoTiff(channel, site, DistinctTiff(sim, 1), second.capture_time, &up2);
-    upload_seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+    // At least 0.3 s: on an idle machine one upload alone took 0.08 s, two at once under
+    // load several times that, and kills uniform over a window that short missed them.
+    upload_seconds = std::max(
+        0.3, std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count());
     ASSERT_TRUE(st.ok()) << st.error_message();
     second.flight = up2.flight();
     started[second.capture_time] = second;
@@ -137,7 +142,8 @@ TEST(KillDuringUploadTest, AcknowledgedFlightsSurviveAndNoneIsPartial) {
     reference_dem = dem.bytes;
     EXPECT_EQ(d.Stop(SIGKILL), 128 + SIGKILL);
   }
-  std::printf("kill_during_upload: seed %u, one upload takes %.2f s\n", seed, upload_seconds);
+  std::printf("kill_during_upload: seed %u, one upload takes %.2f s (0.3 at least)\n", seed,
+              upload_seconds);
   // Kill points, by round: (0) while the slow upload's bytes stream, 0-150 ms after it
   // started; (1) 0-0.3 upload after an upload entered the pipeline; (2) uniform over
   // [0, 2 x one upload] after the first upload started (the second, over a slow uplink,
@@ -163,19 +169,25 @@ TEST(KillDuringUploadTest, AcknowledgedFlightsSurviveAndNoneIsPartial) {
     ASSERT_TRUE(st.ok()) << when << ": " << st.error_message();
     std::map<std::string, v1::Flight> stored;
     for (const auto& f : listed.flights()) {
-      EXPECT_TRUE(stored.emplace(f.capture_time(), f).second) << when << ": two flights of " << f.capture_time();
-      EXPECT_EQ(f.state(), v1::FLIGHT_STATE_READY) << when << ": partial flight " << f.ShortDebugString();
+      EXPECT_TRUE(stored.emplace(f.capture_time(), f).second)
+          << when << ": two flights of " << f.capture_time();
+      EXPECT_EQ(f.state(), v1::FLIGHT_STATE_READY)
+          << when << ": partial flight " << f.ShortDebugString();
       const auto it = started.find(f.capture_time());
-      EXPECT_TRUE(it != started.end()) << when << ": a flight nobody uploaded: " << f.ShortDebugString();
+      EXPECT_TRUE(it != started.end())
+          << when << ": a flight nobody uploaded: " << f.ShortDebugString();
       const ExportedFile dem = ExportFlightDem(channel, site, f.id());
-      EXPECT_TRUE(dem.status.ok()) << when << ": flight " << f.id() << ": " << dem.status.error_message();
+      EXPECT_TRUE(dem.status.ok())
+          << when << ": flight " << f.id() << ": " << dem.status.error_message();
       EXPECT_TRUE(dem.bytes == reference_dem)
-          << when << ": flight " << f.id() << " exports another DEM (" << dem.bytes.size() << " bytes)";
+          << when << ": flight " << f.id() << " exports another DEM (" << dem.bytes.size()
+          << " bytes)";
     }
     for (auto& [time, s] : started) {
       const auto found = stored.find(time);
       if (s.acknowledged) {
-        ASSERT_TRUE(found != stored.end()) << when << ": acknowledged flight lost: " << s.flight.ShortDebugString();
+        ASSERT_TRUE(found != stored.end())
+            << when << ": acknowledged flight lost: " << s.flight.ShortDebugString();
         EXPECT_EQ(found->second.id(), s.flight.id()) << when;
         EXPECT_EQ(found->second.content_hash(), s.flight.content_hash()) << when;
         EXPECT_EQ(found->second.num_detections(), s.flight.num_detections()) << when;
@@ -289,8 +301,9 @@ TEST(KillDuringUploadTest, AcknowledgedFlightsSurviveAndNoneIsPartial) {
   EXPECT_TRUE(up.duplicate()) << "the first flight's bytes are still known";
   EXPECT_EQ(d.Stop(SIGTERM), 0) << d.log();
 
-  std::printf("kill_during_upload: %d rounds in %.1f s; kills hit (uploads running, by stage):", rounds,
-              std::chrono::duration<double>(std::chrono::steady_clock::now() - t_rounds).count());
+  std::printf(
+      "kill_during_upload: %d rounds in %.1f s; kills hit (uploads running, by stage):", rounds,
+      std::chrono::duration<double>(std::chrono::steady_clock::now() - t_rounds).count());
   for (const auto& [stage, n] : kills_by_stage) std::printf(" %s x %d,", stage.c_str(), n);
   std::printf(" stored flights %zu; not acknowledged: stored %d, absent %d\n", started.size(),
               in_doubt_stored, in_doubt_absent);
@@ -299,8 +312,6 @@ TEST(KillDuringUploadTest, AcknowledgedFlightsSurviveAndNoneIsPartial) {
   EXPECT_GE(kills_streaming, 2);
   EXPECT_GE(kills_in_pipeline, 2);
   EXPECT_GT(in_doubt_absent, 0);
-  std::error_code ec;
-  std::filesystem::remove_all(root, ec);
 }
 
 }  // namespace

@@ -136,8 +136,7 @@ void QueryClient(const Site& site, int client, unsigned seed, Clock::time_point 
           v1::ListDetectionsResponse r;
           return detections->ListDetections(
               DeadlineContext(30).get(),
-              WithFlight<v1::ListDetectionsRequest>(site.flights[rng() % site.flights.size()]),
-              &r);
+              WithFlight<v1::ListDetectionsRequest>(site.flights[rng() % site.flights.size()]), &r);
         });
         break;
       default:
@@ -179,7 +178,8 @@ int Run(const Options& opt) {
     req.set_vehicle(vehicle);
     req.set_k(5);
     v1::SuggestParkingResponse r;
-    auto st = v1::QueryService::NewStub(site.channel)->SuggestParking(DeadlineContext().get(), req, &r);
+    auto st =
+        v1::QueryService::NewStub(site.channel)->SuggestParking(DeadlineContext().get(), req, &r);
     if (!st.ok()) {
       std::fprintf(stderr, "setup SuggestParking: %s\n", st.error_message().c_str());
       return 2;
@@ -191,13 +191,14 @@ int Run(const Options& opt) {
     return 2;
   }
 
-  std::printf("reliability_load_bench: %d clients + 1 uploader for %.0f s on a %.0f m site "
-              "(%d x %d cells, %d flights stored, %zu path goals), %u cores\n",
-              opt.clients, opt.seconds, opt.size_m, sim.grid.rows, sim.grid.cols, opt.flights,
-              site.goals.size(), std::thread::hardware_concurrency());
+  std::printf(
+      "reliability_load_bench: %d clients + 1 uploader for %.0f s on a %.0f m site "
+      "(%d x %d cells, %d flights stored, %zu path goals), %u cores\n",
+      opt.clients, opt.seconds, opt.size_m, sim.grid.rows, sim.grid.cols, opt.flights,
+      site.goals.size(), std::thread::hardware_concurrency());
   const auto t0 = Clock::now();
-  const auto until = t0 + std::chrono::duration_cast<Clock::duration>(
-                              std::chrono::duration<double>(opt.seconds));
+  const auto until =
+      t0 + std::chrono::duration_cast<Clock::duration>(std::chrono::duration<double>(opt.seconds));
   std::vector<Table> tables(static_cast<std::size_t>(opt.clients) + 1);
   std::vector<std::thread> threads;
   for (int c = 0; c < opt.clients; ++c) {
@@ -226,7 +227,8 @@ int Run(const Options& opt) {
   int calls = 0, errors = 0;
   for (const auto& [rpc, s] : all) {
     std::printf("%-20s %8zu %7d %9.2f %9.2f %9.2f\n", rpc.c_str(), s.ms.size(), s.errors,
-                s.Pct(0.50), s.Pct(0.99), s.ms.empty() ? 0.0 : *std::max_element(s.ms.begin(), s.ms.end()));
+                s.Pct(0.50), s.Pct(0.99),
+                s.ms.empty() ? 0.0 : *std::max_element(s.ms.begin(), s.ms.end()));
     calls += static_cast<int>(s.ms.size());
     errors += s.errors;
   }

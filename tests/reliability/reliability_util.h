@@ -6,6 +6,7 @@
 
 #include <grpcpp/grpcpp.h>
 
+#include <filesystem>
 #include <functional>
 #include <memory>
 #include <string>
@@ -42,8 +43,8 @@ template <class F>
 using FixtureCall = std::function<grpc::Status(F&, grpc::ClientContext*)>;
 
 template <class F, class Stub, class Req, class Resp>
-FixtureCall<F> Unary(std::unique_ptr<Stub> (*new_stub)(const std::shared_ptr<grpc::ChannelInterface>&,
-                                                       const grpc::StubOptions&),
+FixtureCall<F> Unary(std::unique_ptr<Stub> (*new_stub)(
+                         const std::shared_ptr<grpc::ChannelInterface>&, const grpc::StubOptions&),
                      grpc::Status (Stub::*rpc)(grpc::ClientContext*, const Req&, Resp*),
                      std::function<Req(F&)> make) {
   return [=](F& f, grpc::ClientContext* ctx) {
@@ -52,6 +53,26 @@ FixtureCall<F> Unary(std::unique_ptr<Stub> (*new_stub)(const std::shared_ptr<grp
     return ((*stub).*rpc)(ctx, make(f), &resp);
   };
 }
+
+// A fresh directory under /tmp (named from `prefix`), removed with everything in it when
+// this goes out of scope, failed assertions included.
+class ScratchDir {
+ public:
+  explicit ScratchDir(const std::string& prefix) {
+    std::string tmpl = "/tmp/" + prefix + "_XXXXXX";
+    path_ = mkdtemp(tmpl.data());
+  }
+  ~ScratchDir() {
+    std::error_code ec;
+    std::filesystem::remove_all(path_, ec);
+  }
+  ScratchDir(const ScratchDir&) = delete;
+  ScratchDir& operator=(const ScratchDir&) = delete;
+  [[nodiscard]] const std::string& path() const { return path_; }
+
+ private:
+  std::string path_;
+};
 
 // The 60 m simulated site and its first day (made once per process).
 inline const SimSite& SmallSimSite() {
@@ -82,9 +103,9 @@ inline std::string StateFingerprint(const std::shared_ptr<grpc::Channel>& channe
   namespace v1 = digmap::v1;
   std::string out;
   v1::ListSitesResponse sites;
-  absl::StrAppend(&out, "sites ",
-                  v1::SiteService::NewStub(channel)->ListSites(ctx().get(), {}, &sites).error_code(),
-                  "|");
+  absl::StrAppend(
+      &out, "sites ",
+      v1::SiteService::NewStub(channel)->ListSites(ctx().get(), {}, &sites).error_code(), "|");
   auto flights_stub = v1::FlightService::NewStub(channel);
   auto detections_stub = v1::DetectionService::NewStub(channel);
   for (const auto& s : sites.sites()) {
@@ -95,12 +116,11 @@ inline std::string StateFingerprint(const std::shared_ptr<grpc::Channel>& channe
         flights_stub->ListFlights(ctx().get(), WithSite<v1::ListFlightsRequest>(s.id()), &flights)
             .error_code());
     for (const auto& fl : flights.flights()) {
-      absl::StrAppend(&out, "\n  flight ", fl.id(), " ", fl.capture_time(), " ",
-                      fl.content_hash(), " state ", fl.state(), " dets ", fl.num_detections(),
-                      " ", fl.error(), " |");
+      absl::StrAppend(&out, "\n  flight ", fl.id(), " ", fl.capture_time(), " ", fl.content_hash(),
+                      " state ", fl.state(), " dets ", fl.num_detections(), " ", fl.error(), " |");
       v1::ListDetectionsResponse dets;
-      (void)detections_stub->ListDetections(
-          ctx().get(), WithFlight<v1::ListDetectionsRequest>(fl.id()), &dets);
+      (void)detections_stub->ListDetections(ctx().get(),
+                                            WithFlight<v1::ListDetectionsRequest>(fl.id()), &dets);
       for (const auto& d : dets.detections())
         absl::StrAppend(&out, d.id(), "=", d.label(), "/", d.object_class(), ",");
     }
