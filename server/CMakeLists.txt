@@ -28,7 +28,8 @@ function(digmap_server_libs suffix)
     PRIVATE_DEPS SQLite::SQLite3 digmap_libdeflate absl::strings)
   digmap_library(server${suffix}
     SOURCES access.cc call_context.cc config.cc convert.cc daemon.cc detection_service.cc
-            export_service.cc flight_service.cc ingest_queue.cc metrics.cc model_files.cc
+            export_service.cc flight_service.cc ingest_queue.cc memory_guard.cc metrics.cc
+            model_files.cc
             model_provider.cc operations_service.cc
             pipeline_processor.cc query_service.cc reloc_service.cc semantic_map_service.cc
             server_info_service.cc services.cc site_model.cc site_queries.cc site_service.cc

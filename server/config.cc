@@ -55,6 +55,9 @@ absl::Status ServerConfig::Validate() const {
   if (max_upload_bytes < 1024)
     return absl::InvalidArgumentError("max_upload_bytes must be >= 1024");
   if (max_site_cells < 1) return absl::InvalidArgumentError("max_site_cells must be >= 1");
+  if (max_rss_mb < 0 || max_rss_mb > (std::int64_t{1} << 24)) {
+    return absl::InvalidArgumentError("max_rss_mb must be in [0, 16777216] (0 = off)");
+  }
   if (upload_idle_timeout_s < 1 || upload_idle_timeout_s > 86400) {
     return absl::InvalidArgumentError("upload_idle_timeout_s must be in [1, 86400]");
   }
@@ -129,10 +132,12 @@ absl::Status ApplySetting(ServerConfig& config, absl::string_view raw_key,
     auto v = ParseInt(key, value);
     if (!v.ok()) return v.status();
     config.shutdown_grace_ms = static_cast<int>(*v);
-  } else if (key == "max_upload_bytes" || key == "max_site_cells") {
+  } else if (key == "max_upload_bytes" || key == "max_site_cells" || key == "max_rss_mb") {
     auto v = ParseInt(key, value);
     if (!v.ok()) return v.status();
-    (key == "max_upload_bytes" ? config.max_upload_bytes : config.max_site_cells) = *v;
+    (key == "max_upload_bytes" ? config.max_upload_bytes
+     : key == "max_site_cells" ? config.max_site_cells
+                               : config.max_rss_mb) = *v;
   } else if (key == "max_message_bytes") {
     auto v = ParseInt(key, value);
     if (!v.ok()) return v.status();
@@ -175,7 +180,7 @@ std::string UsageText() {
   return "usage: digmapd [--config FILE] [--listen HOST:PORT] [--data-dir DIR]\n"
          "               [--log-level LEVEL] [--workers N] [--max-message-bytes N]\n"
          "               [--shutdown-grace-ms N] [--max-upload-bytes N]\n"
-         "               [--max-site-cells N] [--default-model-file FILE]\n"
+         "               [--max-site-cells N] [--max-rss-mb N] [--default-model-file FILE]\n"
          "               [--default-surface-model-file FILE]\n"
          "               [--port-file FILE] [--rpc-min-pollers N] [--rpc-max-pollers N]\n"
          "               [--auth on|off|auto] [--tls-cert FILE --tls-key FILE]\n"

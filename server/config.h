@@ -37,6 +37,10 @@ struct ServerConfig {
   int max_queued_uploads = 32;
   // An upload stream that sends nothing for this long is cancelled [s].
   int upload_idle_timeout_s = 60;
+  // Resident memory above this [MiB] refuses new uploads, exports, training, model imports
+  // and queries that need a new costmap (RESOURCE_EXHAUSTED) until it drops; cheap queries
+  // and health still answer. 0 = off.
+  std::int64_t max_rss_mb = 0;
   // Prometheus metrics over HTTP (GET /metrics) on host:port; empty = off.
   std::string metrics_address;
 

@@ -220,6 +220,12 @@ absl::Status Daemon::Start() {
                      static_cast<double>(services->queue.running())});
       out.push_back({"digmap_resident_memory_bytes", "Resident set size of digmapd.", "",
                      static_cast<double>(ResidentBytes())});
+      out.push_back({"digmap_max_rss_bytes",
+                     "max_rss_mb in bytes: above it expensive calls are refused (0: off).", "",
+                     static_cast<double>(services->memory.cap_bytes())});
+      out.push_back({"digmap_memory_refusals_total",
+                     "Calls refused because the resident set was above max_rss_mb.", "",
+                     static_cast<double>(services->memory.refused())});
       const std::vector<SiteListing> sites = services->state->List();
       out.push_back({"digmap_sites", "Sites served (degraded ones included).", "",
                      static_cast<double>(sites.size())});

@@ -109,6 +109,7 @@ grpc::Status DetectionService::TrainClassifier(grpc::ServerContext* context,
                                                const v1::TrainClassifierRequest* request,
                                                v1::ModelInfo* response) {
   if (auto denied = access_.Check(context); !denied.ok()) return denied;
+  if (auto st = Admit(memory_, "training a classifier"); !st.ok()) return ToGrpc(st);
   const CallWatcher::Watch call = calls_.Begin(context);
   const std::vector<std::int64_t> flight_ids(request->flight_ids().begin(),
                                              request->flight_ids().end());
@@ -165,6 +166,7 @@ grpc::Status DetectionService::ImportModel(grpc::ServerContext* context,
                                            const v1::ImportModelRequest* request,
                                            v1::ModelInfo* response) {
   if (auto denied = access_.Check(context); !denied.ok()) return denied;
+  if (auto st = Admit(memory_, "a model import"); !st.ok()) return ToGrpc(st);
   const std::string description =
       request->description().empty() ? "imported" : request->description();
   return ActiveModelInfo(sites_.ImportModel(request->site_id(), request->model(), description),

@@ -5,6 +5,7 @@
 #include "digmap/v1/detection.grpc.pb.h"
 #include "server/access.h"
 #include "server/call_context.h"
+#include "server/memory_guard.h"
 #include "server/site_state.h"
 
 namespace digmap::server {
@@ -42,9 +43,13 @@ class DetectionService final : public v1::DetectionService::Service {
                                    const v1::GetReclassificationRequest* request,
                                    v1::Reclassification* response) override;
 
+  // Admission by memory for the expensive calls (server/memory_guard.h); none: no check.
+  void set_memory_guard(const MemoryGuard* memory) { memory_ = memory; }
+
  private:
   SiteState& sites_;
   const AccessControl& access_;  // every handler asks it first (server/access.h)
+  const MemoryGuard* memory_ = nullptr;
   CallWatcher& calls_;
 };
 

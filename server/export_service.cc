@@ -461,6 +461,7 @@ grpc::Status ExportService::Export(grpc::ServerContext* context, const v1::Expor
   auto run = [&]() -> absl::Status {
     DIGMAP_RETURN_IF_ERROR(CheckName(request->name()));
     DIGMAP_ASSIGN_OR_RETURN(auto snap, sites_.Get(request->site_id()));
+    DIGMAP_RETURN_IF_ERROR(Admit(memory_, "an export"));
     Exporter exporter(sites_, queries_, *request, std::move(snap), call.token());
     DIGMAP_ASSIGN_OR_RETURN(const std::vector<ExportFile> files, exporter.Run());
     for (const ExportFile& f : files) DIGMAP_RETURN_IF_ERROR(Send(f, context, writer));

@@ -5,6 +5,7 @@
 #include "digmap/v1/export.grpc.pb.h"
 #include "server/access.h"
 #include "server/call_context.h"
+#include "server/memory_guard.h"
 #include "server/site_queries.h"
 #include "server/site_state.h"
 
@@ -25,11 +26,15 @@ class ExportService final : public v1::ExportService::Service {
   grpc::Status Export(grpc::ServerContext* context, const v1::ExportRequest* request,
                       grpc::ServerWriter<v1::ExportChunk>* writer) override;
 
+  // Admission by memory for the expensive calls (server/memory_guard.h); none: no check.
+  void set_memory_guard(const MemoryGuard* memory) { memory_ = memory; }
+
  private:
   const SiteState& sites_;
   SiteQueries& queries_;
   CallWatcher& calls_;
   const AccessControl& access_;  // every handler asks it first (server/access.h)
+  const MemoryGuard* memory_ = nullptr;
 };
 
 }  // namespace digmap::server

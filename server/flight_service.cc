@@ -60,6 +60,8 @@ grpc::Status FlightService::UploadFlight(grpc::ServerContext* context,
   const v1::UploadHeader header = msg.header();
   const std::int64_t site_id = header.site_id();
   if (auto site = sites_.Get(site_id); !site.ok()) return ToGrpc(site.status());
+  // Before any byte is buffered (the call ends; the client's stream is not read on).
+  if (auto st = Admit(memory_, "a new upload"); !st.ok()) return ToGrpc(st);
   auto format = FromProto(header.format());
   if (!format.ok()) return ToGrpc(format.status());
   if (header.capture_time().size() > 64) {

@@ -12,6 +12,7 @@
 #include "server/access.h"
 #include "server/call_context.h"
 #include "server/ingest_queue.h"
+#include "server/memory_guard.h"
 #include "server/site_state.h"
 
 namespace digmap::server {
@@ -40,9 +41,13 @@ class FlightService final : public v1::FlightService::Service {
   grpc::Status WatchUploads(grpc::ServerContext* context, const v1::WatchUploadsRequest* request,
                             grpc::ServerWriter<v1::UploadProgress>* writer) override;
 
+  // Admission by memory for the expensive calls (server/memory_guard.h); none: no check.
+  void set_memory_guard(const MemoryGuard* memory) { memory_ = memory; }
+
  private:
   SiteState& sites_;
   const AccessControl& access_;  // every handler asks it first (server/access.h)
+  const MemoryGuard* memory_ = nullptr;
   ProgressHub& progress_;
   CallWatcher& calls_;
   FlightLimits limits_;

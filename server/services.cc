@@ -19,6 +19,7 @@ Services::Services(const ServerConfig& config, std::unique_ptr<Store> store_in, 
       processor(*store, model_provider, surface_models, PipelineOptions{}),
       queue(config.workers, static_cast<std::size_t>(config.max_queued_uploads)),
       calls(clock),
+      memory(config.max_rss_mb),
       server_info(config.data_dir, clock),
       operations(*store, config.data_dir, config.backup_keep, clock) {}
 
@@ -77,6 +78,11 @@ absl::Status Services::Open(const ServerConfig& config) {
   operations.set_access(checks);
   reloc = std::make_unique<RelocalizationService>(*state, std::move(sessions), checks);
   surface = std::make_unique<SurfaceService>(*state, calls, checks);
+  flights->set_memory_guard(&memory);
+  exports->set_memory_guard(&memory);
+  detections->set_memory_guard(&memory);
+  surface->set_memory_guard(&memory);
+  site_queries->set_memory_guard(&memory);
   return absl::OkStatus();
 }
 

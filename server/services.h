@@ -18,6 +18,7 @@
 #include "server/export_service.h"
 #include "server/flight_service.h"
 #include "server/ingest_queue.h"
+#include "server/memory_guard.h"
 #include "server/model_provider.h"
 #include "server/operations_service.h"
 #include "server/pipeline_processor.h"
@@ -62,6 +63,7 @@ class Services {
   IngestQueue queue;
   ProgressHub progress;
   CallWatcher calls;
+  MemoryGuard memory;  // max_rss_mb
   std::unique_ptr<SiteState> state;
   // Auth on: the tokens and the method table (server/access.h); null: auth off.
   std::unique_ptr<AccessControl> access;

@@ -59,7 +59,7 @@ absl::StatusOr<VehicleProfile> SiteQueries::Vehicle(const SiteSnapshot& snap,
 
 absl::StatusOr<std::shared_ptr<const plan::Costmap>> SiteQueries::Costmap(
     const SiteSnapshot& snap, const VehicleProfile& vehicle, double semantic_weight,
-    const CancelToken& cancel) {
+    const CancelToken& cancel, const MemoryGuard* memory) {
   DIGMAP_ASSIGN_OR_RETURN(
       const plan::CostmapParams params,
       sitemap::VehicleCostmapParams(vehicle.width_m, vehicle.margin_m, vehicle.max_slope_deg,
@@ -68,6 +68,7 @@ absl::StatusOr<std::shared_ptr<const plan::Costmap>> SiteQueries::Costmap(
                                        params.semantic_weight);
   return snap.costmaps->GetOrBuild(
       key, [&]() -> absl::StatusOr<std::shared_ptr<const plan::Costmap>> {
+        DIGMAP_RETURN_IF_ERROR(Admit(memory, "a query that needs a new costmap"));
         DIGMAP_ASSIGN_OR_RETURN(auto costmap,
                                 sitemap::BuildSiteCostmap(ViewOf(snap), params, cancel));
         return std::make_shared<const plan::Costmap>(std::move(costmap));
@@ -92,7 +93,7 @@ absl::StatusOr<ParkingReply> SiteQueries::SuggestParking(const v1::SuggestParkin
   }
   query.max_results = request.k() == 0 ? 3 : request.k();
   query.with_path = request.with_path();
-  DIGMAP_ASSIGN_OR_RETURN(auto costmap, Costmap(snap, v, 0.0, cancel));
+  DIGMAP_ASSIGN_OR_RETURN(auto costmap, Costmap(snap, v, 0.0, cancel, memory_));
   auto ws = workspaces_.Acquire();
   auto answer = sitemap::SuggestParking(ViewOf(snap), *costmap, query, *ws, cancel);
   workspaces_.Release(std::move(ws));
@@ -114,7 +115,7 @@ absl::StatusOr<PathReply> SiteQueries::PlanPath(const v1::PlanPathRequest& reque
   DIGMAP_ASSIGN_OR_RETURN(query.start, PointOf(request.has_start(), request.start(), "start"));
   query.compare_obstacle_only = request.compare_obstacle_only();
   DIGMAP_ASSIGN_OR_RETURN(auto costmap,
-                          Costmap(snap, vehicle, request.semantic_weight(), cancel));
+                          Costmap(snap, vehicle, request.semantic_weight(), cancel, memory_));
   auto ws = workspaces_.Acquire();
   auto report = sitemap::PlanPath(ViewOf(snap), *costmap, query, *ws, cancel);
   workspaces_.Release(std::move(ws));

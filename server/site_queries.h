@@ -14,6 +14,7 @@
 #include "core/plan/costmap.h"
 #include "core/sitemap/site_queries.h"
 #include "digmap/v1/query.pb.h"
+#include "server/memory_guard.h"
 #include "server/site_state.h"
 
 namespace digmap::server {
@@ -43,10 +44,14 @@ class SiteQueries {
                                                               const std::string& name);
 
   // The snapshot's costmap for `vehicle` (built once per snapshot and parameters).
-  // `semantic_weight` as sitemap::VehicleCostmapParams.
+  // `semantic_weight` as sitemap::VehicleCostmapParams. A costmap not built yet asks
+  // `memory` first (RESOURCE_EXHAUSTED above max_rss_mb); a cached one is served.
   [[nodiscard]] static absl::StatusOr<std::shared_ptr<const plan::Costmap>> Costmap(
       const SiteSnapshot& snap, const VehicleProfile& vehicle, double semantic_weight,
-      const CancelToken& cancel);
+      const CancelToken& cancel, const MemoryGuard* memory = nullptr);
+
+  // Admission by memory for new costmaps (server/memory_guard.h); none: no check.
+  void set_memory_guard(const MemoryGuard* memory) { memory_ = memory; }
 
   // The request validated and run on the site's current snapshot (its site_id is used).
   // INVALID_ARGUMENT naming the bad field; NOT_FOUND; FAILED_PRECONDITION; the planners'.
@@ -72,6 +77,7 @@ class SiteQueries {
   };
 
   const SiteState& sites_;
+  const MemoryGuard* memory_ = nullptr;
   WorkspacePool workspaces_;
 };
 

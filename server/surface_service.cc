@@ -62,6 +62,7 @@ grpc::Status SurfaceService::TrainSurfaceClassifier(
     grpc::ServerContext* context, const v1::TrainSurfaceClassifierRequest* request,
     v1::SurfaceModelInfo* response) {
   if (auto denied = access_.Check(context); !denied.ok()) return denied;
+  if (auto st = Admit(memory_, "training a surface model"); !st.ok()) return ToGrpc(st);
   const CallWatcher::Watch call = calls_.Begin(context);
   auto trained = sites_.TrainSurfaceModel(request->site_id(), call.token());
   if (!trained.ok()) return ToGrpc(trained.status());

@@ -47,3 +47,5 @@ target_compile_definitions(reliability_load_bench PRIVATE DIGMAPD_PATH="$<TARGET
 add_test(NAME reliability_load_bench_short
          COMMAND reliability_load_bench --clients 4 --seconds 5 --flights 2 --size-m 60)
 set_tests_properties(reliability_load_bench_short PROPERTIES TIMEOUT 120)
+# max_rss_mb: above it the expensive calls are refused, the cheap ones answer (about 10 s).
+digmap_reliability_test(memory_cap_test)

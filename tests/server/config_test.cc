@@ -51,6 +51,15 @@ TEST(ServerConfigTest, RejectsUnknownAndInvalid) {
   EXPECT_EQ(LoadConfigFile("/nonexistent/digmap.conf").status().code(), absl::StatusCode::kNotFound);
 }
 
+TEST(ServerConfigTest, MaxRssMbIsOffByDefaultAndNotNegative) {
+  EXPECT_EQ(ServerConfig{}.max_rss_mb, 0);
+  auto c = ParseCommandLine({"--max-rss-mb", "2048"});
+  ASSERT_TRUE(c.ok()) << c.status();
+  EXPECT_EQ(c->max_rss_mb, 2048);
+  EXPECT_FALSE(ParseCommandLine({"--max-rss-mb=-1"}).ok());
+  EXPECT_FALSE(ParseCommandLine({"--max-rss-mb=lots"}).ok());
+}
+
 TEST(ServerConfigTest, AccessSettings) {
   auto c = ParseCommandLine({"--auth", "ON", "--tls-cert", "/c.pem", "--tls-key", "/k.pem",
                              "--tls-client-ca=/ca.pem", "--trusted-network", "yes"});
