@@ -40,7 +40,7 @@ function(digmap_server_libs suffix)
          gRPC::grpc++
          gRPC::grpc++_reflection spdlog::spdlog absl::status absl::statusor absl::strings
          absl::synchronization absl::time
-    PRIVATE_DEPS OpenSSL::Crypto PkgConfig::HTTPLIB)
+    PRIVATE_DEPS OpenSSL::Crypto PkgConfig::HTTPLIB absl::str_format)
   if(ARG_FLAGS)
     foreach(target digmap_store${suffix} digmap_server${suffix})
       target_compile_options(${target} PRIVATE ${ARG_FLAGS})

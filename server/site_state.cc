@@ -5,9 +5,11 @@
 
 #include <algorithm>
 #include <chrono>
+#include <cmath>
 #include <future>
 
 #include "absl/strings/str_cat.h"
+#include "absl/strings/str_format.h"
 #include "core/common/status_macros.h"
 #include "core/io/crs.h"
 #include "core/pipeline/perception.h"
@@ -569,6 +571,22 @@ absl::StatusOr<std::shared_ptr<const SiteSnapshot>> SiteState::ImportSparseMap(
   DIGMAP_ASSIGN_OR_RETURN(auto entry, Entry(site_id));
   MutexLock lock(&entry->mu);
   DIGMAP_ASSIGN_OR_RETURN(auto current, Current(*entry));
+  // Nodes may lie beside the site (a pole outside the fence), not kilometres away: that is a
+  // map of another site or in another CRS (it was stored and served before).
+  constexpr double kMaxNodeOutsideM = 500.0;
+  const SiteGrid& g = current->site.grid;
+  for (std::size_t i = 0; i < nodes.nodes().size(); ++i) {
+    const WorldPoint p = nodes.nodes()[i].position;
+    const double dx = std::max({g.origin_x - p.x, p.x - (g.origin_x + g.width_m()), 0.0});
+    const double dy = std::max({g.origin_y - p.y, p.y - (g.origin_y + g.height_m()), 0.0});
+    if (std::hypot(dx, dy) > kMaxNodeOutsideM) {
+      return absl::InvalidArgumentError(absl::StrFormat(
+          "sparse map node %d at (%.1f, %.1f) lies %.0f m outside site %d (x %.1f..%.1f, "
+          "y %.1f..%.1f in %s; at most %.0f m allowed): a map of another site or CRS?",
+          i + 1, p.x, p.y, std::hypot(dx, dy), site_id, g.origin_x, g.origin_x + g.width_m(),
+          g.origin_y, g.origin_y + g.height_m(), g.crs.substr(0, 64), kMaxNodeOutsideM));
+    }
+  }
   DIGMAP_RETURN_IF_ERROR(store_.SaveSparseMap(site_id, map_text));
   DIGMAP_ASSIGN_OR_RETURN(auto next, entry->model->SparseMapImported(std::move(nodes), *current));
   Publish(*entry, next);

@@ -10,10 +10,12 @@
 
 #include <algorithm>
 #include <chrono>
+#include <cstdlib>
 #include <limits>
 #include <map>
 #include <set>
 #include <string>
+#include <tuple>
 #include <vector>
 
 #include "absl/strings/str_cat.h"
@@ -256,6 +258,26 @@ std::vector<Case> AllCases() {
     });
   };
 
+  // LabelDetections of one label: (flight, detection, class) from the fixture.
+  auto label = [](auto ids) {
+    return U<DetectionService>(&DetectionService::Stub::LabelDetections, [=](Fixture& f) {
+      const auto [flight, detection, object_class] = ids(f);
+      auto r = WithFlight<v1::LabelDetectionsRequest>(flight);
+      auto* l = r.add_labels();
+      l->set_detection_id(detection);
+      l->set_object_class(object_class);
+      return r;
+    });
+  };
+  // ImportSparseMap of the text `text(f)` to the fixture's site (or `site`).
+  auto import_map = [](auto text, std::int64_t site = 0) {
+    return U<RelocalizationService>(&RelocalizationService::Stub::ImportSparseMap, [=](Fixture& f) {
+      auto r = WithSite<v1::ImportSparseMapRequest>(site != 0 ? site : f.site);
+      r.set_map_file(text(f));
+      return r;
+    });
+  };
+
   std::vector<Case> cases =
       {
           {server + "GetServerInfo", "100 KB unknown field is ignored", kOk,
@@ -346,7 +368,11 @@ std::vector<Case> AllCases() {
            [](Fixture& f, grpc::ClientContext* ctx) {
              return UploadMessages(f, ctx, {Chunk(f.sim.tiff), Header(f, 10)});
            }},
-          {flights + "UploadFlight", "header only, no bytes", kInvalid,
+          {flights + "UploadFlight", "header declares bytes, none sent", kInvalid,
+           [](Fixture& f, grpc::ClientContext* ctx) {
+             return UploadMessages(f, ctx, {Header(f, 100000)});
+           }},
+          {flights + "UploadFlight", "total_bytes 0", kInvalid,
            [](Fixture& f, grpc::ClientContext* ctx) {
              return UploadMessages(f, ctx, {Header(f, 0)});
            }},
@@ -386,10 +412,12 @@ std::vector<Case> AllCases() {
              h.mutable_header()->set_ortho_bytes(4096);
              return UploadMessages(f, ctx, {h, Chunk(tiff), OrthoChunk(std::string(4096, 'Z'))});
            }},
-          {flights + "UploadFlight", "garbage PCD", kInvalid,
+          {flights + "UploadFlight", "PCD header claiming 10^8 points, 2 bytes of data", kInvalid,
            [](Fixture& f, grpc::ClientContext* ctx) {
              const std::string pcd =
-                 "VERSION 0.7\nFIELDS x y z\nPOINTS 100000000\nDATA binary\n\x01\x02";
+                 "VERSION 0.7\nFIELDS x y z\nSIZE 4 4 4\nTYPE F F F\nCOUNT 1 1 1\n"
+                 "WIDTH 100000000\nHEIGHT 1\nVIEWPOINT 0 0 0 1 0 0 0\nPOINTS 100000000\n"
+                 "DATA binary\n\x01\x02";
              return UploadMessages(
                  f, ctx,
                  {Header(f, static_cast<std::int64_t>(pcd.size()), v1::FLIGHT_FORMAT_PCD),
@@ -450,33 +478,15 @@ std::vector<Case> AllCases() {
                                  r.set_min_confidence(std::numeric_limits<float>::quiet_NaN());
                                  return r;
                                })},
-          {dets + "LabelDetections", "unknown flight", kNotFound,
-           U<DetectionService>(&DetectionService::Stub::LabelDetections,
-                               [](Fixture& f) {
-                                 auto r = WithFlight<v1::LabelDetectionsRequest>(kUnknownId);
-                                 auto* l = r.add_labels();
-                                 l->set_detection_id(f.detection);
-                                 l->set_object_class(v1::OBJECT_CLASS_NOISE);
-                                 return r;
-                               })},
-          {dets + "LabelDetections", "unknown detection", kNotFound,
-           U<DetectionService>(&DetectionService::Stub::LabelDetections,
-                               [](Fixture& f) {
-                                 auto r = WithFlight<v1::LabelDetectionsRequest>(f.flight);
-                                 auto* l = r.add_labels();
-                                 l->set_detection_id(kUnknownId);
-                                 l->set_object_class(v1::OBJECT_CLASS_NOISE);
-                                 return r;
-                               })},
-          {dets + "LabelDetections", "class 99", kInvalid,
-           U<DetectionService>(&DetectionService::Stub::LabelDetections,
-                               [](Fixture& f) {
-                                 auto r = WithFlight<v1::LabelDetectionsRequest>(f.flight);
-                                 auto* l = r.add_labels();
-                                 l->set_detection_id(f.detection);
-                                 l->set_object_class(static_cast<v1::ObjectClass>(99));
-                                 return r;
-                               })},
+          {dets + "LabelDetections", "unknown flight", kNotFound, label([](Fixture& f) {
+             return std::tuple{kUnknownId, f.detection, v1::OBJECT_CLASS_NOISE};
+           })},
+          {dets + "LabelDetections", "unknown detection", kNotFound, label([](Fixture& f) {
+             return std::tuple{f.flight, kUnknownId, v1::OBJECT_CLASS_NOISE};
+           })},
+          {dets + "LabelDetections", "class 99", kInvalid, label([](Fixture& f) {
+             return std::tuple{f.flight, f.detection, static_cast<v1::ObjectClass>(99)};
+           })},
           {dets + "TrainClassifier", "unknown site", kNotFound,
            U<DetectionService>(
                &DetectionService::Stub::TrainClassifier,
@@ -611,6 +621,7 @@ std::vector<Case> AllCases() {
            parking([](Fixture&, v1::SuggestParkingRequest& r) {
              r.clear_vehicle();
              r.mutable_profile()->set_name("inf");
+             r.mutable_profile()->set_object_class(v1::OBJECT_CLASS_DUMP_TRUCK);
              r.mutable_profile()->set_length_m(kInf);
              r.mutable_profile()->set_width_m(2);
            })},
@@ -643,35 +654,18 @@ std::vector<Case> AllCases() {
                &RelocalizationService::Stub::ExportSparseMap,
                [](Fixture&) { return WithSite<v1::GetSparseMapRequest>(kUnknownId); })},
           {reloc + "ImportSparseMap", "unknown site", kNotFound,
-           U<RelocalizationService>(&RelocalizationService::Stub::ImportSparseMap,
-                                    [](Fixture& f) {
-                                      auto r = WithSite<v1::ImportSparseMapRequest>(kUnknownId);
-                                      r.set_map_file(absl::StrCat("dump_truck, ", f.in_x(), ", ",
-                                                                  f.in_y(), ": 0\n"));
-                                      return r;
-                                    })},
+           import_map(
+               [](Fixture& f) {
+                 return absl::StrCat("dump_truck, ", f.in_x(), ", ", f.in_y(), ": 0\n");
+               },
+               kUnknownId)},
           {reloc + "ImportSparseMap", "garbage lines", kInvalid,
-           U<RelocalizationService>(&RelocalizationService::Stub::ImportSparseMap,
-                                    [](Fixture& f) {
-                                      auto r = WithSite<v1::ImportSparseMapRequest>(f.site);
-                                      r.set_map_file("this is, not: a map\n\x01\x02\x03\n");
-                                      return r;
-                                    })},
+           import_map([](Fixture&) { return std::string("this is, not: a map\n\x01\x02\x03\n"); })},
           {reloc + "ImportSparseMap", "NaN coordinates", kInvalid,
-           U<RelocalizationService>(&RelocalizationService::Stub::ImportSparseMap,
-                                    [](Fixture& f) {
-                                      auto r = WithSite<v1::ImportSparseMapRequest>(f.site);
-                                      r.set_map_file("dump_truck, nan, nan: 1, 2, 3\n");
-                                      return r;
-                                    })},
-          {reloc + "ImportSparseMap", "a node off the site", kInvalid,
-           U<RelocalizationService>(&RelocalizationService::Stub::ImportSparseMap,
-                                    [](Fixture& f) {
-                                      auto r = WithSite<v1::ImportSparseMapRequest>(f.site);
-                                      r.set_map_file(absl::StrCat("dump_truck, ", f.out_x(), ", ",
-                                                                  f.in_y(), ": 1, 2, 3\n"));
-                                      return r;
-                                    })},
+           import_map([](Fixture&) { return std::string("dump_truck, nan, nan: 0\n"); })},
+          {reloc + "ImportSparseMap", "a node off the site", kInvalid, import_map([](Fixture& f) {
+             return absl::StrCat("dump_truck, ", f.out_x(), ", ", f.in_y(), ": 0\n");
+           })},
           {reloc + "StartRelocalization", "unknown site", kNotFound,
            U<RelocalizationService>(
                &RelocalizationService::Stub::StartRelocalization,
@@ -841,9 +835,10 @@ TEST_F(BadInputTest, EveryCaseGetsItsCodeAShortMessageAndChangesNothing) {
         std::chrono::duration<double>(std::chrono::steady_clock::now() - c0).count();
     const std::string what = absl::StrCat(c.method, " (", c.name, "): got ", st.error_code(), " '",
                                           st.error_message().substr(0, 300), "'");
-    slowest.emplace_back(seconds, absl::StrCat(c.method.substr(c.method.rfind('/') + 1), " (",
-                                               c.name, ")"));
+    slowest.emplace_back(seconds,
+                         absl::StrCat(c.method.substr(c.method.rfind('/') + 1), " (", c.name, ")"));
     ++by_code[st.error_code()];
+    if (std::getenv("DIGMAP_BAD_INPUT_VERBOSE") != nullptr) std::printf("%s\n", what.c_str());
     EXPECT_EQ(st.error_code(), c.want) << what;
     EXPECT_NE(st.error_code(), StatusCode::UNKNOWN) << what;
     EXPECT_NE(st.error_code(), StatusCode::INTERNAL) << what;
