@@ -1,8 +1,10 @@
-// CostmapCache: one build per key, a byte budget with least-recently-used eviction, and
-// status messages cut to a size every client accepts.
+// CostmapCache: one build per key, a byte budget with least-recently-used eviction, the
+// memory guard in front of new builds, and status messages cut to a size every client
+// accepts.
 #include <gtest/gtest.h>
 
 #include "core/plan/costmap.h"
+#include "server/memory_guard.h"
 #include "server/site_snapshot.h"
 #include "server/status_util.h"
 
@@ -70,6 +72,47 @@ TEST(CostmapCacheTest, AFailedBuildIsNotCached) {
   EXPECT_EQ(cache.GetOrBuild("k", fail).status().code(), absl::StatusCode::kCancelled);
   EXPECT_EQ(builds, 2);
   EXPECT_EQ(cache.size(), 0u);
+}
+
+TEST(MemoryGuardTest, RefusesAboveTheCapCountsRefusalsAndIsOffAtZero) {
+  std::int64_t rss = 100 << 20;
+  const MemoryGuard guard(200, [&] { return rss; });
+  EXPECT_EQ(guard.cap_bytes(), std::int64_t{200} << 20);
+  EXPECT_TRUE(guard.Admit("an export").ok());
+  rss = (200 << 20) + 1;
+  const absl::Status refused = guard.Admit("an export");
+  EXPECT_EQ(refused.code(), absl::StatusCode::kResourceExhausted);
+  EXPECT_NE(refused.message().find("server memory above max_rss_mb (RSS 200 MiB > 200 MiB): "
+                                   "an export refused"),
+            std::string::npos)
+      << refused;
+  EXPECT_EQ(guard.refused(), 1);
+  int reads = 0;
+  const MemoryGuard off(0, [&] { return ++reads, std::int64_t{1} << 40; });
+  EXPECT_TRUE(off.Admit("anything").ok());
+  EXPECT_EQ(reads, 0) << "off: RSS is not even read";
+  EXPECT_TRUE(Admit(nullptr, "no guard").ok());
+}
+
+// As SiteQueries::Costmap uses it: the guard inside the cache's builder, so a cached
+// costmap is served above the cap and only a new one is refused.
+TEST(MemoryGuardTest, ACachedCostmapIsServedAboveTheCapANewOneIsNot) {
+  std::int64_t rss = 0;
+  const MemoryGuard guard(64, [&] { return rss; });
+  CostmapCache cache;
+  auto get = [&](const std::string& key) {
+    return cache.GetOrBuild(key, [&]() -> absl::StatusOr<std::shared_ptr<const plan::Costmap>> {
+      if (auto st = guard.Admit("a query that needs a new costmap"); !st.ok()) return st;
+      return MakeCostmap(50, 50);
+    });
+  };
+  ASSERT_TRUE(get("weight 4").ok());
+  rss = std::int64_t{65} << 20;
+  EXPECT_TRUE(get("weight 4").ok());
+  EXPECT_EQ(get("weight 2").status().code(), absl::StatusCode::kResourceExhausted);
+  EXPECT_EQ(cache.size(), 1u);
+  rss = 0;
+  EXPECT_TRUE(get("weight 2").ok()) << "below the cap again: built";
 }
 
 TEST(StatusMessageTest, LongMessagesAreCutAtACharacterBoundary) {
