@@ -181,6 +181,8 @@ absl::Status SiteState::Reclassify(std::int64_t site_id, std::int64_t generation
     job.model_id = active.record.id;
     job.flights_total = static_cast<int>(flights.size());
   });
+  pipeline::PerceptionWorkspace workspace;  // reused from flight to flight
+  pipeline::SegmentedFlight segmented;
   for (const FlightRecord& flight : flights) {
     DIGMAP_RETURN_IF_ERROR(superseded());
     // Read and computed without the site's lock (uploads and queries go on); a flight
@@ -197,13 +199,39 @@ absl::Status SiteState::Reclassify(std::int64_t site_id, std::int64_t generation
     if (!ground.ok()) {
       return absl::DataLossError(absl::StrCat("flight ", flight.id, " has no stored ground"));
     }
-    DIGMAP_RETURN_IF_ERROR(pipeline::ReclassifyDetections(*layers, **ground, *active.model,
-                                                          options_.classifier.perception,
-                                                          *detections, stop_));
+    // An unlabelled flight is detected again: the new model's votes choose the subcluster
+    // cut (eq. (1)) on the stored layers and ground. A labelled one keeps its detections
+    // (a label names a detection id, which must keep meaning the same cells) and only
+    // their classes change.
+    auto labels = store_.GetLabels(flight.id);
+    if (absl::IsNotFound(labels.status())) {
+      UpdateJob(site_id, [](ReclassificationJob& job) { ++job.flights_done; });
+      continue;
+    }
+    DIGMAP_RETURN_IF_ERROR(labels.status());
+    const pipeline::PerceptionParams& params = options_.classifier.perception;
+    const bool redetect = labels->empty();
+    if (redetect) {
+      DIGMAP_ASSIGN_OR_RETURN(*detections,
+                              pipeline::RedetectFlight(*layers, **ground, *active.model, params,
+                                                       workspace, segmented, stop_));
+    } else {
+      DIGMAP_RETURN_IF_ERROR(pipeline::ReclassifyDetections(*layers, **ground, *active.model,
+                                                            params, *detections, stop_));
+    }
     {
       MutexLock lock(&entry->mu);
       if (entry->deleted) return SiteDeleted(site_id);
-      const absl::Status written = store_.UpdateDetectionClasses(flight.id, *detections);
+      absl::Status written = redetect ? store_.ReplaceDetections(flight.id, *detections)
+                                      : store_.UpdateDetectionClasses(flight.id, *detections);
+      if (redetect && absl::IsFailedPrecondition(written)) {
+        // Labelled since the labels were read: the stored cut stays, classes only (rare;
+        // computed under the lock so that no label can come between).
+        DIGMAP_ASSIGN_OR_RETURN(*detections, store_.LoadDetections(flight.id));
+        DIGMAP_RETURN_IF_ERROR(pipeline::ReclassifyDetections(*layers, **ground, *active.model,
+                                                              params, *detections, stop_));
+        written = store_.UpdateDetectionClasses(flight.id, *detections);
+      }
       if (!written.ok() && !absl::IsNotFound(written)) return written;
     }
     UpdateJob(site_id, [](ReclassificationJob& job) { ++job.flights_done; });

@@ -112,29 +112,15 @@ absl::StatusOr<PerceptionModel> PerceptionModel::LoadFile(const std::string& pat
   return m;
 }
 
-absl::StatusOr<SegmentedFlight> SegmentFlight(const LayeredRaster& dem,
-                                              std::span<const Layer* const> previous,
-                                              const PerceptionParams& params,
-                                              const SegmentOptions& options,
-                                              const CancelToken& cancel) {
-  PerceptionWorkspace ws;
-  SegmentedFlight out;
-  DIGMAP_RETURN_IF_ERROR(SegmentFlight(dem, previous, params, options, ws, out, cancel));
-  return out;
-}
+namespace {
 
-absl::Status SegmentFlight(const LayeredRaster& dem, std::span<const Layer* const> previous,
-                           const PerceptionParams& params, const SegmentOptions& options,
-                           PerceptionWorkspace& ws, SegmentedFlight& out,
-                           const CancelToken& cancel) {
-  DIGMAP_RETURN_IF_ERROR(params.Validate());
-  DIGMAP_ASSIGN_OR_RETURN(ground::DemLayers layers, ground::ResolveDemLayers(dem));
+// SegmentFlight after its ground step (out.ground and out.height_above_ground set):
+// clusters, subcluster trees and the features of every tree node.
+absl::Status SegmentObjects(const LayeredRaster& dem, const ground::DemLayers& layers,
+                            const PerceptionParams& params, const SegmentOptions& options,
+                            PerceptionWorkspace& ws, SegmentedFlight& out,
+                            const CancelToken& cancel) {
   const SiteGrid& grid = dem.grid();
-  for (const Layer* p : previous) {
-    if (p == nullptr || p->rows() != grid.rows || p->cols() != grid.cols) {
-      return absl::InvalidArgumentError("a previous day's ground is missing or of another size");
-    }
-  }
   out.grid = grid;
   out.clusters.clear();
   out.trees.clear();
@@ -142,23 +128,6 @@ absl::Status SegmentFlight(const LayeredRaster& dem, std::span<const Layer* cons
   out.node_points.clear();
   out.seconds_trees = out.seconds_features = 0.0;
   auto t0 = std::chrono::steady_clock::now();
-  ground::FlightGround& fg = ws.flight_ground;
-  // The outputs move into `out` and back into the workspace next time (buffers reused).
-  std::swap(fg.day_ground, out.day_ground);
-  std::swap(fg.ground, out.ground);
-  std::swap(fg.height_above_ground, out.height_above_ground);
-  std::swap(fg.source, out.ground_source);
-  DIGMAP_RETURN_IF_ERROR(ground::EstimateFlightGround(*layers.lowest, *layers.top, previous,
-                                                      grid.cell_size, params.ground, ws.ground,
-                                                      fg, cancel));
-  std::swap(fg.day_ground, out.day_ground);
-  std::swap(fg.ground, out.ground);
-  std::swap(fg.height_above_ground, out.height_above_ground);
-  std::swap(fg.source, out.ground_source);
-  out.ground_bump_cells = fg.bump_cells;
-  out.ground_history = fg.history;
-  out.seconds_ground = Seconds(t0);
-  t0 = std::chrono::steady_clock::now();
   DIGMAP_ASSIGN_OR_RETURN(out.clusters,
                           segment::ExtractClusters(layers, out.height_above_ground,
                                                    params.clusters, ws.clusters, cancel));
@@ -193,6 +162,86 @@ absl::Status SegmentFlight(const LayeredRaster& dem, std::span<const Layer* cons
   }
   out.seconds_features += Seconds(t0);
   return absl::OkStatus();
+}
+
+}  // namespace
+
+absl::StatusOr<SegmentedFlight> SegmentFlight(const LayeredRaster& dem,
+                                              std::span<const Layer* const> previous,
+                                              const PerceptionParams& params,
+                                              const SegmentOptions& options,
+                                              const CancelToken& cancel) {
+  PerceptionWorkspace ws;
+  SegmentedFlight out;
+  DIGMAP_RETURN_IF_ERROR(SegmentFlight(dem, previous, params, options, ws, out, cancel));
+  return out;
+}
+
+absl::Status SegmentFlight(const LayeredRaster& dem, std::span<const Layer* const> previous,
+                           const PerceptionParams& params, const SegmentOptions& options,
+                           PerceptionWorkspace& ws, SegmentedFlight& out,
+                           const CancelToken& cancel) {
+  DIGMAP_RETURN_IF_ERROR(params.Validate());
+  DIGMAP_ASSIGN_OR_RETURN(ground::DemLayers layers, ground::ResolveDemLayers(dem));
+  const SiteGrid& grid = dem.grid();
+  for (const Layer* p : previous) {
+    if (p == nullptr || p->rows() != grid.rows || p->cols() != grid.cols) {
+      return absl::InvalidArgumentError("a previous day's ground is missing or of another size");
+    }
+  }
+  auto t0 = std::chrono::steady_clock::now();
+  ground::FlightGround& fg = ws.flight_ground;
+  // The outputs move into `out` and back into the workspace next time (buffers reused).
+  std::swap(fg.day_ground, out.day_ground);
+  std::swap(fg.ground, out.ground);
+  std::swap(fg.height_above_ground, out.height_above_ground);
+  std::swap(fg.source, out.ground_source);
+  DIGMAP_RETURN_IF_ERROR(ground::EstimateFlightGround(*layers.lowest, *layers.top, previous,
+                                                      grid.cell_size, params.ground, ws.ground,
+                                                      fg, cancel));
+  std::swap(fg.day_ground, out.day_ground);
+  std::swap(fg.ground, out.ground);
+  std::swap(fg.height_above_ground, out.height_above_ground);
+  std::swap(fg.source, out.ground_source);
+  out.ground_bump_cells = fg.bump_cells;
+  out.ground_history = fg.history;
+  out.seconds_ground = Seconds(t0);
+  return SegmentObjects(dem, layers, params, options, ws, out, cancel);
+}
+
+absl::Status SegmentOnGround(const LayeredRaster& dem, const Layer& ground,
+                             const PerceptionParams& params, const SegmentOptions& options,
+                             PerceptionWorkspace& ws, SegmentedFlight& out,
+                             const CancelToken& cancel) {
+  DIGMAP_RETURN_IF_ERROR(params.Validate());
+  DIGMAP_ASSIGN_OR_RETURN(ground::DemLayers layers, ground::ResolveDemLayers(dem));
+  const SiteGrid& grid = dem.grid();
+  if (ground.rows() != grid.rows || ground.cols() != grid.cols) {
+    return absl::InvalidArgumentError("the flight's ground is of another size than its DEM");
+  }
+  const auto t0 = std::chrono::steady_clock::now();
+  out.day_ground = Layer();
+  out.ground_source.clear();
+  out.ground_bump_cells = 0;
+  out.ground_history = {};
+  out.ground = ground;
+  // As EstimateFlightGround computes it from the ground it settled on.
+  DIGMAP_RETURN_IF_ERROR(ground::ComputeHeightAboveGround(*layers.top, out.ground, out.ground,
+                                                          out.height_above_ground));
+  out.seconds_ground = Seconds(t0);
+  return SegmentObjects(dem, layers, params, options, ws, out, cancel);
+}
+
+absl::StatusOr<std::vector<Detection>> RedetectFlight(const LayeredRaster& dem,
+                                                      const Layer& ground,
+                                                      const PerceptionModel& model,
+                                                      const PerceptionParams& params,
+                                                      PerceptionWorkspace& ws,
+                                                      SegmentedFlight& segmented,
+                                                      const CancelToken& cancel) {
+  DIGMAP_RETURN_IF_ERROR(SegmentOnGround(dem, ground, params, {}, ws, segmented, cancel));
+  DIGMAP_RETURN_IF_ERROR(cancel.Check());
+  return DetectObjects(dem, segmented, model, params);
 }
 
 NodePredictions PredictNodes(const SegmentedFlight& flight,

@@ -118,6 +118,19 @@ struct PerceptionWorkspace {
                                          PerceptionWorkspace& workspace, SegmentedFlight& out,
                                          const CancelToken& cancel = {});
 
+// The same model-independent part of a stored flight from its DEM and the ground stored with
+// it (SegmentedFlight::ground as its upload computed it): heights above that ground as
+// EstimateFlightGround computes them, then clusters, subcluster trees and node features as
+// SegmentFlight computes them after its ground step, so that with the upload's ground the
+// trees are the upload's. day_ground, ground_source and the history stats stay empty.
+// INVALID_ARGUMENT for bad params or a ground of another size; errors of the stages;
+// CANCELLED / DEADLINE_EXCEEDED from `cancel`.
+[[nodiscard]] absl::Status SegmentOnGround(const LayeredRaster& dem, const Layer& ground,
+                                           const PerceptionParams& params,
+                                           const SegmentOptions& options,
+                                           PerceptionWorkspace& workspace, SegmentedFlight& out,
+                                           const CancelToken& cancel = {});
+
 // Classifier output per node of every tree (parallel to SegmentedFlight::node_features).
 using NodePredictions = std::vector<std::vector<classify::Prediction>>;
 [[nodiscard]] NodePredictions PredictNodes(const SegmentedFlight& flight,
@@ -157,7 +170,8 @@ using NodePredictions = std::vector<std::vector<classify::Prediction>>;
 // `ground` (the flight's stored ground, as at upload), then class, confidence and
 // probabilities come from `model` as DetectObjects gives them (vote shares without the
 // "part" share, the model's calibration on the confidence). The subcluster cut is not
-// revisited: a label refers to a detection id, which must keep meaning the same cells.
+// revisited: a label refers to a detection id, which must keep meaning the same cells
+// (digmapd uses it for labelled flights, RedetectFlight for the others).
 // INVALID_ARGUMENT when `dem` has no top surface or `ground` is of another size;
 // CANCELLED / DEADLINE_EXCEEDED from `cancel`.
 [[nodiscard]] absl::Status ReclassifyDetections(const LayeredRaster& dem, const Layer& ground,
@@ -165,6 +179,16 @@ using NodePredictions = std::vector<std::vector<classify::Prediction>>;
                                                 const PerceptionParams& params,
                                                 std::span<Detection> detections,
                                                 const CancelToken& cancel = {});
+
+// A stored flight detected again by another model: SegmentOnGround on its DEM and stored
+// ground (into `segmented`, reusing it and `workspace`), then DetectObjects with `model`:
+// the object selection (eq. (1) with the model's weights) is redone, so the detections
+// (ids, cells, boxes) are the ones an upload with `model` would have made on that ground.
+// Errors of SegmentOnGround.
+[[nodiscard]] absl::StatusOr<std::vector<Detection>> RedetectFlight(
+    const LayeredRaster& dem, const Layer& ground, const PerceptionModel& model,
+    const PerceptionParams& params, PerceptionWorkspace& workspace, SegmentedFlight& segmented,
+    const CancelToken& cancel = {});
 
 // The whole chain: SegmentFlight, then DetectObjects.
 struct FlightPerception {

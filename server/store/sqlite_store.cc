@@ -547,28 +547,33 @@ class SqliteStore final : public Store {
       o.Bind(1, rec.id).BindBlob(2, flight.orthophoto.data(), flight.orthophoto.size());
       DIGMAP_RETURN_IF_ERROR(o.Run());
     }
-    {
-      Stmt d(writer_.get(),
-             "INSERT INTO detections(flight_id, id, object_class, confidence, probabilities, "
-             "cells, box_x, box_y, box_length, box_width, box_yaw, max_height) "
-             "VALUES(?,?,?,?,?,?,?,?,?,?,?,?)");
-      for (const auto& det : flight.detections) {
-        d.Reset();
-        d.Bind(1, rec.id).Bind(2, det.id).Bind(3, ToIndex(det.object_class));
-        d.Bind(4, static_cast<double>(det.confidence));
-        d.BindBlob(5, det.probabilities.data(), sizeof(det.probabilities));
-        d.BindBlob(6, det.footprint.cells.data(), det.footprint.cells.size() * sizeof(CellIndex));
-        d.Bind(7, det.box.center.x).Bind(8, det.box.center.y).Bind(9, det.box.length);
-        d.Bind(10, det.box.width).Bind(11, det.box.yaw).Bind(12, static_cast<double>(det.max_height));
-        auto st = d.Run();
-        if (absl::IsAlreadyExists(st)) {
-          return absl::InvalidArgumentError(absl::StrCat("duplicate detection id ", det.id));
-        }
-        DIGMAP_RETURN_IF_ERROR(st);
-      }
-    }
+    DIGMAP_RETURN_IF_ERROR(InsertDetections(rec.id, flight.detections));
     DIGMAP_RETURN_IF_ERROR(tx.Commit());
     return rec;
+  }
+
+  // Inserts detections of a flight (inside the caller's transaction, write_mu_ held).
+  absl::Status InsertDetections(std::int64_t flight_id, const std::vector<Detection>& detections)
+      ABSL_EXCLUSIVE_LOCKS_REQUIRED(write_mu_) {
+    Stmt d(writer_.get(),
+           "INSERT INTO detections(flight_id, id, object_class, confidence, probabilities, "
+           "cells, box_x, box_y, box_length, box_width, box_yaw, max_height) "
+           "VALUES(?,?,?,?,?,?,?,?,?,?,?,?)");
+    for (const auto& det : detections) {
+      d.Reset();
+      d.Bind(1, flight_id).Bind(2, det.id).Bind(3, ToIndex(det.object_class));
+      d.Bind(4, static_cast<double>(det.confidence));
+      d.BindBlob(5, det.probabilities.data(), sizeof(det.probabilities));
+      d.BindBlob(6, det.footprint.cells.data(), det.footprint.cells.size() * sizeof(CellIndex));
+      d.Bind(7, det.box.center.x).Bind(8, det.box.center.y).Bind(9, det.box.length);
+      d.Bind(10, det.box.width).Bind(11, det.box.yaw).Bind(12, static_cast<double>(det.max_height));
+      auto st = d.Run();
+      if (absl::IsAlreadyExists(st)) {
+        return absl::InvalidArgumentError(absl::StrCat("duplicate detection id ", det.id));
+      }
+      DIGMAP_RETURN_IF_ERROR(st);
+    }
+    return absl::OkStatus();
   }
 
   absl::StatusOr<std::int64_t> ReserveFlightId() override {
@@ -871,6 +876,40 @@ class SqliteStore final : public Store {
             absl::StrCat("flight ", flight_id, " has no detection ", det.id));
       }
     }
+    return tx.Commit();
+  }
+
+  absl::Status ReplaceDetections(std::int64_t flight_id,
+                                 const std::vector<Detection>& detections) override {
+    MutexLock lock(&write_mu_);
+    Transaction tx(writer_.get());
+    DIGMAP_RETURN_IF_ERROR(tx.begin_status());
+    {
+      Stmt f(writer_.get(), "SELECT 1 FROM flights WHERE id = ?");
+      f.Bind(1, flight_id);
+      absl::Status st;
+      if (!f.Step(st)) {
+        DIGMAP_RETURN_IF_ERROR(st);
+        return absl::NotFoundError(absl::StrCat("no flight with id ", flight_id));
+      }
+    }
+    {
+      Stmt l(writer_.get(), "SELECT 1 FROM labels WHERE flight_id = ? LIMIT 1");
+      l.Bind(1, flight_id);
+      absl::Status st;
+      if (l.Step(st)) {
+        return absl::FailedPreconditionError(absl::StrCat(
+            "flight ", flight_id, " has labelled detections: its detections are kept"));
+      }
+      DIGMAP_RETURN_IF_ERROR(st);
+    }
+    Stmt del(writer_.get(), "DELETE FROM detections WHERE flight_id = ?");
+    del.Bind(1, flight_id);
+    DIGMAP_RETURN_IF_ERROR(del.Run());
+    DIGMAP_RETURN_IF_ERROR(InsertDetections(flight_id, detections));
+    Stmt n(writer_.get(), "UPDATE flights SET num_detections = ? WHERE id = ?");
+    n.Bind(1, static_cast<std::int64_t>(detections.size())).Bind(2, flight_id);
+    DIGMAP_RETURN_IF_ERROR(n.Run());
     return tx.Commit();
   }
 

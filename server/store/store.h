@@ -174,6 +174,13 @@ class Store {
   [[nodiscard]] virtual absl::Status UpdateDetectionClasses(
       std::int64_t flight_id, const std::vector<Detection>& detections) = 0;
 
+  // Replaces every stored detection of a flight (and its detection count) in one
+  // transaction: all or none. FAILED_PRECONDITION when any detection of the flight is
+  // labelled (a label names a detection id, whose cells must keep their meaning; nothing is
+  // written); NOT_FOUND for an unknown flight; INVALID_ARGUMENT for a repeated id.
+  [[nodiscard]] virtual absl::Status ReplaceDetections(
+      std::int64_t flight_id, const std::vector<Detection>& detections) = 0;
+
   // The orthophoto uploaded with a flight; nullopt when it had none. NOT_FOUND for an
   // unknown flight.
   [[nodiscard]] virtual absl::StatusOr<std::optional<std::vector<std::uint8_t>>> LoadOrthophoto(

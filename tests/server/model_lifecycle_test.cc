@@ -176,14 +176,41 @@ class ModelLifecycleTest : public ::testing::Test {
     }
     return counts;
   }
-  // The classes the site's active model gives a flight's stored detections, computed here
-  // from the store as the job computes them.
+  // What classes alone can reach on the stored cut: the stored footprints with the truth's
+  // classes (a detection that matches no true object at IoU 0.5 stays wrong whatever its
+  // class).
+  pipeline::ClassCounts OracleCounts(const std::vector<std::int64_t>& flights, int first_day) {
+    const SiteGrid& grid = Data().sim.site().grid;
+    pipeline::ClassCounts counts;
+    for (std::size_t i = 0; i < flights.size(); ++i) {
+      auto stored = services_->store->LoadDetections(flights[i]).value();
+      const auto& truth = Data().truths[first_day + i];
+      const auto truth_classes = LabelsFromTruth(stored, truth, grid);
+      for (std::size_t j = 0; j < stored.size(); ++j) {
+        stored[j].object_class = truth_classes[j].second;
+      }
+      counts.Add(pipeline::EvaluateDetections(grid, stored, truth).objects);
+    }
+    return counts;
+  }
+  // The classes the site's active model gives a flight, computed here from the store as the
+  // job computes them: a labelled flight's stored detections re-classified, an unlabelled
+  // one detected again on its stored layers and ground.
   std::vector<int> ClassesBy(const pipeline::PerceptionModel& model, std::int64_t flight) {
     auto detections = services_->store->LoadDetections(flight).value();
     auto layers = services_->store->LoadLayers(flight).value();
-    EXPECT_TRUE(pipeline::ReclassifyDetections(layers, layers.at(layers::kGround), model, {},
-                                               detections)
-                    .ok());
+    if (services_->store->GetLabels(flight).value().empty()) {
+      pipeline::PerceptionWorkspace ws;
+      pipeline::SegmentedFlight segmented;
+      auto redetected = pipeline::RedetectFlight(layers, layers.at(layers::kGround), model, {},
+                                                 ws, segmented);
+      EXPECT_TRUE(redetected.ok()) << redetected.status();
+      if (redetected.ok()) detections = *std::move(redetected);
+    } else {
+      EXPECT_TRUE(pipeline::ReclassifyDetections(layers, layers.at(layers::kGround), model, {},
+                                                 detections)
+                      .ok());
+    }
     std::vector<int> out;
     for (const auto& d : detections) out.push_back(ToIndex(d.object_class) + 1);
     return out;
@@ -219,6 +246,7 @@ TEST_F(ModelLifecycleTest, TrainingOnFourLabelledDaysUpdatesTheStoredMapOfAll8) 
   const v1::SuggestParkingResponse parking_before = Parking(site);
   const std::vector<std::int64_t> scored(flights.begin() + kLabelledDays, flights.end());
   const pipeline::ClassCounts default_counts = ObjectCounts(scored, kLabelledDays);
+  const pipeline::ClassCounts default_oracle = OracleCounts(scored, kLabelledDays);
 
   // The operator labels days 0-3 and trains on them.
   v1::TrainClassifierRequest train;
@@ -256,16 +284,23 @@ TEST_F(ModelLifecycleTest, TrainingOnFourLabelledDaysUpdatesTheStoredMapOfAll8) 
   // Without an upload: every stored flight carries the new model's classes, labels kept.
   const auto site_model = services_->model_provider.Get(site).value();
   EXPECT_EQ(site_model.record.id, trained.model_id());
-  int changed = 0, total = 0;
+  int changed = 0, total = 0, redetected_changed = 0;
   for (int k = 0; k < kDays; ++k) {
     const std::vector<int> now = Classes(flights[k]);
     EXPECT_EQ(now, ClassesBy(*site_model.model, flights[k])) << "day " << k;
-    ASSERT_EQ(now.size(), before[k].size());
-    for (std::size_t i = 0; i < now.size(); ++i) changed += now[i] != before[k][i];
-    total += static_cast<int>(now.size());
+    if (k < kLabelledDays) {  // the labelled cut is kept, only its classes change
+      ASSERT_EQ(now.size(), before[k].size());
+      for (std::size_t i = 0; i < now.size(); ++i) changed += now[i] != before[k][i];
+      total += static_cast<int>(now.size());
+    } else {
+      redetected_changed += now != before[k];
+    }
   }
-  std::printf("reclassify: %d of %d stored detections changed class\n", changed, total);
+  std::printf("reclassify: %d of %d labelled detections changed class; %d of %d unlabelled "
+              "days detected anew differ from their upload\n",
+              changed, total, redetected_changed, kDays - kLabelledDays);
   EXPECT_GT(changed, 0);
+  EXPECT_GT(redetected_changed, 0);
   for (int k = 0; k < kLabelledDays; ++k) {
     EXPECT_EQ(services_->store->GetLabels(flights[k]).value(), labels_before[k]);
   }
@@ -308,24 +343,17 @@ TEST_F(ModelLifecycleTest, TrainingOnFourLabelledDaysUpdatesTheStoredMapOfAll8) 
 
   // The 4 days nobody labelled, scored against the truth.
   const pipeline::ClassCounts site_counts = ObjectCounts(scored, kLabelledDays);
-  // What re-classification alone can reach: the stored footprints with the truth's classes
-  // (a detection that matches no true object at IoU 0.5 stays wrong whatever its class).
-  pipeline::ClassCounts oracle;
-  for (int k = kLabelledDays; k < kDays; ++k) {
-    auto stored = services_->store->LoadDetections(flights[k]).value();
-    const auto truth_classes = LabelsFromTruth(stored, Data().truths[k], grid);
-    for (std::size_t i = 0; i < stored.size(); ++i) stored[i].object_class = truth_classes[i].second;
-    oracle.Add(pipeline::EvaluateDetections(grid, stored, Data().truths[k]).objects);
-  }
+  const pipeline::ClassCounts oracle = OracleCounts(scored, kLabelledDays);
   std::printf("reclassify: object IoU of the 4 unlabelled days: default model %.3f, site model "
-              "%.3f (training's held-out estimate %.3f); the stored footprints with the true "
-              "classes %.3f\n",
+              "%.3f (training's held-out estimate %.3f); true classes on the default's cut "
+              "%.3f, on the site model's cut %.3f\n",
               default_counts.MeanIou(), site_counts.MeanIou(), trained.mean_iou(),
-              oracle.MeanIou());
-  // Measured 0.759 (default model 0.790, true classes on these footprints 0.834): a model of
-  // 4 labelled days does not beat the default here, and re-classifying the default's
-  // segmentation cannot reach the 0.85 on this site (0.834 with perfect classes).
-  EXPECT_GE(site_counts.MeanIou(), 0.72);
+              default_oracle.MeanIou(), oracle.MeanIou());
+  // Measured 0.701 (default model 0.790; true classes on the default's cut 0.834, on the
+  // site model's cut 0.774): the job now redoes the selection with the site model, and a
+  // model of 4 days labelled on the default's cut chooses a worse cut than the default.
+  // Below the 0.85; docs/models.md.
+  EXPECT_GE(site_counts.MeanIou(), 0.68);
 
   // The model's versions: the default and the trained one, with its evaluation, active.
   v1::ListModelsRequest list;

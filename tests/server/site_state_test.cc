@@ -326,16 +326,20 @@ TEST(IngestQueueTest, AFullQueueAnswersResourceExhausted) {
 
 // What the stored detections of `flight_id` are when classified by `model` (the job's
 // computation done here, from the store).
+// The classes the re-classification gives an unlabelled stored flight: detected again on its
+// stored layers and ground by `model` (pipeline::RedetectFlight).
 std::vector<ObjectClass> ExpectedClasses(Store& store, std::int64_t flight_id,
                                          const pipeline::PerceptionModel& model) {
-  auto detections = store.LoadDetections(flight_id);
   auto layers = store.LoadLayers(flight_id);
-  EXPECT_TRUE(detections.ok() && layers.ok());
-  if (!detections.ok() || !layers.ok()) return {};
-  EXPECT_TRUE(pipeline::ReclassifyDetections(*layers, layers->at(layers::kGround), model, {},
-                                             *detections)
-                  .ok());
+  EXPECT_TRUE(layers.ok()) << layers.status();
+  if (!layers.ok()) return {};
+  pipeline::PerceptionWorkspace ws;
+  pipeline::SegmentedFlight segmented;
+  auto detections = pipeline::RedetectFlight(*layers, layers->at(layers::kGround), model, {}, ws,
+                                             segmented);
+  EXPECT_TRUE(detections.ok()) << detections.status();
   std::vector<ObjectClass> out;
+  if (!detections.ok()) return out;
   for (const Detection& d : *detections) out.push_back(d.object_class);
   return out;
 }
@@ -369,6 +373,11 @@ class FailingClassWrites final : public ForwardingStore {
                                       const std::vector<Detection>& detections) override {
     if (fail_from >= 0 && calls++ >= fail_from) return absl::UnavailableError("disk gone");
     return ForwardingStore::UpdateDetectionClasses(flight, detections);
+  }
+  absl::Status ReplaceDetections(std::int64_t flight,
+                                 const std::vector<Detection>& detections) override {
+    if (fail_from >= 0 && calls++ >= fail_from) return absl::UnavailableError("disk gone");
+    return ForwardingStore::ReplaceDetections(flight, detections);
   }
   std::atomic<int> fail_from{-1};
   std::atomic<int> calls{0};

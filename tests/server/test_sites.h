@@ -143,6 +143,10 @@ class ForwardingStore : public Store {
                                       const std::vector<Detection>& detections) override {
     return inner_->UpdateDetectionClasses(flight, detections);
   }
+  absl::Status ReplaceDetections(std::int64_t flight,
+                                 const std::vector<Detection>& detections) override {
+    return inner_->ReplaceDetections(flight, detections);
+  }
   absl::StatusOr<std::optional<std::vector<std::uint8_t>>> LoadOrthophoto(std::int64_t id) override {
     return inner_->LoadOrthophoto(id);
   }

@@ -265,5 +265,58 @@ TEST(PipelineTest, DefaultModelTrainsFromATinySite) {
   EXPECT_GT(model->forest.info().num_training_samples, 10);
 }
 
+// A stored flight detected again from its DEM and the ground its upload computed gives the
+// upload's detections exactly with the same model (cells, ids, boxes, classes), and with
+// another model that model's own selection: the cut of a model whose votes differ.
+TEST(PipelineTest, RedetectingOnTheStoredGroundRedoesTheSelection) {
+  const Fixture& fx = GetFixture();
+  absl::StatusOr<SegmentedFlight> day0 = SegmentFlight(fx.dems[0], {}, fx.params);
+  ASSERT_TRUE(day0.ok()) << day0.status();
+  const Layer* previous[] = {&day0->day_ground};
+  absl::StatusOr<FlightPerception> uploaded =
+      PerceiveFlight(fx.dems[1], previous, FoldModel(), fx.params);
+  ASSERT_TRUE(uploaded.ok()) << uploaded.status();
+  PerceptionWorkspace ws;
+  SegmentedFlight segmented;
+  absl::StatusOr<std::vector<Detection>> again = RedetectFlight(
+      fx.dems[1], uploaded->segmented.ground, FoldModel(), fx.params, ws, segmented);
+  ASSERT_TRUE(again.ok()) << again.status();
+  ASSERT_EQ(again->size(), uploaded->detections.size());
+  for (std::size_t i = 0; i < again->size(); ++i) {
+    const Detection& a = (*again)[i];
+    const Detection& b = uploaded->detections[i];
+    EXPECT_EQ(a.id, b.id);
+    EXPECT_EQ(a.object_class, b.object_class);
+    EXPECT_EQ(a.confidence, b.confidence);
+    EXPECT_EQ(a.footprint.cells, b.footprint.cells);
+    EXPECT_EQ(a.box.center.x, b.box.center.x);
+    EXPECT_EQ(a.box.yaw, b.box.yaw);
+    EXPECT_EQ(a.max_height, b.max_height);
+  }
+  // A model that votes otherwise (unit weights, so eq. (1) cuts otherwise) picks its cut.
+  PerceptionModel unit = FoldModel();
+  unit.weights = classify::UnitClassWeights();
+  unit.weights[ToIndex(ObjectClass::kNoise)] = 8.0;
+  absl::StatusOr<std::vector<Detection>> other =
+      RedetectFlight(fx.dems[1], uploaded->segmented.ground, unit, fx.params, ws, segmented);
+  ASSERT_TRUE(other.ok()) << other.status();
+  const std::vector<Detection> expected = DetectObjects(fx.dems[1], uploaded->segmented, unit,
+                                                        fx.params);
+  ASSERT_EQ(other->size(), expected.size());
+  bool cut_differs = other->size() != uploaded->detections.size();
+  for (std::size_t i = 0; i < other->size(); ++i) {
+    EXPECT_EQ((*other)[i].footprint.cells, expected[i].footprint.cells);
+    if (!cut_differs) {
+      cut_differs = (*other)[i].footprint.cells != uploaded->detections[i].footprint.cells;
+    }
+  }
+  EXPECT_TRUE(cut_differs) << "the weights must change the cut, or nothing is tested";
+  Layer small(3, 3, 0.0f);
+  EXPECT_EQ(RedetectFlight(fx.dems[1], small, FoldModel(), fx.params, ws, segmented)
+                .status()
+                .code(),
+            absl::StatusCode::kInvalidArgument);
+}
+
 }  // namespace
 }  // namespace digmap::pipeline

@@ -727,5 +727,38 @@ TEST(SqliteStoreTest, ActiveModelsMarkersAndDetectionClasses) {
   EXPECT_EQ(store->PendingReclassification(site.id).value(), 0);
 }
 
+// A re-detected flight's detections replace the stored ones (count included) in one
+// transaction; a labelled flight's are refused and kept, as are duplicates' and unknowns'.
+TEST(SqliteStoreTest, ReplaceDetectionsRewritesAnUnlabelledFlightOnly) {
+  auto store = OpenSqliteStore(":memory:").value();
+  const SiteRecord site = *store->CreateSite(TestSite("a"));
+  const FlightRecord flight = *store->CommitFlight(TestFlight(site, "f"));
+  const std::vector<Detection> stored = *store->LoadDetections(flight.id);
+  ASSERT_GE(stored.size(), 2u);
+  std::vector<Detection> fresh(1);
+  fresh[0].id = 1;
+  fresh[0].object_class = ObjectClass::kConstructionVehicle;
+  fresh[0].confidence = 0.75f;
+  fresh[0].footprint.cells = {{4, 5}, {4, 6}};
+  fresh[0].box.length = 3.0;
+  std::vector<Detection> twice = {fresh[0], fresh[0]};
+  EXPECT_EQ(store->ReplaceDetections(flight.id, twice).code(), absl::StatusCode::kInvalidArgument);
+  EXPECT_EQ(store->LoadDetections(flight.id)->size(), stored.size()) << "all or none";
+  EXPECT_EQ(store->ReplaceDetections(flight.id + 100, fresh).code(), absl::StatusCode::kNotFound);
+  ASSERT_TRUE(store->ReplaceDetections(flight.id, fresh).ok());
+  const std::vector<Detection> now = *store->LoadDetections(flight.id);
+  ASSERT_EQ(now.size(), 1u);
+  EXPECT_EQ(now[0].object_class, ObjectClass::kConstructionVehicle);
+  EXPECT_EQ(now[0].confidence, 0.75f);
+  EXPECT_EQ(now[0].footprint.cells.size(), 2u);
+  EXPECT_EQ(now[0].box.length, 3.0);
+  EXPECT_EQ(store->GetFlight(flight.id)->num_detections, 1);
+
+  ASSERT_TRUE(store->SetLabels(flight.id, {{1, ObjectClass::kBackhoe}}).ok());
+  EXPECT_EQ(store->ReplaceDetections(flight.id, {}).code(), absl::StatusCode::kFailedPrecondition);
+  EXPECT_EQ(store->LoadDetections(flight.id)->size(), 1u);
+  EXPECT_EQ(store->GetLabels(flight.id)->size(), 1u);
+}
+
 }  // namespace
 }  // namespace digmap::server
