@@ -183,6 +183,7 @@ const std::map<std::string, MethodRule>& AccessTable() {
        ByFlight<v1::ListDetectionsRequest>(Role::kOperator)},
       {"/digmap.v1.DetectionService/LabelDetections",
        ByFlight<v1::LabelDetectionsRequest>(Role::kOperator)},
+      {"/digmap.v1.DetectionService/LabelArea", ByFlight<v1::LabelAreaRequest>(Role::kOperator)},
       {"/digmap.v1.DetectionService/TrainClassifier",
        BySite<v1::TrainClassifierRequest>(Role::kOperator)},
       {"/digmap.v1.DetectionService/GetModelInfo",

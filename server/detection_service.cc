@@ -105,6 +105,47 @@ grpc::Status DetectionService::LabelDetections(grpc::ServerContext* context,
   return ToGrpc(run());
 }
 
+grpc::Status DetectionService::LabelArea(grpc::ServerContext* context,
+                                         const v1::LabelAreaRequest* request,
+                                         v1::AreaLabel* response) {
+  if (auto denied = access_.Check(context); !denied.ok()) return denied;
+  auto run = [&]() -> absl::Status {
+    pipeline::AreaLabel label;
+    DIGMAP_ASSIGN_OR_RETURN(label.object_class,
+                            FromProto(request->object_class(), "object_class"));
+    if (request->area().vertices_size() > pipeline::kMaxAreaLabelVertices) {
+      return absl::InvalidArgumentError(
+          absl::StrCat("area has ", request->area().vertices_size(), " vertices; at most ",
+                       pipeline::kMaxAreaLabelVertices));
+    }
+    if (request->area().vertices_size() > 0) {
+      DIGMAP_ASSIGN_OR_RETURN(label.area, FromProto(request->area(), "area"));
+    } else if (request->has_box()) {
+      const v1::OrientedBox& b = request->box();
+      if (!std::isfinite(b.center().x()) || !std::isfinite(b.center().y()) ||
+          !std::isfinite(b.yaw()) || !(b.length() > 0) || !(b.width() > 0) ||
+          !std::isfinite(b.length()) || !std::isfinite(b.width())) {
+        return absl::InvalidArgumentError(
+            "box: centre and yaw must be finite, length and width finite and > 0");
+      }
+      label.area = OrientedBox{{b.center().x(), b.center().y()}, b.length(), b.width(), b.yaw()}
+                       .ToPolygon();
+    } else {
+      return absl::InvalidArgumentError("give the area as a polygon or an oriented box");
+    }
+    DIGMAP_ASSIGN_OR_RETURN(const LabelledArea stored,
+                            sites_.LabelArea(request->flight_id(), label));
+    response->set_id(stored.record.id);
+    response->set_flight_id(stored.record.flight_id);
+    response->set_object_class(ToProto(stored.record.object_class));
+    *response->mutable_area() = ToProto(stored.record.area);
+    response->set_num_cells(static_cast<int>(stored.num_cells));
+    for (std::int64_t id : stored.replaced_detections) response->add_replaced_detection_ids(id);
+    return absl::OkStatus();
+  };
+  return ToGrpc(run());
+}
+
 grpc::Status DetectionService::TrainClassifier(grpc::ServerContext* context,
                                                const v1::TrainClassifierRequest* request,
                                                v1::ModelInfo* response) {

@@ -21,6 +21,9 @@ class DetectionService final : public v1::DetectionService::Service {
   grpc::Status LabelDetections(grpc::ServerContext* context,
                                const v1::LabelDetectionsRequest* request,
                                v1::LabelDetectionsResponse* response) override;
+  // SiteState::LabelArea; the area as a polygon or an oriented box (its corners).
+  grpc::Status LabelArea(grpc::ServerContext* context, const v1::LabelAreaRequest* request,
+                         v1::AreaLabel* response) override;
   // SiteState::TrainClassifier (pipeline::TrainSiteClassifier's protocol).
   grpc::Status TrainClassifier(grpc::ServerContext* context,
                                const v1::TrainClassifierRequest* request,

@@ -611,6 +611,34 @@ absl::Status SiteState::LabelDetections(
   return store_.SetLabels(flight_id, labels);
 }
 
+absl::StatusOr<LabelledArea> SiteState::LabelArea(std::int64_t flight_id,
+                                                  const pipeline::AreaLabel& label) {
+  DIGMAP_ASSIGN_OR_RETURN(const FlightRecord flight, GetFlight(flight_id));
+  DIGMAP_ASSIGN_OR_RETURN(const auto site, Get(flight.site_id));
+  DIGMAP_RETURN_IF_ERROR(pipeline::ValidateAreaPolygon(site->site.grid, label.area));
+  DIGMAP_ASSIGN_OR_RETURN(const LayeredRaster layers, store_.LoadLayers(flight_id));
+  DIGMAP_ASSIGN_OR_RETURN(const Layer* ground, layers.Get(layers::kGround));
+  DIGMAP_ASSIGN_OR_RETURN(const std::vector<CellIndex> cells,
+                          pipeline::AreaObjectCells(layers, *ground, label.area));
+  if (cells.empty()) {
+    return absl::InvalidArgumentError(absl::StrCat(
+        "no cell of flight ", flight_id, " inside the area stands more than ",
+        pipeline::kAreaObjectMinHeight, " m above its ground: the area holds no object"));
+  }
+  DIGMAP_ASSIGN_OR_RETURN(const std::vector<Detection> detections,
+                          store_.LoadDetections(flight_id));
+  AreaLabelRecord record;
+  record.flight_id = flight_id;
+  record.object_class = label.object_class;
+  record.area = label.area;
+  LabelledArea out;
+  DIGMAP_ASSIGN_OR_RETURN(out.record, store_.AddAreaLabel(std::move(record)));
+  out.num_cells = static_cast<std::int64_t>(cells.size());
+  out.replaced_detections =
+      pipeline::DetectionsReplacedBy(detections, {label.object_class, cells, true});
+  return out;
+}
+
 absl::Status SiteState::LabelSurface(std::int64_t flight_id, const Layer* labels) {
   DIGMAP_RETURN_IF_ERROR(GetFlight(flight_id).status());
   DIGMAP_ASSIGN_OR_RETURN(const bool has_ortho, store_.HasOrthophoto(flight_id));
@@ -636,15 +664,22 @@ absl::StatusOr<TrainedClassifier> SiteState::TrainClassifier(
       continue;
     }
     DIGMAP_ASSIGN_OR_RETURN(auto labels, store_.GetLabels(f.id));
-    if (labels.empty()) continue;
+    DIGMAP_ASSIGN_OR_RETURN(const auto area_records, store_.GetAreaLabels(f.id));
+    if (labels.empty() && area_records.empty()) continue;
     DIGMAP_RETURN_IF_ERROR(cancel.Check());
     DIGMAP_ASSIGN_OR_RETURN(auto detections, store_.LoadDetections(f.id));
     DIGMAP_ASSIGN_OR_RETURN(auto stored, store_.LoadLayers(f.id));
+    // Area labels become objects of the cells standing in them (on the stored ground).
+    std::vector<pipeline::AreaLabel> areas;
+    for (const AreaLabelRecord& r : area_records) areas.push_back({r.object_class, r.area});
+    DIGMAP_ASSIGN_OR_RETURN(const Layer* ground, stored.Get(layers::kGround));
+    DIGMAP_ASSIGN_OR_RETURN(const auto area_objects,
+                            pipeline::AreaObjects(stored, *ground, areas));
     for (std::string_view derived : {layers::kDayGround, layers::kGround, layers::kSurface}) {
       stored.Remove(derived);
     }
     dems.push_back(std::move(stored));
-    truths.push_back(pipeline::TruthFromLabels(detections, labels));
+    truths.push_back(pipeline::TruthFromLabels(detections, labels, area_objects));
   }
   if (dems.size() < 2) {
     return absl::FailedPreconditionError(absl::StrCat(

@@ -94,6 +94,13 @@ struct FlightDetections {
   std::vector<std::pair<std::int64_t, ObjectClass>> labels;
 };
 
+// An area label as stored, with the object it makes on its flight.
+struct LabelledArea {
+  AreaLabelRecord record;
+  std::int64_t num_cells = 0;                  // cells of the object (AreaObjectCells)
+  std::vector<std::int64_t> replaced_detections;  // more than half of their cells in it
+};
+
 // The background re-classification of a site's stored flights after its active model
 // changed (docs/models.md).
 enum class ReclassificationState {
@@ -192,6 +199,12 @@ class SiteState {
   // Stores operator labels of a flight's detections. NOT_FOUND for unknown ids.
   [[nodiscard]] absl::Status LabelDetections(
       std::int64_t flight_id, const std::vector<std::pair<std::int64_t, ObjectClass>>& labels);
+  // Stores an operator's area label of a flight (docs/models.md): the polygon validated
+  // (pipeline::ValidateAreaPolygon on the site's grid: INVALID_ARGUMENT), the object it makes
+  // on the flight's stored layers and ground (pipeline::AreaObjectCells; INVALID_ARGUMENT
+  // when no cell inside stands above kAreaObjectMinHeight). NOT_FOUND for an unknown flight.
+  [[nodiscard]] absl::StatusOr<LabelledArea> LabelArea(std::int64_t flight_id,
+                                                       const pipeline::AreaLabel& label);
   // Stores (null: removes) operator surface labels of a flight's orthophoto.
   // FAILED_PRECONDITION when the flight has no stored orthophoto.
   [[nodiscard]] absl::Status LabelSurface(std::int64_t flight_id, const Layer* labels);

@@ -1029,6 +1029,49 @@ int Label(const Client& c, const Args& a) {
                });
 }
 
+// "X,Y;X,Y;..." appended to `polygon` (world coordinates).
+void AddVertices(const std::string& text, const std::string& what, v1::Polygon* polygon) {
+  for (absl::string_view vertex : absl::StrSplit(text, ';')) {
+    const auto [x, y] = ParsePair(std::string(vertex), what);
+    auto* v = polygon->add_vertices();
+    v->set_x(x);
+    v->set_y(y);
+  }
+}
+
+int LabelArea(const Client& c, const Args& a) {
+  v1::LabelAreaRequest req;
+  req.set_flight_id(a.Int("flight"));
+  req.set_object_class(ParseClass(a.Get("class")));
+  if (a.Has("box") == !a.pos.empty()) {
+    throw UsageError("give the area either as X,Y;X,Y;... or as --box CX,CY,LENGTH,WIDTH,YAW");
+  }
+  if (a.Has("box")) {
+    const auto v = ParseNums(a.Get("box"), "--box", "CX,CY,LENGTH,WIDTH,YAW", 5, 5);
+    auto* b = req.mutable_box();
+    b->mutable_center()->set_x(v[0]);
+    b->mutable_center()->set_y(v[1]);
+    b->set_length(v[2]);
+    b->set_width(v[3]);
+    b->set_yaw(v[4]);
+  } else {
+    AddVertices(a.pos[0], "a vertex of the area", req.mutable_area());
+  }
+  return Unary(c, &v1::DetectionService::Stub::LabelArea, req, [&](const v1::AreaLabel& resp) {
+    std::printf("area label %lld on flight %lld: %s, %d cells", static_cast<long long>(resp.id()),
+                static_cast<long long>(resp.flight_id()),
+                ClassName(resp.object_class()).c_str(), resp.num_cells());
+    if (resp.replaced_detection_ids_size() > 0) {
+      std::printf("; replaces detections");
+      for (std::int64_t id : resp.replaced_detection_ids()) {
+        std::printf(" %lld", static_cast<long long>(id));
+      }
+      std::printf(" in training");
+    }
+    std::printf("\n");
+  });
+}
+
 int SurfaceLabel(const Client& c, const Args& a) {
   // Regions as CLASS=X,Y;X,Y;X,Y (world coordinates); a raster file: one byte per cell.
   v1::LabelSurfaceRequest req;
@@ -1039,12 +1082,7 @@ int SurfaceLabel(const Client& c, const Args& a) {
     if (eq == std::string::npos) throw UsageError("regions are CLASS=X,Y;X,Y;..., got " + p);
     auto* r = req.add_regions();
     r->set_surface_class(p.substr(0, eq));
-    for (absl::string_view vertex : absl::StrSplit(p.substr(eq + 1), ';')) {
-      const auto [x, y] = ParsePair(std::string(vertex), "a vertex of '" + p + "'");
-      auto* v = r->mutable_polygon()->add_vertices();
-      v->set_x(x);
-      v->set_y(y);
-    }
+    AddVertices(p.substr(eq + 1), "a vertex of '" + p + "'", r->mutable_polygon());
   }
   return Unary(
       c, &v1::SurfaceService::Stub::LabelSurface, req, [&](const v1::LabelSurfaceResponse& resp) {
@@ -1557,6 +1595,20 @@ const std::vector<Command>& Commands() {
          .help = "Sets the true class of detections of a flight, e.g. 'digmap label --flight 3 "
                  "12=dump_truck 14=noise'.",
          .run = Label},
+        {.name = "label-area",
+         .args = "[X,Y;X,Y;...]",
+         .min_pos = 0,
+         .max_pos = 1,
+         .flags = {flight, Required("class", "CLASS", "the object's class, e.g. dump_truck"),
+                   Optional("box", "CX,CY,L,W,YAW", "the area as an oriented box [m, rad]")},
+         .summary = "labels an area of a flight as one object (training data)",
+         .help = "Labels an object the detector missed, merged or split: the flight's cells "
+                 "inside the polygon (world coordinates, 3 to 256 vertices) or box that stand "
+                 "more than 0.5 m above its ground become one training object of CLASS, "
+                 "replacing the detections with more than half of their cells in it, e.g. "
+                 "'digmap label-area --flight 3 --class dump_truck "
+                 "\"381020,3951010;381028,3951010;381028,3951013\"'.",
+         .run = LabelArea},
         {.name = "train",
          .flags = {site},
          .summary = "trains the site's classifier on its labels",

@@ -20,6 +20,10 @@ namespace digmap::pipeline {
 struct LabelledObject {
   ObjectClass object_class = ObjectClass::kNoise;
   std::vector<CellIndex> cells;
+  // An operator's area label: training also takes the object's own features (computed on
+  // its cells like any node's), since no tree node may match it (a missed, merged or split
+  // object).
+  bool sample = false;
 };
 struct FlightTruth {
   std::vector<LabelledObject> objects;

@@ -4,20 +4,157 @@
 #include <algorithm>
 #include <cmath>
 #include <map>
+#include <set>
 
 #include "absl/strings/str_cat.h"
 #include "absl/strings/str_format.h"
 #include "core/common/status_macros.h"
 #include "core/common/surface_class.h"
+#include "core/ground/dem_layers.h"
 #include "core/pipeline/surface_training.h"
 
 namespace digmap::pipeline {
 
+namespace {
+
+// Whether segments ab and cd share a point (collinear overlaps included).
+bool SegmentsTouch(WorldPoint a, WorldPoint b, WorldPoint c, WorldPoint d) {
+  auto cross = [](WorldPoint o, WorldPoint p, WorldPoint q) {
+    return (p.x - o.x) * (q.y - o.y) - (p.y - o.y) * (q.x - o.x);
+  };
+  auto sign = [](double v) { return (v > 0) - (v < 0); };
+  auto on = [](WorldPoint p, WorldPoint q, WorldPoint r) {  // r on pq, given collinear
+    return std::min(p.x, q.x) <= r.x && r.x <= std::max(p.x, q.x) && std::min(p.y, q.y) <= r.y &&
+           r.y <= std::max(p.y, q.y);
+  };
+  const int d1 = sign(cross(c, d, a)), d2 = sign(cross(c, d, b));
+  const int d3 = sign(cross(a, b, c)), d4 = sign(cross(a, b, d));
+  if (d1 * d2 < 0 && d3 * d4 < 0) return true;
+  return (d1 == 0 && on(c, d, a)) || (d2 == 0 && on(c, d, b)) || (d3 == 0 && on(a, b, c)) ||
+         (d4 == 0 && on(a, b, d));
+}
+
+}  // namespace
+
+absl::Status ValidateAreaPolygon(const SiteGrid& grid, const Polygon& area) {
+  const std::size_t n = area.size();
+  if (n < 3 || n > static_cast<std::size_t>(kMaxAreaLabelVertices)) {
+    return absl::InvalidArgumentError(absl::StrCat("an area label needs 3 to ",
+                                                   kMaxAreaLabelVertices, " vertices; got ", n));
+  }
+  const double x1 = grid.origin_x + grid.cols * grid.cell_size;
+  const double y1 = grid.origin_y + grid.rows * grid.cell_size;
+  for (std::size_t i = 0; i < n; ++i) {
+    const WorldPoint p = area[i];
+    if (!std::isfinite(p.x) || !std::isfinite(p.y)) {
+      return absl::InvalidArgumentError(absl::StrCat("area vertex ", i, " is not finite"));
+    }
+    if (p.x < grid.origin_x || p.x > x1 || p.y < grid.origin_y || p.y > y1) {
+      return absl::InvalidArgumentError(absl::StrFormat(
+          "area vertex %d (%.3f, %.3f) is outside the site [%.3f, %.3f] x [%.3f, %.3f]", i, p.x,
+          p.y, grid.origin_x, x1, grid.origin_y, y1));
+    }
+    const WorldPoint q = area[(i + 1) % n];
+    if (p.x == q.x && p.y == q.y) {
+      return absl::InvalidArgumentError(absl::StrCat("area vertices ", i, " and ", (i + 1) % n,
+                                                     " are the same point"));
+    }
+  }
+  // Every pair of edges that are not neighbours must not touch; neighbours share only
+  // their common vertex (no fold back).
+  for (std::size_t i = 0; i < n; ++i) {
+    for (std::size_t j = i + 1; j < n; ++j) {
+      const bool adjacent = j == i + 1 || (i == 0 && j == n - 1);
+      const WorldPoint a = area[i], b = area[(i + 1) % n];
+      const WorldPoint c = area[j], d = area[(j + 1) % n];
+      if (adjacent) {
+        // Collinear and pointing back over each other.
+        const WorldPoint shared = j == i + 1 ? b : a;
+        const WorldPoint p = j == i + 1 ? a : b, q = j == i + 1 ? d : c;
+        const double cross = (p.x - shared.x) * (q.y - shared.y) - (p.y - shared.y) * (q.x - shared.x);
+        const double dot = (p.x - shared.x) * (q.x - shared.x) + (p.y - shared.y) * (q.y - shared.y);
+        if (cross == 0 && dot > 0) {
+          return absl::InvalidArgumentError(
+              absl::StrCat("area edges ", i, " and ", j, " fold back over each other"));
+        }
+        continue;
+      }
+      if (SegmentsTouch(a, b, c, d)) {
+        return absl::InvalidArgumentError(
+            absl::StrCat("area polygon intersects itself (edges ", i, " and ", j, ")"));
+      }
+    }
+  }
+  if (std::abs(SignedArea(area)) < 1e-6) {
+    return absl::InvalidArgumentError("area polygon has no area");
+  }
+  return absl::OkStatus();
+}
+
+absl::StatusOr<std::vector<CellIndex>> AreaObjectCells(const LayeredRaster& dem,
+                                                       const Layer& ground,
+                                                       const Polygon& area) {
+  DIGMAP_ASSIGN_OR_RETURN(const ground::DemLayers layers, ground::ResolveDemLayers(dem));
+  const SiteGrid& grid = dem.grid();
+  if (ground.rows() != grid.rows || ground.cols() != grid.cols) {
+    return absl::InvalidArgumentError("the flight's ground is of another size than its DEM");
+  }
+  std::vector<CellIndex> cells;
+  const float* top = layers.top->data();
+  const float* g = ground.data();
+  ForEachCellInPolygon(grid, area, [&](std::int64_t i) {
+    const float h = top[i] - g[i];
+    if (!IsMissing(top[i]) && !IsMissing(g[i]) && h > kAreaObjectMinHeight) {
+      cells.push_back(grid.FromLinear(i));
+    }
+  });
+  return cells;
+}
+
+absl::StatusOr<std::vector<LabelledObject>> AreaObjects(const LayeredRaster& dem,
+                                                        const Layer& ground,
+                                                        std::span<const AreaLabel> areas) {
+  std::vector<LabelledObject> out(areas.size());
+  std::set<std::int64_t> taken;
+  const SiteGrid& grid = dem.grid();
+  for (std::size_t k = areas.size(); k-- > 0;) {  // the later label takes shared cells
+    DIGMAP_ASSIGN_OR_RETURN(std::vector<CellIndex> cells,
+                            AreaObjectCells(dem, ground, areas[k].area));
+    out[k].object_class = areas[k].object_class;
+    out[k].sample = true;
+    for (CellIndex c : cells) {
+      if (taken.insert(grid.LinearIndex(c)).second) out[k].cells.push_back(c);
+    }
+  }
+  return out;
+}
+
+std::vector<std::int64_t> DetectionsReplacedBy(std::span<const Detection> detections,
+                                               const LabelledObject& area) {
+  std::set<std::pair<int, int>> in_area;
+  for (CellIndex c : area.cells) in_area.insert({c.row, c.col});
+  std::vector<std::int64_t> out;
+  for (const Detection& d : detections) {
+    std::size_t inside = 0;
+    for (CellIndex c : d.footprint.cells) inside += in_area.count({c.row, c.col});
+    if (!d.footprint.cells.empty() && 2 * inside > d.footprint.cells.size()) out.push_back(d.id);
+  }
+  return out;
+}
+
 FlightTruth TruthFromLabels(std::span<const Detection> detections,
-                            std::span<const std::pair<std::int64_t, ObjectClass>> labels) {
+                            std::span<const std::pair<std::int64_t, ObjectClass>> labels,
+                            std::span<const LabelledObject> areas) {
   const std::map<std::int64_t, ObjectClass> label_of(labels.begin(), labels.end());
+  std::set<std::int64_t> replaced;
   FlightTruth truth;
+  for (const LabelledObject& a : areas) {
+    if (a.cells.empty()) continue;
+    for (std::int64_t id : DetectionsReplacedBy(detections, a)) replaced.insert(id);
+    truth.objects.push_back(a);
+  }
   for (const auto& d : detections) {
+    if (replaced.count(d.id)) continue;
     auto it = label_of.find(d.id);
     truth.objects.push_back(
         {it == label_of.end() ? d.object_class : it->second, d.footprint.cells});

@@ -12,6 +12,7 @@
 
 #include "absl/status/statusor.h"
 #include "core/common/cancel.h"
+#include "core/grid/geometry.h"
 #include "core/grid/layer.h"
 #include "core/grid/raster.h"
 #include "core/objects/detection.h"
@@ -23,12 +24,47 @@
 
 namespace digmap::pipeline {
 
-// An operator's truth of one flight from its detections and their labels (detection id,
-// class): every detection is a true object of its label's class, or of its own class when
-// unlabelled (an unlabelled detection of a labelled flight counts as confirmed).
+// An operator's area label: the object of `object_class` the flight shows inside `area`
+// (world coordinates), for objects the detector missed, merged or split.
+struct AreaLabel {
+  ObjectClass object_class = ObjectClass::kNoise;
+  Polygon area;
+};
+inline constexpr int kMaxAreaLabelVertices = 256;
+inline constexpr float kAreaObjectMinHeight = 0.5f;  // [m] above the flight's ground
+
+// INVALID_ARGUMENT (naming the problem) for fewer than 3 or more than kMaxAreaLabelVertices
+// vertices, a coordinate that is not finite, a vertex outside the grid's extent, a repeated
+// consecutive vertex, a self-intersecting polygon or one of (almost) no area.
+[[nodiscard]] absl::Status ValidateAreaPolygon(const SiteGrid& grid, const Polygon& area);
+
+// The object an area label makes: the cells whose centre is inside `area` and whose top
+// surface (the DEM's) stands more than kAreaObjectMinHeight above `ground` (the flight's
+// stored ground). INVALID_ARGUMENT when the DEM has no top surface or the ground is of
+// another size.
+[[nodiscard]] absl::StatusOr<std::vector<CellIndex>> AreaObjectCells(const LayeredRaster& dem,
+                                                                     const Layer& ground,
+                                                                     const Polygon& area);
+
+// The area labels of a flight as truth objects (AreaObjectCells, marked `sample`); where two
+// overlap, the later label takes the shared cells. Errors of AreaObjectCells.
+[[nodiscard]] absl::StatusOr<std::vector<LabelledObject>> AreaObjects(
+    const LayeredRaster& dem, const Layer& ground, std::span<const AreaLabel> areas);
+
+// An operator's truth of one flight from its detections, their labels (detection id,
+// class) and its area objects (AreaObjects): every detection is a true object of its
+// label's class, or of its own class when unlabelled (an unlabelled detection of a labelled
+// flight counts as confirmed), except a detection with more than half of its cells in an
+// area object, which the area object replaces. Cells in no object stay unlabelled (not
+// noise: only a detection labelled noise is a noise object).
 [[nodiscard]] FlightTruth TruthFromLabels(
     std::span<const Detection> detections,
-    std::span<const std::pair<std::int64_t, ObjectClass>> labels);
+    std::span<const std::pair<std::int64_t, ObjectClass>> labels,
+    std::span<const LabelledObject> areas = {});
+
+// The detections (ids) an area object replaces: more than half of their cells in it.
+[[nodiscard]] std::vector<std::int64_t> DetectionsReplacedBy(
+    std::span<const Detection> detections, const LabelledObject& area);
 
 struct SiteClassifierParams {
   PerceptionParams perception;

@@ -24,6 +24,15 @@ absl::StatusOr<std::vector<LabelledFlight>> SegmentLabelledDays(
     DIGMAP_ASSIGN_OR_RETURN(lf.segmented, SegmentFlight(*dems[k], previous, params, {}, cancel));
     lf.truth = truths[k];
     lf.matches = MatchNodes(lf.segmented, lf.truth, eval);
+    for (const LabelledObject& o : lf.truth.objects) {  // area labels: their own features
+      if (!o.sample || o.cells.empty()) continue;
+      DIGMAP_ASSIGN_OR_RETURN(const classify::DemView view,
+                              classify::DemView::Create(*dems[k], lf.segmented.ground));
+      DIGMAP_ASSIGN_OR_RETURN(classify::FeatureVector f,
+                              classify::ComputeObjectFeatures(view, o.cells, params.features));
+      lf.object_features.push_back(f);
+      lf.object_labels.push_back(ToIndex(o.object_class));
+    }
     out.push_back(std::move(lf));
   }
   return out;
@@ -44,6 +53,8 @@ absl::StatusOr<PerceptionModel> TrainModel(std::span<const LabelledFlight* const
   for (const LabelledFlight* f : train) {
     AppendTrainingSamples(f->segmented, f->truth, f->matches, features, labels,
                           params.fragments, params.fragment_max_iou);
+    features.insert(features.end(), f->object_features.begin(), f->object_features.end());
+    labels.insert(labels.end(), f->object_labels.begin(), f->object_labels.end());
   }
   DIGMAP_ASSIGN_OR_RETURN(
       classify::ForestClassifier forest,

@@ -20,10 +20,15 @@ struct LabelledFlight {
   FlightTruth truth;
   NodeMatches matches;
   const LayeredRaster* dem = nullptr;  // the flight's DEM (not owned), for detections
+  // Training samples of the truth objects marked `sample` (area labels): features of their
+  // own cells and their class index, whether or not a tree node matches them.
+  std::vector<classify::FeatureVector> object_features;
+  std::vector<int> object_labels;
 };
 
 // Segments the days of one site in order; day k sees the grounds of days 0..k-1 as its
-// previous days (as the server does), then matches each against its truth.
+// previous days (as the server does), then matches each against its truth; the truth
+// objects marked `sample` get their own features (LabelledFlight::object_features).
 [[nodiscard]] absl::StatusOr<std::vector<LabelledFlight>> SegmentLabelledDays(
     std::span<const LayeredRaster* const> dems, std::span<const FlightTruth> truths,
     const PerceptionParams& params, const EvalParams& eval = {},
@@ -42,7 +47,7 @@ struct TrainParams {
   [[nodiscard]] absl::Status Validate() const;
 };
 
-// Forest on the samples of `train` (AppendTrainingSamples), class weights fitted by LM on
+// Forest on the samples of `train` (AppendTrainingSamples and the object samples), class weights fitted by LM on
 // the trees of `validation` (classified by that forest), then the confidence calibration on
 // the validation flights' detections (identity without validation flights). INVALID_ARGUMENT when the training
 // flights give fewer than 2 classes.

@@ -155,6 +155,15 @@ CREATE TABLE site_models(
   active_model_id INTEGER NOT NULL,
   reclassify_to_model INTEGER NOT NULL DEFAULT 0);
 )sql",
+    // 7: operator area labels (a class for a polygon of a flight: missed, merged or split
+    // objects), independent of detection ids; vertices as float64 x, y pairs.
+    R"sql(
+CREATE TABLE area_labels(
+  id INTEGER PRIMARY KEY AUTOINCREMENT,
+  flight_id INTEGER NOT NULL REFERENCES flights(id) ON DELETE CASCADE,
+  object_class INTEGER NOT NULL, vertices BLOB NOT NULL, created_unix INTEGER NOT NULL);
+CREATE INDEX area_labels_by_flight ON area_labels(flight_id, id);
+)sql",
 };
 static_assert(std::size(kMigrations) == kSchemaVersion);
 
@@ -731,6 +740,62 @@ class SqliteStore final : public Store {
       DIGMAP_RETURN_IF_ERROR(put.Run());
     }
     return tx.Commit();
+  }
+
+  absl::StatusOr<AreaLabelRecord> AddAreaLabel(AreaLabelRecord label) override {
+    MutexLock lock(&write_mu_);
+    std::vector<double> xy;
+    for (const WorldPoint& p : label.area) {
+      xy.push_back(p.x);
+      xy.push_back(p.y);
+    }
+    label.created_unix = clock_.NowUnix();
+    Stmt s(writer_.get(),
+           "INSERT INTO area_labels(flight_id, object_class, vertices, created_unix) "
+           "VALUES(?,?,?,?)");
+    s.Bind(1, label.flight_id).Bind(2, ToIndex(label.object_class));
+    s.BindBlob(3, xy.data(), xy.size() * sizeof(double)).Bind(4, label.created_unix);
+    const absl::Status st = s.Run();
+    if (absl::IsNotFound(st)) {
+      return absl::NotFoundError(absl::StrCat("no flight with id ", label.flight_id));
+    }
+    DIGMAP_RETURN_IF_ERROR(st);
+    label.id = sqlite3_last_insert_rowid(writer_.get());
+    return label;
+  }
+
+  absl::StatusOr<std::vector<AreaLabelRecord>> GetAreaLabels(std::int64_t flight_id) override {
+    using Labels = std::vector<AreaLabelRecord>;
+    return WithReader([&](sqlite3* db) -> absl::StatusOr<Labels> {
+      Stmt s(db,
+             "SELECT id, object_class, vertices, created_unix FROM area_labels "
+             "WHERE flight_id = ? ORDER BY id");
+      s.Bind(1, flight_id);
+      Labels out;
+      absl::Status st;
+      while (s.Step(st)) {
+        AreaLabelRecord r;
+        r.id = s.Int(0);
+        r.flight_id = flight_id;
+        auto cls = ObjectClassFromInt(static_cast<int>(s.Int(1)));
+        const std::vector<std::uint8_t> blob = s.Blob(2);
+        if (!cls || blob.size() % (2 * sizeof(double)) != 0) {
+          return absl::DataLossError(
+              absl::StrCat("flight ", flight_id, ": area label ", r.id, " is corrupt"));
+        }
+        r.object_class = *cls;
+        for (std::size_t i = 0; i < blob.size(); i += 2 * sizeof(double)) {
+          WorldPoint p;
+          std::memcpy(&p.x, blob.data() + i, sizeof(double));
+          std::memcpy(&p.y, blob.data() + i + sizeof(double), sizeof(double));
+          r.area.push_back(p);
+        }
+        r.created_unix = s.Int(3);
+        out.push_back(std::move(r));
+      }
+      DIGMAP_RETURN_IF_ERROR(st);
+      return out;
+    });
   }
 
   absl::StatusOr<std::vector<std::pair<std::int64_t, ObjectClass>>> GetLabels(

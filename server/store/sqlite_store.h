@@ -17,7 +17,7 @@ struct SqliteStoreOptions {
 };
 
 // The schema version this build writes; older stores are migrated on open.
-inline constexpr int kSchemaVersion = 6;
+inline constexpr int kSchemaVersion = 7;
 
 // Opens (creating if needed) the store at `path`, migrates it, and runs a quick integrity
 // check. ":memory:" is a private in-memory store (one connection; for tests). FAILED_PRECONDITION for a store newer than this build, DATA_LOSS for a corrupt

@@ -83,6 +83,16 @@ struct TokenRecord {
   std::int64_t revoked_unix = 0;  // 0: active
 };
 
+// An operator's area label of a flight: the object of `object_class` inside `area` (world
+// coordinates; validated by the caller, pipeline::ValidateAreaPolygon).
+struct AreaLabelRecord {
+  std::int64_t id = 0;  // assigned by the store, never reused
+  std::int64_t flight_id = 0;
+  ObjectClass object_class = ObjectClass::kNoise;
+  std::vector<WorldPoint> area;
+  std::int64_t created_unix = 0;
+};
+
 // A trained classifier.
 struct ModelRecord {
   std::int64_t id = 0;
@@ -145,6 +155,13 @@ class Store {
   [[nodiscard]] virtual absl::Status SetLabels(
       std::int64_t flight_id, const std::vector<std::pair<std::int64_t, ObjectClass>>& labels) = 0;
   [[nodiscard]] virtual absl::StatusOr<std::vector<std::pair<std::int64_t, ObjectClass>>> GetLabels(
+      std::int64_t flight_id) = 0;
+
+  // Area labels of a flight (deleted with it). AddAreaLabel assigns id and created_unix;
+  // NOT_FOUND for an unknown flight. GetAreaLabels: by id, oldest first (none for an unknown
+  // flight).
+  [[nodiscard]] virtual absl::StatusOr<AreaLabelRecord> AddAreaLabel(AreaLabelRecord label) = 0;
+  [[nodiscard]] virtual absl::StatusOr<std::vector<AreaLabelRecord>> GetAreaLabels(
       std::int64_t flight_id) = 0;
 
   [[nodiscard]] virtual absl::StatusOr<ModelRecord> SaveModel(ModelRecord model) = 0;

@@ -218,6 +218,21 @@ std::vector<Rpc> AllRpcs() {
                l->set_object_class(v1::OBJECT_CLASS_NOISE);
                return r;
              }))},
+      {"/digmap.v1.DetectionService/LabelArea", Needs::kOperator, true,
+       Unary(&DetectionService::NewStub, &DetectionService::Stub::LabelArea,
+             std::function<v1::LabelAreaRequest(Fixture&)>([](Fixture& f) {
+               auto r = WithFlight<v1::LabelAreaRequest>(f.flight_a);
+               r.set_object_class(v1::OBJECT_CLASS_DUMP_TRUCK);
+               // Inside the site; whether it holds an object decides only the call's answer
+               // once it is let through (INVALID_ARGUMENT is no denial).
+               for (auto [x, y] : {std::pair{381001.0, 3951001.0}, {381009.0, 3951001.0},
+                                   {381009.0, 3951009.0}, {381001.0, 3951009.0}}) {
+                 auto* v = r.mutable_area()->add_vertices();
+                 v->set_x(x);
+                 v->set_y(y);
+               }
+               return r;
+             }))},
       {"/digmap.v1.DetectionService/TrainClassifier", Needs::kOperator, true,
        Unary(&DetectionService::NewStub, &DetectionService::Stub::TrainClassifier,
              std::function<v1::TrainClassifierRequest(Fixture&)>(

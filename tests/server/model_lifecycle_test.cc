@@ -17,6 +17,8 @@
 #include "core/grid/geometry.h"
 #include "core/pipeline/evaluation.h"
 #include "core/pipeline/perception.h"
+#include "core/pipeline/site_training.h"
+#include "server/convert.h"
 #include "core/sim/site_simulator.h"
 #include "digmap/v1/detection.grpc.pb.h"
 #include "digmap/v1/flight.grpc.pb.h"
@@ -93,6 +95,48 @@ std::vector<std::pair<std::int64_t, ObjectClass>> LabelsFromTruth(
     labels.emplace_back(d.id, best < 0 ? ObjectClass::kNoise : *ObjectClassFromInt(best));
   }
   return labels;
+}
+
+// Area labels for the true objects that no detection matches at IoU >= 0.5: the convex
+// hull of the object's cell corners (a polygon holding every cell centre of the object).
+std::vector<pipeline::AreaLabel> MissedObjectAreas(const std::vector<Detection>& detections,
+                                                   const pipeline::FlightTruth& truth,
+                                                   const SiteGrid& grid) {
+  std::vector<int> det_of(static_cast<std::size_t>(grid.num_cells()), -1);
+  for (std::size_t i = 0; i < detections.size(); ++i) {
+    for (CellIndex c : detections[i].footprint.cells) {
+      det_of[static_cast<std::size_t>(grid.LinearIndex(c))] = static_cast<int>(i);
+    }
+  }
+  std::vector<pipeline::AreaLabel> out;
+  for (const auto& o : truth.objects) {
+    std::map<int, int> shared;
+    for (CellIndex c : o.cells) {
+      const int d = det_of[static_cast<std::size_t>(grid.LinearIndex(c))];
+      if (d >= 0) ++shared[d];
+    }
+    double best = 0.0;
+    for (auto [d, n] : shared) {
+      const double uni = static_cast<double>(o.cells.size() +
+                                             detections[d].footprint.cells.size() - n);
+      best = std::max(best, n / uni);
+    }
+    if (best >= 0.5 || o.cells.empty()) continue;
+    std::vector<WorldPoint> corners;
+    const double h = 0.5 * grid.cell_size;
+    for (CellIndex c : o.cells) {
+      const WorldPoint p = grid.CellCenter(c);
+      for (double dx : {-h, h}) {
+        for (double dy : {-h, h}) corners.push_back({p.x + dx, p.y + dy});
+      }
+    }
+    Polygon hull = ConvexHull(std::move(corners));
+    if (hull.size() < 3 || hull.size() > static_cast<std::size_t>(pipeline::kMaxAreaLabelVertices)) {
+      continue;
+    }
+    out.push_back({o.object_class, std::move(hull)});
+  }
+  return out;
 }
 
 class ModelLifecycleTest : public ::testing::Test {
@@ -249,6 +293,7 @@ TEST_F(ModelLifecycleTest, TrainingOnFourLabelledDaysUpdatesTheStoredMapOfAll8) 
   const pipeline::ClassCounts default_oracle = OracleCounts(scored, kLabelledDays);
 
   // The operator labels days 0-3 and trains on them.
+  int area_labels = 0, replaced_by_areas = 0;
   v1::TrainClassifierRequest train;
   train.set_site_id(site);
   for (int k = 0; k < kLabelledDays; ++k) {
@@ -262,8 +307,25 @@ TEST_F(ModelLifecycleTest, TrainingOnFourLabelledDaysUpdatesTheStoredMapOfAll8) 
     }
     v1::LabelDetectionsResponse labelled;
     ASSERT_TRUE(det_->LabelDetections(DeadlineContext().get(), label, &labelled).ok());
+    // The objects no detection found whole (missed, merged or split: no detection at IoU
+    // >= 0.5) get an area label, drawn around the object as an operator would.
+    for (const auto& area : MissedObjectAreas(stored, Data().truths[k], grid)) {
+      v1::LabelAreaRequest req;
+      req.set_flight_id(flights[k]);
+      req.set_object_class(static_cast<v1::ObjectClass>(ToIndex(area.object_class) + 1));
+      *req.mutable_area() = ToProto(area.area);
+      v1::AreaLabel added;
+      const grpc::Status st = det_->LabelArea(DeadlineContext().get(), req, &added);
+      if (st.error_code() == grpc::StatusCode::INVALID_ARGUMENT) continue;  // no cell > 0.5 m
+      ASSERT_TRUE(st.ok()) << st.error_message();
+      ++area_labels;
+      replaced_by_areas += added.replaced_detection_ids_size();
+    }
     train.add_flight_ids(flights[k]);
   }
+  std::printf("reclassify: %d area labels on the labelled days, replacing %d detections\n",
+              area_labels, replaced_by_areas);
+  EXPECT_GE(area_labels, 2);
   std::vector<std::vector<std::pair<std::int64_t, ObjectClass>>> labels_before;
   for (int k = 0; k < kLabelledDays; ++k) {
     labels_before.push_back(services_->store->GetLabels(flights[k]).value());
@@ -349,11 +411,12 @@ TEST_F(ModelLifecycleTest, TrainingOnFourLabelledDaysUpdatesTheStoredMapOfAll8) 
               "%.3f, on the site model's cut %.3f\n",
               default_counts.MeanIou(), site_counts.MeanIou(), trained.mean_iou(),
               default_oracle.MeanIou(), oracle.MeanIou());
-  // Measured 0.701 (default model 0.790; true classes on the default's cut 0.834, on the
-  // site model's cut 0.774): the job now redoes the selection with the site model, and a
-  // model of 4 days labelled on the default's cut chooses a worse cut than the default.
-  // Below the 0.85; docs/models.md.
-  EXPECT_GE(site_counts.MeanIou(), 0.68);
+  // Measured 0.709 (default model 0.790; true classes on the default's cut 0.834, on the
+  // site model's cut 0.790): the job redoes the selection with the site model, which, trained
+  // on 4 labelled days (their detections and 77 area labels for the objects no detection
+  // found whole), is still a weaker classifier here than the default. Below the issue's
+  // 0.85; docs/models.md.
+  EXPECT_GE(site_counts.MeanIou(), 0.69);
 
   // The model's versions: the default and the trained one, with its evaluation, active.
   v1::ListModelsRequest list;

@@ -3,7 +3,10 @@
 // by the test processor): each is conversions plus a state or core call, so these check the
 // conversions, the codes and the wiring.
 #include <grpcpp/grpcpp.h>
+#include <gmock/gmock.h>
 #include <gtest/gtest.h>
+
+#include <cmath>
 
 #include "core/common/surface_class.h"
 #include "server/call_context.h"
@@ -186,6 +189,96 @@ TEST_F(ServicesTest, DetectionsLabelsAndModelInfo) {
   grpc::ClientContext c6;
   EXPECT_EQ(stub->TrainClassifier(&c6, train, &info).error_code(),
             grpc::StatusCode::FAILED_PRECONDITION);
+}
+
+// LabelArea: the cells inside standing > 0.5 m above the ground form the object, detections
+// with more than half of their cells in it are named, the label is stored; bad polygons,
+// classes, flights and areas without an object get their codes and store nothing.
+TEST_F(ServicesTest, AreaLabelsAreValidatedAndStored) {
+  // Elevation 3 m on ground 0; detections 1..5 are the cells (1, 0) .. (1, 4).
+  const std::int64_t flight = AddFlight(std::string(5000, '\x03'));
+  const std::int64_t flat = AddFlight(std::string(4000, '\0'), "2026-04-02");
+  auto stub = v1::DetectionService::NewStub(channel_);
+  auto request = [&](std::int64_t f, std::vector<std::pair<double, double>> vertices) {
+    v1::LabelAreaRequest r;
+    r.set_flight_id(f);
+    r.set_object_class(v1::OBJECT_CLASS_DUMP_TRUCK);
+    for (auto [x, y] : vertices) {
+      auto* v = r.mutable_area()->add_vertices();
+      v->set_x(x);
+      v->set_y(y);
+    }
+    return r;
+  };
+  auto call = [&](const v1::LabelAreaRequest& r, v1::AreaLabel* out) {
+    grpc::ClientContext ctx;
+    return stub->LabelArea(&ctx, r, out).error_code();
+  };
+  // Cells of rows 0-2, cols 0-2 (the north-west corner): 9 cells, detections 1-3 in it.
+  const std::vector<std::pair<double, double>> corner = {
+      {381000.0, 3951015.25}, {381000.75, 3951015.25}, {381000.75, 3951016.0},
+      {381000.0, 3951016.0}};
+  v1::AreaLabel stored;
+  ASSERT_EQ(call(request(flight, corner), &stored), grpc::StatusCode::OK);
+  EXPECT_GT(stored.id(), 0);
+  EXPECT_EQ(stored.flight_id(), flight);
+  EXPECT_EQ(stored.object_class(), v1::OBJECT_CLASS_DUMP_TRUCK);
+  EXPECT_EQ(stored.num_cells(), 9);
+  EXPECT_THAT(stored.replaced_detection_ids(), ::testing::ElementsAre(1, 2, 3));
+  v1::LabelAreaRequest box;
+  box.set_flight_id(flight);
+  box.set_object_class(v1::OBJECT_CLASS_NOISE);
+  box.mutable_box()->mutable_center()->set_x(381001.375);
+  box.mutable_box()->mutable_center()->set_y(3951015.625);
+  box.mutable_box()->set_length(0.75);
+  box.mutable_box()->set_width(0.75);
+  v1::AreaLabel boxed;
+  ASSERT_EQ(call(box, &boxed), grpc::StatusCode::OK);
+  EXPECT_EQ(boxed.num_cells(), 9);  // cols 4-6
+  EXPECT_THAT(boxed.replaced_detection_ids(), ::testing::ElementsAre(5));
+  EXPECT_EQ(boxed.area().vertices_size(), 4);
+  const auto labels = sites_.store->GetAreaLabels(flight).value();
+  ASSERT_EQ(labels.size(), 2u);
+  EXPECT_EQ(labels[0].object_class, ObjectClass::kDumpTruck);
+  EXPECT_EQ(labels[1].object_class, ObjectClass::kNoise);
+
+  const auto invalid = grpc::StatusCode::INVALID_ARGUMENT;
+  v1::AreaLabel ignored;
+  EXPECT_EQ(call(request(flight, {{381000.0, 3951015.0}, {381001.0, 3951016.0},
+                                  {381001.0, 3951015.0}, {381000.0, 3951016.0}}),
+                 &ignored),
+            invalid) << "a bow tie";
+  EXPECT_EQ(call(request(flight, {{381000.0, 3951015.0}, {std::nan(""), 3951016.0},
+                                  {381001.0, 3951015.0}}),
+                 &ignored),
+            invalid);
+  EXPECT_EQ(call(request(flight, {{381000.0, 3951015.0}, {381001.0, 3951015.5},
+                                  {381002.0, 3951016.0}}),
+                 &ignored),
+            invalid) << "collinear";
+  EXPECT_EQ(call(request(flight, {{380990.0, 3951015.0}, {381001.0, 3951015.0},
+                                  {381001.0, 3951016.0}}),
+                 &ignored),
+            invalid) << "outside the site";
+  std::vector<std::pair<double, double>> many;
+  for (int i = 0; i < 300; ++i) {
+    const double a = 2 * 3.141592653589793 * i / 300;
+    many.push_back({381012.0 + 4 * std::cos(a), 3951008.0 + 4 * std::sin(a)});
+  }
+  EXPECT_EQ(call(request(flight, many), &ignored), invalid) << "over 256 vertices";
+  EXPECT_EQ(call(request(flat, corner), &ignored), invalid) << "nothing stands in it";
+  v1::LabelAreaRequest unset = request(flight, corner);
+  unset.set_object_class(v1::OBJECT_CLASS_UNSPECIFIED);
+  EXPECT_EQ(call(unset, &ignored), invalid);
+  v1::LabelAreaRequest empty;
+  empty.set_flight_id(flight);
+  empty.set_object_class(v1::OBJECT_CLASS_NOISE);
+  EXPECT_EQ(call(empty, &ignored), invalid) << "no polygon, no box";
+  box.mutable_box()->set_width(0.0);
+  EXPECT_EQ(call(box, &ignored), invalid) << "a box of no width";
+  EXPECT_EQ(call(request(flight + 100, corner), &ignored), grpc::StatusCode::NOT_FOUND);
+  EXPECT_EQ(sites_.store->GetAreaLabels(flight)->size(), 2u) << "refused labels store nothing";
+  EXPECT_TRUE(sites_.store->GetAreaLabels(flat)->empty());
 }
 
 TEST_F(ServicesTest, SurfaceLabelsNeedAnOrthophoto) {

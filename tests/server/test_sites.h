@@ -120,6 +120,12 @@ class ForwardingStore : public Store {
       std::int64_t id) override {
     return inner_->GetLabels(id);
   }
+  absl::StatusOr<AreaLabelRecord> AddAreaLabel(AreaLabelRecord label) override {
+    return inner_->AddAreaLabel(std::move(label));
+  }
+  absl::StatusOr<std::vector<AreaLabelRecord>> GetAreaLabels(std::int64_t id) override {
+    return inner_->GetAreaLabels(id);
+  }
   absl::StatusOr<ModelRecord> SaveModel(ModelRecord m) override {
     return inner_->SaveModel(std::move(m));
   }

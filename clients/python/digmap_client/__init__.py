@@ -177,6 +177,24 @@ class Client:
             flight_id=flight_id, classes=[object_class(c) for c in classes])
         return self.detections.ListDetections(req, timeout=self.timeout).detections
 
+    def label_area(self, flight_id, object_class_name, polygon=None, box=None):
+        """Labels an area of a flight as one object of a class (an object the detector
+        missed, merged or split): polygon [(x, y), ...] in world coordinates (3 to 256
+        vertices), or box (cx, cy, length, width, yaw). Returns the AreaLabel: its id, the
+        object's num_cells, the replaced_detection_ids it replaces in training."""
+        if (polygon is None) == (box is None):
+            raise ValueError("give either polygon or box")
+        req = detection_pb2.LabelAreaRequest(flight_id=flight_id,
+                                             object_class=object_class(object_class_name))
+        if polygon is not None:
+            for x, y in polygon:
+                req.area.vertices.add(x=x, y=y)
+        else:
+            cx, cy, length, width, yaw = box
+            req.box.CopyFrom(common_pb2.OrientedBox(center=common_pb2.WorldPoint(x=cx, y=cy),
+                                                    length=length, width=width, yaw=yaw))
+        return self.detections.LabelArea(req, timeout=self.timeout)
+
     def suggest_parking(self, site_id, vehicle="dump_truck", k=3, with_path=False):
         return self.queries.SuggestParking(query_pb2.SuggestParkingRequest(
             site_id=site_id, vehicle=vehicle, k=k, with_path=with_path), timeout=self.timeout)

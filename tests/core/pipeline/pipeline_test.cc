@@ -1,12 +1,14 @@
 // The per-flight perception chain on a simulated site: accuracy thresholds, detections,
 // the scorer adapter and the model envelope.
 #include <cmath>
+#include <numbers>
 #include <set>
 
 #include "absl/strings/str_replace.h"
 #include "clients/simdata/default_models.h"
 #include "core/pipeline/evaluation.h"
 #include "core/pipeline/perception.h"
+#include "core/pipeline/site_training.h"
 #include "core/pipeline/training.h"
 #include "core/sim/site_simulator.h"
 #include "gmock/gmock.h"
@@ -316,6 +318,97 @@ TEST(PipelineTest, RedetectingOnTheStoredGroundRedoesTheSelection) {
                 .status()
                 .code(),
             absl::StatusCode::kInvalidArgument);
+}
+
+// Area labels: polygons are validated (vertex count, finite, inside the site, simple, with
+// an area), their objects are the cells inside that stand > 0.5 m above the ground, and in
+// the truth they replace the detections with more than half of their cells in them.
+TEST(SiteTrainingTest, AreaLabelsValidateSegmentAndReplaceDetections) {
+  const SiteGrid grid{"EPSG:6691", 1000.0, 2000.0, 1.0, 10, 10};  // x 1000..1010, y 2000..2010
+  const Polygon square = {{1001, 2001}, {1004, 2001}, {1004, 2004}, {1001, 2004}};
+  EXPECT_TRUE(ValidateAreaPolygon(grid, square).ok());
+  EXPECT_TRUE(ValidateAreaPolygon(grid, {{1000, 2000}, {1010, 2000}, {1010, 2010}}).ok())
+      << "vertices on the site's edge are inside";
+  auto code = [&](const Polygon& p) { return ValidateAreaPolygon(grid, p).code(); };
+  const auto bad = absl::StatusCode::kInvalidArgument;
+  EXPECT_EQ(code({{1001, 2001}, {1004, 2001}}), bad);  // 2 vertices
+  EXPECT_EQ(code({{1001, 2001}, {1004, 2004}, {1004, 2001}, {1001, 2004}}), bad);  // bow tie
+  EXPECT_EQ(code({{1001, 2001}, {1002, 2002}, {1003, 2003}}), bad);  // collinear: no area
+  EXPECT_EQ(code({{1001, 2001}, {1004, 2001}, {1004, 2001}, {1001, 2004}}), bad);  // repeated
+  EXPECT_EQ(code({{1001, 2001}, {std::nan(""), 2001}, {1001, 2004}}), bad);
+  EXPECT_EQ(code({{1001, 2001}, {1011, 2001}, {1001, 2004}}), bad);  // outside
+  // A polygon whose edge passes through a vertex of another edge (touching itself).
+  EXPECT_EQ(code({{1001, 2001}, {1005, 2001}, {1005, 2005}, {1003, 2001}, {1001, 2005}}), bad);
+  Polygon many;
+  for (int i = 0; i <= kMaxAreaLabelVertices; ++i) {
+    const double a = 2 * std::numbers::pi * i / (kMaxAreaLabelVertices + 1);
+    many.push_back({1005 + 4 * std::cos(a), 2005 + 4 * std::sin(a)});
+  }
+  EXPECT_EQ(code(many), bad);
+  many.pop_back();
+  EXPECT_TRUE(ValidateAreaPolygon(grid, many).ok());
+
+  // A DEM 2 m high in rows 6-8 (the south half of the square), 0.4 m in row 7 col 2.
+  LayeredRaster dem(grid);
+  Layer& top = dem.Add(layers::kElevation, 0.0f);
+  for (int r = 6; r <= 8; ++r) {
+    for (int c = 1; c <= 3; ++c) top.at(r, c) = 2.0f;
+  }
+  top.at(7, 2) = 0.4f;
+  const Layer ground(grid.rows, grid.cols, 0.0f);
+  auto cells = AreaObjectCells(dem, ground, square);  // centres of rows 6-8, cols 1-3
+  ASSERT_TRUE(cells.ok()) << cells.status();
+  EXPECT_EQ(cells->size(), 8u) << "9 cells inside, one of them 0.4 m high";
+
+  // Detection 1: 4 cells, 3 in the object (replaced); 2: 2 of 4 (half: kept); 3: none.
+  std::vector<Detection> dets(3);
+  dets[0].id = 1;
+  dets[0].footprint.cells = {{6, 1}, {6, 2}, {6, 3}, {5, 3}};
+  dets[1].id = 2;
+  dets[1].footprint.cells = {{8, 3}, {8, 2}, {8, 4}, {8, 5}};
+  dets[2].id = 3;
+  dets[2].object_class = ObjectClass::kBackhoe;
+  dets[2].footprint.cells = {{1, 1}};
+  const AreaLabel truck{ObjectClass::kDumpTruck, square};
+  auto objects = AreaObjects(dem, ground, std::span(&truck, 1));
+  ASSERT_TRUE(objects.ok()) << objects.status();
+  ASSERT_EQ(objects->size(), 1u);
+  EXPECT_TRUE((*objects)[0].sample);
+  EXPECT_EQ(DetectionsReplacedBy(dets, (*objects)[0]), std::vector<std::int64_t>{1});
+  const std::pair<std::int64_t, ObjectClass> labels[] = {{2, ObjectClass::kNoise}};
+  const FlightTruth truth = TruthFromLabels(dets, labels, *objects);
+  ASSERT_EQ(truth.objects.size(), 3u);
+  EXPECT_EQ(truth.objects[0].object_class, ObjectClass::kDumpTruck);
+  EXPECT_EQ(truth.objects[0].cells.size(), 8u);
+  EXPECT_EQ(truth.objects[1].object_class, ObjectClass::kNoise);  // detection 2, labelled
+  EXPECT_EQ(truth.objects[2].object_class, ObjectClass::kBackhoe);  // 3, unlabelled: its own
+  EXPECT_FALSE(truth.objects[2].sample);
+
+  // Two overlapping areas: the later one takes the shared cells.
+  const AreaLabel two[] = {truck, {ObjectClass::kSediment, {{1002, 2001}, {1004, 2001},
+                                                            {1004, 2004}, {1002, 2004}}}};
+  auto overlapping = AreaObjects(dem, ground, two);
+  ASSERT_TRUE(overlapping.ok());
+  EXPECT_EQ((*overlapping)[0].cells.size(), 3u);  // col 1 only
+  EXPECT_EQ((*overlapping)[1].cells.size(), 5u);  // cols 2-3 less the low cell
+}
+
+// A truth object marked `sample` (an area label nobody's tree node matches) still becomes a
+// training sample of its class, with the features of its own cells.
+TEST(SiteTrainingTest, AreaObjectsAreTrainingSamplesEvenWhenNoNodeMatches) {
+  const Fixture& fx = GetFixture();
+  const LayeredRaster* dems[] = {&fx.dems[0]};
+  FlightTruth truth = fx.flights[0].truth;
+  // An object of one cell in a corner: no tree node matches it at IoU 0.5.
+  truth.objects.push_back({ObjectClass::kPersonalVehicle, {{0, 0}}, true});
+  auto labelled = SegmentLabelledDays(dems, std::span(&truth, 1), fx.params);
+  ASSERT_TRUE(labelled.ok()) << labelled.status();
+  ASSERT_EQ((*labelled)[0].object_features.size(), 1u);
+  EXPECT_EQ((*labelled)[0].object_labels,
+            std::vector<int>{ToIndex(ObjectClass::kPersonalVehicle)});
+  auto unmarked = SegmentLabelledDays(dems, std::span(&fx.flights[0].truth, 1), fx.params);
+  ASSERT_TRUE(unmarked.ok());
+  EXPECT_TRUE((*unmarked)[0].object_features.empty());
 }
 
 }  // namespace

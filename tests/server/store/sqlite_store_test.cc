@@ -568,7 +568,7 @@ TEST(SqliteStoreTest, MigratesVersion3StoreToIdsNeverReused) {
       "created_unix INTEGER NOT NULL, error TEXT NOT NULL, UNIQUE(site_id, "
       "content_hash)); INSERT INTO flights SELECT * FROM f3; DROP TABLE f3; "
       "CREATE INDEX flights_by_site ON flights(site_id, capture_time, id); "
-      "DELETE FROM sqlite_sequence; UPDATE schema_version SET version = 3'";
+      "DELETE FROM sqlite_sequence; DROP TABLE area_labels; UPDATE schema_version SET version = 3'";
   ASSERT_EQ(std::system(cmd.c_str()), 0) << cmd;
   auto store = OpenSqliteStore(db);
   ASSERT_TRUE(store.ok()) << store.status();
@@ -624,7 +624,7 @@ TEST(SqliteStoreTest, MigratesVersion4StoreToTokens) {
     site_id = store->CreateSite(TestSite())->id;
   }
   const std::string cmd =
-      "sqlite3 " + db + " 'DROP TABLE tokens; DROP TABLE site_models; ALTER TABLE models DROP COLUMN evaluation; UPDATE schema_version SET version = 4'";
+      "sqlite3 " + db + " 'DROP TABLE tokens; DROP TABLE site_models; ALTER TABLE models DROP COLUMN evaluation; DROP TABLE area_labels; UPDATE schema_version SET version = 4'";
   ASSERT_EQ(std::system(cmd.c_str()), 0) << cmd;
   auto store = OpenSqliteStore(db);
   ASSERT_TRUE(store.ok()) << store.status();
@@ -642,6 +642,43 @@ TEST(SqliteStoreTest, MigratesVersion4StoreToTokens) {
   ASSERT_EQ(listed->size(), 1u);
   EXPECT_EQ((*listed)[0].site_ids, (std::vector<std::int64_t>{site_id, site_id + 7}));
   EXPECT_EQ((*listed)[0].id, created->id);
+}
+
+// A version-6 store (before area labels) gets the area_labels table; a label round-trips,
+// is refused for an unknown flight and goes with its flight.
+TEST(SqliteStoreTest, MigratesVersion6StoreToAreaLabels) {
+  if (std::system("command -v sqlite3 >/dev/null") != 0) GTEST_SKIP() << "sqlite3 CLI missing";
+  TempDir dir;
+  const std::string db = dir.file("digmap.db");
+  std::int64_t flight_id = 0;
+  {
+    auto store = *OpenSqliteStore(db);
+    const SiteRecord site = *store->CreateSite(TestSite());
+    flight_id = store->CommitFlight(TestFlight(site, "f"))->id;
+  }
+  const std::string cmd =
+      "sqlite3 " + db + " 'DROP TABLE area_labels; UPDATE schema_version SET version = 6'";
+  ASSERT_EQ(std::system(cmd.c_str()), 0) << cmd;
+  auto store = OpenSqliteStore(db);
+  ASSERT_TRUE(store.ok()) << store.status();
+  EXPECT_TRUE((*store)->GetAreaLabels(flight_id)->empty());
+  AreaLabelRecord label;
+  label.flight_id = flight_id;
+  label.object_class = ObjectClass::kDumpTruck;
+  label.area = {{381001.5, 3951002.25}, {381004.0, 3951002.25}, {381004.0, 3951006.125}};
+  auto added = (*store)->AddAreaLabel(label);
+  ASSERT_TRUE(added.ok()) << added.status();
+  EXPECT_GT(added->id, 0);
+  label.flight_id = flight_id + 100;
+  EXPECT_EQ((*store)->AddAreaLabel(label).status().code(), absl::StatusCode::kNotFound);
+  const auto listed = (*store)->GetAreaLabels(flight_id).value();
+  ASSERT_EQ(listed.size(), 1u);
+  EXPECT_EQ(listed[0].id, added->id);
+  EXPECT_EQ(listed[0].object_class, ObjectClass::kDumpTruck);
+  ASSERT_EQ(listed[0].area.size(), 3u);
+  EXPECT_EQ(listed[0].area[2].y, 3951006.125);
+  ASSERT_TRUE((*store)->DeleteFlight(flight_id).ok());
+  EXPECT_TRUE((*store)->GetAreaLabels(flight_id)->empty());
 }
 
 // A store written by schema version 1 (before sparse maps) is migrated on open.
@@ -662,7 +699,7 @@ TEST(SqliteStoreTest, MigratesVersion1Store) {
                           "DROP TABLE orthophotos; "
                           "DROP TABLE surface_label_tiles; DROP TABLE surface_models; "
                           "DROP TABLE tokens; "
-                          "UPDATE schema_version SET version = 1'";
+                          "DROP TABLE area_labels; UPDATE schema_version SET version = 1'";
   ASSERT_EQ(std::system(cmd.c_str()), 0);
   auto store = OpenSqliteStore(db);
   ASSERT_TRUE(store.ok()) << store.status();
