@@ -184,6 +184,13 @@ const std::map<std::string, MethodRule>& AccessTable() {
       {"/digmap.v1.DetectionService/LabelDetections",
        ByFlight<v1::LabelDetectionsRequest>(Role::kOperator)},
       {"/digmap.v1.DetectionService/LabelArea", ByFlight<v1::LabelAreaRequest>(Role::kOperator)},
+      // A flight's candidates, or (flight_id 0) the site's.
+      {"/digmap.v1.DetectionService/RankForLabelling",
+       {MethodRule::Kind::kToken, Role::kOperator,
+        From<v1::RankForLabellingRequest>([](const v1::RankForLabellingRequest& r) -> SiteRef {
+          if (r.flight_id() != 0) return FlightId{r.flight_id()};
+          return SiteId{r.site_id()};
+        })}},
       {"/digmap.v1.DetectionService/TrainClassifier",
        BySite<v1::TrainClassifierRequest>(Role::kOperator)},
       {"/digmap.v1.DetectionService/GetModelInfo",

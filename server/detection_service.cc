@@ -1,10 +1,12 @@
 // DetectionService: request conversion and SiteState calls.
 #include "server/detection_service.h"
 
+#include <algorithm>
 #include <cmath>
 #include <map>
 
 #include "core/common/status_macros.h"
+#include "core/pipeline/labelling.h"
 #include "core/sitemap/site_queries.h"
 #include "server/convert.h"
 #include "server/status_util.h"
@@ -146,6 +148,68 @@ grpc::Status DetectionService::LabelArea(grpc::ServerContext* context,
   return ToGrpc(run());
 }
 
+grpc::Status DetectionService::RankForLabelling(grpc::ServerContext* context,
+                                                const v1::RankForLabellingRequest* request,
+                                                v1::RankForLabellingResponse* response) {
+  if (auto denied = access_.Check(context); !denied.ok()) return denied;
+  constexpr int kDefaultLimit = 20, kMaxLimit = 1000;
+  auto run = [&]() -> absl::Status {
+    if (request->limit() < 0 || request->limit() > kMaxLimit) {
+      return absl::InvalidArgumentError(
+          absl::StrCat("limit ", request->limit(), " is not in [0, ", kMaxLimit, "]"));
+    }
+    const int limit = request->limit() == 0 ? kDefaultLimit : request->limit();
+    std::vector<std::int64_t> flights;
+    if (request->flight_id() != 0) {
+      flights.push_back(request->flight_id());
+    } else if (request->site_id() != 0) {
+      DIGMAP_ASSIGN_OR_RETURN(const auto site, sites_.Get(request->site_id()));
+      for (const FlightRecord& f : site->flights) flights.push_back(f.id);
+    } else {
+      return absl::InvalidArgumentError("give a flight_id or a site_id");
+    }
+    std::vector<pipeline::LabellingCandidate> all;
+    std::map<std::pair<std::int64_t, std::int64_t>, const Detection*> by_id;
+    std::vector<FlightDetections> listed;
+    listed.reserve(flights.size());
+    for (std::int64_t f : flights) {
+      auto dets = sites_.Detections(f);
+      // A flight deleted since the site's snapshot was read is no candidate.
+      if (request->flight_id() == 0 && absl::IsNotFound(dets.status())) continue;
+      DIGMAP_RETURN_IF_ERROR(dets.status());
+      listed.push_back(*std::move(dets));
+      const FlightDetections& d = listed.back();
+      std::vector<std::int64_t> labelled;
+      for (const auto& [id, cls] : d.labels) labelled.push_back(id);
+      auto ranked = pipeline::RankForLabelling(f, d.detections, labelled);
+      all.insert(all.end(), ranked.begin(), ranked.end());
+      for (const Detection& det : d.detections) by_id[{f, det.id}] = &det;
+    }
+    std::sort(all.begin(), all.end(), pipeline::LabelBefore);
+    response->set_unlabelled(static_cast<int>(all.size()));
+    double gain = 0.0;
+    for (std::size_t i = 0; i < all.size() && i < static_cast<std::size_t>(limit); ++i) {
+      const pipeline::LabellingCandidate& c = all[i];
+      auto* out = response->add_candidates();
+      out->set_flight_id(c.flight_id);
+      out->set_detection_id(c.detection_id);
+      out->set_object_class(ToProto(c.object_class));
+      out->set_runner_up(ToProto(c.runner_up));
+      out->set_top_share(c.top_share);
+      out->set_second_share(c.second_share);
+      out->set_margin(c.margin);
+      out->set_vote_entropy(c.vote_entropy);
+      out->set_expected_gain(c.expected_gain);
+      out->set_num_cells(c.num_cells);
+      *out->mutable_box() = ToProto(by_id.at({c.flight_id, c.detection_id})->box);
+      gain += c.expected_gain;
+    }
+    response->set_expected_gain(gain);
+    return absl::OkStatus();
+  };
+  return ToGrpc(run());
+}
+
 grpc::Status DetectionService::TrainClassifier(grpc::ServerContext* context,
                                                const v1::TrainClassifierRequest* request,
                                                v1::ModelInfo* response) {
@@ -155,7 +219,22 @@ grpc::Status DetectionService::TrainClassifier(grpc::ServerContext* context,
                                              request->flight_ids().end());
   auto trained = sites_.TrainClassifier(request->site_id(), flight_ids, call.token());
   if (!trained.ok()) return ToGrpc(trained.status());
-  return ActiveModelInfo(trained->model, response);  // the evaluation is stored with it
+  // The evaluation is stored with the model; the rest of the report comes with this answer.
+  if (grpc::Status st = ActiveModelInfo(trained->model, response); !st.ok()) return st;
+  const auto accuracy = pipeline::ClassAccuracy(trained->confusion);
+  for (int i = 0; i < response->evaluation_size(); ++i) {
+    auto* score = response->mutable_evaluation(i);
+    const int k = static_cast<int>(score->object_class()) - 1;
+    if (k < 0 || k >= kNumObjectClasses) continue;
+    score->set_accuracy(accuracy[k]);
+    score->set_labels(static_cast<int>(trained->labels[k]));
+  }
+  response->set_held_out_flights(trained->folds);
+  for (const auto& row : trained->confusion) {
+    for (std::int64_t n : row) response->add_confusion(n);
+  }
+  for (const std::string& w : trained->warnings) response->add_warnings(w);
+  return grpc::Status::OK;
 }
 
 grpc::Status DetectionService::GetModelInfo(grpc::ServerContext* context,

@@ -24,6 +24,11 @@ class DetectionService final : public v1::DetectionService::Service {
   // SiteState::LabelArea; the area as a polygon or an oriented box (its corners).
   grpc::Status LabelArea(grpc::ServerContext* context, const v1::LabelAreaRequest* request,
                          v1::AreaLabel* response) override;
+  // What to label next: pipeline::RankForLabelling over a flight's or a site's stored
+  // detections and labels.
+  grpc::Status RankForLabelling(grpc::ServerContext* context,
+                                const v1::RankForLabellingRequest* request,
+                                v1::RankForLabellingResponse* response) override;
   // SiteState::TrainClassifier (pipeline::TrainSiteClassifier's protocol).
   grpc::Status TrainClassifier(grpc::ServerContext* context,
                                const v1::TrainClassifierRequest* request,

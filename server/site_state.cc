@@ -699,7 +699,8 @@ absl::StatusOr<TrainedClassifier> SiteState::TrainClassifier(
   // The stored flights follow the new model in the background (docs/models.md).
   RequestReclassification(site_id);
   spdlog::info("site {}: trained model {} ({})", site_id, active.record.id, trained.description);
-  return TrainedClassifier{std::move(active), trained.counts};
+  return TrainedClassifier{std::move(active), trained.counts, trained.folds, trained.confusion,
+                           trained.labels, std::move(trained.warnings)};
 }
 
 absl::StatusOr<TrainedSurfaceModel> SiteState::TrainSurfaceModel(std::int64_t site_id,

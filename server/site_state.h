@@ -20,6 +20,7 @@
 // sites serve normally. Deleting the site, or the flight named, is allowed and reloads it.
 #pragma once
 
+#include <array>
 #include <chrono>
 #include <cstdint>
 #include <deque>
@@ -78,6 +79,12 @@ struct SiteListing {
 struct TrainedClassifier {
   ActiveModel model;
   pipeline::ClassCounts counts;  // the held-out score (pipeline::TrainSiteClassifier)
+  // Its report (pipeline::SiteClassifierTraining): held-out flights (0: scored on the
+  // newest), confusion matrix, labelled objects per class, warnings.
+  int folds = 0;
+  pipeline::ConfusionMatrix confusion{};
+  std::array<std::int64_t, kNumObjectClasses> labels{};
+  std::vector<std::string> warnings;
 };
 
 struct TrainedSurfaceModel {

@@ -378,6 +378,44 @@ void PrintModel(const v1::ModelInfo& m) {
               static_cast<long long>(m.site_id()), m.description().c_str(), m.mean_iou());
 }
 
+// TrainClassifier's answer: the model, then its honest report (per class held-out IoU,
+// accuracy, support and labels; warnings; the confusion matrix).
+void PrintTrainingReport(const v1::ModelInfo& m) {
+  PrintModel(m);
+  if (m.held_out_flights() > 0) {
+    std::printf("held out: each of %d labelled flights once (trained on the others)\n",
+                m.held_out_flights());
+  } else {
+    std::printf("held out: none (scored on the newest flight, which fitted the weights)\n");
+  }
+  std::printf("%-22s %6s %9s %8s %7s\n", "class", "IoU", "accuracy", "support", "labels");
+  for (const auto& s : m.evaluation()) {
+    std::printf("%-22s %6.3f %9.3f %8d %7d\n", ClassName(s.object_class()).c_str(), s.iou(),
+                s.accuracy(), s.support(), s.labels());
+  }
+  for (const auto& w : m.warnings()) std::printf("warning: %s\n", w.c_str());
+  constexpr int kN = 8;  // 7 classes + none
+  if (m.confusion_size() == kN * kN) {
+    std::printf("confusion (rows: true, columns: predicted; none = missed / no true object)\n");
+    std::printf("%-22s", "");
+    for (int p = 0; p < kN; ++p) {
+      const std::string n =
+          p < kN - 1 ? ClassName(static_cast<v1::ObjectClass>(p + 1)) : std::string("none");
+      std::printf(" %8.8s", n.c_str());
+    }
+    std::printf("\n");
+    for (int t = 0; t < kN; ++t) {
+      const std::string n =
+          t < kN - 1 ? ClassName(static_cast<v1::ObjectClass>(t + 1)) : std::string("none");
+      std::printf("%-22s", n.c_str());
+      for (int p = 0; p < kN; ++p) {
+        std::printf(" %8lld", static_cast<long long>(m.confusion(t * kN + p)));
+      }
+      std::printf("\n");
+    }
+  }
+}
+
 void PrintSurfaceModel(const v1::SurfaceModelInfo& m) {
   std::printf("surface model of site %lld (%s): %s; %lld trained cells\n",
               static_cast<long long>(m.site_id()), m.site_model() ? "site" : "default",
@@ -1072,6 +1110,30 @@ int LabelArea(const Client& c, const Args& a) {
   });
 }
 
+int LabelNext(const Client& c, const Args& a) {
+  v1::RankForLabellingRequest req;
+  if (a.Has("flight") == a.Has("site")) throw UsageError("give --flight or --site");
+  if (a.Has("flight")) req.set_flight_id(a.Int("flight"));
+  if (a.Has("site")) req.set_site_id(a.Int("site"));
+  req.set_limit(static_cast<int>(a.Has("limit") ? a.Int("limit") : 0));
+  return Unary(c, &v1::DetectionService::Stub::RankForLabelling, req,
+               [&](const v1::RankForLabellingResponse& resp) {
+                 std::printf("%d unlabelled detections; the %d most uncertain (expected gain "
+                             "%.2f):\n",
+                             resp.unlabelled(), resp.candidates_size(), resp.expected_gain());
+                 std::printf("%6s %5s %-22s %-22s %6s %7s %5s  at\n", "flight", "det", "class",
+                             "or", "margin", "entropy", "gain");
+                 for (const auto& k : resp.candidates()) {
+                   std::printf("%6lld %5lld %-22s %-22s %6.3f %7.3f %5.2f  (%.2f, %.2f)\n",
+                               static_cast<long long>(k.flight_id()),
+                               static_cast<long long>(k.detection_id()),
+                               ClassName(k.object_class()).c_str(),
+                               ClassName(k.runner_up()).c_str(), k.margin(), k.vote_entropy(),
+                               k.expected_gain(), k.box().center().x(), k.box().center().y());
+                 }
+               });
+}
+
 int SurfaceLabel(const Client& c, const Args& a) {
   // Regions as CLASS=X,Y;X,Y;X,Y (world coordinates); a raster file: one byte per cell.
   v1::LabelSurfaceRequest req;
@@ -1609,11 +1671,26 @@ const std::vector<Command>& Commands() {
                  "'digmap label-area --flight 3 --class dump_truck "
                  "\"381020,3951010;381028,3951010;381028,3951013\"'.",
          .run = LabelArea},
+        {.name = "label-next",
+         .flags = {Optional("flight", "ID", "this flight's detections"),
+                   Optional("site", "ID", "every flight of the site"),
+                   Optional("limit", "N", "at most N (default 20, at most 1000)")},
+         .summary = "what to label next: unlabelled detections, most uncertain first",
+         .help = "Ranks the unlabelled detections of a flight (or of every flight of a site) "
+                 "by the uncertainty of their class: the margin between the two most voted "
+                 "classes (smallest first), then the disagreement of the trees (vote entropy), "
+                 "with the expected gain of labelling each (1 - its top share), e.g. "
+                 "'digmap label-next --flight 3 --limit 10'.",
+         .run = LabelNext},
         {.name = "train",
          .flags = {site},
          .summary = "trains the site's classifier on its labels",
-         .help = "Trains the site's object classifier on its labelled detections.",
-         .run = BySite(&v1::DetectionService::Stub::TrainClassifier, PrintModel)},
+         .help = "Trains the site's object classifier on its labelled detections and area "
+                 "labels, makes it active (the stored flights follow in the background) and "
+                 "prints its report: per class IoU and accuracy on held-out labelled flights, "
+                 "support and label counts, a warning per class with fewer than 10 labels, "
+                 "and the confusion matrix.",
+         .run = BySite(&v1::DetectionService::Stub::TrainClassifier, PrintTrainingReport)},
         {.name = "model",
          .flags = {site},
          .summary = "the site's classifier",

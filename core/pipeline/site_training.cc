@@ -166,6 +166,9 @@ absl::Status SiteClassifierParams::Validate() const {
   DIGMAP_RETURN_IF_ERROR(perception.Validate());
   DIGMAP_RETURN_IF_ERROR(train.Validate());
   if (max_folds < 1) return absl::InvalidArgumentError("SiteClassifierParams.max_folds must be >= 1");
+  if (min_class_labels < 0) {
+    return absl::InvalidArgumentError("SiteClassifierParams.min_class_labels must be >= 0");
+  }
   return absl::OkStatus();
 }
 
@@ -185,13 +188,18 @@ absl::StatusOr<SiteClassifierTraining> TrainSiteClassifier(
   DIGMAP_ASSIGN_OR_RETURN(auto labelled, SegmentLabelledDays(dems, truths, params.perception,
                                                              {}, cancel));
   // The flight `test` scored by model `m`: its detections against the operator's labels.
+  ConfusionMatrix confusion{};
   auto evaluate = [&](const PerceptionModel& m, std::size_t test) {
     const SegmentedFlight& seg = labelled[test].segmented;
     const auto predictions = PredictNodes(seg, m.forest);
     const auto selected = SelectNodes(seg, predictions, params.perception.selection, m.weights);
     const auto detections =
         MakeDetections(*dems[test], seg, predictions, selected, params.perception);
-    return EvaluateDetections(grid, detections, truths[test]).objects;
+    const FlightMetrics metrics = EvaluateDetections(grid, detections, truths[test]);
+    for (int t = 0; t <= kNumObjectClasses; ++t) {
+      for (int p = 0; p <= kNumObjectClasses; ++p) confusion[t][p] += metrics.confusion[t][p];
+    }
+    return metrics.objects;
   };
   const std::size_t n = labelled.size();
   std::vector<const LabelledFlight*> train, validation;
@@ -223,8 +231,31 @@ absl::StatusOr<SiteClassifierTraining> TrainSiteClassifier(
   std::string description =
       absl::StrCat("trained on ", train.size(), " labelled flights, class weights on the newest; ",
                    scored, ": mean IoU ", std::round(counts.MeanIou() * 1000) / 1000);
-  return SiteClassifierTraining{std::move(model), static_cast<int>(train.size()), counts, folds,
-                                std::move(description)};
+  SiteClassifierTraining out{std::move(model), static_cast<int>(train.size()), counts, folds,
+                             std::move(description), {}, {}, {}};
+  out.confusion = confusion;
+  for (const FlightTruth& t : truths) {
+    for (const LabelledObject& o : t.objects) ++out.labels[ToIndex(o.object_class)];
+  }
+  for (ObjectClass c : kAllObjectClasses) {
+    const std::int64_t n = out.labels[ToIndex(c)];
+    if (n < params.min_class_labels) {
+      out.warnings.push_back(absl::StrCat(std::string(ObjectClassName(c)), ": ", n, " labelled objects (fewer than ",
+                                          params.min_class_labels, "): its score is not reliable"));
+    }
+  }
+  return out;
+}
+
+std::array<double, kNumObjectClasses> ClassAccuracy(const ConfusionMatrix& confusion) {
+  std::array<double, kNumObjectClasses> out;
+  for (int c = 0; c < kNumObjectClasses; ++c) {
+    std::int64_t row = 0;
+    for (int p = 0; p <= kNumObjectClasses; ++p) row += confusion[c][p];
+    out[c] = row > 0 ? static_cast<double>(confusion[c][c]) / static_cast<double>(row)
+                     : std::nan("");
+  }
+  return out;
 }
 
 absl::StatusOr<LabelledSurface> MakeLabelledSurface(int rows, int cols,

@@ -4,6 +4,7 @@
 // digmapd runs them on a site's stored flights; digmap-eval can run them on any flights.
 #pragma once
 
+#include <array>
 #include <cstdint>
 #include <span>
 #include <string>
@@ -71,6 +72,8 @@ struct SiteClassifierParams {
   TrainParams train;
   // With 3 or more flights, the newest max_folds are each held out once.
   int max_folds = 4;
+  // A class with fewer labelled objects than this gets a warning in the report.
+  int min_class_labels = 10;
 
   [[nodiscard]] absl::Status Validate() const;
 };
@@ -87,7 +90,18 @@ struct SiteClassifierTraining {
   int folds = 0;  // 0: scored on the newest flight
   // "trained on N labelled flights, class weights on the newest; <how scored>: mean IoU x".
   std::string description;
+  // The honest report: the held-out confusion matrix (object level, summed like `counts`;
+  // [true][predicted], index kNumObjectClasses = none), the labelled objects per class over
+  // all the flights (the truths' objects), and a warning per class with fewer than
+  // params.min_class_labels of them.
+  ConfusionMatrix confusion{};
+  std::array<std::int64_t, kNumObjectClasses> labels{};
+  std::vector<std::string> warnings;
 };
+
+// Per class, the share of its held-out true objects detected whole and classified right
+// (confusion[c][c] over the row; NaN for a class with none).
+[[nodiscard]] std::array<double, kNumObjectClasses> ClassAccuracy(const ConfusionMatrix& confusion);
 
 // Trains a site's classifier from its labelled flights, oldest first: `dems` (the layers
 // as uploaded) and `truths` (TruthFromLabels), all on `grid`. Detections for scoring are

@@ -233,6 +233,11 @@ std::vector<Rpc> AllRpcs() {
                }
                return r;
              }))},
+      {"/digmap.v1.DetectionService/RankForLabelling", Needs::kOperator, false,
+       Unary(&DetectionService::NewStub, &DetectionService::Stub::RankForLabelling,
+             std::function<v1::RankForLabellingRequest(Fixture&)>([](Fixture& f) {
+               return WithFlight<v1::RankForLabellingRequest>(f.flight_a);
+             }))},
       {"/digmap.v1.DetectionService/TrainClassifier", Needs::kOperator, true,
        Unary(&DetectionService::NewStub, &DetectionService::Stub::TrainClassifier,
              std::function<v1::TrainClassifierRequest(Fixture&)>(

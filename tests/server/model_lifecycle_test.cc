@@ -9,7 +9,9 @@
 #include <gtest/gtest.h>
 
 #include <cstdio>
+#include <array>
 #include <map>
+#include <set>
 #include <thread>
 
 #include "clients/simdata/default_models.h"
@@ -294,6 +296,7 @@ TEST_F(ModelLifecycleTest, TrainingOnFourLabelledDaysUpdatesTheStoredMapOfAll8) 
 
   // The operator labels days 0-3 and trains on them.
   int area_labels = 0, replaced_by_areas = 0;
+  std::array<std::int64_t, kNumObjectClasses> expected_labels{};
   v1::TrainClassifierRequest train;
   train.set_site_id(site);
   for (int k = 0; k < kLabelledDays; ++k) {
@@ -309,6 +312,7 @@ TEST_F(ModelLifecycleTest, TrainingOnFourLabelledDaysUpdatesTheStoredMapOfAll8) 
     ASSERT_TRUE(det_->LabelDetections(DeadlineContext().get(), label, &labelled).ok());
     // The objects no detection found whole (missed, merged or split: no detection at IoU
     // >= 0.5) get an area label, drawn around the object as an operator would.
+    std::set<std::int64_t> replaced;
     for (const auto& area : MissedObjectAreas(stored, Data().truths[k], grid)) {
       v1::LabelAreaRequest req;
       req.set_flight_id(flights[k]);
@@ -320,6 +324,11 @@ TEST_F(ModelLifecycleTest, TrainingOnFourLabelledDaysUpdatesTheStoredMapOfAll8) 
       ASSERT_TRUE(st.ok()) << st.error_message();
       ++area_labels;
       replaced_by_areas += added.replaced_detection_ids_size();
+      ++expected_labels[ToIndex(area.object_class)];
+      for (std::int64_t id : added.replaced_detection_ids()) replaced.insert(id);
+    }
+    for (const auto& [id, cls] : LabelsFromTruth(stored, Data().truths[k], grid)) {
+      if (!replaced.count(id)) ++expected_labels[ToIndex(cls)];
     }
     train.add_flight_ids(flights[k]);
   }
@@ -335,6 +344,30 @@ TEST_F(ModelLifecycleTest, TrainingOnFourLabelledDaysUpdatesTheStoredMapOfAll8) 
   ASSERT_TRUE(st.ok()) << st.error_message();
   EXPECT_EQ(trained.site_id(), site);
   EXPECT_EQ(trained.evaluation_size(), kNumObjectClasses);
+  // The honest report: every labelled flight held out once; per class the labelled objects
+  // (the detections' labels, less those area labels replace, plus the area labels), a
+  // warning for each class with fewer than 10, support and accuracy from the confusion
+  // matrix's rows.
+  EXPECT_EQ(trained.held_out_flights(), kLabelledDays);
+  ASSERT_EQ(trained.confusion_size(), (kNumObjectClasses + 1) * (kNumObjectClasses + 1));
+  int warned = 0;
+  for (const auto& score : trained.evaluation()) {
+    const int k = static_cast<int>(score.object_class()) - 1;
+    std::int64_t row = 0;
+    for (int p = 0; p <= kNumObjectClasses; ++p) row += trained.confusion(k * (kNumObjectClasses + 1) + p);
+    EXPECT_EQ(score.support(), row) << "class " << k;
+    if (row > 0) {
+      EXPECT_DOUBLE_EQ(score.accuracy(),
+                       static_cast<double>(trained.confusion(k * (kNumObjectClasses + 1) + k)) /
+                           static_cast<double>(row));
+    }
+    EXPECT_EQ(score.labels(), expected_labels[k]) << "class " << k;
+    warned += score.labels() < 10;
+  }
+  EXPECT_EQ(trained.warnings_size(), warned);
+  std::printf("reclassify: training report: %d warnings", trained.warnings_size());
+  for (const auto& w : trained.warnings()) std::printf("; %s", w.c_str());
+  std::printf("\n");
 
   const v1::Reclassification job = WaitReclassified(site);
   EXPECT_EQ(job.model_id(), trained.model_id());

@@ -281,6 +281,46 @@ TEST_F(ServicesTest, AreaLabelsAreValidatedAndStored) {
   EXPECT_TRUE(sites_.store->GetAreaLabels(flat)->empty());
 }
 
+// RankForLabelling's wiring: a flight's or the site's unlabelled detections, the limit, the
+// codes (the ranking itself: LabellingTest in tests/core/pipeline).
+TEST_F(ServicesTest, RankForLabellingListsUnlabelledDetections) {
+  const std::int64_t first = AddFlight(std::string(5000, '\x03'));
+  const std::int64_t second = AddFlight(std::string(3000, '\x04'), "2026-04-02");
+  ASSERT_TRUE(sites_.state->LabelDetections(first, {{1, ObjectClass::kNoise}}).ok());
+  auto stub = v1::DetectionService::NewStub(channel_);
+  auto rank = [&](std::int64_t flight, std::int64_t site, int limit,
+                  v1::RankForLabellingResponse* out) {
+    v1::RankForLabellingRequest r;
+    r.set_flight_id(flight);
+    r.set_site_id(site);
+    r.set_limit(limit);
+    grpc::ClientContext ctx;
+    return stub->RankForLabelling(&ctx, r, out).error_code();
+  };
+  v1::RankForLabellingResponse resp;
+  ASSERT_EQ(rank(first, 0, 0, &resp), grpc::StatusCode::OK);
+  EXPECT_EQ(resp.unlabelled(), 4);  // 5 detections, 1 labelled
+  ASSERT_EQ(resp.candidates_size(), 4);
+  for (const auto& c : resp.candidates()) {
+    EXPECT_EQ(c.flight_id(), first);
+    EXPECT_NE(c.detection_id(), 1);
+    EXPECT_EQ(c.num_cells(), 1);
+  }
+  double gain = 0;
+  for (const auto& c : resp.candidates()) gain += c.expected_gain();
+  EXPECT_DOUBLE_EQ(resp.expected_gain(), gain);
+  v1::RankForLabellingResponse site;
+  ASSERT_EQ(rank(0, site_, 2, &site), grpc::StatusCode::OK);
+  EXPECT_EQ(site.unlabelled(), 4 + 3);
+  EXPECT_EQ(site.candidates_size(), 2);
+  const auto invalid = grpc::StatusCode::INVALID_ARGUMENT;
+  EXPECT_EQ(rank(first, 0, -1, &resp), invalid);
+  EXPECT_EQ(rank(first, 0, 1001, &resp), invalid);
+  EXPECT_EQ(rank(0, 0, 0, &resp), invalid);
+  EXPECT_EQ(rank(second + 100, 0, 0, &resp), grpc::StatusCode::NOT_FOUND);
+  EXPECT_EQ(rank(0, site_ + 100, 0, &resp), grpc::StatusCode::NOT_FOUND);
+}
+
 TEST_F(ServicesTest, SurfaceLabelsNeedAnOrthophoto) {
   const std::int64_t flight = AddFlight(std::string(3000, '\x04'));
   auto stub = v1::SurfaceService::NewStub(channel_);

@@ -195,6 +195,13 @@ class Client:
                                                     length=length, width=width, yaw=yaw))
         return self.detections.LabelArea(req, timeout=self.timeout)
 
+    def label_next(self, flight_id=0, site_id=0, limit=20):
+        """What to label next: RankForLabellingResponse with the unlabelled detections of a
+        flight (or, with site_id, of every flight of the site), most uncertain first (margin
+        between the two most voted classes, then vote entropy), each with its expected_gain."""
+        return self.detections.RankForLabelling(detection_pb2.RankForLabellingRequest(
+            flight_id=flight_id, site_id=site_id, limit=limit), timeout=self.timeout)
+
     def suggest_parking(self, site_id, vehicle="dump_truck", k=3, with_path=False):
         return self.queries.SuggestParking(query_pb2.SuggestParkingRequest(
             site_id=site_id, vehicle=vehicle, k=k, with_path=with_path), timeout=self.timeout)

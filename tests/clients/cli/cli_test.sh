@@ -225,6 +225,28 @@ out=$("${cli[@]}" reclassification --site 1 --wait) || fail "reclassification: $
 head -c 1000 /dev/urandom >"$tmp/garbage.dm"
 expect_error INVALID_ARGUMENT model import --site 1 --file "$tmp/garbage.dm"
 expect_error NOT_FOUND model activate --site 1 --model 999
+# Labelling: an area label around flight 1's first detection, what to label next, labels on
+# both flights, then training and its report (held-out scores, warnings, confusion matrix).
+read -r dcx dcy dlen < <("${cli[@]}" detections --flight 1 |
+  sed -n '1s/.* at (\([-0-9.]*\), \([-0-9.]*\))  \([0-9.]*\) x .*/\1 \2 \3/p')
+[[ -n "$dcx" ]] || fail "detections --flight 1: no detection to label"
+box="$dcx,$dcy,$(/usr/bin/python3 -c "import sys; l = float(sys.argv[1]) + 1; print(f'{l},{l}')" "$dlen"),0"
+out=$("${cli[@]}" label-area --flight 1 --class dump_truck --box "$box") || fail "label-area: $out"
+[[ "$out" =~ ^"area label "[0-9]+" on flight 1: dump_truck, "[1-9][0-9]*" cells" ]] ||
+  fail "label-area: '$out'"
+expect_error INVALID_ARGUMENT label-area --flight 1 --class dump_truck "$ox,$oy;$((${ox%.*} + 5)),$((${oy%.*} + 5));$((${ox%.*} + 5)),$oy;$ox,$((${oy%.*} + 5))"
+expect_error NOT_FOUND label-area --flight 99 --class noise --box "$box"
+expect_exit 2 "give --flight or --site" label-next
+out=$("${cli[@]}" label-next --flight 1 --limit 3) || fail "label-next: $out"
+[[ "$out" =~ ^[0-9]+" unlabelled detections; the "[0-3]" most uncertain" ]] || fail "label-next: '$out'"
+"${cli[@]}" label-next --site 1 | grep -q "unlabelled detections" || fail "label-next --site"
+"${cli[@]}" label --flight 1 1=dump_truck | grep -q "labelled 1 detections" || fail "label 1"
+"${cli[@]}" label --flight 2 1=noise >/dev/null || fail "label 2"
+out=$("${cli[@]}" train --site 1) || fail "train: $out"
+for want in "held out: " "class " "confusion (rows: true" "warning: " "dump_truck "; do
+  [[ "$out" == *"$want"* ]] || fail "train report lacks '$want': $out"
+done
+"${cli[@]}" reclassification --site 1 --wait >/dev/null || fail "reclassification after training"
 # Nothing was lost: both flights and the site model are still there.
 [[ $("${cli[@]}" flights --site 1 | wc -l) -ge 2 ]] || fail "flights lost"
 "${cli[@]}" surface model --site 1 | grep -q "(site)" || fail "surface model lost"

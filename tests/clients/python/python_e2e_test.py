@@ -87,6 +87,34 @@ class PythonClientE2eTest(unittest.TestCase):
         classes = {digmap_client.class_name(d.object_class) for d in dets}
         self.assertIn("dump_truck", classes)
 
+    def test_area_label_and_what_to_label_next(self):
+        import grpc
+        flight = self.flights[0].id
+        dets = self.client.list_detections(flight)
+        d = dets[0]
+        side = max(d.box.length, d.box.width) + 1.0
+        label = self.client.label_area(flight, "dump_truck",
+                                       box=(d.box.center.x, d.box.center.y, side, side, 0.0))
+        self.assertGreater(label.id, 0)
+        self.assertGreater(label.num_cells, 0)
+        self.assertEqual(len(label.area.vertices), 4)
+        x, y = d.box.center.x, d.box.center.y
+        with self.assertRaises(grpc.RpcError) as ctx:  # a bow tie
+            self.client.label_area(flight, "dump_truck",
+                                   polygon=[(x, y), (x + 2, y + 2), (x + 2, y), (x, y + 2)])
+        self.assertEqual(ctx.exception.code(), grpc.StatusCode.INVALID_ARGUMENT)
+        with self.assertRaises(ValueError):
+            self.client.label_area(flight, "dump_truck")
+        ranked = self.client.label_next(flight_id=flight, limit=5)
+        self.assertEqual(ranked.unlabelled, len(dets))
+        self.assertEqual(len(ranked.candidates), min(5, len(dets)))
+        margins = [c.margin for c in ranked.candidates]
+        self.assertEqual(margins, sorted(margins))
+        self.assertAlmostEqual(ranked.expected_gain,
+                               sum(c.expected_gain for c in ranked.candidates))
+        site = self.client.label_next(site_id=self.site.id, limit=1000)
+        self.assertGreaterEqual(site.unlabelled, len(dets))
+
     def test_repeated_upload_is_idempotent(self):
         resp = self.client.upload(self.site.id, os.path.join(self.sim_dir, "day_00.tif"),
                                   self.site_json["dates"][0],

@@ -7,6 +7,7 @@
 #include "absl/strings/str_replace.h"
 #include "clients/simdata/default_models.h"
 #include "core/pipeline/evaluation.h"
+#include "core/pipeline/labelling.h"
 #include "core/pipeline/perception.h"
 #include "core/pipeline/site_training.h"
 #include "core/pipeline/training.h"
@@ -409,6 +410,45 @@ TEST(SiteTrainingTest, AreaObjectsAreTrainingSamplesEvenWhenNoNodeMatches) {
   auto unmarked = SegmentLabelledDays(dems, std::span(&fx.flights[0].truth, 1), fx.params);
   ASSERT_TRUE(unmarked.ok());
   EXPECT_TRUE((*unmarked)[0].object_features.empty());
+}
+
+// What to label next: a detection the trees split 0.5 / 0.5 ranks before one they agree on
+// (1.0 / 0); labelled detections are left out; equal margins go by vote entropy.
+TEST(LabellingTest, UncertainDetectionsRankFirst) {
+  std::vector<Detection> dets(4);
+  for (std::size_t i = 0; i < dets.size(); ++i) {
+    dets[i].id = static_cast<std::int64_t>(i + 1);
+    dets[i].probabilities.fill(0.0f);
+    dets[i].footprint.cells = {{1, static_cast<int>(i)}};
+  }
+  dets[0].probabilities[ToIndex(ObjectClass::kDumpTruck)] = 1.0f;  // sure
+  dets[1].probabilities[ToIndex(ObjectClass::kDumpTruck)] = 0.5f;  // split in two
+  dets[1].probabilities[ToIndex(ObjectClass::kBackhoe)] = 0.5f;
+  // Margin 0 too, but the other votes spread over three more classes: more disagreement.
+  dets[2].probabilities[ToIndex(ObjectClass::kSediment)] = 0.3f;
+  dets[2].probabilities[ToIndex(ObjectClass::kNoise)] = 0.3f;
+  dets[2].probabilities[ToIndex(ObjectClass::kBackhoe)] = 0.2f;
+  dets[2].probabilities[ToIndex(ObjectClass::kDumpTruck)] = 0.2f;
+  dets[3].probabilities[ToIndex(ObjectClass::kNoise)] = 0.5f;  // labelled: left out
+  dets[3].probabilities[ToIndex(ObjectClass::kSediment)] = 0.5f;
+  const std::int64_t labelled[] = {4};
+  const auto ranked = RankForLabelling(7, dets, labelled);
+  ASSERT_EQ(ranked.size(), 3u);
+  EXPECT_EQ(ranked[0].detection_id, 3);
+  EXPECT_EQ(ranked[1].detection_id, 2);
+  EXPECT_EQ(ranked[2].detection_id, 1);
+  EXPECT_EQ(ranked[1].flight_id, 7);
+  EXPECT_DOUBLE_EQ(ranked[1].margin, 0.0);
+  EXPECT_NEAR(ranked[1].vote_entropy, std::log(2.0) / std::log(7.0), 1e-12);
+  EXPECT_DOUBLE_EQ(ranked[1].expected_gain, 0.5);
+  EXPECT_EQ(ranked[1].object_class, ObjectClass::kBackhoe);  // ties: the lower class index
+  EXPECT_EQ(ranked[1].runner_up, ObjectClass::kDumpTruck);
+  EXPECT_DOUBLE_EQ(ranked[2].margin, 1.0);
+  EXPECT_DOUBLE_EQ(ranked[2].vote_entropy, 0.0);
+  EXPECT_DOUBLE_EQ(ranked[2].expected_gain, 0.0);
+  EXPECT_EQ(ranked[2].object_class, ObjectClass::kDumpTruck);
+  EXPECT_NEAR(ranked[0].top_share, 0.3, 1e-6);
+  EXPECT_EQ(ranked[0].num_cells, 1);
 }
 
 }  // namespace
