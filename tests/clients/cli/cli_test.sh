@@ -243,7 +243,7 @@ out=$("${cli[@]}" label-next --flight 1 --limit 3) || fail "label-next: $out"
 "${cli[@]}" label --flight 1 1=dump_truck | grep -q "labelled 1 detections" || fail "label 1"
 "${cli[@]}" label --flight 2 1=noise >/dev/null || fail "label 2"
 out=$("${cli[@]}" train --site 1) || fail "train: $out"
-for want in "held out: " "class " "confusion (rows: true" "warning: " "dump_truck "; do
+for want in "held out: none" " IoU  accuracy  support  labels" "confusion (rows: true" "dump_truck "; do
   [[ "$out" == *"$want"* ]] || fail "train report lacks '$want': $out"
 done
 "${cli[@]}" reclassification --site 1 --wait >/dev/null || fail "reclassification after training"
