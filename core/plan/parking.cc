@@ -4,6 +4,7 @@
 #include <algorithm>
 #include <cmath>
 #include <limits>
+#include <map>
 
 #include "absl/strings/str_cat.h"
 #include "absl/strings/str_format.h"
@@ -54,6 +55,8 @@ absl::Status ParkingRequest::Validate() const {
     return absl::InvalidArgumentError("ParkingRequest: weights and separation must be >= 0");
   if (!std::isfinite(start.x) || !std::isfinite(start.y))
     return absl::InvalidArgumentError("ParkingRequest.start must be finite");
+  if (!(boxed_in_search_m >= 0.0 && boxed_in_search_m <= 1000.0))
+    return absl::InvalidArgumentError("ParkingRequest.boxed_in_search_m must be in [0, 1000] m");
   if (!(around_area_m >= 0.0 && around_area_m <= 10000.0) ||
       !(around_area_weight_per_m >= 0.0 && std::isfinite(around_area_weight_per_m)))
     return absl::InvalidArgumentError(
@@ -369,6 +372,44 @@ std::vector<ParkingPose> RankPoses(std::vector<ParkingPose> candidates, double m
   return out;
 }
 
+namespace {
+
+// The free cell nearest to `from` within `radius_m` that lies on the largest free component
+// of the costmap (nullopt when `from` is on it already or none is that close).
+std::optional<CellIndex> NearestOnLargestFreeGround(const Costmap& costmap, CellIndex from,
+                                                    double radius_m) {
+  const SiteGrid& g = costmap.grid();
+  std::map<std::int32_t, std::int64_t> sizes;
+  for (int r = 0; r < g.rows; ++r) {
+    for (int c = 0; c < g.cols; ++c) {
+      const std::int32_t k = costmap.Component({r, c});
+      if (k > 0) ++sizes[k];
+    }
+  }
+  std::int32_t largest = 0;
+  std::int64_t most = 0;
+  for (const auto& [k, n] : sizes) {
+    if (n > most) largest = k, most = n;
+  }
+  if (largest == 0 || costmap.Component(from) == largest) return std::nullopt;
+  const int reach = static_cast<int>(std::ceil(radius_m / g.cell_size));
+  std::optional<CellIndex> best;
+  double best_d2 = std::numeric_limits<double>::infinity();
+  for (int dr = -reach; dr <= reach; ++dr) {
+    for (int dc = -reach; dc <= reach; ++dc) {
+      const CellIndex c{from.row + dr, from.col + dc};
+      const double d2 = static_cast<double>(dr) * dr + static_cast<double>(dc) * dc;
+      if (d2 >= best_d2 || d2 * g.cell_size * g.cell_size > radius_m * radius_m) continue;
+      if (!g.Contains(c) || costmap.Component(c) != largest) continue;
+      best = c;
+      best_d2 = d2;
+    }
+  }
+  return best;
+}
+
+}  // namespace
+
 absl::StatusOr<ParkingResult> SuggestParking(const Costmap& costmap,
                                              const fuse::SemanticMap& semantic,
                                              const ParkingRequest& request,
@@ -430,6 +471,26 @@ absl::StatusOr<ParkingResult> SuggestParking(const Costmap& costmap,
       res.candidates += tier3.candidates;
       res.rejected_object += tier3.rejected_object;
       res.rejected_steep += tier3.rejected_steep;
+    }
+  }
+  if (cands.empty() && res.rejected_unreachable > 0 && request.boxed_in_search_m > 0) {
+    // Boxed in: again from the nearest cell of the largest free ground (once).
+    if (const auto open = NearestOnLargestFreeGround(costmap, *start, request.boxed_in_search_m)) {
+      ParkingRequest moved = request;
+      moved.start = g.CellCenter(*open);
+      moved.boxed_in_search_m = 0.0;
+      DIGMAP_ASSIGN_OR_RETURN(ParkingResult again, SuggestParking(costmap, semantic, moved, cancel));
+      if (again.outcome == ParkingOutcome::kOk) {
+        const double d = std::hypot(moved.start.x - request.start.x, moved.start.y - request.start.y);
+        const std::string why = absl::StrFormat(
+            "the start is boxed in (no free pose reachable from it); from (%.1f, %.1f), %.1f m "
+            "away on the site's open ground, reachable once the vehicles around the start move",
+            moved.start.x, moved.start.y, d);
+        again.boxed_in_start = moved.start;
+        again.explanation = absl::StrCat(why, ": ", again.explanation);
+        for (ParkingPose& p : again.poses) p.reasons = absl::StrCat(p.reasons, "; ", why);
+        return again;
+      }
     }
   }
   if (cands.empty()) {

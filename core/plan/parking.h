@@ -48,6 +48,12 @@ struct ParkingRequest {
   bool allow_outside_area = true;
   double around_area_m = 60.0;              // [m]
   double around_area_weight_per_m = 0.01;   // score penalty per metre outside the area
+  // A start boxed in (objects around it, e.g. trucks queued at the gate: free poses exist
+  // but none is reachable) still gets a goal: the search runs again from the nearest free
+  // cell within boxed_in_search_m of the start that lies on the site's largest free ground
+  // (reachable once the vehicles around the start move), and the answer says so
+  // (ParkingResult::boxed_in_start). 0: no such retry (kNoReachablePose). [m]
+  double boxed_in_search_m = 40.0;
 
   [[nodiscard]] absl::Status Validate() const;
 };
@@ -87,6 +93,9 @@ struct ParkingResult {
   int rejected_steep = 0;
   int rejected_unreachable = 0;
   int rejected_outside_region = 0;  // footprint leaves the region (footprint_inside_region)
+  // Set when the request's start was boxed in and the poses are reachable from this cell
+  // of the site's largest free ground instead (ParkingRequest::boxed_in_search_m).
+  std::optional<WorldPoint> boxed_in_start;
 };
 
 [[nodiscard]] std::string_view ParkingOutcomeName(ParkingOutcome o);

@@ -138,6 +138,36 @@ TEST(ParkingTest, AGoalComesWhenTheAreaIsFullOrFenced) {
   EXPECT_EQ(fenced->poses[0].placement, ParkingPose::Placement::kOutsideArea);
 }
 
+// A start boxed in (a pen of objects around it, like trucks queued at the gate) still gets a
+// goal: from the nearest cell of the open ground, which the answer names; without the retry
+// the answer is kNoReachablePose.
+TEST(ParkingTest, ABoxedInStartGetsAGoalFromTheNearestOpenGround) {
+  Scene s = BaseScene();
+  FillRect(s.objects, 178, 0, 180, 24, 1.0f);   // the pen's north wall
+  FillRect(s.objects, 178, 22, 200, 24, 1.0f);  // east wall (the site's edges close it)
+  ParkingRequest q = Request(s);                // the start (190, 10) is inside the pen
+  auto res = RunParking(s, q);
+  ASSERT_TRUE(res.ok()) << res.status();
+  ASSERT_EQ(res->outcome, ParkingOutcome::kOk) << res->explanation;
+  ASSERT_TRUE(res->boxed_in_start.has_value());
+  const WorldPoint open = *res->boxed_in_start;
+  const double moved = std::hypot(open.x - q.start.x, open.y - q.start.y);
+  EXPECT_GT(moved, 2.0);   // beyond the east wall and its inflation
+  EXPECT_LT(moved, 10.0);  // the nearest open cell, not anywhere
+  EXPECT_NE(res->explanation.find("boxed in"), std::string::npos);
+  for (const ParkingPose& p : res->poses) {
+    EXPECT_NE(p.reasons.find("boxed in"), std::string::npos);
+    EXPECT_EQ(p.placement, ParkingPose::Placement::kInsideArea);
+  }
+  q.boxed_in_search_m = 0.0;
+  auto strict = RunParking(s, q);
+  ASSERT_TRUE(strict.ok());
+  EXPECT_EQ(strict->outcome, ParkingOutcome::kNoReachablePose);
+  EXPECT_FALSE(strict->boxed_in_start.has_value());
+  q.boxed_in_search_m = -1.0;
+  EXPECT_EQ(RunParking(s, q).status().code(), absl::StatusCode::kInvalidArgument);
+}
+
 TEST(ParkingTest, TypedOutcomesWhenNothingFits) {
   {
     Scene s = BaseScene();

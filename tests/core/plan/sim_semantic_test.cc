@@ -283,7 +283,7 @@ TEST(SimSemanticTest, ParkingAndPathsOnEveryDay) {
 // says so).
 TEST(SimSemanticTest, ADumpTruckGoalOnEveryDayWithHistory) {
   int days_with_history = 0, days_with_goal = 0, goals = 0, goals_inside = 0, outside_marked = 0;
-  int best_goals = 0, best_in_area = 0, best_where_used = 0, boxed_in = 0;
+  int best_goals = 0, best_in_area = 0, best_where_used = 0, boxed_in = 0, goals_where_used = 0;
   for (int family = 1; family <= 3; ++family) {
     sim::SimConfig cfg;
     cfg.seed = 4100 + static_cast<std::uint64_t>(family);
@@ -332,16 +332,21 @@ TEST(SimSemanticTest, ADumpTruckGoalOnEveryDayWithHistory) {
       q.start = SnapToFree(*cm, sim->site().entrance.position, 10.0);
       auto res = SuggestParking(*cm, *sm, q);
       ASSERT_TRUE(res.ok()) << res.status();
-      // A start boxed in by objects (trucks queued at the gate, family 2) reaches no pose:
-      // the typed answer, with its reason, is right there; nothing else may come back empty.
-      if (res->outcome == ParkingOutcome::kNoReachablePose) {
-        ++boxed_in;
-        std::printf("family %d day %d: %s\n", family, k, res->explanation.c_str());
-        continue;
-      }
+      // A start boxed in by objects (trucks queued at the gate, family 2) reaches no pose
+      // from where it is: the goal comes from the nearest open ground, and says so.
       EXPECT_EQ(res->outcome, ParkingOutcome::kOk)
           << "family " << family << " day " << k << ": " << res->explanation;
       if (res->outcome != ParkingOutcome::kOk) continue;
+      if (res->boxed_in_start) {
+        ++boxed_in;
+        std::printf("family %d day %d: %s\n", family, k, res->explanation.c_str());
+        EXPECT_NE(res->explanation.find("boxed in"), std::string::npos);
+        for (const ParkingPose& p : res->poses) {
+          EXPECT_NE(p.reasons.find("boxed in"), std::string::npos);
+          EXPECT_EQ(cm->Component(*grid.CellAt(p.position)),
+                    cm->Component(*grid.CellAt(*res->boxed_in_start)));
+        }
+      }
       ++days_with_goal;
       for (const ParkingPose& p : res->poses) {
         ++goals;
@@ -353,6 +358,7 @@ TEST(SimSemanticTest, ADumpTruckGoalOnEveryDayWithHistory) {
           }
         }
         goals_inside += inside;
+        if (const auto pc = grid.CellAt(p.position)) goals_where_used += used[grid.LinearIndex(*pc)];
         if (&p == &res->poses.front()) {
           ++best_goals;
           best_in_area += inside;
@@ -368,13 +374,13 @@ TEST(SimSemanticTest, ADumpTruckGoalOnEveryDayWithHistory) {
   }
   std::printf("days with dump-truck history %d (start boxed in on %d), with a goal %d; best "
               "goals inside the declared area %d of %d, where trucks stood %d; all goals %d, "
-              "inside the declared area %d (%.1f%%), marked outside %d\n",
+              "inside the declared area %d (%.1f%%), where trucks stood %d (%.1f%%), marked "
+              "outside %d\n",
               days_with_history, boxed_in, days_with_goal, best_in_area, best_goals,
               best_where_used, goals, goals_inside, goals ? 100.0 * goals_inside / goals : 0.0,
-              outside_marked);
+              goals_where_used, goals ? 100.0 * goals_where_used / goals : 0.0, outside_marked);
   EXPECT_GT(days_with_history, 12);
-  EXPECT_LE(boxed_in, 3);
-  EXPECT_EQ(days_with_goal, days_with_history - boxed_in);
+  EXPECT_EQ(days_with_goal, days_with_history) << "a goal on every day with truck history";
   // The best goal lies where trucks actually stood. The layout's declared truck area is not
   // that place on these families (trucks queue on haul roads): printed, not asserted;
   // ParkingAndPathsOnEveryDay asserts every pose inside the declared area on the classic
