@@ -213,11 +213,22 @@ grpc::Status DetectionService::RankForLabelling(grpc::ServerContext* context,
 grpc::Status DetectionService::TrainClassifier(grpc::ServerContext* context,
                                                const v1::TrainClassifierRequest* request,
                                                v1::ModelInfo* response) {
-  if (auto denied = access_.Check(context); !denied.ok()) return denied;
+  std::optional<Principal> who;
+  if (auto denied = access_.Check(context, &who); !denied.ok()) return denied;
+  // The table checked the site trained; the caller must be allowed on the others too.
+  const std::vector<std::int64_t> others(request->other_site_ids().begin(),
+                                         request->other_site_ids().end());
+  for (std::int64_t other : others) {
+    if (who && !who->MayUseSite(other)) {
+      return grpc::Status(grpc::StatusCode::PERMISSION_DENIED,
+                          absl::StrCat("this token may not use site ", other,
+                                       " (other_site_ids)"));
+    }
+  }
   const CallWatcher::Watch call = calls_.Begin(context);
   const std::vector<std::int64_t> flight_ids(request->flight_ids().begin(),
                                              request->flight_ids().end());
-  auto trained = sites_.TrainClassifier(request->site_id(), flight_ids, call.token());
+  auto trained = sites_.TrainClassifier(request->site_id(), flight_ids, call.token(), others);
   if (!trained.ok()) return ToGrpc(trained.status());
   // The evaluation is stored with the model; the rest of the report comes with this answer.
   if (grpc::Status st = ActiveModelInfo(trained->model, response); !st.ok()) return st;
@@ -230,6 +241,8 @@ grpc::Status DetectionService::TrainClassifier(grpc::ServerContext* context,
     score->set_labels(static_cast<int>(trained->labels[k]));
   }
   response->set_held_out_flights(trained->folds);
+  response->set_train_flights(trained->train_flights);
+  response->set_other_site_flights(trained->other_site_flights);
   for (const auto& row : trained->confusion) {
     for (std::int64_t n : row) response->add_confusion(n);
   }

@@ -651,14 +651,12 @@ absl::Status SiteState::LabelSurface(std::int64_t flight_id, const Layer* labels
   return store_.SetSurfaceLabels(flight_id, labels);
 }
 
-absl::StatusOr<TrainedClassifier> SiteState::TrainClassifier(
-    std::int64_t site_id, const std::vector<std::int64_t>& flight_ids, const CancelToken& cancel) {
-  DIGMAP_ASSIGN_OR_RETURN(auto snap, Get(site_id));
-  MutexLock training(&training_mu_);
-  // The labelled flights, oldest first, with their DEMs as uploaded and their truths.
-  std::vector<LayeredRaster> dems;
-  std::vector<pipeline::FlightTruth> truths;
-  for (const auto& f : snap->flights) {
+absl::Status SiteState::LabelledFlights(const SiteSnapshot& site,
+                                        const std::vector<std::int64_t>& flight_ids,
+                                        const CancelToken& cancel,
+                                        std::vector<LayeredRaster>& dems,
+                                        std::vector<pipeline::FlightTruth>& truths) {
+  for (const auto& f : site.flights) {
     if (!flight_ids.empty() &&
         std::find(flight_ids.begin(), flight_ids.end(), f.id) == flight_ids.end()) {
       continue;
@@ -681,15 +679,44 @@ absl::StatusOr<TrainedClassifier> SiteState::TrainClassifier(
     dems.push_back(std::move(stored));
     truths.push_back(pipeline::TruthFromLabels(detections, labels, area_objects));
   }
+  return absl::OkStatus();
+}
+
+absl::StatusOr<TrainedClassifier> SiteState::TrainClassifier(
+    std::int64_t site_id, const std::vector<std::int64_t>& flight_ids, const CancelToken& cancel,
+    const std::vector<std::int64_t>& other_site_ids) {
+  DIGMAP_ASSIGN_OR_RETURN(auto snap, Get(site_id));
+  std::vector<std::shared_ptr<const SiteSnapshot>> other_snaps;
+  for (std::int64_t other : other_site_ids) {
+    if (other == site_id) {
+      return absl::InvalidArgumentError(
+          absl::StrCat("site ", site_id, " is the site trained, not another site"));
+    }
+    DIGMAP_ASSIGN_OR_RETURN(auto o, Get(other));
+    other_snaps.push_back(std::move(o));
+  }
+  MutexLock training(&training_mu_);
+  // The labelled flights, oldest first, with their DEMs as uploaded and their truths.
+  std::vector<LayeredRaster> dems;
+  std::vector<pipeline::FlightTruth> truths;
+  DIGMAP_RETURN_IF_ERROR(LabelledFlights(*snap, flight_ids, cancel, dems, truths));
   if (dems.size() < 2) {
     return absl::FailedPreconditionError(absl::StrCat(
         "training needs at least 2 labelled flights; site ", site_id, " has ", dems.size()));
+  }
+  // Every labelled flight of the other sites joins the training sets (never held out).
+  std::vector<std::vector<LayeredRaster>> other_dems(other_snaps.size());
+  std::vector<pipeline::OtherSiteFlights> others(other_snaps.size());
+  for (std::size_t k = 0; k < other_snaps.size(); ++k) {
+    DIGMAP_RETURN_IF_ERROR(
+        LabelledFlights(*other_snaps[k], {}, cancel, other_dems[k], others[k].truths));
+    for (const auto& d : other_dems[k]) others[k].dems.push_back(&d);
   }
   std::vector<const LayeredRaster*> dem_ptrs;
   for (const auto& d : dems) dem_ptrs.push_back(&d);
   DIGMAP_ASSIGN_OR_RETURN(auto trained,
                           pipeline::TrainSiteClassifier(snap->site.grid, dem_ptrs, truths,
-                                                        options_.classifier, cancel));
+                                                        options_.classifier, cancel, others));
   DIGMAP_ASSIGN_OR_RETURN(auto entry, Entry(site_id));
   MutexLock lock(&entry->mu);
   DIGMAP_RETURN_IF_ERROR(Current(*entry).status());
@@ -699,8 +726,9 @@ absl::StatusOr<TrainedClassifier> SiteState::TrainClassifier(
   // The stored flights follow the new model in the background (docs/models.md).
   RequestReclassification(site_id);
   spdlog::info("site {}: trained model {} ({})", site_id, active.record.id, trained.description);
-  return TrainedClassifier{std::move(active), trained.counts, trained.folds, trained.confusion,
-                           trained.labels, std::move(trained.warnings)};
+  return TrainedClassifier{std::move(active),   trained.counts, trained.folds,
+                           trained.confusion,   trained.labels, std::move(trained.warnings),
+                           trained.train_flights, trained.other_site_flights};
 }
 
 absl::StatusOr<TrainedSurfaceModel> SiteState::TrainSurfaceModel(std::int64_t site_id,

@@ -85,6 +85,8 @@ struct TrainedClassifier {
   pipeline::ConfusionMatrix confusion{};
   std::array<std::int64_t, kNumObjectClasses> labels{};
   std::vector<std::string> warnings;
+  int train_flights = 0;       // the site's own labelled flights the model learnt from
+  int other_site_flights = 0;  // and those of the other sites
 };
 
 struct TrainedSurfaceModel {
@@ -219,9 +221,12 @@ class SiteState {
   // pipeline::TrainSiteClassifier outside the site's lock, then makes it the site's active
   // model under it. FAILED_PRECONDITION for fewer than 2 labelled flights; NOT_FOUND when
   // the site or a flight is deleted meanwhile.
+  // The labelled flights of `other_site_ids` (every one) join the training sets but are
+  // never held out (multi-site training); NOT_FOUND for an unknown other site,
+  // INVALID_ARGUMENT for the site itself among them.
   [[nodiscard]] absl::StatusOr<TrainedClassifier> TrainClassifier(
       std::int64_t site_id, const std::vector<std::int64_t>& flight_ids,
-      const CancelToken& cancel);
+      const CancelToken& cancel, const std::vector<std::int64_t>& other_site_ids = {});
   // Makes a stored model the site's active one (activate, roll back; ModelProvider::Activate)
   // under the site's lock, then re-classifies the stored flights in the background.
   [[nodiscard]] absl::StatusOr<ActiveModel> ActivateModel(std::int64_t site_id,
@@ -311,6 +316,13 @@ class SiteState {
                                                    const CancelToken& cancel,
                                                    const UploadProgressFn& progress)
       ABSL_LOCKS_EXCLUDED(entry.mu);
+  // The labelled flights of `site` (all, or those of `flight_ids`), oldest first: their DEMs
+  // as uploaded and their truths (detection and area labels), appended.
+  [[nodiscard]] absl::Status LabelledFlights(const SiteSnapshot& site,
+                                             const std::vector<std::int64_t>& flight_ids,
+                                             const CancelToken& cancel,
+                                             std::vector<LayeredRaster>& dems,
+                                             std::vector<pipeline::FlightTruth>& truths);
   // A flight of a site that is served (GetFlight) with that site's entry.
   [[nodiscard]] absl::StatusOr<std::pair<FlightRecord, std::shared_ptr<SiteEntry>>> FlightEntry(
       std::int64_t flight_id) const;

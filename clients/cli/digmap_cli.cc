@@ -382,6 +382,9 @@ void PrintModel(const v1::ModelInfo& m) {
 // accuracy, support and labels; warnings; the confusion matrix).
 void PrintTrainingReport(const v1::ModelInfo& m) {
   PrintModel(m);
+  std::printf("trained on %d labelled flights of the site", m.train_flights());
+  if (m.other_site_flights() > 0) std::printf(" and %d of other sites", m.other_site_flights());
+  std::printf("\n");
   if (m.held_out_flights() > 0) {
     std::printf("held out: each of %d labelled flights once (trained on the others)\n",
                 m.held_out_flights());
@@ -1110,6 +1113,17 @@ int LabelArea(const Client& c, const Args& a) {
   });
 }
 
+int Train(const Client& c, const Args& a) {
+  v1::TrainClassifierRequest req;
+  req.set_site_id(a.Int("site"));
+  if (a.Has("with-sites")) {
+    for (absl::string_view id : absl::StrSplit(a.Get("with-sites"), ',')) {
+      req.add_other_site_ids(ParseInt(std::string(id), "--with-sites"));
+    }
+  }
+  return Unary(c, &v1::DetectionService::Stub::TrainClassifier, req, PrintTrainingReport);
+}
+
 int LabelNext(const Client& c, const Args& a) {
   v1::RankForLabellingRequest req;
   if (a.Has("flight") == a.Has("site")) throw UsageError("give --flight or --site");
@@ -1683,14 +1697,16 @@ const std::vector<Command>& Commands() {
                  "'digmap label-next --flight 3 --limit 10'.",
          .run = LabelNext},
         {.name = "train",
-         .flags = {site},
+         .flags = {site, Optional("with-sites", "ID,ID",
+                                  "also learn from every labelled flight of these sites")},
          .summary = "trains the site's classifier on its labels",
          .help = "Trains the site's object classifier on its labelled detections and area "
                  "labels, makes it active (the stored flights follow in the background) and "
                  "prints its report: per class IoU and accuracy on held-out labelled flights, "
                  "support and label counts, a warning per class with fewer than 10 labels, "
-                 "and the confusion matrix.",
-         .run = BySite(&v1::DetectionService::Stub::TrainClassifier, PrintTrainingReport)},
+                 "and the confusion matrix. --with-sites adds other sites' labelled flights "
+                 "to the training (never held out: the score stays this site's).",
+         .run = Train},
         {.name = "model",
          .flags = {site},
          .summary = "the site's classifier",

@@ -175,7 +175,7 @@ absl::Status SiteClassifierParams::Validate() const {
 absl::StatusOr<SiteClassifierTraining> TrainSiteClassifier(
     const SiteGrid& grid, std::span<const LayeredRaster* const> dems,
     std::span<const FlightTruth> truths, const SiteClassifierParams& params,
-    const CancelToken& cancel) {
+    const CancelToken& cancel, std::span<const OtherSiteFlights> others) {
   DIGMAP_RETURN_IF_ERROR(params.Validate());
   if (dems.size() != truths.size()) {
     return absl::InvalidArgumentError(
@@ -187,6 +187,13 @@ absl::StatusOr<SiteClassifierTraining> TrainSiteClassifier(
   }
   DIGMAP_ASSIGN_OR_RETURN(auto labelled, SegmentLabelledDays(dems, truths, params.perception,
                                                              {}, cancel));
+  std::vector<LabelledFlight> borrowed;  // other sites' flights, each site's days in order
+  for (const OtherSiteFlights& o : others) {
+    DIGMAP_ASSIGN_OR_RETURN(auto site, SegmentLabelledDays(o.dems, o.truths, params.perception,
+                                                           {}, cancel));
+    borrowed.insert(borrowed.end(), std::make_move_iterator(site.begin()),
+                    std::make_move_iterator(site.end()));
+  }
   // The flight `test` scored by model `m`: its detections against the operator's labels.
   ConfusionMatrix confusion{};
   auto evaluate = [&](const PerceptionModel& m, std::size_t test) {
@@ -204,6 +211,7 @@ absl::StatusOr<SiteClassifierTraining> TrainSiteClassifier(
   const std::size_t n = labelled.size();
   std::vector<const LabelledFlight*> train, validation;
   for (std::size_t i = 0; i + 1 < n; ++i) train.push_back(&labelled[i]);
+  for (const LabelledFlight& b : borrowed) train.push_back(&b);
   validation.push_back(&labelled.back());
   DIGMAP_ASSIGN_OR_RETURN(PerceptionModel model,
                           TrainModel(train, validation, params.train, cancel));
@@ -218,6 +226,7 @@ absl::StatusOr<SiteClassifierTraining> TrainSiteClassifier(
       for (std::size_t i = 0; i < n; ++i) {
         if (i != t && i != v) fold_train.push_back(&labelled[i]);
       }
+      for (const LabelledFlight& b : borrowed) fold_train.push_back(&b);
       DIGMAP_ASSIGN_OR_RETURN(auto fold_model,
                               TrainModel(fold_train, fold_weights, params.train, cancel));
       counts.Add(evaluate(fold_model, t));
@@ -228,14 +237,23 @@ absl::StatusOr<SiteClassifierTraining> TrainSiteClassifier(
     counts = evaluate(model, n - 1);
     scored = "scored on the newest flight, which also fitted the class weights";
   }
-  std::string description =
-      absl::StrCat("trained on ", train.size(), " labelled flights, class weights on the newest; ",
-                   scored, ": mean IoU ", std::round(counts.MeanIou() * 1000) / 1000);
-  SiteClassifierTraining out{std::move(model), static_cast<int>(train.size()), counts, folds,
+  const std::size_t own = n - 1;
+  std::string description = absl::StrCat(
+      "trained on ", own, " labelled flights",
+      borrowed.empty() ? std::string()
+                       : absl::StrCat(" and ", borrowed.size(), " of ", others.size(),
+                                      " other site(s)"),
+      ", class weights on the newest; ", scored, ": mean IoU ",
+      std::round(counts.MeanIou() * 1000) / 1000);
+  SiteClassifierTraining out{std::move(model), static_cast<int>(own),
+                             static_cast<int>(borrowed.size()), counts, folds,
                              std::move(description), {}, {}, {}};
   out.confusion = confusion;
-  for (const FlightTruth& t : truths) {
-    for (const LabelledObject& o : t.objects) ++out.labels[ToIndex(o.object_class)];
+  for (const LabelledFlight* f : train) {  // the labelled objects the model learnt from
+    for (const LabelledObject& o : f->truth.objects) ++out.labels[ToIndex(o.object_class)];
+  }
+  for (const LabelledObject& o : labelled.back().truth.objects) {
+    ++out.labels[ToIndex(o.object_class)];
   }
   for (ObjectClass c : kAllObjectClasses) {
     const std::int64_t n = out.labels[ToIndex(c)];

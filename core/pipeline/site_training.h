@@ -81,7 +81,8 @@ struct SiteClassifierParams {
 struct SiteClassifierTraining {
   // Trained on all flights but the newest; class weights fitted on the newest.
   PerceptionModel model;
-  int train_flights = 0;
+  int train_flights = 0;       // of the site
+  int other_site_flights = 0;  // of other sites (OtherSiteFlights), in every training set
   // The score. With 3 or more flights: rotating folds as in the paper's protocol (each of
   // the newest max_folds flights is the test flight once, the one before it fits the class
   // weights, the others train), counts summed over the folds, so no flight scores a model
@@ -103,15 +104,24 @@ struct SiteClassifierTraining {
 // (confusion[c][c] over the row; NaN for a class with none).
 [[nodiscard]] std::array<double, kNumObjectClasses> ClassAccuracy(const ConfusionMatrix& confusion);
 
+// Labelled flights of another site that join a site's training (multi-site training): the
+// site's layers as uploaded, oldest first, and their truths, all on the site's grid.
+struct OtherSiteFlights {
+  std::vector<const LayeredRaster*> dems;
+  std::vector<FlightTruth> truths;
+};
+
 // Trains a site's classifier from its labelled flights, oldest first: `dems` (the layers
-// as uploaded) and `truths` (TruthFromLabels), all on `grid`. Detections for scoring are
+// as uploaded) and `truths` (TruthFromLabels), all on `grid`. The flights of `others` (each
+// segmented as its own site's days) join the training set of the model and of every fold,
+// but are never held out nor fit the class weights: the score stays the site's own. Detections for scoring are
 // made as an upload makes them. FAILED_PRECONDITION for fewer than 2 flights;
 // INVALID_ARGUMENT for mismatched inputs or params; errors of segmentation and training;
 // CANCELLED / DEADLINE_EXCEEDED from `cancel`.
 [[nodiscard]] absl::StatusOr<SiteClassifierTraining> TrainSiteClassifier(
     const SiteGrid& grid, std::span<const LayeredRaster* const> dems,
     std::span<const FlightTruth> truths, const SiteClassifierParams& params = {},
-    const CancelToken& cancel = {});
+    const CancelToken& cancel = {}, std::span<const OtherSiteFlights> others = {});
 
 // One flight's labelled orthophoto: its colours, the heights above its ground and the
 // operator's class per cell (surface::kUndefined: unlabelled or not covered).

@@ -599,6 +599,27 @@ TEST_F(AccessMatrixTest, ListSitesShowsAScopedTokenItsSitesOnly) {
   EXPECT_EQ(names(Caller::kAdmin), (std::vector<std::int64_t>{f_.site_a, f_.site_b}));
 }
 
+// Multi-site training: an operator of site A may not pull site B's labels into A's model
+// (other_site_ids names B), nor B's operator A's; the site trained is the table's check.
+TEST_F(AccessMatrixTest, TrainingWithAnotherSiteNeedsThatSiteToo) {
+  auto train = [&](Caller c, std::int64_t site, std::int64_t other) {
+    v1::TrainClassifierRequest req;
+    req.set_site_id(site);
+    req.add_other_site_ids(other);
+    v1::ModelInfo resp;
+    return v1::DetectionService::NewStub(f_.channel)->TrainClassifier(Ctx(c).get(), req, &resp);
+  };
+  grpc::Status st = train(Caller::kOperatorA, f_.site_a, f_.site_b);
+  EXPECT_EQ(st.error_code(), grpc::StatusCode::PERMISSION_DENIED) << st.error_message();
+  EXPECT_NE(st.error_message().find("other_site_ids"), std::string::npos) << st.error_message();
+  st = train(Caller::kOperatorB, f_.site_b, f_.site_a);
+  EXPECT_EQ(st.error_code(), grpc::StatusCode::PERMISSION_DENIED) << st.error_message();
+  // An admin gets past access (the sites have too few labelled flights to train).
+  st = train(Caller::kAdmin, f_.site_a, f_.site_b);
+  EXPECT_NE(st.error_code(), grpc::StatusCode::PERMISSION_DENIED) << st.error_message();
+  EXPECT_NE(st.error_code(), grpc::StatusCode::UNAUTHENTICATED) << st.error_message();
+}
+
 // ObserveStream checks every message: a session of site A first, then one of site B.
 TEST_F(AccessMatrixTest, AStreamCannotSwitchToAnotherSitesSession) {
   auto ctx = Ctx(Caller::kVehicleA);

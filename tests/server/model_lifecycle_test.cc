@@ -438,6 +438,8 @@ TEST_F(ModelLifecycleTest, TrainingOnFourLabelledDaysUpdatesTheStoredMapOfAll8) 
 
   // The 4 days nobody labelled, scored against the truth.
   const pipeline::ClassCounts site_counts = ObjectCounts(scored, kLabelledDays);
+  const pipeline::ClassCounts site_counts_45 =
+      ObjectCounts({flights[4], flights[5]}, kLabelledDays);
   const pipeline::ClassCounts oracle = OracleCounts(scored, kLabelledDays);
   std::printf("reclassify: object IoU of the 4 unlabelled days: default model %.3f, site model "
               "%.3f (training's held-out estimate %.3f); true classes on the default's cut "
@@ -502,6 +504,53 @@ TEST_F(ModelLifecycleTest, TrainingOnFourLabelledDaysUpdatesTheStoredMapOfAll8) 
   EXPECT_EQ(rolled.model_id(), default_id);
   WaitReclassified(site);
   for (int k = 0; k < kDays; ++k) EXPECT_EQ(Classes(flights[k]), before[k]) << "day " << k;
+
+  // Multi-site training: the other site's 2 flights, labelled, join the training set (not
+  // the score: the same 4 held-out flights of this site).
+  for (auto [f, day] : {std::pair{other_flight, 6}, {other_next, 7}}) {
+    auto stored = services_->store->LoadDetections(f).value();
+    v1::LabelDetectionsRequest label;
+    label.set_flight_id(f);
+    for (const auto& [id, cls] : LabelsFromTruth(stored, Data().truths[day], grid)) {
+      auto* l = label.add_labels();
+      l->set_detection_id(id);
+      l->set_object_class(static_cast<v1::ObjectClass>(ToIndex(cls) + 1));
+    }
+    v1::LabelDetectionsResponse labelled;
+    ASSERT_TRUE(det_->LabelDetections(DeadlineContext().get(), label, &labelled).ok());
+  }
+  train.add_other_site_ids(other);
+  v1::ModelInfo both;
+  st = det_->TrainClassifier(DeadlineContext(600).get(), train, &both);
+  ASSERT_TRUE(st.ok()) << st.error_message();
+  EXPECT_EQ(both.train_flights(), kLabelledDays - 1);
+  EXPECT_EQ(both.other_site_flights(), 2);
+  EXPECT_EQ(both.held_out_flights(), kLabelledDays);
+  EXPECT_NE(both.description().find("and 2 of 1 other site(s)"), std::string::npos)
+      << both.description();
+  EXPECT_EQ(trained.train_flights(), kLabelledDays - 1);
+  EXPECT_EQ(trained.other_site_flights(), 0);
+  std::printf("reclassify: with the other site's 2 labelled flights: held-out estimate on this "
+              "site's 4 labelled days %.3f (alone %.3f)\n",
+              both.mean_iou(), trained.mean_iou());
+  WaitReclassified(site);
+  // The other site holds uploads of days 6 and 7, now labelled: only days 4 and 5 are
+  // unseen by the two-site model.
+  const std::vector<std::int64_t> unseen = {flights[4], flights[5]};
+  const pipeline::ClassCounts multi_counts = ObjectCounts(unseen, kLabelledDays);
+  std::printf("reclassify: object IoU of days 4-5 (unseen by both models): site model %.3f, "
+              "two-site model %.3f\n",
+              site_counts_45.MeanIou(), multi_counts.MeanIou());
+  v1::TrainClassifierRequest bad = train;
+  bad.clear_other_site_ids();
+  bad.add_other_site_ids(site);
+  v1::ModelInfo ignored;
+  EXPECT_EQ(det_->TrainClassifier(DeadlineContext().get(), bad, &ignored).error_code(),
+            grpc::StatusCode::INVALID_ARGUMENT);
+  bad.clear_other_site_ids();
+  bad.add_other_site_ids(other + 100);
+  EXPECT_EQ(det_->TrainClassifier(DeadlineContext().get(), bad, &ignored).error_code(),
+            grpc::StatusCode::NOT_FOUND);
 }
 
 TEST_F(ModelLifecycleTest, CorruptModelFilesAreRefused) {

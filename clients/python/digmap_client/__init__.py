@@ -195,6 +195,15 @@ class Client:
                                                     length=length, width=width, yaw=yaw))
         return self.detections.LabelArea(req, timeout=self.timeout)
 
+    def train_classifier(self, site_id, flight_ids=(), other_site_ids=()):
+        """Trains the site's classifier on its labelled flights (all, or flight_ids) and, with
+        other_site_ids, every labelled flight of those sites too; makes it active. Returns the
+        ModelInfo with the training report (evaluation, held_out_flights, confusion,
+        warnings)."""
+        return self.detections.TrainClassifier(detection_pb2.TrainClassifierRequest(
+            site_id=site_id, flight_ids=list(flight_ids), other_site_ids=list(other_site_ids)),
+            timeout=self.timeout)
+
     def label_next(self, flight_id=0, site_id=0, limit=20):
         """What to label next: RankForLabellingResponse with the unlabelled detections of a
         flight (or, with site_id, of every flight of the site), most uncertain first (margin

@@ -247,6 +247,8 @@ for want in "held out: none" " IoU  accuracy  support  labels" "confusion (rows:
   [[ "$out" == *"$want"* ]] || fail "train report lacks '$want': $out"
 done
 "${cli[@]}" reclassification --site 1 --wait >/dev/null || fail "reclassification after training"
+expect_error NOT_FOUND train --site 1 --with-sites 42
+expect_exit 2 "--with-sites: 'x' is not an integer" train --site 1 --with-sites 2,x
 # Nothing was lost: both flights and the site model are still there.
 [[ $("${cli[@]}" flights --site 1 | wc -l) -ge 2 ]] || fail "flights lost"
 "${cli[@]}" surface model --site 1 | grep -q "(site)" || fail "surface model lost"

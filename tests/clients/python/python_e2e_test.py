@@ -114,6 +114,9 @@ class PythonClientE2eTest(unittest.TestCase):
                                sum(c.expected_gain for c in ranked.candidates))
         site = self.client.label_next(site_id=self.site.id, limit=1000)
         self.assertGreaterEqual(site.unlabelled, len(dets))
+        with self.assertRaises(grpc.RpcError) as ctx:  # multi-site training: an unknown site
+            self.client.train_classifier(self.site.id, other_site_ids=[self.site.id + 999])
+        self.assertEqual(ctx.exception.code(), grpc.StatusCode.NOT_FOUND)
 
     def test_repeated_upload_is_idempotent(self):
         resp = self.client.upload(self.site.id, os.path.join(self.sim_dir, "day_00.tif"),
