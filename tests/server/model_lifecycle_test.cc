@@ -222,6 +222,21 @@ class ModelLifecycleTest : public ::testing::Test {
     }
     return counts;
   }
+  // Labels every stored detection of `flight` (an upload of `day`) with the class of most
+  // of its cells by the truth (LabelDetections); whether the call succeeded.
+  bool LabelLikeTheTruth(std::int64_t flight, int day) {
+    auto stored = services_->store->LoadDetections(flight).value();
+    v1::LabelDetectionsRequest label;
+    label.set_flight_id(flight);
+    for (const auto& [id, cls] :
+         LabelsFromTruth(stored, Data().truths[day], Data().sim.site().grid)) {
+      auto* l = label.add_labels();
+      l->set_detection_id(id);
+      l->set_object_class(static_cast<v1::ObjectClass>(ToIndex(cls) + 1));
+    }
+    v1::LabelDetectionsResponse labelled;
+    return det_->LabelDetections(DeadlineContext().get(), label, &labelled).ok();
+  }
   // What classes alone can reach on the stored cut: the stored footprints with the truth's
   // classes (a detection that matches no true object at IoU 0.5 stays wrong whatever its
   // class).
@@ -301,15 +316,7 @@ TEST_F(ModelLifecycleTest, TrainingOnFourLabelledDaysUpdatesTheStoredMapOfAll8) 
   train.set_site_id(site);
   for (int k = 0; k < kLabelledDays; ++k) {
     auto stored = services_->store->LoadDetections(flights[k]).value();
-    v1::LabelDetectionsRequest label;
-    label.set_flight_id(flights[k]);
-    for (const auto& [id, cls] : LabelsFromTruth(stored, Data().truths[k], grid)) {
-      auto* l = label.add_labels();
-      l->set_detection_id(id);
-      l->set_object_class(static_cast<v1::ObjectClass>(ToIndex(cls) + 1));
-    }
-    v1::LabelDetectionsResponse labelled;
-    ASSERT_TRUE(det_->LabelDetections(DeadlineContext().get(), label, &labelled).ok());
+    ASSERT_TRUE(LabelLikeTheTruth(flights[k], k));
     // The objects no detection found whole (missed, merged or split: no detection at IoU
     // >= 0.5) get an area label, drawn around the object as an operator would.
     std::set<std::int64_t> replaced;
@@ -507,18 +514,8 @@ TEST_F(ModelLifecycleTest, TrainingOnFourLabelledDaysUpdatesTheStoredMapOfAll8) 
 
   // Multi-site training: the other site's 2 flights, labelled, join the training set (not
   // the score: the same 4 held-out flights of this site).
-  for (auto [f, day] : {std::pair{other_flight, 6}, {other_next, 7}}) {
-    auto stored = services_->store->LoadDetections(f).value();
-    v1::LabelDetectionsRequest label;
-    label.set_flight_id(f);
-    for (const auto& [id, cls] : LabelsFromTruth(stored, Data().truths[day], grid)) {
-      auto* l = label.add_labels();
-      l->set_detection_id(id);
-      l->set_object_class(static_cast<v1::ObjectClass>(ToIndex(cls) + 1));
-    }
-    v1::LabelDetectionsResponse labelled;
-    ASSERT_TRUE(det_->LabelDetections(DeadlineContext().get(), label, &labelled).ok());
-  }
+  ASSERT_TRUE(LabelLikeTheTruth(other_flight, 6));
+  ASSERT_TRUE(LabelLikeTheTruth(other_next, 7));
   train.add_other_site_ids(other);
   v1::ModelInfo both;
   st = det_->TrainClassifier(DeadlineContext(600).get(), train, &both);
