@@ -386,7 +386,8 @@ void PrintTrainingReport(const v1::ModelInfo& m) {
   if (m.other_site_flights() > 0) std::printf(" and %d of other sites", m.other_site_flights());
   std::printf("\n");
   if (m.held_out_flights() > 0) {
-    std::printf("held out: each of %d labelled flights once (trained on the others)\n",
+    std::printf("held out: %d labelled flights (the newest), each once, scored by a model of "
+                "the others\n",
                 m.held_out_flights());
   } else {
     std::printf("held out: none (scored on the newest flight, which fitted the weights)\n");
