@@ -183,6 +183,8 @@ absl::Status SiteState::Reclassify(std::int64_t site_id, std::int64_t generation
     job.model_id = active.record.id;
     job.flights_total = static_cast<int>(flights.size());
   });
+  pipeline::PerceptionWorkspace workspace;  // reused from flight to flight
+  pipeline::SegmentedFlight segmented;
   for (const FlightRecord& flight : flights) {
     DIGMAP_RETURN_IF_ERROR(superseded());
     // Read and computed without the site's lock (uploads and queries go on); a flight
@@ -199,13 +201,39 @@ absl::Status SiteState::Reclassify(std::int64_t site_id, std::int64_t generation
     if (!ground.ok()) {
       return absl::DataLossError(absl::StrCat("flight ", flight.id, " has no stored ground"));
     }
-    DIGMAP_RETURN_IF_ERROR(pipeline::ReclassifyDetections(*layers, **ground, *active.model,
-                                                          options_.classifier.perception,
-                                                          *detections, stop_));
+    // An unlabelled flight is detected again: the new model's votes choose the subcluster
+    // cut (eq. (1)) on the stored layers and ground. A labelled one keeps its detections
+    // (a label names a detection id, which must keep meaning the same cells) and only
+    // their classes change.
+    auto labels = store_.GetLabels(flight.id);
+    if (absl::IsNotFound(labels.status())) {
+      UpdateJob(site_id, [](ReclassificationJob& job) { ++job.flights_done; });
+      continue;
+    }
+    DIGMAP_RETURN_IF_ERROR(labels.status());
+    const pipeline::PerceptionParams& params = options_.classifier.perception;
+    const bool redetect = labels->empty();
+    if (redetect) {
+      DIGMAP_ASSIGN_OR_RETURN(*detections,
+                              pipeline::RedetectFlight(*layers, **ground, *active.model, params,
+                                                       workspace, segmented, stop_));
+    } else {
+      DIGMAP_RETURN_IF_ERROR(pipeline::ReclassifyDetections(*layers, **ground, *active.model,
+                                                            params, *detections, stop_));
+    }
     {
       MutexLock lock(&entry->mu);
       if (entry->deleted) return SiteDeleted(site_id);
-      const absl::Status written = store_.UpdateDetectionClasses(flight.id, *detections);
+      absl::Status written = redetect ? store_.ReplaceDetections(flight.id, *detections)
+                                      : store_.UpdateDetectionClasses(flight.id, *detections);
+      if (redetect && absl::IsFailedPrecondition(written)) {
+        // Labelled since the labels were read: the stored cut stays, classes only (rare;
+        // computed under the lock so that no label can come between).
+        DIGMAP_ASSIGN_OR_RETURN(*detections, store_.LoadDetections(flight.id));
+        DIGMAP_RETURN_IF_ERROR(pipeline::ReclassifyDetections(*layers, **ground, *active.model,
+                                                              params, *detections, stop_));
+        written = store_.UpdateDetectionClasses(flight.id, *detections);
+      }
       if (!written.ok() && !absl::IsNotFound(written)) return written;
     }
     UpdateJob(site_id, [](ReclassificationJob& job) { ++job.flights_done; });
@@ -601,6 +629,34 @@ absl::Status SiteState::LabelDetections(
   return store_.SetLabels(flight_id, labels);
 }
 
+absl::StatusOr<LabelledArea> SiteState::LabelArea(std::int64_t flight_id,
+                                                  const pipeline::AreaLabel& label) {
+  DIGMAP_ASSIGN_OR_RETURN(const FlightRecord flight, GetFlight(flight_id));
+  DIGMAP_ASSIGN_OR_RETURN(const auto site, Get(flight.site_id));
+  DIGMAP_RETURN_IF_ERROR(pipeline::ValidateAreaPolygon(site->site.grid, label.area));
+  DIGMAP_ASSIGN_OR_RETURN(const LayeredRaster layers, store_.LoadLayers(flight_id));
+  DIGMAP_ASSIGN_OR_RETURN(const Layer* ground, layers.Get(layers::kGround));
+  DIGMAP_ASSIGN_OR_RETURN(const std::vector<CellIndex> cells,
+                          pipeline::AreaObjectCells(layers, *ground, label.area));
+  if (cells.empty()) {
+    return absl::InvalidArgumentError(absl::StrCat(
+        "no cell of flight ", flight_id, " inside the area stands more than ",
+        pipeline::kAreaObjectMinHeight, " m above its ground: the area holds no object"));
+  }
+  DIGMAP_ASSIGN_OR_RETURN(const std::vector<Detection> detections,
+                          store_.LoadDetections(flight_id));
+  AreaLabelRecord record;
+  record.flight_id = flight_id;
+  record.object_class = label.object_class;
+  record.area = label.area;
+  LabelledArea out;
+  DIGMAP_ASSIGN_OR_RETURN(out.record, store_.AddAreaLabel(std::move(record)));
+  out.num_cells = static_cast<std::int64_t>(cells.size());
+  out.replaced_detections =
+      pipeline::DetectionsReplacedBy(detections, {label.object_class, cells, true});
+  return out;
+}
+
 absl::Status SiteState::LabelSurface(std::int64_t flight_id, const Layer* labels) {
   DIGMAP_RETURN_IF_ERROR(GetFlight(flight_id).status());
   DIGMAP_ASSIGN_OR_RETURN(const bool has_ortho, store_.HasOrthophoto(flight_id));
@@ -613,38 +669,72 @@ absl::Status SiteState::LabelSurface(std::int64_t flight_id, const Layer* labels
   return store_.SetSurfaceLabels(flight_id, labels);
 }
 
-absl::StatusOr<TrainedClassifier> SiteState::TrainClassifier(
-    std::int64_t site_id, const std::vector<std::int64_t>& flight_ids, const CancelToken& cancel) {
-  DIGMAP_ASSIGN_OR_RETURN(auto snap, Get(site_id));
-  MutexLock training(&training_mu_);
-  // The labelled flights, oldest first, with their DEMs as uploaded and their truths.
-  std::vector<LayeredRaster> dems;
-  std::vector<pipeline::FlightTruth> truths;
-  for (const auto& f : snap->flights) {
+absl::Status SiteState::LabelledFlights(const SiteSnapshot& site,
+                                        const std::vector<std::int64_t>& flight_ids,
+                                        const CancelToken& cancel,
+                                        std::vector<LayeredRaster>& dems,
+                                        std::vector<pipeline::FlightTruth>& truths) {
+  for (const auto& f : site.flights) {
     if (!flight_ids.empty() &&
         std::find(flight_ids.begin(), flight_ids.end(), f.id) == flight_ids.end()) {
       continue;
     }
     DIGMAP_ASSIGN_OR_RETURN(auto labels, store_.GetLabels(f.id));
-    if (labels.empty()) continue;
+    DIGMAP_ASSIGN_OR_RETURN(const auto area_records, store_.GetAreaLabels(f.id));
+    if (labels.empty() && area_records.empty()) continue;
     DIGMAP_RETURN_IF_ERROR(cancel.Check());
     DIGMAP_ASSIGN_OR_RETURN(auto detections, store_.LoadDetections(f.id));
     DIGMAP_ASSIGN_OR_RETURN(auto stored, store_.LoadLayers(f.id));
+    // Area labels become objects of the cells standing in them (on the stored ground).
+    std::vector<pipeline::AreaLabel> areas;
+    for (const AreaLabelRecord& r : area_records) areas.push_back({r.object_class, r.area});
+    DIGMAP_ASSIGN_OR_RETURN(const Layer* ground, stored.Get(layers::kGround));
+    DIGMAP_ASSIGN_OR_RETURN(const auto area_objects,
+                            pipeline::AreaObjects(stored, *ground, areas));
     for (std::string_view derived : {layers::kDayGround, layers::kGround, layers::kSurface}) {
       stored.Remove(derived);
     }
     dems.push_back(std::move(stored));
-    truths.push_back(pipeline::TruthFromLabels(detections, labels));
+    truths.push_back(pipeline::TruthFromLabels(detections, labels, area_objects));
   }
+  return absl::OkStatus();
+}
+
+absl::StatusOr<TrainedClassifier> SiteState::TrainClassifier(
+    std::int64_t site_id, const std::vector<std::int64_t>& flight_ids, const CancelToken& cancel,
+    const std::vector<std::int64_t>& other_site_ids) {
+  DIGMAP_ASSIGN_OR_RETURN(auto snap, Get(site_id));
+  std::vector<std::shared_ptr<const SiteSnapshot>> other_snaps;
+  for (std::int64_t other : other_site_ids) {
+    if (other == site_id) {
+      return absl::InvalidArgumentError(
+          absl::StrCat("site ", site_id, " is the site trained, not another site"));
+    }
+    DIGMAP_ASSIGN_OR_RETURN(auto o, Get(other));
+    other_snaps.push_back(std::move(o));
+  }
+  MutexLock training(&training_mu_);
+  // The labelled flights, oldest first, with their DEMs as uploaded and their truths.
+  std::vector<LayeredRaster> dems;
+  std::vector<pipeline::FlightTruth> truths;
+  DIGMAP_RETURN_IF_ERROR(LabelledFlights(*snap, flight_ids, cancel, dems, truths));
   if (dems.size() < 2) {
     return absl::FailedPreconditionError(absl::StrCat(
         "training needs at least 2 labelled flights; site ", site_id, " has ", dems.size()));
+  }
+  // Every labelled flight of the other sites joins the training sets (never held out).
+  std::vector<std::vector<LayeredRaster>> other_dems(other_snaps.size());
+  std::vector<pipeline::OtherSiteFlights> others(other_snaps.size());
+  for (std::size_t k = 0; k < other_snaps.size(); ++k) {
+    DIGMAP_RETURN_IF_ERROR(
+        LabelledFlights(*other_snaps[k], {}, cancel, other_dems[k], others[k].truths));
+    for (const auto& d : other_dems[k]) others[k].dems.push_back(&d);
   }
   std::vector<const LayeredRaster*> dem_ptrs;
   for (const auto& d : dems) dem_ptrs.push_back(&d);
   DIGMAP_ASSIGN_OR_RETURN(auto trained,
                           pipeline::TrainSiteClassifier(snap->site.grid, dem_ptrs, truths,
-                                                        options_.classifier, cancel));
+                                                        options_.classifier, cancel, others));
   DIGMAP_ASSIGN_OR_RETURN(auto entry, Entry(site_id));
   MutexLock lock(&entry->mu);
   DIGMAP_RETURN_IF_ERROR(Current(*entry).status());
@@ -654,7 +744,9 @@ absl::StatusOr<TrainedClassifier> SiteState::TrainClassifier(
   // The stored flights follow the new model in the background (docs/models.md).
   RequestReclassification(site_id);
   spdlog::info("site {}: trained model {} ({})", site_id, active.record.id, trained.description);
-  return TrainedClassifier{std::move(active), trained.counts};
+  return TrainedClassifier{std::move(active),   trained.counts, trained.folds,
+                           trained.confusion,   trained.labels, std::move(trained.warnings),
+                           trained.train_flights, trained.other_site_flights};
 }
 
 absl::StatusOr<TrainedSurfaceModel> SiteState::TrainSurfaceModel(std::int64_t site_id,

@@ -20,6 +20,7 @@
 // sites serve normally. Deleting the site, or the flight named, is allowed and reloads it.
 #pragma once
 
+#include <array>
 #include <chrono>
 #include <cstdint>
 #include <deque>
@@ -78,6 +79,14 @@ struct SiteListing {
 struct TrainedClassifier {
   ActiveModel model;
   pipeline::ClassCounts counts;  // the held-out score (pipeline::TrainSiteClassifier)
+  // Its report (pipeline::SiteClassifierTraining): held-out flights (0: scored on the
+  // newest), confusion matrix, labelled objects per class, warnings.
+  int folds = 0;
+  pipeline::ConfusionMatrix confusion{};
+  std::array<std::int64_t, kNumObjectClasses> labels{};
+  std::vector<std::string> warnings;
+  int train_flights = 0;       // the site's own labelled flights the model learnt from
+  int other_site_flights = 0;  // and those of the other sites
 };
 
 struct TrainedSurfaceModel {
@@ -92,6 +101,13 @@ struct FlightDetections {
   FlightRecord flight;
   std::vector<Detection> detections;
   std::vector<std::pair<std::int64_t, ObjectClass>> labels;
+};
+
+// An area label as stored, with the object it makes on its flight.
+struct LabelledArea {
+  AreaLabelRecord record;
+  std::int64_t num_cells = 0;                  // cells of the object (AreaObjectCells)
+  std::vector<std::int64_t> replaced_detections;  // more than half of their cells in it
 };
 
 // The background re-classification of a site's stored flights after its active model
@@ -192,6 +208,12 @@ class SiteState {
   // Stores operator labels of a flight's detections. NOT_FOUND for unknown ids.
   [[nodiscard]] absl::Status LabelDetections(
       std::int64_t flight_id, const std::vector<std::pair<std::int64_t, ObjectClass>>& labels);
+  // Stores an operator's area label of a flight (docs/models.md): the polygon validated
+  // (pipeline::ValidateAreaPolygon on the site's grid: INVALID_ARGUMENT), the object it makes
+  // on the flight's stored layers and ground (pipeline::AreaObjectCells; INVALID_ARGUMENT
+  // when no cell inside stands above kAreaObjectMinHeight). NOT_FOUND for an unknown flight.
+  [[nodiscard]] absl::StatusOr<LabelledArea> LabelArea(std::int64_t flight_id,
+                                                       const pipeline::AreaLabel& label);
   // Stores (null: removes) operator surface labels of a flight's orthophoto.
   // FAILED_PRECONDITION when the flight has no stored orthophoto.
   [[nodiscard]] absl::Status LabelSurface(std::int64_t flight_id, const Layer* labels);
@@ -199,9 +221,12 @@ class SiteState {
   // pipeline::TrainSiteClassifier outside the site's lock, then makes it the site's active
   // model under it. FAILED_PRECONDITION for fewer than 2 labelled flights; NOT_FOUND when
   // the site or a flight is deleted meanwhile.
+  // The labelled flights of `other_site_ids` (every one) join the training sets but are
+  // never held out (multi-site training); NOT_FOUND for an unknown other site,
+  // INVALID_ARGUMENT for the site itself among them.
   [[nodiscard]] absl::StatusOr<TrainedClassifier> TrainClassifier(
       std::int64_t site_id, const std::vector<std::int64_t>& flight_ids,
-      const CancelToken& cancel);
+      const CancelToken& cancel, const std::vector<std::int64_t>& other_site_ids = {});
   // Makes a stored model the site's active one (activate, roll back; ModelProvider::Activate)
   // under the site's lock, then re-classifies the stored flights in the background.
   [[nodiscard]] absl::StatusOr<ActiveModel> ActivateModel(std::int64_t site_id,
@@ -291,6 +316,13 @@ class SiteState {
                                                    const CancelToken& cancel,
                                                    const UploadProgressFn& progress)
       ABSL_LOCKS_EXCLUDED(entry.mu);
+  // The labelled flights of `site` (all, or those of `flight_ids`), oldest first: their DEMs
+  // as uploaded and their truths (detection and area labels), appended.
+  [[nodiscard]] absl::Status LabelledFlights(const SiteSnapshot& site,
+                                             const std::vector<std::int64_t>& flight_ids,
+                                             const CancelToken& cancel,
+                                             std::vector<LayeredRaster>& dems,
+                                             std::vector<pipeline::FlightTruth>& truths);
   // A flight of a site that is served (GetFlight) with that site's entry.
   [[nodiscard]] absl::StatusOr<std::pair<FlightRecord, std::shared_ptr<SiteEntry>>> FlightEntry(
       std::int64_t flight_id) const;

@@ -157,6 +157,15 @@ CREATE TABLE site_models(
   active_model_id INTEGER NOT NULL,
   reclassify_to_model INTEGER NOT NULL DEFAULT 0);
 )sql",
+    // 7: operator area labels (a class for a polygon of a flight: missed, merged or split
+    // objects), independent of detection ids; vertices as float64 x, y pairs.
+    R"sql(
+CREATE TABLE area_labels(
+  id INTEGER PRIMARY KEY AUTOINCREMENT,
+  flight_id INTEGER NOT NULL REFERENCES flights(id) ON DELETE CASCADE,
+  object_class INTEGER NOT NULL, vertices BLOB NOT NULL, created_unix INTEGER NOT NULL);
+CREATE INDEX area_labels_by_flight ON area_labels(flight_id, id);
+)sql",
 };
 static_assert(std::size(kMigrations) == kSchemaVersion);
 
@@ -594,28 +603,33 @@ class SqliteStore final : public Store {
       o.Bind(1, rec.id).BindBlob(2, flight.orthophoto.data(), flight.orthophoto.size());
       DIGMAP_RETURN_IF_ERROR(o.Run());
     }
-    {
-      Stmt d(writer_.get(),
-             "INSERT INTO detections(flight_id, id, object_class, confidence, probabilities, "
-             "cells, box_x, box_y, box_length, box_width, box_yaw, max_height) "
-             "VALUES(?,?,?,?,?,?,?,?,?,?,?,?)");
-      for (const auto& det : flight.detections) {
-        d.Reset();
-        d.Bind(1, rec.id).Bind(2, det.id).Bind(3, ToIndex(det.object_class));
-        d.Bind(4, static_cast<double>(det.confidence));
-        d.BindBlob(5, det.probabilities.data(), sizeof(det.probabilities));
-        d.BindBlob(6, det.footprint.cells.data(), det.footprint.cells.size() * sizeof(CellIndex));
-        d.Bind(7, det.box.center.x).Bind(8, det.box.center.y).Bind(9, det.box.length);
-        d.Bind(10, det.box.width).Bind(11, det.box.yaw).Bind(12, static_cast<double>(det.max_height));
-        auto st = d.Run();
-        if (absl::IsAlreadyExists(st)) {
-          return absl::InvalidArgumentError(absl::StrCat("duplicate detection id ", det.id));
-        }
-        DIGMAP_RETURN_IF_ERROR(st);
-      }
-    }
+    DIGMAP_RETURN_IF_ERROR(InsertDetections(rec.id, flight.detections));
     DIGMAP_RETURN_IF_ERROR(tx.Commit());
     return rec;
+  }
+
+  // Inserts detections of a flight (inside the caller's transaction, write_mu_ held).
+  absl::Status InsertDetections(std::int64_t flight_id, const std::vector<Detection>& detections)
+      ABSL_EXCLUSIVE_LOCKS_REQUIRED(write_mu_) {
+    Stmt d(writer_.get(),
+           "INSERT INTO detections(flight_id, id, object_class, confidence, probabilities, "
+           "cells, box_x, box_y, box_length, box_width, box_yaw, max_height) "
+           "VALUES(?,?,?,?,?,?,?,?,?,?,?,?)");
+    for (const auto& det : detections) {
+      d.Reset();
+      d.Bind(1, flight_id).Bind(2, det.id).Bind(3, ToIndex(det.object_class));
+      d.Bind(4, static_cast<double>(det.confidence));
+      d.BindBlob(5, det.probabilities.data(), sizeof(det.probabilities));
+      d.BindBlob(6, det.footprint.cells.data(), det.footprint.cells.size() * sizeof(CellIndex));
+      d.Bind(7, det.box.center.x).Bind(8, det.box.center.y).Bind(9, det.box.length);
+      d.Bind(10, det.box.width).Bind(11, det.box.yaw).Bind(12, static_cast<double>(det.max_height));
+      auto st = d.Run();
+      if (absl::IsAlreadyExists(st)) {
+        return absl::InvalidArgumentError(absl::StrCat("duplicate detection id ", det.id));
+      }
+      DIGMAP_RETURN_IF_ERROR(st);
+    }
+    return absl::OkStatus();
   }
 
   absl::StatusOr<std::int64_t> ReserveFlightId() override {
@@ -775,6 +789,62 @@ class SqliteStore final : public Store {
     return tx.Commit();
   }
 
+  absl::StatusOr<AreaLabelRecord> AddAreaLabel(AreaLabelRecord label) override {
+    MutexLock lock(&write_mu_);
+    std::vector<double> xy;
+    for (const WorldPoint& p : label.area) {
+      xy.push_back(p.x);
+      xy.push_back(p.y);
+    }
+    label.created_unix = clock_.NowUnix();
+    Stmt s(writer_.get(),
+           "INSERT INTO area_labels(flight_id, object_class, vertices, created_unix) "
+           "VALUES(?,?,?,?)");
+    s.Bind(1, label.flight_id).Bind(2, ToIndex(label.object_class));
+    s.BindBlob(3, xy.data(), xy.size() * sizeof(double)).Bind(4, label.created_unix);
+    const absl::Status st = s.Run();
+    if (absl::IsNotFound(st)) {
+      return absl::NotFoundError(absl::StrCat("no flight with id ", label.flight_id));
+    }
+    DIGMAP_RETURN_IF_ERROR(st);
+    label.id = sqlite3_last_insert_rowid(writer_.get());
+    return label;
+  }
+
+  absl::StatusOr<std::vector<AreaLabelRecord>> GetAreaLabels(std::int64_t flight_id) override {
+    using Labels = std::vector<AreaLabelRecord>;
+    return WithReader([&](sqlite3* db) -> absl::StatusOr<Labels> {
+      Stmt s(db,
+             "SELECT id, object_class, vertices, created_unix FROM area_labels "
+             "WHERE flight_id = ? ORDER BY id");
+      s.Bind(1, flight_id);
+      Labels out;
+      absl::Status st;
+      while (s.Step(st)) {
+        AreaLabelRecord r;
+        r.id = s.Int(0);
+        r.flight_id = flight_id;
+        auto cls = ObjectClassFromInt(static_cast<int>(s.Int(1)));
+        const std::vector<std::uint8_t> blob = s.Blob(2);
+        if (!cls || blob.size() % (2 * sizeof(double)) != 0) {
+          return absl::DataLossError(
+              absl::StrCat("flight ", flight_id, ": area label ", r.id, " is corrupt"));
+        }
+        r.object_class = *cls;
+        for (std::size_t i = 0; i < blob.size(); i += 2 * sizeof(double)) {
+          WorldPoint p;
+          std::memcpy(&p.x, blob.data() + i, sizeof(double));
+          std::memcpy(&p.y, blob.data() + i + sizeof(double), sizeof(double));
+          r.area.push_back(p);
+        }
+        r.created_unix = s.Int(3);
+        out.push_back(std::move(r));
+      }
+      DIGMAP_RETURN_IF_ERROR(st);
+      return out;
+    });
+  }
+
   absl::StatusOr<std::vector<std::pair<std::int64_t, ObjectClass>>> GetLabels(
       std::int64_t flight_id) override {
     using Labels = std::vector<std::pair<std::int64_t, ObjectClass>>;
@@ -930,6 +1000,40 @@ class SqliteStore final : public Store {
             absl::StrCat("flight ", flight_id, " has no detection ", det.id));
       }
     }
+    return tx.Commit();
+  }
+
+  absl::Status ReplaceDetections(std::int64_t flight_id,
+                                 const std::vector<Detection>& detections) override {
+    MutexLock lock(&write_mu_);
+    Transaction tx(writer_.get());
+    DIGMAP_RETURN_IF_ERROR(tx.begin_status());
+    {
+      Stmt f(writer_.get(), "SELECT 1 FROM flights WHERE id = ?");
+      f.Bind(1, flight_id);
+      absl::Status st;
+      if (!f.Step(st)) {
+        DIGMAP_RETURN_IF_ERROR(st);
+        return absl::NotFoundError(absl::StrCat("no flight with id ", flight_id));
+      }
+    }
+    {
+      Stmt l(writer_.get(), "SELECT 1 FROM labels WHERE flight_id = ? LIMIT 1");
+      l.Bind(1, flight_id);
+      absl::Status st;
+      if (l.Step(st)) {
+        return absl::FailedPreconditionError(absl::StrCat(
+            "flight ", flight_id, " has labelled detections: its detections are kept"));
+      }
+      DIGMAP_RETURN_IF_ERROR(st);
+    }
+    Stmt del(writer_.get(), "DELETE FROM detections WHERE flight_id = ?");
+    del.Bind(1, flight_id);
+    DIGMAP_RETURN_IF_ERROR(del.Run());
+    DIGMAP_RETURN_IF_ERROR(InsertDetections(flight_id, detections));
+    Stmt n(writer_.get(), "UPDATE flights SET num_detections = ? WHERE id = ?");
+    n.Bind(1, static_cast<std::int64_t>(detections.size())).Bind(2, flight_id);
+    DIGMAP_RETURN_IF_ERROR(n.Run());
     return tx.Commit();
   }
 

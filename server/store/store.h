@@ -83,6 +83,16 @@ struct TokenRecord {
   std::int64_t revoked_unix = 0;  // 0: active
 };
 
+// An operator's area label of a flight: the object of `object_class` inside `area` (world
+// coordinates; validated by the caller, pipeline::ValidateAreaPolygon).
+struct AreaLabelRecord {
+  std::int64_t id = 0;  // assigned by the store, never reused
+  std::int64_t flight_id = 0;
+  ObjectClass object_class = ObjectClass::kNoise;
+  std::vector<WorldPoint> area;
+  std::int64_t created_unix = 0;
+};
+
 // A trained classifier.
 struct ModelRecord {
   std::int64_t id = 0;
@@ -147,6 +157,13 @@ class Store {
   [[nodiscard]] virtual absl::StatusOr<std::vector<std::pair<std::int64_t, ObjectClass>>> GetLabels(
       std::int64_t flight_id) = 0;
 
+  // Area labels of a flight (deleted with it). AddAreaLabel assigns id and created_unix;
+  // NOT_FOUND for an unknown flight. GetAreaLabels: by id, oldest first (none for an unknown
+  // flight).
+  [[nodiscard]] virtual absl::StatusOr<AreaLabelRecord> AddAreaLabel(AreaLabelRecord label) = 0;
+  [[nodiscard]] virtual absl::StatusOr<std::vector<AreaLabelRecord>> GetAreaLabels(
+      std::int64_t flight_id) = 0;
+
   [[nodiscard]] virtual absl::StatusOr<ModelRecord> SaveModel(ModelRecord model) = 0;
   // The model SetActiveModel made the site's; without one, the newest model of the site,
   // else the newest global one; NOT_FOUND when none.
@@ -172,6 +189,13 @@ class Store {
   // id; cells, boxes and labels untouched) in one transaction: all or none. NOT_FOUND for an
   // unknown flight or detection id.
   [[nodiscard]] virtual absl::Status UpdateDetectionClasses(
+      std::int64_t flight_id, const std::vector<Detection>& detections) = 0;
+
+  // Replaces every stored detection of a flight (and its detection count) in one
+  // transaction: all or none. FAILED_PRECONDITION when any detection of the flight is
+  // labelled (a label names a detection id, whose cells must keep their meaning; nothing is
+  // written); NOT_FOUND for an unknown flight; INVALID_ARGUMENT for a repeated id.
+  [[nodiscard]] virtual absl::Status ReplaceDetections(
       std::int64_t flight_id, const std::vector<Detection>& detections) = 0;
 
   // The orthophoto uploaded with a flight; nullopt when it had none. NOT_FOUND for an

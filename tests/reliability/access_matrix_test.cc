@@ -194,6 +194,26 @@ std::vector<Rpc> AllRpcs() {
                l->set_object_class(v1::OBJECT_CLASS_NOISE);
                return r;
              }))},
+      {"/digmap.v1.DetectionService/LabelArea", Needs::kOperator, true,
+       Unary(&DetectionService::NewStub, &DetectionService::Stub::LabelArea,
+             std::function<v1::LabelAreaRequest(Fixture&)>([](Fixture& f) {
+               auto r = WithFlight<v1::LabelAreaRequest>(f.flight_a);
+               r.set_object_class(v1::OBJECT_CLASS_DUMP_TRUCK);
+               // Inside the site; whether it holds an object decides only the call's answer
+               // once it is let through (INVALID_ARGUMENT is no denial).
+               for (auto [x, y] : {std::pair{381001.0, 3951001.0}, {381009.0, 3951001.0},
+                                   {381009.0, 3951009.0}, {381001.0, 3951009.0}}) {
+                 auto* v = r.mutable_area()->add_vertices();
+                 v->set_x(x);
+                 v->set_y(y);
+               }
+               return r;
+             }))},
+      {"/digmap.v1.DetectionService/RankForLabelling", Needs::kOperator, false,
+       Unary(&DetectionService::NewStub, &DetectionService::Stub::RankForLabelling,
+             std::function<v1::RankForLabellingRequest(Fixture&)>([](Fixture& f) {
+               return WithFlight<v1::RankForLabellingRequest>(f.flight_a);
+             }))},
       {"/digmap.v1.DetectionService/TrainClassifier", Needs::kOperator, true,
        Unary(&DetectionService::NewStub, &DetectionService::Stub::TrainClassifier,
              std::function<v1::TrainClassifierRequest(Fixture&)>(
@@ -518,6 +538,27 @@ TEST_F(AccessMatrixTest, ListSitesShowsAScopedTokenItsSitesOnly) {
   EXPECT_EQ(names(Caller::kVehicleA), std::vector<std::int64_t>{f_.site_a});
   EXPECT_EQ(names(Caller::kOperatorB), std::vector<std::int64_t>{f_.site_b});
   EXPECT_EQ(names(Caller::kAdmin), (std::vector<std::int64_t>{f_.site_a, f_.site_b}));
+}
+
+// Multi-site training: an operator of site A may not pull site B's labels into A's model
+// (other_site_ids names B), nor B's operator A's; the site trained is the table's check.
+TEST_F(AccessMatrixTest, TrainingWithAnotherSiteNeedsThatSiteToo) {
+  auto train = [&](Caller c, std::int64_t site, std::int64_t other) {
+    v1::TrainClassifierRequest req;
+    req.set_site_id(site);
+    req.add_other_site_ids(other);
+    v1::ModelInfo resp;
+    return v1::DetectionService::NewStub(f_.channel)->TrainClassifier(Ctx(c).get(), req, &resp);
+  };
+  grpc::Status st = train(Caller::kOperatorA, f_.site_a, f_.site_b);
+  EXPECT_EQ(st.error_code(), grpc::StatusCode::PERMISSION_DENIED) << st.error_message();
+  EXPECT_NE(st.error_message().find("other_site_ids"), std::string::npos) << st.error_message();
+  st = train(Caller::kOperatorB, f_.site_b, f_.site_a);
+  EXPECT_EQ(st.error_code(), grpc::StatusCode::PERMISSION_DENIED) << st.error_message();
+  // An admin gets past access (the sites have too few labelled flights to train).
+  st = train(Caller::kAdmin, f_.site_a, f_.site_b);
+  EXPECT_NE(st.error_code(), grpc::StatusCode::PERMISSION_DENIED) << st.error_message();
+  EXPECT_NE(st.error_code(), grpc::StatusCode::UNAUTHENTICATED) << st.error_message();
 }
 
 // ObserveStream checks every message: a session of site A first, then one of site B.

@@ -487,6 +487,69 @@ std::vector<Case> AllCases() {
           {dets + "LabelDetections", "class 99", kInvalid, label([](Fixture& f) {
              return std::tuple{f.flight, f.detection, static_cast<v1::ObjectClass>(99)};
            })},
+          {dets + "LabelArea", "unknown flight", kNotFound,
+           U<DetectionService>(&DetectionService::Stub::LabelArea,
+                               [](Fixture& f) {
+                                 auto r = WithFlight<v1::LabelAreaRequest>(kUnknownId);
+                                 r.set_object_class(v1::OBJECT_CLASS_DUMP_TRUCK);
+                                 for (auto [dx, dy] : {std::pair{0.0, 0.0}, {4.0, 0.0}, {4.0, 3.0}}) {
+                                   auto* v = r.mutable_area()->add_vertices();
+                                   v->set_x(f.in_x() + dx);
+                                   v->set_y(f.in_y() + dy);
+                                 }
+                                 return r;
+                               })},
+          {dets + "LabelArea", "NaN vertex", kInvalid,
+           U<DetectionService>(&DetectionService::Stub::LabelArea,
+                               [](Fixture& f) {
+                                 auto r = WithFlight<v1::LabelAreaRequest>(f.flight);
+                                 r.set_object_class(v1::OBJECT_CLASS_DUMP_TRUCK);
+                                 for (double dx : {0.0, 4.0, std::nan("")}) {
+                                   auto* v = r.mutable_area()->add_vertices();
+                                   v->set_x(f.in_x() + dx);
+                                   v->set_y(f.in_y() + 2.0);
+                                 }
+                                 return r;
+                               })},
+          {dets + "LabelArea", "polygon 1 km off the site", kInvalid,
+           U<DetectionService>(&DetectionService::Stub::LabelArea,
+                               [](Fixture& f) {
+                                 auto r = WithFlight<v1::LabelAreaRequest>(f.flight);
+                                 r.set_object_class(v1::OBJECT_CLASS_DUMP_TRUCK);
+                                 for (auto [dx, dy] : {std::pair{0.0, 0.0}, {4.0, 0.0}, {4.0, 3.0}}) {
+                                   auto* v = r.mutable_area()->add_vertices();
+                                   v->set_x(f.out_x() + dx);
+                                   v->set_y(f.in_y() + dy);
+                                 }
+                                 return r;
+                               })},
+          {dets + "LabelArea", "100,000 vertices", kInvalid,
+           U<DetectionService>(&DetectionService::Stub::LabelArea,
+                               [](Fixture& f) {
+                                 auto r = WithFlight<v1::LabelAreaRequest>(f.flight);
+                                 r.set_object_class(v1::OBJECT_CLASS_DUMP_TRUCK);
+                                 for (int k = 0; k < 100000; ++k) {
+                                   auto* v = r.mutable_area()->add_vertices();
+                                   v->set_x(f.in_x() + std::cos(k * 6.283185307 / 100000));
+                                   v->set_y(f.in_y() + std::sin(k * 6.283185307 / 100000));
+                                 }
+                                 return r;
+                               })},
+          {dets + "RankForLabelling", "unknown flight", kNotFound,
+           U<DetectionService>(
+               &DetectionService::Stub::RankForLabelling,
+               [](Fixture&) { return WithFlight<v1::RankForLabellingRequest>(kUnknownId); })},
+          {dets + "RankForLabelling", "unknown site", kNotFound,
+           U<DetectionService>(
+               &DetectionService::Stub::RankForLabelling,
+               [](Fixture&) { return WithSite<v1::RankForLabellingRequest>(kUnknownId); })},
+          {dets + "RankForLabelling", "limit -5", kInvalid,
+           U<DetectionService>(&DetectionService::Stub::RankForLabelling,
+                               [](Fixture& f) {
+                                 auto r = WithFlight<v1::RankForLabellingRequest>(f.flight);
+                                 r.set_limit(-5);
+                                 return r;
+                               })},
           {dets + "TrainClassifier", "unknown site", kNotFound,
            U<DetectionService>(
                &DetectionService::Stub::TrainClassifier,

@@ -120,6 +120,12 @@ class ForwardingStore : public Store {
       std::int64_t id) override {
     return inner_->GetLabels(id);
   }
+  absl::StatusOr<AreaLabelRecord> AddAreaLabel(AreaLabelRecord label) override {
+    return inner_->AddAreaLabel(std::move(label));
+  }
+  absl::StatusOr<std::vector<AreaLabelRecord>> GetAreaLabels(std::int64_t id) override {
+    return inner_->GetAreaLabels(id);
+  }
   absl::StatusOr<ModelRecord> SaveModel(ModelRecord m) override {
     return inner_->SaveModel(std::move(m));
   }
@@ -142,6 +148,10 @@ class ForwardingStore : public Store {
   absl::Status UpdateDetectionClasses(std::int64_t flight,
                                       const std::vector<Detection>& detections) override {
     return inner_->UpdateDetectionClasses(flight, detections);
+  }
+  absl::Status ReplaceDetections(std::int64_t flight,
+                                 const std::vector<Detection>& detections) override {
+    return inner_->ReplaceDetections(flight, detections);
   }
   absl::StatusOr<std::optional<std::vector<std::uint8_t>>> LoadOrthophoto(std::int64_t id) override {
     return inner_->LoadOrthophoto(id);

@@ -177,6 +177,40 @@ class Client:
             flight_id=flight_id, classes=[object_class(c) for c in classes])
         return self.detections.ListDetections(req, timeout=self.timeout).detections
 
+    def label_area(self, flight_id, object_class_name, polygon=None, box=None):
+        """Labels an area of a flight as one object of a class (an object the detector
+        missed, merged or split): polygon [(x, y), ...] in world coordinates (3 to 256
+        vertices), or box (cx, cy, length, width, yaw). Returns the AreaLabel: its id, the
+        object's num_cells, the replaced_detection_ids it replaces in training."""
+        if (polygon is None) == (box is None):
+            raise ValueError("give either polygon or box")
+        req = detection_pb2.LabelAreaRequest(flight_id=flight_id,
+                                             object_class=object_class(object_class_name))
+        if polygon is not None:
+            for x, y in polygon:
+                req.area.vertices.add(x=x, y=y)
+        else:
+            cx, cy, length, width, yaw = box
+            req.box.CopyFrom(common_pb2.OrientedBox(center=common_pb2.WorldPoint(x=cx, y=cy),
+                                                    length=length, width=width, yaw=yaw))
+        return self.detections.LabelArea(req, timeout=self.timeout)
+
+    def train_classifier(self, site_id, flight_ids=(), other_site_ids=()):
+        """Trains the site's classifier on its labelled flights (all, or flight_ids) and, with
+        other_site_ids, every labelled flight of those sites too; makes it active. Returns the
+        ModelInfo with the training report (evaluation, held_out_flights, confusion,
+        warnings)."""
+        return self.detections.TrainClassifier(detection_pb2.TrainClassifierRequest(
+            site_id=site_id, flight_ids=list(flight_ids), other_site_ids=list(other_site_ids)),
+            timeout=self.timeout)
+
+    def label_next(self, flight_id=0, site_id=0, limit=20):
+        """What to label next: RankForLabellingResponse with the unlabelled detections of a
+        flight (or, with site_id, of every flight of the site), most uncertain first (margin
+        between the two most voted classes, then vote entropy), each with its expected_gain."""
+        return self.detections.RankForLabelling(detection_pb2.RankForLabellingRequest(
+            flight_id=flight_id, site_id=site_id, limit=limit), timeout=self.timeout)
+
     def suggest_parking(self, site_id, vehicle="dump_truck", k=3, with_path=False):
         return self.queries.SuggestParking(query_pb2.SuggestParkingRequest(
             site_id=site_id, vehicle=vehicle, k=k, with_path=with_path), timeout=self.timeout)
