@@ -7,6 +7,7 @@
 #include <cmath>
 #include <filesystem>
 #include <limits>
+#include <optional>
 #include <memory>
 #include <string_view>
 
@@ -245,6 +246,40 @@ absl::Status ApplySourceMask(GDALRasterBandH band, Layer& layer, int r0, int c0,
 
 // Every band of the file on the site grid as raw sample values (no scale / unit), NaN where
 // the file has no valid value or does not reach.
+
+// The site's extent as "west,south,east,north" in degrees of its CRS's geographic CRS (corners
+// and edge midpoints), or nullopt when they do not transform.
+std::optional<std::string> SiteAreaOfInterest(const SiteGrid& site, OGRSpatialReferenceH site_srs) {
+  SrsPtr geog(OSRCloneGeogCS(site_srs));
+  if (geog == nullptr) return std::nullopt;
+  OSRSetAxisMappingStrategy(geog.get(), OAMS_TRADITIONAL_GIS_ORDER);
+  internal::QuietGdalErrors quiet;
+  TransformPtr ct(OCTNewCoordinateTransformation(site_srs, geog.get()));
+  if (ct == nullptr) return std::nullopt;
+  const double w = site.cols * site.cell_size, h = site.rows * site.cell_size;
+  std::vector<double> xs, ys;
+  for (double fx : {0.0, 0.5, 1.0}) {
+    for (double fy : {0.0, 0.5, 1.0}) {
+      xs.push_back(site.origin_x + fx * w);
+      ys.push_back(site.origin_y + fy * h);
+    }
+  }
+  std::vector<int> ok(xs.size(), FALSE);
+  OCTTransformEx(ct.get(), static_cast<int>(xs.size()), xs.data(), ys.data(), nullptr, ok.data());
+  double west = 180, east = -180, south = 90, north = -90;
+  for (std::size_t i = 0; i < xs.size(); ++i) {
+    if (!ok[i] || !std::isfinite(xs[i]) || !std::isfinite(ys[i]) || std::fabs(xs[i]) > 180 ||
+        std::fabs(ys[i]) > 90) {
+      return std::nullopt;
+    }
+    west = std::min(west, xs[i]);
+    east = std::max(east, xs[i]);
+    south = std::min(south, ys[i]);
+    north = std::max(north, ys[i]);
+  }
+  return absl::StrFormat("%.9f,%.9f,%.9f,%.9f", west, south, east, north);
+}
+
 absl::StatusOr<std::vector<Layer>> PlaceBands(GDALDatasetH ds, const SourceGeo& geo,
                                               const SiteGrid& site, OGRSpatialReferenceH site_srs,
                                               Resampling resampling, bool alpha_as_data,
@@ -321,6 +356,17 @@ absl::StatusOr<std::vector<Layer>> PlaceBands(GDALDatasetH ds, const SourceGeo& 
   for (const char* a : {"-r", ResamplingName(resampling), "-wo", "INIT_DEST=NO_DATA", "-wo",
                         "UNIFIED_SRC_NODATA=NO", "-dstnodata", "nan", "-s_srs", src_crs.c_str()})
     argv.AddString(a);
+  // The area the coordinate operation is chosen for: the site's, in degrees. Left to itself,
+  // GDAL derives it from the upload's raster bounds, and a crafted placement (a global CRS,
+  // bounds across the antimeridian) sends Debian's PROJ 9.1 into unbounded recursion in
+  // Extent::intersection: a stack overflow that kills the daemon (fuzz_orthophoto finding).
+  const std::optional<std::string> aoi = SiteAreaOfInterest(site, site_srs);
+  if (!aoi) {
+    return absl::FailedPreconditionError(
+        absl::StrCat(label, ": the site's extent has no longitude/latitude in its CRS"));
+  }
+  argv.AddString("-to");
+  argv.AddString(absl::StrCat("AREA_OF_INTEREST=", *aoi).c_str());
   if (alpha_as_data) argv.AddString("-nosrcalpha");
   GDALWarpAppOptions* wo = GDALWarpAppOptionsNew(argv.List(), nullptr);
   if (wo == nullptr) return absl::InternalError("GDALWarpAppOptionsNew failed");

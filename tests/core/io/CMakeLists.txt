@@ -5,6 +5,7 @@ digmap_test(io_test
           point_cloud_limits_test.cc
           test_rasters.cc
   DEPS digmap::io digmap::export GDAL::GDAL)
+target_compile_definitions(io_test PRIVATE DIGMAP_FUZZ_CORPUS="${PROJECT_SOURCE_DIR}/tests/fuzz/corpus")
 
 # Our PCD / PLY readers against PCL's writer and reader: PCL only in this test binary.
 find_package(PCL 1.13 QUIET COMPONENTS common io)

@@ -10,6 +10,7 @@
 #include <cmath>
 #include <filesystem>
 #include <fstream>
+#include <iterator>
 #include <string>
 #include <vector>
 
@@ -232,6 +233,30 @@ TEST_F(DemSecurityTest, SiteCrsIsValidated) {
   EXPECT_FALSE(listener.Connected());
   EXPECT_TRUE(ValidateInputCrs("EPSG:4326").ok());
   EXPECT_EQ(ValidateInputCrs("EPSG:99999").code(), absl::StatusCode::kInvalidArgument);
+}
+
+TEST(DemCrsSafetyTest, AGlobalCrsUploadDoesNotSendProjIntoUnboundedRecursion) {
+  // fuzz_orthophoto's finding (kept in its seed corpus): a 16 x 16 orthophoto in EASE-Grid 2.0
+  // Global (EPSG:6933) placed near the site. GDALWarp's own area of interest from its bounds
+  // made PROJ 9.1 recurse in Extent::intersection until the stack overflowed (SIGSEGV: the
+  // daemon died). The warp now works on the site's area of interest: an answer, no crash.
+  std::ifstream f(std::string(DIGMAP_FUZZ_CORPUS) + "/orthophoto/proj_recursion_ease_grid.tif",
+                  std::ios::binary);
+  ASSERT_TRUE(f.good());
+  const std::vector<std::uint8_t> bytes((std::istreambuf_iterator<char>(f)),
+                                        std::istreambuf_iterator<char>());
+  SiteGrid site;
+  site.crs = "EPSG:6677";
+  site.origin_x = 381000.0;
+  site.origin_y = 3951000.0;
+  site.cell_size = 0.25;
+  site.rows = site.cols = 48;
+  DemReadOptions options;
+  options.max_source_cells = 1 << 22;
+  const auto ortho = ReadOrthophotoFromBuffer(bytes, site, options);
+  EXPECT_FALSE(ortho.ok());  // it lies nowhere near the site
+  EXPECT_FALSE(ortho.status().message().empty());
+  EXPECT_NE(ortho.status().code(), absl::StatusCode::kInternal) << ortho.status();
 }
 
 }  // namespace
