@@ -307,23 +307,37 @@ void BM_Chain(benchmark::State& state) {
 // server passes up to 10) (steps 1-5: region growing,
 // piles read as ground, the ground history, hole filling, height above ground), then
 // clusters and subcluster trees. BM_Chain above is the single-day chain without steps 2-3.
-void BM_ChainWithHistory(benchmark::State& state) {
+// Both: earlier flights 3 cm apart (a site excavated everywhere), so every block has a
+// trend; range(1) of them. `kept`: the history is folded once before, and each iteration
+// folds one more flight and limits it to the window (what the server does per upload).
+void ChainWithHistory(benchmark::State& state, bool kept) {
   const SynthSite& s = Site(static_cast<int>(state.range(0)));
   const auto dem = Dem(s);
+  const int window = static_cast<int>(state.range(1));
   Chain ch;
   ground::FlightGround first, out;
   if (!ground::EstimateFlightGround(*dem.lowest, *dem.top, {}, kCell, ch.gp, ch.gws, first).ok())
     std::abort();
-  // Earlier flights 3 cm apart (a site excavated everywhere), so every block has a trend.
-  std::vector<Layer> grounds(static_cast<std::size_t>(state.range(1)), first.day_ground);
+  std::vector<Layer> grounds(static_cast<std::size_t>(window), first.day_ground);
   std::vector<const Layer*> earlier;
+  ground::GroundHistory history;
   for (std::size_t k = 0; k < grounds.size(); ++k) {
     const float dz = 0.03f * static_cast<float>(grounds.size() - k);
     for (float& v : grounds[k].values()) v += dz;
     earlier.push_back(&grounds[k]);
+    if (kept && !ground::FoldGroundHistory(grounds[k], kCell, ch.gp, ch.gws, history).ok())
+      std::abort();
   }
+  std::size_t next = 0;
   auto run = [&] {
-    if (!ground::EstimateFlightGround(*dem.lowest, *dem.top, earlier, kCell, ch.gp, ch.gws, out)
+    if (kept && !ground::FoldGroundHistory(grounds[next++ % grounds.size()], kCell, ch.gp,
+                                           ch.gws, history)
+                     .ok()) {
+      std::abort();
+    }
+    const ground::EarlierGrounds from =
+        kept ? ground::EarlierGrounds(history, window) : ground::EarlierGrounds(earlier);
+    if (!ground::EstimateFlightGround(*dem.lowest, *dem.top, from, kCell, ch.gp, ch.gws, out)
              .ok()) {
       std::abort();
     }
@@ -341,6 +355,7 @@ void BM_ChainWithHistory(benchmark::State& state) {
   state.counters["earlier_flight_cells"] = static_cast<double>(
       out.source_cells[static_cast<int>(ground::GroundSource::kEarlierFlight)]);
 }
+void BM_ChainWithHistory(benchmark::State& state) { ChainWithHistory(state, false); }
 BENCHMARK(BM_ChainWithHistory)
     ->Args({2048, 2})
     ->Args({4096, 2})
@@ -352,47 +367,7 @@ BENCHMARK(BM_ChainWithHistory)
 // (ground::FoldGroundHistory) and estimates its ground from the history limited to the
 // newest range(1) flights, instead of rebuilding the window (BM_ChainWithHistory). Each
 // iteration = one fold + the chain; the result is the same, bit for bit (ground_test).
-void BM_ChainWithKeptHistory(benchmark::State& state) {
-  const SynthSite& s = Site(static_cast<int>(state.range(0)));
-  const auto dem = Dem(s);
-  const int window = static_cast<int>(state.range(1));
-  Chain ch;
-  ground::FlightGround first, out;
-  if (!ground::EstimateFlightGround(*dem.lowest, *dem.top, {}, kCell, ch.gp, ch.gws, first).ok())
-    std::abort();
-  std::vector<Layer> grounds(static_cast<std::size_t>(window), first.day_ground);
-  for (std::size_t k = 0; k < grounds.size(); ++k) {
-    const float dz = 0.03f * static_cast<float>(grounds.size() - k);
-    for (float& v : grounds[k].values()) v += dz;
-  }
-  ground::GroundHistory kept;
-  for (const Layer& g : grounds) {
-    if (!ground::FoldGroundHistory(g, kCell, ch.gp, ch.gws, kept).ok()) std::abort();
-  }
-  std::size_t next = 0;
-  auto run = [&] {
-    if (!ground::FoldGroundHistory(grounds[next++ % grounds.size()], kCell, ch.gp, ch.gws, kept)
-             .ok() ||
-        !ground::EstimateFlightGround(*dem.lowest, *dem.top,
-                                      ground::EarlierGrounds(kept, window), kCell, ch.gp,
-                                      ch.gws, out)
-             .ok()) {
-      std::abort();
-    }
-    auto c = segment::ExtractClusters(dem, out.height_above_ground, ch.cp, ch.cws);
-    if (!c.ok()) std::abort();
-    ch.clusters = *std::move(c);
-    ch.Trees();
-  };
-  run();  // warm: buffers sized
-  for (auto _ : state) {
-    run();
-    benchmark::DoNotOptimize(ch.trees.data());
-  }
-  SetNsPerCell(state, s.grid.num_cells());
-  state.counters["earlier_flight_cells"] = static_cast<double>(
-      out.source_cells[static_cast<int>(ground::GroundSource::kEarlierFlight)]);
-}
+void BM_ChainWithKeptHistory(benchmark::State& state) { ChainWithHistory(state, true); }
 BENCHMARK(BM_ChainWithKeptHistory)
     ->Args({4096, 2})
     ->Args({4096, 10})
@@ -400,7 +375,7 @@ BENCHMARK(BM_ChainWithKeptHistory)
 
 // The pieces of the kept history: folding one flight's ground into it, and the window's
 // copy an upload works on (LimitGroundHistory).
-void BM_FoldGroundHistory(benchmark::State& state) {
+void HistoryPiece(benchmark::State& state, bool limit) {
   const SynthSite& s = Site(static_cast<int>(state.range(0)));
   const auto dem = Dem(s);
   Chain ch;
@@ -413,27 +388,19 @@ void BM_FoldGroundHistory(benchmark::State& state) {
   if (!ground::FoldGroundHistory(a, kCell, ch.gp, ch.gws, kept).ok()) std::abort();
   int k = 0;
   for (auto _ : state) {
-    if (!ground::FoldGroundHistory(++k % 2 ? b : a, kCell, ch.gp, ch.gws, kept).ok()) std::abort();
-    benchmark::DoNotOptimize(kept.estimate.data());
+    if (limit) {
+      ground::LimitGroundHistory(kept, 10, window);
+      benchmark::DoNotOptimize(window.estimate.data());
+    } else {
+      if (!ground::FoldGroundHistory(++k % 2 ? b : a, kCell, ch.gp, ch.gws, kept).ok())
+        std::abort();
+      benchmark::DoNotOptimize(kept.estimate.data());
+    }
   }
   SetNsPerCell(state, s.grid.num_cells());
 }
-void BM_LimitGroundHistory(benchmark::State& state) {
-  const SynthSite& s = Site(static_cast<int>(state.range(0)));
-  const auto dem = Dem(s);
-  Chain ch;
-  ground::FlightGround first;
-  if (!ground::EstimateFlightGround(*dem.lowest, *dem.top, {}, kCell, ch.gp, ch.gws, first).ok())
-    std::abort();
-  ground::GroundHistory kept, window;
-  if (!ground::FoldGroundHistory(first.day_ground, kCell, ch.gp, ch.gws, kept).ok()) std::abort();
-  ground::LimitGroundHistory(kept, 10, window);
-  for (auto _ : state) {
-    ground::LimitGroundHistory(kept, 10, window);
-    benchmark::DoNotOptimize(window.estimate.data());
-  }
-  SetNsPerCell(state, s.grid.num_cells());
-}
+void BM_FoldGroundHistory(benchmark::State& state) { HistoryPiece(state, false); }
+void BM_LimitGroundHistory(benchmark::State& state) { HistoryPiece(state, true); }
 BENCHMARK(BM_FoldGroundHistory)->Arg(4096)->Unit(benchmark::kMillisecond);
 BENCHMARK(BM_LimitGroundHistory)->Arg(4096)->Unit(benchmark::kMillisecond);
 
