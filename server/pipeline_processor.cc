@@ -95,10 +95,9 @@ absl::StatusOr<std::unique_ptr<PipelineProcessor::FoldedHistory>> PipelineProces
       }
     }
   }
-  if (h == nullptr || (have == 0 && !window.empty())) {
-    h = std::make_unique<FoldedHistory>();
-    have = 0;
-  }
+  // No match (or no earlier flight at all: a flight dated before every other one): start
+  // from an empty history. A kept one is never used beyond what matches the window.
+  if (h == nullptr || have == 0) h = std::make_unique<FoldedHistory>();
   for (std::size_t j = have; j < window.size(); ++j) {
     DIGMAP_ASSIGN_OR_RETURN(auto ground, DayGround(site, window[j], from_store));
     DIGMAP_RETURN_IF_ERROR(ground::FoldGroundHistory(*ground, site.site.grid.cell_size,
@@ -181,7 +180,9 @@ absl::StatusOr<FlightData> PipelineProcessor::Process(const SiteSnapshot& site,
   struct Releaser {
     PipelineProcessor* p;
     std::unique_ptr<pipeline::PerceptionWorkspace>& ws;
-    ~Releaser() { p->ReleaseWorkspace(std::move(ws)); }
+    ~Releaser() {
+      if (ws != nullptr) p->ReleaseWorkspace(std::move(ws));
+    }
   } release_workspace{this, workspace};
   DIGMAP_ASSIGN_OR_RETURN(auto history,
                           HistoryFor(site, window, *workspace, cancel, &folded, &from_store));
@@ -195,6 +196,7 @@ absl::StatusOr<FlightData> PipelineProcessor::Process(const SiteSnapshot& site,
       *model.model, options_.perception, *workspace, perception, cancel);
   DIGMAP_RETURN_IF_ERROR(perceived);
   KeepHistory(site.site.id, std::move(history));
+  ReleaseWorkspace(std::move(workspace));  // for the next upload while this one is stored
   progress(v1::STAGE_CLASSIFYING, 0.9, "classified");
   const auto t2 = std::chrono::steady_clock::now();
   encoder.join();  // before `dem` is moved

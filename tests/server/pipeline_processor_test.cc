@@ -90,10 +90,12 @@ TEST_F(PipelineProcessorTest, KeptGroundHistoryGivesTheGroundsOfARebuiltOne) {
   site.site.grid = sim->site().grid;
   auto grounds = std::make_shared<DayGroundCache>();
   // Upload order: days 0, 1, 2, 3, then day 5, day 4 (captured before 5), then day 6 after
-  // day 3 was deleted.
-  const std::vector<int> order = {0, 1, 2, 3, 5, 4, 6};
+  // day 3 was deleted, then day 2's DEM again, dated before every other flight (no earlier
+  // flight: no history at all, whatever the kept one holds).
+  const std::vector<int> order = {0, 1, 2, 3, 5, 4, 6, -2};
   std::int64_t next_id = 1;
-  for (int day : order) {
+  for (int entry : order) {
+    const int day = std::abs(entry);
     if (day == 6) {
       std::erase_if(site.flights, [](const FlightRecord& f) { return f.id == 4; });
       grounds->erase(4);
@@ -103,7 +105,7 @@ TEST_F(PipelineProcessorTest, KeptGroundHistoryGivesTheGroundsOfARebuiltOne) {
     auto tiff = exporting::EncodeDemGeoTiff(d->dem);
     ASSERT_TRUE(tiff.ok());
     UploadedFlight flight;
-    flight.capture_time = sim->site().dates[day];
+    flight.capture_time = entry < 0 ? "2000-01-01T00:00:00Z" : sim->site().dates[day];
     flight.content_hash = std::to_string(day);
     flight.bytes = *tiff;
     site.day_grounds = grounds;
