@@ -339,35 +339,22 @@ absl::Status ComputeHeightAboveGround(const Layer& top, const Layer& day_ground,
 
 namespace {
 
-// The plane through today's ground around cell (r, c), at the cell, when the cell lies in a
-// small hole of today's ground: every cell at Chebyshev distance kSmallHoleRing is ground, so
-// the hole fits in the (2 kSmallHoleRing - 1)^2 block around it (3 x 3 cells: a one-cell
-// object, a post or a spike, and the non-flat margin around it). The plane is fitted to every ground
-// cell of the window.
+// Whether cell (r, c) lies in a small hole of today's ground: every cell at Chebyshev
+// distance kSmallHoleRing is ground, so the hole fits in the (2 kSmallHoleRing - 1)^2 block
+// around it (3 x 3 cells: a one-cell object, a post or a spike, and the non-flat margin
+// around it).
 constexpr int kSmallHoleRing = 2;
 
-bool SmallHolePlane(const Layer& day_ground, int r, int c, float* out) {
+bool InSmallHole(const Layer& day_ground, int r, int c) {
   const int rows = day_ground.rows(), cols = day_ground.cols();
   const int k = kSmallHoleRing;
   if (r < k || c < k || r + k >= rows || c + k >= cols) return false;
-  // The ring first (most hidden cells lie under larger objects and fail at once).
   for (int t = -k; t <= k; ++t) {
     if (IsMissing(day_ground.at(r - k, c + t)) || IsMissing(day_ground.at(r + k, c + t)) ||
         IsMissing(day_ground.at(r + t, c - k)) || IsMissing(day_ground.at(r + t, c + k))) {
       return false;
     }
   }
-  PlaneFitSums sums;
-  for (int dr = -k; dr <= k; ++dr) {
-    const float* row = day_ground.row_ptr(r + dr);
-    for (int dc = -k; dc <= k; ++dc) {
-      const float z = row[c + dc];
-      if (!IsMissing(z)) sums.Add(dc, -dr, z);
-    }
-  }
-  double a = 0, b = 0, z0 = sums.sz / sums.n;
-  (void)sums.Solve(&a, &b, &z0);
-  *out = static_cast<float>(z0);
   return true;
 }
 
@@ -430,14 +417,13 @@ absl::Status EstimateFlightGround(const Layer& lowest, const Layer& top,
         g[i] = d[i];
         out.source[i] = static_cast<std::uint8_t>(GroundSource::kObserved);
       } else if (h != nullptr && !IsMissing(h[i])) {
-        // A small hole inside today's ground (at most 3 x 3 cells) takes today's plane
-        // through the ground around it: an older flight's value there is as old as its last
-        // observation, and a cell that was read low once (a multipath return below the
-        // ground) would stand 0.5 m out of today's ground as a speck.
-        float plane = kMissing;
-        if (SmallHolePlane(out.day_ground, r, c, &plane)) {
-          g[i] = plane;
-          out.source[i] = static_cast<std::uint8_t>(GroundSource::kPlane);
+        // A small hole inside today's ground (at most 3 x 3 cells) is left to the hole fill
+        // below (today's plane through the ground ring around it): an older flight's value
+        // there is as old as its last observation, and a cell that was read low once (a
+        // multipath return below the ground) would stand 0.5 m out of today's ground as a
+        // speck.
+        if (InSmallHole(out.day_ground, r, c)) {
+          g[i] = kMissing;
         } else {
           g[i] = h[i];
           out.source[i] = static_cast<std::uint8_t>(GroundSource::kEarlierFlight);
